@@ -1,0 +1,1 @@
+"""Command-line interface: `cfindi <command> ...`. Each command lives in its own module."""

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""Bootstrap and run cfindi on a fresh machine that has only Python >= 3.10.
+
+Usage:
+    python3 dev.py demo [ARGS...]   # create .venv if needed, install, run `cfindi demo`
+    python3 dev.py test [ARGS...]   # create .venv if needed, install, run the test suite
+    python3 dev.py run CMD [ARGS]   # run any command inside the virtual environment
+
+The virtual environment lives in ``.venv`` next to this file. Dependencies are
+(re)installed only when ``pyproject.toml`` changes (a hash stamp is kept in the venv).
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+VENV = ROOT / ".venv"
+BIN = VENV / ("Scripts" if os.name == "nt" else "bin")
+PY = BIN / ("python.exe" if os.name == "nt" else "python")
+STAMP = VENV / ".cfindi-install-stamp"
+
+
+def _pyproject_hash() -> str:
+    return hashlib.sha256((ROOT / "pyproject.toml").read_bytes()).hexdigest()
+
+
+def ensure_env() -> None:
+    """Create the venv and install the project with its test extras when out of date."""
+    if sys.version_info < (3, 10):
+        sys.exit("cfindi needs Python >= 3.10 (found %s)" % sys.version.split()[0])
+    if not PY.exists():
+        print("[dev] creating virtual environment in .venv", flush=True)
+        venv.EnvBuilder(with_pip=True).create(VENV)
+    want = _pyproject_hash()
+    if STAMP.exists() and STAMP.read_text().strip() == want:
+        return
+    print("[dev] installing cfindi and its dependencies (first run only)", flush=True)
+    pip = [str(PY), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
+    subprocess.check_call(pip + ["--upgrade", "pip"])
+    subprocess.check_call(pip + ["-e", f"{ROOT}[test]"])
+    STAMP.write_text(want)
+
+
+def main(argv: list[str]) -> int:
+    if not argv or argv[0] not in {"demo", "test", "run"}:
+        print(__doc__)
+        return 2
+    ensure_env()
+    env = dict(os.environ)
+    env.setdefault("QT_QPA_PLATFORM", "offscreen")
+    cmd, rest = argv[0], argv[1:]
+    if cmd == "demo":
+        args = [str(BIN / "cfindi"), "demo", *rest]
+    elif cmd == "test":
+        args = [str(PY), "-m", "pytest", "-q", *rest]
+    else:
+        if not rest:
+            print("usage: python3 dev.py run CMD [ARGS...]")
+            return 2
+        exe = BIN / rest[0]
+        args = [str(exe) if exe.exists() else rest[0], *rest[1:]]
+    return subprocess.call(args, cwd=ROOT, env=env)
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
