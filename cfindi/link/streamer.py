@@ -1,0 +1,256 @@
+"""Fixed-rate setpoint streaming: ONE thread per vehicle (cflib ``_SetPointThread`` pattern).
+
+The thread sends the held setpoint at ``rate_hz`` so the firmware's setpoint watchdog (500 ms
+level-out, 2000 ms motors off) never fires by accident. A *producer* (the offboard controller)
+can be attached: it runs on this thread whenever :meth:`SetpointStreamer.wake` is called (new
+telemetry: lowest latency) or when the resend deadline passes (1.5 periods without a new sample),
+and returns the next setpoint or None (keep the held one).
+
+* Entering RPYT from idle sends one zero-thrust RPYT first (the firmware's thrust unlock).
+* :meth:`release` stops streaming and sends ``notify_setpoint_stop`` so the high-level commander
+  can take over.
+* :meth:`emergency_stop` latches: it sends the supervisor emergency stop and a stop setpoint from
+  the calling thread at once (never waits for this thread), then this thread keeps sending stop
+  setpoints; nothing else is sent afterwards.
+All conversion from SI/NED to cflib units happens in :mod:`cfindi.frames`.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cfindi.link.events import Signal
+from cfindi.link.setpoints import AttitudeSetpoint, PositionSetpoint, Setpoint, StopSetpoint
+
+if TYPE_CHECKING:
+    from cfindi.link.vehicle import Vehicle
+
+_log = logging.getLogger(__name__)
+Producer = Callable[[float], Setpoint | None]
+
+
+@dataclass(frozen=True)
+class StreamStats:
+    """Send statistics over the last ``window`` sends: rate [Hz], period jitter [s], counts."""
+
+    sent: int
+    rate_hz: float
+    jitter_p99_s: float
+    jitter_max_s: float
+    producer_errors: int
+    resends: int
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+class SetpointStreamer:
+    """Stream setpoints to one vehicle at a fixed rate.
+
+    Args:
+        vehicle: the connected :class:`~cfindi.link.vehicle.Vehicle`.
+        rate_hz: resend rate when no producer drives the timing [Hz].
+        clock: monotonic clock [s] (injectable for tests).
+    """
+
+    def __init__(self, vehicle: Vehicle, rate_hz: float = 100.0, *,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if not 1.0 <= rate_hz <= 500.0:
+            raise ValueError("setpoint rate must be within 1..500 Hz")
+        self._vehicle = vehicle
+        self.period = 1.0 / rate_hz
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._closed = threading.Event()
+        self._held: Setpoint | None = None
+        self._held_t = 0.0
+        self._streaming = False
+        self._last_kind: type | None = None
+        self._producer: Producer | None = None
+        self._estop = False
+        self._unlock_pending = False
+        self._send_times: deque[float] = deque(maxlen=2000)
+        self._sent = 0
+        self._resends = 0
+        self._producer_errors = 0
+        self.on_sent: Signal[Setpoint] = Signal("streamer.on_sent")
+        self._thread = threading.Thread(target=self._run, name="cfindi-setpoints", daemon=True)
+        self._thread.start()
+
+    # -- public API (any thread) --------------------------------------------------------------
+    @property
+    def streaming(self) -> bool:
+        """True while setpoints are being sent (False when idle / released to the HL commander)."""
+        return self._streaming
+
+    @property
+    def estopped(self) -> bool:
+        return self._estop
+
+    @property
+    def held(self) -> Setpoint | None:
+        return self._held
+
+    def send(self, setpoint: Setpoint, *, unlock: bool | None = None) -> None:
+        """Hold ``setpoint`` and stream it from now on (sent within one period).
+
+        Args:
+            unlock: send a zero-thrust RPYT before the first attitude setpoint. None = only when
+                coming from idle/stop (on the ground); pass False when switching to RPYT while the
+                vehicle flies on the high-level commander.
+        """
+        if self._estop:
+            return
+        with self._lock:
+            if isinstance(setpoint, AttitudeSetpoint) and self._last_kind is not AttitudeSetpoint:
+                if unlock is None:
+                    unlock = self._last_kind in (None, StopSetpoint)
+                self._unlock_pending = bool(unlock)
+            self._held = setpoint
+            self._held_t = self._clock()
+            self._streaming = True
+        self._wake.set()
+
+    def set_producer(self, producer: Producer | None) -> None:
+        """Attach (or detach with None) a producer called on the streamer thread."""
+        with self._lock:
+            self._producer = producer
+            if producer is not None:
+                self._streaming = True
+        self._wake.set()
+
+    def wake(self) -> None:
+        """Run a tick now (non-blocking; call from a telemetry callback)."""
+        self._wake.set()
+
+    def release(self, remain_valid_ms: int = 0) -> None:
+        """Stop streaming and hand over to the high-level commander (``notify_setpoint_stop``)."""
+        with self._lock:
+            was = self._streaming
+            self._streaming = False
+            self._producer = None
+            self._held = None
+            self._last_kind = None
+        if was and not self._estop:
+            cf = self._vehicle.cf
+            if cf is not None and cf.link is not None:
+                cf.commander.send_notify_setpoint_stop(int(remain_valid_ms))
+
+    def emergency_stop(self) -> None:
+        """Latch the emergency stop: motors off now, then stop setpoints only."""
+        with self._lock:
+            self._estop = True
+            self._producer = None
+            self._held = StopSetpoint()
+            self._streaming = True
+        cf = self._vehicle.cf
+        if cf is not None and cf.link is not None:
+            try:
+                cf.supervisor.send_emergency_stop()
+                cf.commander.send_stop_setpoint()
+            except Exception as exc:  # noqa: BLE001 - the link may be dying; the latch stays
+                _log.warning("emergency stop send failed: %s", exc)
+        self._wake.set()
+
+    def clear_estop(self) -> None:
+        """Unlatch (only for a new flight on the ground; the firmware still needs a reboot)."""
+        with self._lock:
+            self._estop = False
+            self._held = None
+            self._streaming = False
+            self._last_kind = StopSetpoint
+
+    def stats(self) -> StreamStats:
+        """Rate and jitter of the recent sends."""
+        t = np.array(self._send_times)
+        if len(t) < 3:
+            return StreamStats(self._sent, 0.0, float("nan"), float("nan"), self._producer_errors,
+                               self._resends)
+        dt = np.diff(t)
+        med = float(np.median(dt))
+        dev = np.abs(dt - med)
+        return StreamStats(self._sent, 1.0 / float(np.mean(dt)), float(np.percentile(dev, 99)),
+                           float(dev.max()), self._producer_errors, self._resends)
+
+    def reset_stats(self) -> None:
+        self._send_times.clear()
+
+    def close(self) -> None:
+        """Stop the thread (does not send anything)."""
+        self._closed.set()
+        self._wake.set()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout=1.0)
+
+    # -- streamer thread ----------------------------------------------------------------------
+    def _run(self) -> None:
+        last_send = self._clock()
+        while not self._closed.is_set():
+            with self._lock:
+                producer = self._producer
+            slack = self.period * (1.5 if producer is not None else 1.0)
+            self._wake.wait(max(0.0, last_send + slack - self._clock()))
+            self._wake.clear()
+            if self._closed.is_set():
+                break
+            now = self._clock()
+            fresh = None
+            if producer is not None and not self._estop:
+                try:
+                    fresh = producer(now)
+                except Exception:  # noqa: BLE001 - keep streaming the held setpoint
+                    self._producer_errors += 1
+                    _log.exception("setpoint producer raised")
+            with self._lock:
+                if fresh is not None and not self._estop:
+                    self._held = fresh
+                    self._held_t = now
+                    if isinstance(fresh, AttitudeSetpoint) and self._last_kind is not AttitudeSetpoint \
+                            and self._last_kind in (None, StopSetpoint):
+                        self._unlock_pending = True
+                sp, streaming = self._held, self._streaming
+                unlock = self._unlock_pending
+                self._unlock_pending = False
+            due = now - last_send >= slack - 1e-4
+            if not streaming or sp is None or (fresh is None and not due):
+                if not streaming:
+                    last_send = now
+                continue
+            if fresh is None:
+                self._resends += 1
+            self._transmit(sp, unlock)
+            last_send = now
+
+    def _transmit(self, sp: Setpoint, unlock: bool) -> None:
+        from cfindi import frames
+
+        cf = self._vehicle.cf
+        if cf is None or cf.link is None:
+            return
+        try:
+            if isinstance(sp, AttitudeSetpoint):
+                if unlock:
+                    cf.commander.send_setpoint(0.0, 0.0, 0.0, 0)
+                roll_deg, pitch_deg, yawrate_deg = frames.ned_attitude_to_rpyt(
+                    sp.roll, sp.pitch, sp.yaw_rate)
+                cf.commander.send_setpoint(roll_deg, pitch_deg, yawrate_deg, int(sp.thrust_cmd))
+            elif isinstance(sp, PositionSetpoint):
+                x, y, z, yaw_deg = frames.ned_position_to_setpoint(np.asarray(sp.pos), sp.yaw)
+                cf.commander.send_position_setpoint(x, y, z, yaw_deg)
+            else:
+                cf.commander.send_stop_setpoint()
+        except Exception as exc:  # noqa: BLE001 - link down mid-send: the monitor reports it
+            _log.debug("setpoint send failed: %s", exc)
+            return
+        self._last_kind = type(sp)
+        self._sent += 1
+        self._send_times.append(self._clock())
+        self.on_sent.emit(sp)

@@ -1,0 +1,275 @@
+"""The Vehicle: one Crazyflie (real or mock) behind one interface, on cflib.
+
+Typical use (any thread except cflib's callback threads)::
+
+    from cfindi.link import Vehicle
+    with Vehicle("udp://127.0.0.1:19850") as v:          # connect(timeout=10) on enter
+        v.state_changed.connect(lambda s: print(s))       # LinkState, emitted on a link thread
+        tel = v.telemetry.subscribe(["stateEstimate.x", "stateEstimate.z"], rate_hz=100)
+        v.params.set("ctrlINDI.g1_p", 0.0066)             # typed, read back
+        v.arm(); v.takeoff(0.5, 2.0); v.go_to((0.5, 0, -0.5), 0.0, 2.0); v.land(2.0)
+        v.emergency_stop()                                # always available, latches
+
+cflib has no connect timeout over UDP (a silent port waits forever); :meth:`Vehicle.connect`
+waits on ``fully_connected`` with a deadline, closes the link and raises
+:class:`~cfindi.errors.LinkTimeout`. A monitor thread declares the link LOST when no packet has
+arrived for ``loss_timeout`` seconds (cflib pings every 100 ms and the vehicle streams logs, so a
+live link is never that quiet), which detects a dead vehicle in < 0.5 s.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import threading
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from cflib.crazyflie import Crazyflie
+
+from cfindi.errors import LinkError, LinkTimeout
+from cfindi.link.backend import init_drivers, scheme_of
+from cfindi.link.commands import VehicleCommands
+from cfindi.link.events import Signal
+from cfindi.link.params import ParamClient
+from cfindi.link.state import LinkState, LinkStats
+from cfindi.link.streamer import SetpointStreamer
+from cfindi.link.telemetry import Telemetry
+
+_log = logging.getLogger(__name__)
+
+
+def default_cache_dir() -> Path:
+    """TOC cache directory (``$CFINDI_CACHE`` or ``~/.cache/cfindi/toc``)."""
+    base = os.environ.get("CFINDI_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "cfindi")
+    return Path(base) / "toc"
+
+
+class Vehicle(VehicleCommands):
+    """One Crazyflie link with telemetry, parameters, setpoint streaming and commands.
+
+    Args:
+        uri: ``udp://HOST:PORT`` (mock), ``radio://0/80/2M/E7E7E7E7E7`` or ``usb://0``.
+        cache_dir: cflib read/write TOC cache (keyed by TOC CRC); None = :func:`default_cache_dir`,
+            False = no cache.
+        loss_timeout: silence [s] after which the link is declared lost (default 0.35 s).
+        setpoint_rate_hz: rate of the setpoint streamer [Hz].
+        name: label used in logs and by multi-vehicle code.
+    """
+
+    def __init__(self, uri: str, *, cache_dir: str | Path | None | bool = None,
+                 loss_timeout: float = 0.35, setpoint_rate_hz: float = 100.0,
+                 name: str | None = None) -> None:
+        scheme_of(uri)  # validate early
+        self.uri = uri
+        self.name = name or uri
+        if cache_dir is False:
+            self._cache: str | None = None
+        else:
+            path = Path(cache_dir) if cache_dir else default_cache_dir()
+            path.mkdir(parents=True, exist_ok=True)
+            self._cache = str(path)
+        self.loss_timeout = float(loss_timeout)
+        self._setpoint_rate = setpoint_rate_hz
+        self.cf: Crazyflie | None = None
+        self._state = LinkState.DISCONNECTED
+        self._state_lock = threading.Lock()
+        #: LinkState changes (emitted on cflib or monitor threads; must not block)
+        self.state_changed: Signal[LinkState] = Signal("vehicle.state_changed")
+        #: link lost, with a reason string (emitted once per loss)
+        self.link_lost: Signal[str] = Signal("vehicle.link_lost")
+        self.telemetry = Telemetry(self)
+        self.params = ParamClient(self)
+        self.streamer: SetpointStreamer | None = None
+        self._connected_ev = threading.Event()
+        self._failed_msg: str | None = None
+        self._rx = 0
+        self._tx = 0
+        self._last_rx = 0.0
+        self._rx_times: deque[float] = deque(maxlen=4000)
+        self._tx_times: deque[float] = deque(maxlen=4000)
+        self._link_quality: float | None = None
+        self._connect_time = float("nan")
+        self._losses = 0
+        self._monitor: threading.Thread | None = None
+        self._monitor_stop = threading.Event()
+
+    # -- state ------------------------------------------------------------------------------
+    @property
+    def state(self) -> LinkState:
+        return self._state
+
+    @property
+    def connected(self) -> bool:
+        return self._state == LinkState.CONNECTED
+
+    def _set_state(self, state: LinkState) -> None:
+        with self._state_lock:
+            if state == self._state:
+                return
+            self._state = state
+        self.state_changed.emit(state)
+
+    def require_cf(self) -> Crazyflie:
+        """The cflib ``Crazyflie`` of a connected link; raises LinkError otherwise."""
+        if self.cf is None or self._state != LinkState.CONNECTED:
+            raise LinkError(f"{self.name}: not connected (state {self._state.value})")
+        return self.cf
+
+    # -- connect / close ----------------------------------------------------------------------
+    def connect(self, timeout: float = 10.0) -> Vehicle:
+        """Open the link and wait until the TOCs and all parameter values are in.
+
+        Raises:
+            LinkTimeout: nothing (or not everything) answered within ``timeout`` [s].
+            LinkError: the driver refused the URI or the vehicle refused the connection.
+        """
+        if self._state == LinkState.CONNECTED:
+            return self
+        init_drivers()
+        if self.cf is None:
+            self.cf = Crazyflie(rw_cache=self._cache)
+            self._wire(self.cf)
+        self._connected_ev.clear()
+        self._failed_msg = None
+        self._set_state(LinkState.CONNECTING)
+        t0 = time.monotonic()
+        self.cf.open_link(self.uri)
+        if not self._connected_ev.wait(timeout):
+            self._abort_connect()
+            raise LinkTimeout(f"{self.uri}: no complete answer within {timeout:.1f} s "
+                              "(vehicle off, wrong address, or mock not running?)")
+        if self._failed_msg is not None:
+            msg = self._failed_msg.splitlines()[0] if self._failed_msg else "unknown error"
+            self._abort_connect()
+            raise LinkError(f"{self.uri}: connection failed: {msg}")
+        self._connect_time = time.monotonic() - t0
+        self._last_rx = time.monotonic()
+        self._set_state(LinkState.CONNECTED)
+        if self.streamer is None:
+            self.streamer = SetpointStreamer(self, self._setpoint_rate)
+        self._start_monitor()
+        return self
+
+    def _abort_connect(self) -> None:
+        try:
+            if self.cf is not None:
+                self.cf.close_link()
+        except Exception as exc:  # noqa: BLE001
+            _log.debug("close after failed connect: %s", exc)
+        self._set_state(LinkState.DISCONNECTED)
+
+    def reconnect(self, timeout: float = 10.0) -> Vehicle:
+        """Close (if needed) and connect again on the same cflib object; restarts telemetry."""
+        self._stop_monitor()
+        if self.cf is not None and self.cf.link is not None:
+            self.cf.close_link()
+        self._set_state(LinkState.DISCONNECTED)
+        self.connect(timeout)
+        self.telemetry.restart_all()
+        return self
+
+    def close(self) -> None:
+        """Stop streaming (no handover), close the link and the threads. Idempotent."""
+        self._stop_monitor()
+        if self.streamer is not None:
+            self.streamer.close()
+            self.streamer = None
+        for s in self.telemetry.streams():
+            s.stop()
+        if self.cf is not None:
+            try:
+                if self.cf.link is not None:
+                    self.cf.close_link()
+            except Exception as exc:  # noqa: BLE001
+                _log.debug("close_link: %s", exc)
+        self._set_state(LinkState.CLOSED)
+
+    def __enter__(self) -> Vehicle:
+        if self._state != LinkState.CONNECTED:
+            self.connect()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    # -- cflib callbacks (cflib threads) ------------------------------------------------------
+    def _wire(self, cf: Crazyflie) -> None:
+        cf.fully_connected.add_callback(lambda uri: self._connected_ev.set())
+        cf.connection_failed.add_callback(self._on_failed)
+        cf.connection_lost.add_callback(lambda uri, msg: self._on_lost(f"cflib: {msg}"))
+        cf.packet_received.add_callback(self._on_rx)
+        cf.packet_sent.add_callback(self._on_tx)
+        cf.link_statistics.link_quality_updated.add_callback(self._on_quality)
+
+    def _on_failed(self, uri: str, msg: str) -> None:
+        self._failed_msg = str(msg)
+        self._connected_ev.set()
+
+    def _on_rx(self, _pk: object) -> None:
+        now = time.monotonic()
+        self._last_rx = now
+        self._rx += 1
+        self._rx_times.append(now)
+
+    def _on_tx(self, _pk: object) -> None:
+        self._tx += 1
+        self._tx_times.append(time.monotonic())
+
+    def _on_quality(self, q: float) -> None:
+        self._link_quality = float(q)
+
+    def _on_lost(self, reason: str) -> None:
+        with self._state_lock:
+            if self._state != LinkState.CONNECTED:
+                return
+        self._losses += 1
+        self._set_state(LinkState.LOST)
+        self.link_lost.emit(reason)
+
+    # -- monitor ------------------------------------------------------------------------------
+    def _start_monitor(self) -> None:
+        self._monitor_stop.clear()
+        self._monitor = threading.Thread(target=self._monitor_run, name="cfindi-link-monitor",
+                                         daemon=True)
+        self._monitor.start()
+
+    def _stop_monitor(self) -> None:
+        self._monitor_stop.set()
+        if self._monitor is not None and self._monitor is not threading.current_thread():
+            self._monitor.join(timeout=1.0)
+        self._monitor = None
+
+    def _monitor_run(self) -> None:
+        poll = min(0.05, self.loss_timeout / 4)
+        while not self._monitor_stop.wait(poll):
+            if self._state != LinkState.CONNECTED:
+                continue
+            silent = time.monotonic() - self._last_rx
+            if silent > self.loss_timeout:
+                self._on_lost(f"no packet for {silent * 1000:.0f} ms")
+                cf = self.cf
+                if cf is not None and cf.link is not None:
+                    try:  # stop cflib's threads on the dead link; reconnect() reopens
+                        cf.close_link()
+                    except Exception as exc:  # noqa: BLE001
+                        _log.debug("close after loss: %s", exc)
+                return
+
+    # -- statistics -----------------------------------------------------------------------------
+    def stats(self) -> LinkStats:
+        """Current link statistics."""
+        now = time.monotonic()
+
+        def rate(times: deque[float]) -> float:
+            arr = np.fromiter(times, float, len(times))
+            return float(np.count_nonzero(arr > now - 1.0))
+
+        lat = float("nan")
+        if self.cf is not None and self._state == LinkState.CONNECTED:
+            lat = float(self.cf.link_statistics.latency.latency) or float("nan")
+        return LinkStats(self.uri, self._state, self._rx, self._tx, rate(self._rx_times),
+                         rate(self._tx_times), now - self._last_rx if self._last_rx else float("nan"),
+                         lat, self._link_quality, self._connect_time, self._losses)
