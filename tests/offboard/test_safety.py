@@ -1,0 +1,93 @@
+"""Failsafe state machine with an injected clock: hover -> land -> stop; estop wins."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cfindi.errors import ConfigError
+from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, land_target,
+                                    limit_command, safety_step)
+
+CFG = SafetyConfig(hover_s=1.0, land_speed=0.5, stale_s=0.1)
+HOVER_POS = np.array([0.0, 0.0, -1.0])
+
+
+def run(inputs):
+    s = SafetyState()
+    for inp in inputs:
+        s = safety_step(s, inp, CFG)
+    return s
+
+
+def ok(t, pos=HOVER_POS, **kw):
+    return SafetyInputs(now=t, pos=pos, tilt=0.0, telemetry_age=0.01, **kw)
+
+
+def test_nominal_stays_nominal():
+    assert run([ok(0.01 * k) for k in range(300)]).mode == Mode.NOMINAL
+
+
+def test_stale_telemetry_hovers_then_lands_then_stops():
+    s = SafetyState()
+    s = safety_step(s, ok(0.0), CFG)
+    s = safety_step(s, SafetyInputs(0.5, HOVER_POS, 0.0, telemetry_age=0.2), CFG)
+    assert s.mode == Mode.HOVER and "stale" in s.reason and s.hold_pos == (0.0, 0.0, -1.0)
+    s = safety_step(s, SafetyInputs(1.4, HOVER_POS, 0.0, telemetry_age=1.1), CFG)
+    assert s.mode == Mode.HOVER
+    s = safety_step(s, SafetyInputs(1.5, HOVER_POS, 0.0, telemetry_age=1.2), CFG)
+    assert s.mode == Mode.LAND
+    # the hold point descends at land_speed: 1 m at 0.5 m/s -> ground after 2 s
+    assert land_target(s, 2.5, CFG)[2] == pytest.approx(-0.5)
+    assert land_target(s, 9.0, CFG)[2] == 0.0
+    s = safety_step(s, SafetyInputs(1.5 + 2.0 + 0.99, HOVER_POS, 0.0, telemetry_age=9), CFG)
+    assert s.mode == Mode.LAND
+    s = safety_step(s, SafetyInputs(1.5 + 3.0, HOVER_POS, 0.0, telemetry_age=9), CFG)
+    assert s.mode == Mode.STOPPED
+    assert [e[1] for e in s.events] == ["hover", "land", "stopped"]
+
+
+def test_landing_ends_early_when_fresh_altitude_is_low():
+    s = run([ok(0.0), ok(0.1, link_ok=False), ok(1.2)])
+    assert s.mode == Mode.LAND and s.reason == "link lost"
+    s = safety_step(s, ok(1.3, pos=np.array([0.0, 0.0, -0.03])), CFG)
+    assert s.mode == Mode.STOPPED
+
+
+def test_geofence_breach_holds_inside_the_fence():
+    s = run([ok(0.0), ok(0.01, pos=np.array([2.3, 0.0, -1.0]))])
+    assert s.mode == Mode.HOVER and "geofence" in s.reason
+    assert s.hold_pos[0] == pytest.approx(CFG.fence_max[0] - CFG.fence_margin)
+
+
+def test_estop_wins_over_every_mode_and_is_absorbing():
+    for pre in ([ok(0.0)], [ok(0.0), ok(0.1, link_ok=False)],
+                [ok(0.0), ok(0.1, link_ok=False), ok(1.2)]):
+        s = run(pre + [ok(2.0, estop=True), ok(3.0)])
+        assert s.mode == Mode.ESTOP
+
+
+def test_measured_tumble_triggers_estop():
+    s = run([ok(0.0), SafetyInputs(0.01, HOVER_POS, math.radians(80), 0.01)])
+    assert s.mode == Mode.ESTOP and "tilt" in s.reason
+
+
+def test_no_position_ever_means_stop_not_hover():
+    s = run([SafetyInputs(0.0, None, 0.0, telemetry_age=math.inf)])
+    assert s.mode == Mode.STOPPED
+
+
+def test_command_limits_keep_direction_and_clamp_thrust():
+    r, p, t = limit_command(math.radians(30), math.radians(30), 1.0, CFG)
+    tilt = math.acos(math.cos(r) * math.cos(p))
+    assert tilt == pytest.approx(CFG.tilt_max, rel=0.02) and r == pytest.approx(p)
+    assert t == CFG.thrust_max
+    assert limit_command(float("nan"), 0.0, 0.3, CFG) == (0.0, 0.0, CFG.thrust_min)
+
+
+def test_invalid_config_is_refused():
+    with pytest.raises(ConfigError):
+        SafetyConfig(fence_min=(0, 0, 0), fence_max=(1, -1, 1))
+    with pytest.raises(ConfigError):
+        SafetyConfig(thrust_max=float("nan"))
