@@ -1,0 +1,295 @@
+"""THE boundary module: every unit and frame conversion between the firmware/cflib world and the
+science core. Each function is elementwise/batched (numpy) and tested in tests/test_frames.py.
+
+Science core: SI, world NED, body FRD, quaternion [qx, qy, qz, qw] body -> world (docs/ARCHITECTURE.md).
+Crazyflie firmware: world "ENU" (x, y, z-up; in practice x is wherever the estimator's x points,
+not necessarily east), body FLU, degrees, legacy pitch (``stateEstimate.pitch`` + = nose up).
+
+The firmware's own INDI maps its world to "NED" as (x, -y, -z) and its body FLU to FRD as
+(x, -y, -z) (firmware-indi.md 1.1, 2.1): a 180 deg rotation about x. We use exactly that mapping
+(not the geographic ENU->NED swap), so firmware logs convert the way the onboard controller sees
+them. Consequences: roll is unchanged, pitch_NED = -pitch_FLU = +legacy pitch, yaw_NED = -yaw_ENU,
+p = gyro.x, q = -gyro.y, r = -gyro.z.
+
+Sections: 1 angles | 2 vectors | 3 quaternions | 4 Euler angles and legacy pitch | 5 body rates |
+6 cflib RPYT setpoint | 7 thrust commands | 8 stateEstimateZ int16 | 9 compressed quaternion.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from cfindi.errors import ConfigError
+
+# =============================== 1. angles ===================================================
+DEG2RAD = np.pi / 180.0
+RAD2DEG = 180.0 / np.pi
+
+
+def deg2rad(a):
+    """Degrees -> radians (elementwise)."""
+    return np.asarray(a, dtype=float) * DEG2RAD
+
+
+def rad2deg(a):
+    """Radians -> degrees (elementwise)."""
+    return np.asarray(a, dtype=float) * RAD2DEG
+
+
+def wrap_pi(a):
+    """Wrap angles [rad] to [-pi, pi)."""
+    return (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def wrap_180(a):
+    """Wrap angles [deg] to [-180, 180) (the firmware's capAngle)."""
+    return (np.asarray(a, dtype=float) + 180.0) % 360.0 - 180.0
+
+
+# =============================== 2. vectors ==================================================
+_FLIP = np.array([1.0, -1.0, -1.0])
+
+
+def enu_to_ned(v):
+    """Firmware world vector (x, y, z-up) -> NED (x, -y, -z). Its own inverse."""
+    return np.asarray(v, dtype=float) * _FLIP
+
+
+def ned_to_enu(v):
+    """NED world vector -> firmware world (x, -y, -z)."""
+    return np.asarray(v, dtype=float) * _FLIP
+
+
+def flu_to_frd(v):
+    """Body FLU vector -> body FRD (x, -y, -z)."""
+    return np.asarray(v, dtype=float) * _FLIP
+
+
+def frd_to_flu(v):
+    """Body FRD vector -> body FLU (x, -y, -z)."""
+    return np.asarray(v, dtype=float) * _FLIP
+
+
+# =============================== 3. quaternions ==============================================
+def quat_enu_to_ned(q):
+    """Quaternion [x, y, z, w] body FLU -> world ENU  ->  body FRD -> world NED.
+
+    R_ned = C R_enu C with C = diag(1, -1, -1) (a rotation by pi about x); conjugating a
+    quaternion by that rotation negates its y and z components.
+    """
+    q = np.asarray(q, dtype=float)
+    return q * np.array([1.0, -1.0, -1.0, 1.0])
+
+
+def quat_ned_to_enu(q):
+    """Quaternion body FRD -> NED  ->  body FLU -> firmware world (inverse of quat_enu_to_ned)."""
+    return quat_enu_to_ned(q)
+
+
+# =============================== 4. Euler angles, legacy pitch ================================
+def euler_enu_to_ned(rpy):
+    """ZYX Euler (roll, pitch, yaw) [rad] of the FLU/ENU attitude -> NED/FRD (roll, -pitch, -yaw)."""
+    return np.asarray(rpy, dtype=float) * _FLIP
+
+
+def euler_ned_to_enu(rpy):
+    """NED/FRD Euler (roll, pitch, yaw) [rad] -> FLU/ENU (roll, -pitch, -yaw)."""
+    return np.asarray(rpy, dtype=float) * _FLIP
+
+
+def legacy_pitch_to_ned(pitch_legacy):
+    """Firmware legacy pitch (``stateEstimate.pitch``/``stabilizer.pitch``, + nose up) -> NED pitch.
+
+    The legacy value is the negated FLU pitch, which equals the NED pitch: no sign change.
+    Units are preserved (convert degrees separately).
+    """
+    return np.asarray(pitch_legacy, dtype=float) * 1.0
+
+
+def ned_pitch_to_legacy(pitch_ned):
+    """NED pitch -> firmware legacy pitch (identity, see :func:`legacy_pitch_to_ned`)."""
+    return np.asarray(pitch_ned, dtype=float) * 1.0
+
+
+def fw_attitude_to_ned(roll_deg, pitch_legacy_deg, yaw_deg):
+    """``stateEstimate.roll/pitch/yaw`` [deg, legacy pitch, ENU yaw] -> NED (roll, pitch, yaw) [rad].
+
+    Returns an array (..., 3).
+    """
+    return np.stack(np.broadcast_arrays(deg2rad(roll_deg), deg2rad(legacy_pitch_to_ned(pitch_legacy_deg)),
+                                        -deg2rad(yaw_deg)), axis=-1)
+
+
+def ned_to_fw_attitude(rpy_ned):
+    """NED (roll, pitch, yaw) [rad] (..., 3) -> (roll_deg, legacy_pitch_deg, yaw_deg) ENU tuple."""
+    e = np.asarray(rpy_ned, dtype=float)
+    return rad2deg(e[..., 0]), rad2deg(ned_pitch_to_legacy(e[..., 1])), -rad2deg(e[..., 2])
+
+
+# =============================== 5. body rates ===============================================
+def gyro_fw_to_frd(gyro_deg_s):
+    """Firmware ``gyro.x/y/z`` [deg/s, FLU] (..., 3) -> FRD body rates p, q, r [rad/s]."""
+    return flu_to_frd(deg2rad(gyro_deg_s))
+
+
+def frd_to_gyro_fw(pqr):
+    """FRD body rates [rad/s] (..., 3) -> firmware ``gyro.x/y/z`` [deg/s, FLU]."""
+    return rad2deg(frd_to_flu(pqr))
+
+
+def acc_fw_to_frd(acc_g, g: float = 9.81):
+    """Firmware ``acc.x/y/z`` [g, FLU, +1 on z at rest] -> specific force FRD [m/s^2] (-g on z)."""
+    return flu_to_frd(np.asarray(acc_g, dtype=float) * g)
+
+
+def frd_to_acc_fw(f_frd, g: float = 9.81):
+    """Specific force FRD [m/s^2] -> firmware ``acc.x/y/z`` [g, FLU]."""
+    return frd_to_flu(f_frd) / g
+
+
+# =============================== 6. cflib RPYT setpoint ======================================
+def ned_to_cflib_rpyt(roll, pitch, yaw_rate):
+    """NED roll, pitch [rad] and yaw rate [rad/s] -> arguments of cflib ``send_setpoint``
+    (roll_deg, pitch_deg, yawrate_deg_s).
+
+    cflib packs ``-pitch`` into the packet (commander.py) and the firmware's INDI uses the packet
+    roll/pitch as NED-sense angles; the RPYT commander negates the packet yaw rate into its ENU
+    rate setpoint, so a positive argument is a positive (clockwise-from-above) NED yaw rate.
+    Hence pitch is negated here, roll and yaw rate are not.
+    """
+    return rad2deg(roll), -rad2deg(pitch), rad2deg(yaw_rate)
+
+
+def cflib_rpyt_to_ned(roll_deg, pitch_deg, yawrate_deg_s):
+    """Inverse of :func:`ned_to_cflib_rpyt`: cflib arguments -> NED (roll, pitch, yaw_rate) [rad]."""
+    return deg2rad(roll_deg), -deg2rad(pitch_deg), deg2rad(yawrate_deg_s)
+
+
+# =============================== 7. thrust commands ==========================================
+CMD_MAX = 65535
+
+
+def collective_thrust_to_cmd(thrust_n, thrust_max_per_motor: float = 0.12):
+    """Collective thrust [N] -> per-motor legacy thrust command 0..65535 (float, clipped).
+
+    With the firmware's battery compensation each motor produces cmd/65535*THRUST_MAX, so four
+    motors give 4*cmd/65535*THRUST_MAX (THRUST_MAX = 0.12 N for the CF 2.1+ props,
+    firmware-indi.md 4.3). Below cmd ~7000 the real motor output is 0 (THRUST_MIN).
+    """
+    if not thrust_max_per_motor > 0:
+        raise ConfigError(f"thrust_max_per_motor must be > 0, got {thrust_max_per_motor}")
+    return np.clip(np.asarray(thrust_n, float) / (4.0 * thrust_max_per_motor) * CMD_MAX, 0.0, CMD_MAX)
+
+
+def cmd_to_collective_thrust(cmd, thrust_max_per_motor: float = 0.12):
+    """Per-motor legacy thrust command 0..65535 -> collective thrust [N] (linear model)."""
+    return np.clip(np.asarray(cmd, float), 0.0, CMD_MAX) / CMD_MAX * 4.0 * thrust_max_per_motor
+
+
+# =============================== 8. stateEstimateZ int16 =====================================
+INT16_MIN, INT16_MAX = -32768, 32767
+_G_FW = 9.81  # the firmware's compressState uses 9.81 (and 9810 for mm/s^2 in some versions)
+
+
+def to_int16(v):
+    """Float -> int16 as the firmware stores it: truncation toward zero, saturated to int16."""
+    return np.clip(np.trunc(np.asarray(v, dtype=float)), INT16_MIN, INT16_MAX).astype(np.int16)
+
+
+def state_z_pos_to_ned(xyz_mm):
+    """``stateEstimateZ.x/y/z`` [mm, firmware world] (..., 3) -> NED position [m]."""
+    return enu_to_ned(np.asarray(xyz_mm, dtype=float) / 1000.0)
+
+
+def ned_pos_to_state_z(pos_ned):
+    """NED position [m] -> ``stateEstimateZ.x/y/z`` int16 [mm]."""
+    return to_int16(ned_to_enu(pos_ned) * 1000.0)
+
+
+def state_z_vel_to_ned(vxyz_mm_s):
+    """``stateEstimateZ.vx/vy/vz`` [mm/s] -> NED velocity [m/s]."""
+    return enu_to_ned(np.asarray(vxyz_mm_s, dtype=float) / 1000.0)
+
+
+def ned_vel_to_state_z(vel_ned):
+    """NED velocity [m/s] -> ``stateEstimateZ.vx/vy/vz`` int16 [mm/s]."""
+    return to_int16(ned_to_enu(vel_ned) * 1000.0)
+
+
+def state_z_acc_to_ned(axyz_mm_s2, g: float = _G_FW):
+    """``stateEstimateZ.ax/ay/az`` [mm/s^2; az includes +g] -> NED kinematic acceleration [m/s^2].
+
+    compressState stores az = (state.acc.z + 1)*9.81*1000 with state.acc in g, gravity removed,
+    so az ~ +9810 in hover; the kinematic NED acceleration is (ax, -ay, -(az/1000 - g)).
+    """
+    a = np.asarray(axyz_mm_s2, dtype=float) / 1000.0
+    a = a - np.array([0.0, 0.0, g])
+    return enu_to_ned(a)
+
+
+def ned_acc_to_state_z(acc_ned, g: float = _G_FW):
+    """NED kinematic acceleration [m/s^2] -> ``stateEstimateZ.ax/ay/az`` int16 [mm/s^2]."""
+    a = ned_to_enu(acc_ned) + np.array([0.0, 0.0, g])
+    return to_int16(a * 1000.0)
+
+
+def state_z_rates_to_frd(rates_mrad_s):
+    """``stateEstimateZ.rateRoll/ratePitch/rateYaw`` [mrad/s] -> FRD p, q, r [rad/s].
+
+    compressState stores rateRoll = gyro.x, ratePitch = -gyro.y, rateYaw = gyro.z (FLU); so
+    p = rateRoll, q = ratePitch, r = -rateYaw.
+    """
+    r = np.asarray(rates_mrad_s, dtype=float) / 1000.0
+    return r * np.array([1.0, 1.0, -1.0])
+
+
+def frd_rates_to_state_z(pqr):
+    """FRD body rates [rad/s] -> ``stateEstimateZ.rateRoll/ratePitch/rateYaw`` int16 [mrad/s]."""
+    return to_int16(np.asarray(pqr, dtype=float) * np.array([1.0, 1.0, -1.0]) * 1000.0)
+
+
+# =============================== 9. compressed quaternion ====================================
+_MASK9 = (1 << 9) - 1
+_SQRT1_2 = np.sqrt(0.5)
+
+
+def quat_compress(q):
+    """Compress unit quaternions [x, y, z, w] (..., 4) to uint32 like the firmware's quatcompress.h
+    (``stateEstimateZ.quat``): 2 bits index of the largest |component| (made positive), then the
+    other three as sign bit + 9-bit magnitude scaled by 1/sqrt(2), most significant first.
+    """
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    flat = q.reshape(-1, 4)
+    out = np.empty(flat.shape[0], dtype=np.uint32)
+    for n, v in enumerate(flat):
+        il = int(np.argmax(np.abs(v)))  # first maximum, as the C loop with '>'
+        negate = v[il] < 0
+        comp = il
+        for i in range(4):
+            if i != il:
+                negbit = int((v[i] < 0) ^ negate)
+                mag = int(_MASK9 * (abs(v[i]) / _SQRT1_2) + 0.5)
+                comp = (comp << 10) | (negbit << 9) | mag
+        out[n] = comp
+    return out.reshape(q.shape[:-1]) if q.ndim > 1 else out[0]
+
+
+def quat_decompress(comp):
+    """Inverse of :func:`quat_compress`: uint32 (...) -> quaternions [x, y, z, w] (..., 4)."""
+    c = np.asarray(comp, dtype=np.uint64)
+    flat = c.reshape(-1)
+    out = np.empty((flat.shape[0], 4))
+    for n, word in enumerate(flat):
+        word = int(word)
+        il = word >> 30
+        ss = 0.0
+        for i in range(3, -1, -1):
+            if i != il:
+                mag = word & _MASK9
+                neg = (word >> 9) & 1
+                word >>= 10
+                val = _SQRT1_2 * mag / _MASK9
+                out[n, i] = -val if neg else val
+                ss += val * val
+        out[n, il] = np.sqrt(max(0.0, 1.0 - ss))
+    return out.reshape(*c.shape, 4)
