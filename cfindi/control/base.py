@@ -44,11 +44,12 @@ R_YAW = 9  #: yaw (heading) reference, NED [rad]
 R_ROLL = 10  #: roll reference [rad] (attitude mode only)
 R_PITCH = 11  #: pitch reference [rad] (attitude mode only)
 R_THRUST = 12  #: collective thrust reference [N] (attitude mode only)
-R_MODE = 13  #: MODE_POSITION or MODE_ATTITUDE
+R_MODE = 13  #: MODE_POSITION, MODE_ATTITUDE or MODE_VELOCITY
 N_REF = 14
 
 MODE_POSITION = 0.0  #: outer loop active: position (+ velocity/acceleration feed-forward) and yaw
 MODE_ATTITUDE = 1.0  #: outer loop bypassed: roll, pitch, yaw [rad] and thrust [N] to the inner loop
+MODE_VELOCITY = 2.0  #: outer loop on the velocity reference R_VEL only (no position P), and yaw
 
 OUTPUT_ROTOR_SPEED = "rotor_speed"
 OUTPUT_PWM = "pwm"

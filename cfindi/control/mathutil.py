@@ -1,0 +1,156 @@
+"""Small numba kernels shared by the INDI loops: Euler angles, rotation, 3x3 Moore-Penrose inverse,
+4x4 linear solve. All scalar/1-D so they inline into the per-vehicle controller kernels.
+
+Conventions: quaternion [qx, qy, qz, qw] body FRD -> world NED; Euler ZYX (ψ, θ, φ), the
+thesis' rotation sequence (eq 2.29): M_OB = Rz(ψ) Ry(θ) Rx(φ).
+"""
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+_J = dict(cache=True, fastmath=False)
+
+
+@nb.njit(**_J, inline="always")
+def wrap_pi(a: float) -> float:
+    """Angle wrapped to [-π, π) [rad]."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@nb.njit(**_J)
+def quat_to_euler(qx: float, qy: float, qz: float, qw: float) -> tuple[float, float, float]:
+    """(φ, θ, ψ) [rad] of a body->NED quaternion (ZYX sequence, θ clipped at ±90°)."""
+    phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    s = 2.0 * (qw * qy - qz * qx)
+    s = min(1.0, max(-1.0, s))
+    theta = math.asin(s)
+    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return phi, theta, psi
+
+
+@nb.njit(**_J)
+def euler_rotmat(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
+    """M_OB (body -> NED) of eq 2.29 into R (3, 3)."""
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    cp, sp = math.cos(psi), math.sin(psi)
+    R[0, 0] = ct * cp
+    R[0, 1] = cp * st * sf - sp * cf
+    R[0, 2] = cp * st * cf + sp * sf
+    R[1, 0] = ct * sp
+    R[1, 1] = sp * st * sf + cp * cf
+    R[1, 2] = sp * st * cf - cp * sf
+    R[2, 0] = -st
+    R[2, 1] = ct * sf
+    R[2, 2] = ct * cf
+
+
+@nb.njit(**_J)
+def quat_rotate(qx: float, qy: float, qz: float, qw: float, v: np.ndarray, out: np.ndarray) -> None:
+    """out = R(q) v (body -> world) for a unit quaternion."""
+    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    r01 = 2.0 * (qx * qy - qz * qw)
+    r02 = 2.0 * (qx * qz + qy * qw)
+    r10 = 2.0 * (qx * qy + qz * qw)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    r12 = 2.0 * (qy * qz - qx * qw)
+    r20 = 2.0 * (qx * qz - qy * qw)
+    r21 = 2.0 * (qy * qz + qx * qw)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    a, b, c = v[0], v[1], v[2]
+    out[0] = r00 * a + r01 * b + r02 * c
+    out[1] = r10 * a + r11 * b + r12 * c
+    out[2] = r20 * a + r21 * b + r22 * c
+
+
+@nb.njit(**_J)
+def pinv3(G: np.ndarray, out: np.ndarray, rcond: float = 1e-7) -> int:
+    """Moore-Penrose pseudo-inverse of a 3x3 matrix into ``out``; returns the numerical rank.
+
+    Eigen-decomposition of GᵀG by cyclic Jacobi rotations, G⁺ = V Σ⁻² Vᵀ Gᵀ, with singular
+    values σ_i ≤ rcond·σ_max treated as zero (rank-deficient G, e.g. zero thrust, is handled).
+    """
+    A = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = G[0, i] * G[0, j] + G[1, i] * G[1, j] + G[2, i] * G[2, j]
+    V = np.eye(3)
+    scale = A[0, 0] * A[0, 0] + A[1, 1] * A[1, 1] + A[2, 2] * A[2, 2]
+    for _ in range(30):
+        off = A[0, 1] * A[0, 1] + A[0, 2] * A[0, 2] + A[1, 2] * A[1, 2]
+        if off <= 1e-32 * scale or off == 0.0:
+            break
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            apq = A[p, q]
+            if apq == 0.0:
+                continue
+            th = (A[q, q] - A[p, p]) / (2.0 * apq)
+            t = (1.0 if th >= 0.0 else -1.0) / (abs(th) + math.sqrt(th * th + 1.0))
+            c = 1.0 / math.sqrt(t * t + 1.0)
+            s = t * c
+            for k in range(3):  # A <- A J
+                akp, akq = A[k, p], A[k, q]
+                A[k, p] = c * akp - s * akq
+                A[k, q] = s * akp + c * akq
+            for k in range(3):  # A <- Jᵀ A
+                apk, aqk = A[p, k], A[q, k]
+                A[p, k] = c * apk - s * aqk
+                A[q, k] = s * apk + c * aqk
+            for k in range(3):
+                vkp, vkq = V[k, p], V[k, q]
+                V[k, p] = c * vkp - s * vkq
+                V[k, q] = s * vkp + c * vkq
+    lmax = max(A[0, 0], A[1, 1], A[2, 2])
+    inv = np.zeros(3)
+    rank = 0
+    for i in range(3):
+        if lmax > 0.0 and A[i, i] > rcond * rcond * lmax:
+            inv[i] = 1.0 / A[i, i]
+            rank += 1
+    # M = V diag(inv) Vᵀ  (= (GᵀG)⁺), out = M Gᵀ
+    for i in range(3):
+        for j in range(3):
+            m_ij = 0.0
+            for k in range(3):
+                m_ij += V[i, k] * inv[k] * V[j, k]
+            A[i, j] = m_ij
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = A[i, 0] * G[j, 0] + A[i, 1] * G[j, 1] + A[i, 2] * G[j, 2]
+    return rank
+
+
+@nb.njit(**_J)
+def solve4(M: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
+    """Solve M x = b (4x4) by Gaussian elimination with partial pivoting; False if singular.
+
+    M and b are overwritten.
+    """
+    n = 4
+    for k in range(n):
+        piv = k
+        big = abs(M[k, k])
+        for i in range(k + 1, n):
+            if abs(M[i, k]) > big:
+                big = abs(M[i, k])
+                piv = i
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if piv != k:
+            for j in range(n):
+                M[k, j], M[piv, j] = M[piv, j], M[k, j]
+            b[k], b[piv] = b[piv], b[k]
+        for i in range(k + 1, n):
+            f = M[i, k] / M[k, k]
+            for j in range(k, n):
+                M[i, j] -= f * M[k, j]
+            b[i] -= f * b[k]
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= M[i, j] * x[j]
+        x[i] = s / M[i, i]
+    return True
