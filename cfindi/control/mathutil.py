@@ -70,56 +70,51 @@ def quat_rotate(qx: float, qy: float, qz: float, qw: float, v: np.ndarray, out: 
 def pinv3(G: np.ndarray, out: np.ndarray, rcond: float = 1e-7) -> int:
     """Moore-Penrose pseudo-inverse of a 3x3 matrix into ``out``; returns the numerical rank.
 
-    Eigen-decomposition of GᵀG by cyclic Jacobi rotations, G⁺ = V Σ⁻² Vᵀ Gᵀ, with singular
-    values σ_i ≤ rcond·σ_max treated as zero (rank-deficient G, e.g. zero thrust, is handled).
+    One-sided (Hestenes) Jacobi SVD: right rotations V orthogonalise the columns of G V = U Σ,
+    then G⁺ = Σ_i v_i u_iᵀ / σ_i over σ_i > rcond·σ_max (rank-deficient G, e.g. zero thrust, is
+    handled; accuracy ~ cond(G)·eps, no squaring of the condition number).
     """
     A = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
-            A[i, j] = G[0, i] * G[0, j] + G[1, i] * G[1, j] + G[2, i] * G[2, j]
+            A[i, j] = G[i, j]
     V = np.eye(3)
-    scale = A[0, 0] * A[0, 0] + A[1, 1] * A[1, 1] + A[2, 2] * A[2, 2]
-    for _ in range(30):
-        off = A[0, 1] * A[0, 1] + A[0, 2] * A[0, 2] + A[1, 2] * A[1, 2]
-        if off <= 1e-32 * scale or off == 0.0:
-            break
+    for _ in range(40):
+        rotated = False
         for p, q in ((0, 1), (0, 2), (1, 2)):
-            apq = A[p, q]
-            if apq == 0.0:
+            a = A[0, p] * A[0, p] + A[1, p] * A[1, p] + A[2, p] * A[2, p]
+            b = A[0, q] * A[0, q] + A[1, q] * A[1, q] + A[2, q] * A[2, q]
+            g = A[0, p] * A[0, q] + A[1, p] * A[1, q] + A[2, p] * A[2, q]
+            if g == 0.0 or abs(g) <= 1e-15 * math.sqrt(a * b):
                 continue
-            th = (A[q, q] - A[p, p]) / (2.0 * apq)
-            t = (1.0 if th >= 0.0 else -1.0) / (abs(th) + math.sqrt(th * th + 1.0))
-            c = 1.0 / math.sqrt(t * t + 1.0)
-            s = t * c
-            for k in range(3):  # A <- A J
+            rotated = True
+            z = (b - a) / (2.0 * g)
+            t = (1.0 if z >= 0.0 else -1.0) / (abs(z) + math.sqrt(1.0 + z * z))
+            c = 1.0 / math.sqrt(1.0 + t * t)
+            s = c * t
+            for k in range(3):
                 akp, akq = A[k, p], A[k, q]
                 A[k, p] = c * akp - s * akq
                 A[k, q] = s * akp + c * akq
-            for k in range(3):  # A <- Jᵀ A
-                apk, aqk = A[p, k], A[q, k]
-                A[p, k] = c * apk - s * aqk
-                A[q, k] = s * apk + c * aqk
-            for k in range(3):
                 vkp, vkq = V[k, p], V[k, q]
                 V[k, p] = c * vkp - s * vkq
                 V[k, q] = s * vkp + c * vkq
-    lmax = max(A[0, 0], A[1, 1], A[2, 2])
-    inv = np.zeros(3)
+        if not rotated:
+            break
+    sig = np.empty(3)
+    for i in range(3):
+        sig[i] = math.sqrt(A[0, i] * A[0, i] + A[1, i] * A[1, i] + A[2, i] * A[2, i])
+    smax = max(sig[0], sig[1], sig[2])
+    inv2 = np.zeros(3)
     rank = 0
     for i in range(3):
-        if lmax > 0.0 and A[i, i] > rcond * rcond * lmax:
-            inv[i] = 1.0 / A[i, i]
+        if smax > 0.0 and sig[i] > rcond * smax:
+            inv2[i] = 1.0 / (sig[i] * sig[i])
             rank += 1
-    # M = V diag(inv) Vᵀ  (= (GᵀG)⁺), out = M Gᵀ
     for i in range(3):
         for j in range(3):
-            m_ij = 0.0
-            for k in range(3):
-                m_ij += V[i, k] * inv[k] * V[j, k]
-            A[i, j] = m_ij
-    for i in range(3):
-        for j in range(3):
-            out[i, j] = A[i, 0] * G[j, 0] + A[i, 1] * G[j, 1] + A[i, 2] * G[j, 2]
+            out[i, j] = (V[i, 0] * A[j, 0] * inv2[0] + V[i, 1] * A[j, 1] * inv2[1]
+                         + V[i, 2] * A[j, 2] * inv2[2])
     return rank
 
 
