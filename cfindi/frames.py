@@ -293,3 +293,36 @@ def quat_decompress(comp):
                 ss += val * val
         out[n, il] = np.sqrt(max(0.0, 1.0 - ss))
     return out.reshape(*c.shape, 4)
+
+
+# =============================== 10. link-layer helpers ======================================
+# (added by the link engineer, additively; tests in tests/test_frames_link.py)
+def state_z_mm_to_m(v):
+    """``stateEstimateZ.x/y/z`` [mm] or ``vx/vy/vz`` [mm/s] -> the float variable's unit [m, m/s],
+    firmware world frame unchanged (the link delivers ``stateEstimate.*`` names)."""
+    return np.asarray(v, dtype=float) / 1000.0
+
+
+def state_z_acc_to_fw_g(v, includes_gravity: bool = False, g: float = _G_FW):
+    """``stateEstimateZ.ax/ay`` (or ``az`` with ``includes_gravity``) [mm/s^2] -> the unit of
+    ``stateEstimate.ax/ay/az`` [g, gravity removed], firmware world frame unchanged."""
+    a = np.asarray(v, dtype=float) / 1000.0 / g
+    return a - 1.0 if includes_gravity else a
+
+
+def fw_world_acc_to_ned(acc_g, g: float = _G_FW):
+    """``stateEstimate.ax/ay/az`` [g, world, gravity removed] (..., 3) -> NED kinematic
+    acceleration [m/s^2] (≈ 0 at hover)."""
+    return enu_to_ned(np.asarray(acc_g, dtype=float) * g)
+
+
+def ned_yaw_to_enu(yaw_ned):
+    """NED heading [rad] (+ clockwise from above) -> firmware ENU yaw [rad] (+ CCW)."""
+    return -np.asarray(yaw_ned, dtype=float)
+
+
+def ned_position_setpoint_to_cflib(pos_ned, yaw_ned):
+    """NED position [m] and heading [rad] -> cflib ``send_position_setpoint(x, y, z, yaw_deg)``
+    arguments (firmware world [m], ENU yaw [deg]) as a tuple of floats."""
+    x, y, z = (float(c) for c in ned_to_enu(pos_ned))
+    return x, y, z, float(rad2deg(ned_yaw_to_enu(yaw_ned)))

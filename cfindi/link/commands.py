@@ -80,7 +80,7 @@ class VehicleCommands:
             raise ValueError(f"takeoff height {height} m / duration {duration} s out of range")
         self._handover_to_hl()
         hl = self.require_cf().high_level_commander
-        hl.takeoff(float(height), float(duration), yaw=None if yaw is None else frames.ned_yaw_to_enu(yaw))
+        hl.takeoff(float(height), float(duration), yaw=None if yaw is None else float(frames.ned_yaw_to_enu(yaw)))
 
     def land(self, duration: float, *, height: float = 0.0) -> None:
         """HL commander landing to ``height`` [m, up] in ``duration`` [s]."""
@@ -98,7 +98,7 @@ class VehicleCommands:
         self._handover_to_hl()
         x, y, z = frames.ned_to_enu(p)
         self.require_cf().high_level_commander.go_to(float(x), float(y), float(z),
-                                                     frames.ned_yaw_to_enu(float(yaw)), float(duration),
+                                                     float(frames.ned_yaw_to_enu(yaw)), float(duration),
                                                      relative=relative)
 
     def stop_motors(self) -> None:

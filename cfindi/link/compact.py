@@ -13,15 +13,15 @@ from cfindi.link.planner import Substitution
 
 
 def _length(v: float) -> tuple[float, ...]:
-    return (frames.state_z_to_si(v),)
+    return (float(frames.state_z_mm_to_m(v)),)
 
 
 def _acc(v: float) -> tuple[float, ...]:
-    return (frames.state_z_acc_to_g(v, includes_gravity=False),)
+    return (float(frames.state_z_acc_to_fw_g(v)),)
 
 
 def _acc_z(v: float) -> tuple[float, ...]:
-    return (frames.state_z_acc_to_g(v, includes_gravity=True),)
+    return (float(frames.state_z_acc_to_fw_g(v, includes_gravity=True)),)
 
 
 def _quat(v: float) -> tuple[float, ...]:

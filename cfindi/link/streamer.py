@@ -239,11 +239,11 @@ class SetpointStreamer:
             if isinstance(sp, AttitudeSetpoint):
                 if unlock:
                     cf.commander.send_setpoint(0.0, 0.0, 0.0, 0)
-                roll_deg, pitch_deg, yawrate_deg = frames.ned_attitude_to_rpyt(
-                    sp.roll, sp.pitch, sp.yaw_rate)
+                roll_deg, pitch_deg, yawrate_deg = (float(v) for v in frames.ned_to_cflib_rpyt(
+                    sp.roll, sp.pitch, sp.yaw_rate))
                 cf.commander.send_setpoint(roll_deg, pitch_deg, yawrate_deg, int(sp.thrust_cmd))
             elif isinstance(sp, PositionSetpoint):
-                x, y, z, yaw_deg = frames.ned_position_to_setpoint(np.asarray(sp.pos), sp.yaw)
+                x, y, z, yaw_deg = frames.ned_position_setpoint_to_cflib(sp.pos, sp.yaw)
                 cf.commander.send_position_setpoint(x, y, z, yaw_deg)
             else:
                 cf.commander.send_stop_setpoint()
