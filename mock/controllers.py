@@ -1,0 +1,58 @@
+"""Adapters from the firmware setpoint/sensed state to the control engineer's firmware-form
+controllers (``cfindi.fw.indi`` = INDI, ``cfindi.fw.pid`` = PID, with ``cfindi.fw.power``).
+
+``make_controller(value, vehicle) -> (adapter | None, kind)``: ``value`` is the requested
+``stabilizer.controller``; 0 (auto) selects PID when available (as the firmware), else INDI.
+An adapter has ``reset()``, ``step(setpoint, sensed) -> (pwm[4], motor_req[4])`` (called at
+1 kHz), ``thrust`` (control.thrust, motor units) and ``output(name)`` (controller.* logs).
+"""
+from __future__ import annotations
+
+import importlib
+
+from cfindi.fw.toc import CONTROLLER_AUTO, CONTROLLER_INDI, CONTROLLER_PID
+
+
+def _available(module: str) -> bool:
+    try:
+        importlib.import_module(module)
+    except ModuleNotFoundError:
+        return False
+    return True
+
+
+def make_controller(value: int, vehicle):
+    """Adapter for ``stabilizer.controller = value`` and the value the firmware reports."""
+    if value == CONTROLLER_AUTO:
+        value = CONTROLLER_PID if _available("cfindi.fw.pid") else CONTROLLER_INDI
+    if value == CONTROLLER_PID and _available("cfindi.fw.pid"):
+        from mock.ctrl_adapters import PidAdapter
+        return PidAdapter(vehicle), CONTROLLER_PID
+    if value == CONTROLLER_INDI and _available("cfindi.fw.indi"):
+        from mock.ctrl_adapters import IndiAdapter
+        return IndiAdapter(vehicle), CONTROLLER_INDI
+    # unknown / unavailable controller: the firmware falls back to its default
+    if _available("cfindi.fw.indi"):
+        from mock.ctrl_adapters import IndiAdapter
+        return IndiAdapter(vehicle), CONTROLLER_INDI
+    return None, CONTROLLER_INDI
+
+
+def indi_params() -> list[tuple[str, str, float | int, bool]]:
+    """(name, ctype, default, readonly) of every ctrlINDI.*/posCtrlIndi.* param (fw/names.py)."""
+    try:
+        from cfindi.fw import names
+    except ImportError:
+        return []
+    return [(p.name, p.ctype, p.default, False) for p in names.INDI_PARAMS]
+
+
+def indi_log_vars(vehicle) -> list[tuple[str, str, object]]:
+    """(name, ctype, getter) of every ctrlINDI.*/posCtrlIndi.* log variable (fw/names.py)."""
+    try:
+        from cfindi.fw import names
+    except ImportError:
+        return []
+    return [(lv.name, lv.ctype, (lambda n: lambda: vehicle.controller.log_value(n)
+                                 if vehicle.controller else 0.0)(lv.name))
+            for lv in names.INDI_LOGS]

@@ -1,0 +1,97 @@
+"""The simulated Crazyflie behind one UDP port: TOCs, params, log blocks, services, vehicle.
+
+:class:`Core` is transport-free (the :class:`mock.server.MockServer` feeds it packets and calls
+:meth:`Core.step` at 1 kHz), so the packet handlers can be fuzzed without sockets.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from cfindi.fw import toc as fwtoc
+from mock import crtp
+from mock.logblocks import LogBlocks
+from mock.params import ParamStore
+from mock.services.commander import CommanderService
+from mock.services.console import ConsoleService
+from mock.services.hl_commander import HighLevelService
+from mock.services.link import LinkService
+from mock.services.localization import LocalizationService
+from mock.services.log import LogService
+from mock.services.mem import MemService
+from mock.services.param import ParamService
+from mock.services.platform import PlatformService
+from mock.services.supervisor import SupervisorService
+from mock.toc import LogToc, ParamToc
+from mock.vehicle import Vehicle, VehicleOptions
+
+
+class Core:
+    """Everything a Crazyflie answers; ``attach(server)`` gives it the clock and the link."""
+
+    def __init__(self, options: VehicleOptions | None = None,
+                 persist_path: str | None = None) -> None:
+        self.options = options or VehicleOptions()
+        self.log_toc = LogToc()
+        self.param_toc = ParamToc()
+        self.server: Any = None
+        self._now_ms: Callable[[], float] = lambda: 0.0
+        self.console = ConsoleService(self._send)
+        self.vehicle = Vehicle(self.options, now_ms=lambda: self._now_ms(),
+                               console=self.console.write)
+        # TOC order: the firmware's general groups, the INDI groups, then the vehicle's extras
+        for spec in fwtoc.LOG_VARS:
+            self.log_toc.add(spec.name, spec.ctype, self.vehicle.getter(spec.name))
+        for spec in fwtoc.PARAMS:
+            self.param_toc.add(spec.name, spec.ctype, spec.default, readonly=spec.readonly,
+                               persistent=spec.persistent, core=spec.core)
+        for name, ctype, getter in self.vehicle.extra_log_vars():
+            self.log_toc.add(name, ctype, getter)
+        for name, ctype, default, ro in self.vehicle.extra_params():
+            self.param_toc.add(name, ctype, default, readonly=ro)
+        self.params = ParamStore(self.param_toc, persist_path)
+        self.logs = LogBlocks(self.log_toc)
+        self.vehicle.bind_params(self.params)
+        self.params.apply_stored()
+        self.vehicle.step()  # warm-up: load/compile the numba kernels before the first client
+        self.vehicle.reboot()
+        self.mem = MemService()
+        self.vehicle.memory = self.mem.trajectory
+        services = [
+            LinkService(), PlatformService(self.vehicle.supervisor),
+            LogService(self.logs, lambda: self._now_ms()), ParamService(self.params), self.mem,
+            CommanderService(self.vehicle), HighLevelService(self.vehicle),
+            LocalizationService(self.vehicle), SupervisorService(self.vehicle), self.console,
+        ]
+        self.services: dict[int, Any] = {}
+        for s in services:
+            for port in getattr(s, "ports", (s.port,)):
+                self.services[int(port)] = s
+
+    def attach(self, server: Any) -> None:
+        self.server = server
+        self._now_ms = lambda: server.clock.ms
+        self.vehicle.faults = server.faults
+        self.vehicle.server = server
+
+    def _send(self, port: int, ch: int, payload: bytes) -> None:
+        if self.server is not None:
+            self.server.send_to_client(port, ch, payload)
+
+    # -- called by the server loop ----------------------------------------------------------
+    def dispatch(self, pkt: crtp.Packet, out: Callable[[int, int, bytes], None]) -> None:
+        """Route one decoded packet; unknown ports are ignored as by the firmware."""
+        svc = self.services.get(pkt.port)
+        if svc is None:
+            return
+        if hasattr(svc, "handle_port"):
+            svc.handle_port(pkt.port, pkt.channel, pkt.data, out)
+        else:
+            svc.handle(pkt.channel, pkt.data, out)
+
+    def step(self) -> None:
+        self.vehicle.step()
+
+    def client_lost(self) -> None:
+        """~1 s of silence: stop and delete every log block (fw resets logging)."""
+        self.logs.reset()

@@ -1,0 +1,102 @@
+"""In-process handle of one simulated Crazyflie (core + UDP server), and several at once."""
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from mock.clock import SimClock
+from mock.core import Core
+from mock.faults import FaultConfig, Faults
+from mock.server import MockServer
+from mock.vehicle import VehicleOptions
+
+
+class MockCrazyflie:
+    """Start/stop one instance. ``port=0`` picks an ephemeral port; see :attr:`uri`.
+
+    ``speed``: "realtime", "max", "stepped" (advance only via :meth:`advance`) or a factor.
+    ``faults``: a :class:`FaultConfig` (changeable later via :meth:`set_faults`).
+    ``persist``: JSON file of the persistent-param store (None = in memory).
+    Extra keyword arguments go to :class:`VehicleOptions` (vehicle, seed, start, controller,
+    noise, require_arming, battery_soc).
+    """
+
+    def __init__(self, port: int = 19850, host: str = "127.0.0.1", speed: str | float = "realtime",
+                 faults: FaultConfig | None = None, persist: str | None = None, start: bool = True,
+                 **vehicle_options: Any) -> None:
+        opts = VehicleOptions(**vehicle_options)
+        self.core = Core(opts, persist)
+        self.server = MockServer(self.core, host, port, SimClock(speed),
+                                 Faults(faults, seed=opts.seed))
+        if start:
+            self.server.start()
+
+    @property
+    def uri(self) -> str:
+        return self.server.uri
+
+    @property
+    def port(self) -> int:
+        return self.server.port
+
+    @property
+    def vehicle(self):
+        """The vehicle object: read it only through :meth:`read` while running."""
+        return self.core.vehicle
+
+    def start(self) -> MockCrazyflie:
+        self.server.start()
+        return self
+
+    def stop(self) -> None:
+        self.server.stop()
+
+    def __enter__(self) -> MockCrazyflie:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+    def advance(self, seconds: float, timeout: float = 60.0) -> None:
+        """Stepped clock: simulate ``seconds`` (UDP packets are served in between)."""
+        self.server.advance(seconds, timeout)
+
+    def read(self, fn: Callable[[Any], Any]) -> Any:
+        """Run ``fn(vehicle)`` on the loop thread and return the result."""
+        return self.server.call(lambda: fn(self.core.vehicle))
+
+    def set_param(self, name: str, value: float) -> None:
+        """Set a parameter on board (as firmware code would; no VALUE_UPDATED is sent)."""
+        self.server.call(lambda: self.core.params.set(name, value))
+
+    def set_faults(self, **changes: float) -> None:
+        self.server.call(lambda: self.server.faults.update(**changes))
+
+    def go_silent(self, seconds: float) -> None:
+        self.server.call(lambda: self.server.faults.go_silent(seconds))
+
+    @property
+    def sim_time(self) -> float:
+        return self.server.call(lambda: self.server.clock.t)
+
+    @property
+    def errors(self) -> list[str]:
+        """Handler exceptions caught by the server (a correct run has none)."""
+        return list(self.server.errors)
+
+
+def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
+               spacing: float = 0.5, **kwargs: Any) -> list[MockCrazyflie]:
+    """``count`` instances on consecutive ports (or ephemeral ones if base_port == 0), placed
+    ``spacing`` m apart along x. Seeds are ``seed + i``."""
+    seed = kwargs.pop("seed", 0)
+    out: list[MockCrazyflie] = []
+    try:
+        for i in range(count):
+            out.append(MockCrazyflie(port=base_port + i if base_port else 0, host=host,
+                                     seed=seed + i, start=(i * spacing, 0.0, 0.0), **kwargs))
+    except Exception:
+        for m in out:
+            m.stop()
+        raise
+    return out

@@ -1,0 +1,236 @@
+"""UDP server and event loop of one simulated Crazyflie.
+
+One thread owns the socket, the simulation and the log scheduler, so no state is shared
+between threads without the loop: other threads talk to it through :meth:`MockServer.call`.
+Replies go out with ``sendto`` on the bound socket (cflib's connected socket filters on the
+source address). The simulation advances in 1 kHz steps up to the clock's target; between
+steps the socket is polled, so a request waits at most one step (~tens of µs).
+"""
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import os
+import select
+import socket
+import threading
+import time
+import traceback
+from collections.abc import Callable
+from typing import Any
+
+from cfindi.errors import LinkError
+from mock import crtp
+from mock.clock import SimClock
+from mock.faults import Faults
+
+CLIENT_TIMEOUT_S = 1.0  #: fw RADIO_ACTIVITY_TIMEOUT_MS: client gone after 1 s of silence
+TICK_S = 0.002  #: max wall time between loop wake-ups
+POLL_EVERY = 8  #: steps between socket polls while catching up
+
+
+class MockServer:
+    """Binds ``host:port`` (port 0 = ephemeral) and runs ``core`` (a :class:`mock.core.Core`)."""
+
+    def __init__(self, core: Any, host: str = "127.0.0.1", port: int = 19850,
+                 clock: SimClock | None = None, faults: Faults | None = None) -> None:
+        self.core = core
+        self.clock = clock or SimClock("realtime")
+        self.faults = faults or Faults()
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self.sock.bind((host, port))
+        except OSError as exc:
+            self.sock.close()
+            raise LinkError(f"cannot bind udp://{host}:{port}: {exc}") from exc
+        self.sock.setblocking(False)
+        self.host, self.port = self.sock.getsockname()[:2]
+        self.client: tuple | None = None
+        self.last_rx = 0.0
+        self.rx_count = 0
+        self.tx_count = 0
+        self.errors: list[str] = []  # handler exceptions (never propagate; tests assert empty)
+        self._calls: list[tuple[Callable[[], Any], concurrent.futures.Future]] = []
+        self._calls_lock = threading.Lock()
+        self._wake_r, self._wake_w = socket.socketpair()
+        self._wake_r.setblocking(False)
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._waiters: list[tuple[int, concurrent.futures.Future]] = []
+        self.cpu_time = 0.0
+        core.attach(self)
+
+    # -- public API (any thread) ------------------------------------------------------------
+    @property
+    def uri(self) -> str:
+        return f"udp://{self.host}:{self.port}"
+
+    def start(self) -> MockServer:
+        if self._thread is None:
+            self.clock.restart()
+            self._thread = threading.Thread(target=self._run, name=f"mock-{self.port}",
+                                            daemon=True)
+            self._thread.start()
+        return self
+
+    def stop(self, timeout: float = 5.0) -> None:
+        self._stop.set()
+        self._wake()
+        if self._thread is not None:
+            self._thread.join(timeout)
+        self._thread = None
+        for s in (self.sock, self._wake_r, self._wake_w):
+            try:
+                s.close()
+            except OSError:
+                pass
+
+    def call(self, fn: Callable[[], Any], timeout: float = 10.0) -> Any:
+        """Run ``fn()`` on the loop thread and return its result (re-raises its exception)."""
+        if threading.current_thread() is self._thread or self._thread is None:
+            return fn()
+        fut: concurrent.futures.Future = concurrent.futures.Future()
+        with self._calls_lock:
+            self._calls.append((fn, fut))
+        self._wake()
+        return fut.result(timeout)
+
+    def advance(self, seconds: float, timeout: float = 60.0) -> None:
+        """Stepped clock: run ``seconds`` of simulation (packets are served meanwhile)."""
+        n = int(round(seconds / 1e-3))
+        fut: concurrent.futures.Future = concurrent.futures.Future()
+
+        def _arm() -> None:
+            self.clock.target_steps = max(self.clock.target_steps, self.clock.steps) + n
+            self._waiters.append((self.clock.target_steps, fut))
+
+        self.call(_arm)
+        fut.result(timeout)
+
+    # -- loop -------------------------------------------------------------------------------
+    def _wake(self) -> None:
+        try:
+            self._wake_w.send(b"x")
+        except OSError:
+            pass
+
+    def _run(self) -> None:
+        cpu0 = time.thread_time()
+        clock = self.clock
+        while not self._stop.is_set():
+            now = time.perf_counter()
+            self._poll(now)
+            n = clock.pending(now)
+            if n:
+                chunk = min(n, 50 if math.isinf(clock.factor) else n)
+                for i in range(chunk):
+                    self.core.step()
+                    clock.steps += 1
+                    self._emit_logs()
+                    if i % POLL_EVERY == POLL_EVERY - 1:
+                        self._poll(time.perf_counter())
+                self._resolve_waiters()
+            now = time.perf_counter()
+            if self.client is not None and now - self.last_rx > CLIENT_TIMEOUT_S:
+                self.client = None
+                self._guard(self.core.client_lost)
+            timeout = min(TICK_S, clock.wall_until_next(now),
+                          max(0.0, self.faults.next_release() - now))
+            if timeout > 0:
+                try:
+                    select.select([self.sock, self._wake_r], [], [], timeout)
+                except (OSError, ValueError):
+                    break
+            self.cpu_time = time.thread_time() - cpu0
+
+    def _resolve_waiters(self) -> None:
+        if self._waiters:
+            keep = []
+            for target, fut in self._waiters:
+                if self.clock.steps >= target:
+                    fut.set_result(None)
+                else:
+                    keep.append((target, fut))
+            self._waiters = keep
+
+    def _poll(self, now: float) -> None:
+        try:
+            while self._wake_r.recv(64):
+                pass
+        except (BlockingIOError, OSError):
+            pass
+        if self._calls:
+            with self._calls_lock:
+                calls, self._calls = self._calls, []
+            for fn, fut in calls:
+                try:
+                    fut.set_result(fn())
+                except BaseException as exc:  # noqa: BLE001 - handed to the caller
+                    fut.set_exception(exc)
+        for datagram, addr in self.faults.release(now):
+            self._sendto(datagram, addr)
+        for _ in range(256):
+            try:
+                datagram, addr = self.sock.recvfrom(64)
+            except (BlockingIOError, InterruptedError):
+                return
+            except ConnectionResetError:  # Windows: ICMP from a closed client (Pitfall 12)
+                continue
+            except OSError:
+                return
+            self._receive(datagram, addr, now)
+
+    def _receive(self, datagram: bytes, addr: tuple, now: float) -> None:
+        times = self.faults.incoming(now)
+        for _ in range(times):
+            self.rx_count += 1
+            if crtp.is_null(datagram):
+                # scan probes come from a throw-away socket: answer, don't adopt the address
+                self._send(crtp.header(crtp.Port.LINK, 3).to_bytes(1, "little"), addr)
+                continue
+            pkt = crtp.decode(datagram)
+            if pkt is None:
+                continue
+            self.client = addr
+            self.last_rx = now
+
+            def out(port: int, ch: int, payload: bytes, _addr: tuple = addr) -> None:
+                self._send(bytes((crtp.header(port, ch),)) + payload[:crtp.MAX_PAYLOAD], _addr)
+
+            self._guard(self.core.dispatch, pkt, out)
+
+    def send_to_client(self, port: int, ch: int, payload: bytes) -> None:
+        """Unsolicited packet (log data, console) to the current client, if any."""
+        if self.client is not None:
+            self._send(bytes((crtp.header(port, ch),)) + payload[:crtp.MAX_PAYLOAD], self.client)
+
+    def _emit_logs(self) -> None:
+        logs = self.core.logs
+        if self.clock.ms >= logs.next_due_ms:
+            for _, payload in self._guard(logs.due, self.clock.ms) or ():
+                self.send_to_client(crtp.Port.LOG, 2, payload)
+
+    def _send(self, datagram: bytes, addr: tuple) -> None:
+        if self.faults.active:
+            for d in self.faults.outgoing(time.perf_counter(), datagram, addr):
+                self._sendto(d, addr)
+        else:
+            self._sendto(datagram, addr)
+
+    def _sendto(self, datagram: bytes, addr: tuple) -> None:
+        try:
+            self.sock.sendto(datagram, addr)
+            self.tx_count += 1
+        except (BlockingIOError, ConnectionResetError, OSError):
+            pass  # a full buffer loses the datagram, as the radio would
+
+    def _guard(self, fn: Callable, *args: Any) -> Any:
+        try:
+            return fn(*args)
+        except Exception:  # noqa: BLE001 - a handler bug must never kill the vehicle
+            msg = traceback.format_exc(limit=4)
+            if len(self.errors) < 100:
+                self.errors.append(msg)
+            if os.environ.get("CFINDI_MOCK_DEBUG"):
+                print(msg, flush=True)
+            return None

@@ -1,0 +1,333 @@
+"""The vehicle behind the mock: the plant engineer's plant at 1 kHz with the firmware's loop.
+
+Per 1 kHz step (fw ``stabilizer.c`` order): sensors (gyro 80 Hz / accel 30 Hz lpf2p on the
+plant's specific force and rates + BMI088-like noise) -> estimate (truth + flow-deck-like
+Gauss-Markov errors) -> high-level commander (100 Hz) -> supervisor (watchdog, arming, tumble,
+emergency stop) -> controller (the control engineer's firmware-form INDI/PID through
+:mod:`mock.controllers`; they count their own 500 Hz sub-rate) -> PWM -> rotor-speed command
+(``pwm_to_rotor_speed`` at the battery voltage) -> plant step (RK4, 1 ms) -> battery.
+Internally SI, NED/FRD; firmware-unit views are in :mod:`mock.vehicle_io`.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cfindi.dynamics import actuators
+from cfindi.dynamics.plant import PlantStepper
+from cfindi.dynamics.sensors import SensorConfig
+from cfindi.dynamics.state import NDIST, NX
+from cfindi.params.vehicle import load_vehicle
+from mock.battery import Battery
+from mock.clock import SIM_DT
+from mock.controllers import indi_log_vars, indi_params, make_controller
+from mock.hlcommander import HighLevelCommander
+from mock.imu import EstimateNoise, Lpf2p, WhiteNoise
+from mock.setpoint import ABS, DISABLE, PRIORITY_CRTP, PRIORITY_HIGHLEVEL, VELOCITY, Commander, Setpoint
+from mock.supervisor import WDT_SHUTDOWN_MS, Supervisor
+from mock.vehicle_io import VehicleIO
+
+RPYT_THRUST_MIN, RPYT_THRUST_MAX = 1000, 60000  # fw crtp_commander_rpyt.c
+
+
+@dataclass
+class VehicleOptions:
+    """Per-instance vehicle options."""
+
+    vehicle: str = "cf21"  #: name in cfindi/params/data/vehicles.toml
+    seed: int = 0
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: initial position, firmware world ENU [m]
+    controller: int = 0  #: boot value of stabilizer.controller (0 = auto, 1 PID, 3 INDI)
+    noise: float = 1.0  #: scale of every sensor/estimate noise (0 = ideal)
+    require_arming: bool = False  #: CONFIG_MOTORS_REQUIRE_ARMING (CF2.1 default: n)
+    battery_soc: float = 1.0
+    name: str = field(default="cf")
+
+
+@dataclass
+class Sensed:
+    """What the firmware's state estimator and IMU give the controller (NED/FRD, SI)."""
+
+    pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    quat: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+    gyro: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: filtered, rad/s FRD
+    acc: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))  #: m/s^2 FRD
+    vbat: float = 4.2
+
+
+class Vehicle:
+    """Plant + firmware loop; every public method runs on the server loop thread."""
+
+    def __init__(self, options: VehicleOptions, now_ms: Callable[[], float],
+                 console: Callable[[str], None] | None = None) -> None:
+        self.opt = options
+        self.now_ms = now_ms
+        self.console = console or (lambda s: None)
+        self.vp = load_vehicle(options.vehicle)
+        self.params = None  # ParamStore, bound later
+        self.memory = bytearray()
+        self.faults = None
+        self.stepper = PlantStepper(self.vp, 1, SIM_DT)
+        self.commander = Commander()
+        self.hl = HighLevelCommander()
+        self.commander.on_crtp = self.hl.stop
+        self.supervisor = Supervisor(options.require_arming)
+        self.supervisor.console = self.console
+        self.io = VehicleIO(self)
+        self.controller = None
+        self.controller_kind = 0
+        self._want_controller = options.controller
+        self.pending: list[Callable[[], None]] = []
+        self.active_setpoint = Setpoint()
+        self.server = None
+        self.reboot()
+
+    # -- TOC contributions ------------------------------------------------------------------
+    def getter(self, name: str):
+        return self.io.getter(name)
+
+    def extra_log_vars(self):
+        return indi_log_vars(self) + self.io.extra_log_vars()
+
+    def extra_params(self):
+        return indi_params() + self.io.extra_params()
+
+    # -- lifecycle --------------------------------------------------------------------------
+    def reboot(self) -> None:
+        """Vehicle at rest at the start position; supervisor, planner, filters reset."""
+        self.rng = np.random.default_rng(self.opt.seed)
+        self.x = np.zeros((1, NX))
+        self.x[0, 0:3] = [self.opt.start[0], -self.opt.start[1], -self.opt.start[2]]
+        self.x[0, 9] = 1.0
+        self.u = np.zeros((1, 4))
+        self.d = np.zeros((1, NDIST))
+        self.sf = np.array([0.0, 0.0, -self.vp.gravity])
+        self.pwm = [0, 0, 0, 0]
+        self.motor_req = [0, 0, 0, 0]
+        self.k = 0
+        sc = SensorConfig.crazyflie().scaled(self.opt.noise)
+        self.white = WhiteNoise(self.rng, sc.gyro_std, sc.accel_std)
+        self.est_noise = EstimateNoise(self.rng, SIM_DT, sc.pos_std, sc.vel_std, sc.att_std)
+        self.gyro_lpf = Lpf2p(1000.0, 80.0)
+        self.acc_lpf = Lpf2p(1000.0, 30.0)
+        self.gyro_lpf.reset((0.0, 0.0, 0.0))
+        self.acc_lpf.reset((0.0, 0.0, -self.vp.gravity))
+        self.sensed = Sensed()
+        self.acc_ned = np.zeros(3)
+        self.battery = Battery(self.opt.battery_soc)
+        self.commander.reset()
+        self.hl.stop()
+        self.supervisor.reset()
+        self.rpyt_locked = True
+        self.extpos: tuple | None = None
+        self.gust_until = -1.0
+        self.gust_t0 = 0.0
+        self._sense(self.sf)
+        if self.controller is not None:
+            self.controller.reset()
+
+    def bind_params(self, store) -> None:
+        """Hook firmware params (controller select, stop, ...) and the sim.* group."""
+        self.params = store
+        self.io.bind(store)
+        if self._want_controller:
+            store.set("stabilizer.controller", self._want_controller)
+        self._select_controller(int(store.get("stabilizer.controller")))
+
+    def _select_controller(self, value: int) -> None:
+        """fw controllerInit(): switching (re)initialises the controller with current params."""
+        ctrl, kind = make_controller(value, self)
+        self.controller, self.controller_kind = ctrl, kind
+        if self.params is not None and int(self.params.get("stabilizer.controller")) != kind:
+            self.params.toc.by_name["stabilizer.controller"].value = kind  # fw: no notification
+
+    def request_controller(self, value: int) -> None:
+        if value != self.controller_kind:
+            self.pending.append(lambda: self._select_controller(value))
+
+    # -- commands from the services ---------------------------------------------------------
+    def crtp_setpoint(self, sp: Setpoint) -> None:
+        self.commander.set(sp, PRIORITY_CRTP, self.now_ms())
+        self.rpyt_locked = True  # any non-RPYT source re-arms the RPYT lock (fw: priority change)
+
+    def rpyt(self, roll: float, pitch: float, yawrate: float, thrust: int) -> None:
+        """Legacy RPYT: thrust locked at 0 until a packet with thrust exactly 0 arrives."""
+        if self.commander.priority < PRIORITY_CRTP or self.commander.setpoint.source != "rpyt":
+            self.rpyt_locked = True
+        if thrust == 0:
+            self.rpyt_locked = False
+        t = 0 if self.rpyt_locked or thrust < RPYT_THRUST_MIN else min(thrust, RPYT_THRUST_MAX)
+        sp = Setpoint(source="rpyt")
+        sp.mode_roll = sp.mode_pitch = ABS
+        sp.attitude[0], sp.attitude[1] = roll, pitch
+        if self.params is not None and self.params.get("flightmode.stabModeYaw"):
+            sp.mode_yaw = ABS
+            sp.attitude[2] = yawrate
+        else:
+            sp.mode_yaw = VELOCITY
+            sp.attitude_rate[2] = -yawrate
+        if self.params is not None and not self.params.get("flightmode.stabModeRoll"):
+            sp.mode_roll = VELOCITY
+            sp.attitude_rate[0] = roll
+        if self.params is not None and not self.params.get("flightmode.stabModePitch"):
+            sp.mode_pitch = VELOCITY
+            sp.attitude_rate[1] = pitch
+        sp.thrust = float(t)
+        locked = self.rpyt_locked
+        self.commander.set(sp, PRIORITY_CRTP, self.now_ms())
+        self.rpyt_locked = locked
+
+    def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
+        """fw commanderNotifySetpointsStop: age the setpoint, relax priority, tell the HL state."""
+        now = self.now_ms()
+        setback = min(WDT_SHUTDOWN_MS - min(remain_valid_ms, WDT_SHUTDOWN_MS), now)
+        self.commander.setpoint.timestamp_ms = now - setback
+        self.commander.relax()
+        self._tell_hl()
+
+    def _tell_hl(self) -> None:
+        s = self.sensed
+        yaw = self.io.yaw_enu_rad()
+        self.hl.tell_state([s.pos[0], -s.pos[1], -s.pos[2]], [s.vel[0], -s.vel[1], -s.vel[2]],
+                           yaw)
+
+    def hl_takeoff_land(self, takeoff: bool, height: float, yaw: float | None, duration: float,
+                        velocity: float | None, relative: bool) -> int:
+        if self.commander.priority > PRIORITY_HIGHLEVEL:
+            # fw: a CRTP stream has priority; HL commands still plan from the current state
+            pass
+        if not self.hl.active:
+            self._tell_hl()
+        t = self.now_ms() / 1e3
+        fn = self.hl.takeoff if takeoff else self.hl.land
+        return fn(height, yaw, duration, t, velocity, relative)
+
+    def hl_go_to(self, x: float, y: float, z: float, yaw: float, duration: float,
+                 relative: bool) -> int:
+        return self.hl.go_to(x, y, z, yaw, duration, relative, self.now_ms() / 1e3)
+
+    def hl_start_trajectory(self, traj_id: int, ts: float, relative: bool, rev: bool) -> int:
+        return self.hl.start_trajectory(traj_id, ts, relative, rev, bytes(self.memory),
+                                        self.now_ms() / 1e3)
+
+    def hl_stop(self) -> int:
+        """fw STOP: the planner stops and a null setpoint cuts the motors."""
+        self.hl.stop()
+        self.commander.set(Setpoint(source="hl-stop"), PRIORITY_HIGHLEVEL, self.now_ms())
+        return 0
+
+    def external_position(self, xyz, quat) -> None:
+        self.extpos = (tuple(xyz), None if quat is None else tuple(quat), self.now_ms())
+
+    def supervisor_bitfield(self) -> int:
+        return self.supervisor.bitfield(self.hl.active, self.hl.finished, self.hl.disabled)
+
+    # -- the 1 kHz loop ---------------------------------------------------------------------
+    def step(self) -> None:
+        if self.pending:
+            todo, self.pending = self.pending, []
+            for fn in todo:
+                fn()
+        self.k += 1
+        now = self.now_ms()
+        if self.k % 10 == 0 and self.hl.active:
+            self._hl_tick(now)
+        sup = self.supervisor
+        sp = self.commander.setpoint
+        above_idle = max(self.pwm) > int(self.params.get("powerDist.idleThrust"))
+        mode = sup.update(1.0, self.io.acc_z_g(), above_idle, self.commander.age_ms(now),
+                          sp.is_null, now)
+        if mode == "off":
+            sp = _NULL
+        elif mode == "level":
+            sp = _level_out(sp)
+        self.active_setpoint = sp
+        if self.controller is not None:
+            self.pwm, self.motor_req = self.controller.step(sp, self.sensed)
+        if mode == "off":
+            self.pwm = [0, 0, 0, 0]
+        if self.params.get("motorPowerSet.enable"):
+            self.pwm = [int(self.params.get(f"motorPowerSet.m{i}")) for i in range(1, 5)]
+        vbat = self.battery.v_term
+        if self.k % 2 == 0 or mode == "off":
+            self.u[0, :] = actuators.pwm_to_rotor_speed(np.asarray(self.pwm, float), self.vp,
+                                                        max(vbat, 0.5))
+        self._disturbance(now / 1e3)
+        sf = self.stepper.advance(self.x, self.u, self.d)
+        thrusts = actuators.rotor_speed_to_thrust(self.x[0, 13:17], self.vp)
+        self.battery.step(thrusts, SIM_DT)
+        self._sense(sf[0])
+
+    def _hl_tick(self, now: float) -> None:
+        res = self.hl.evaluate(now / 1e3)
+        if res is None:
+            return
+        ev, landed = res
+        if landed:
+            self.commander.set(Setpoint(source="hl-landed"), PRIORITY_HIGHLEVEL, now)
+            return
+        sp = Setpoint(source="hl")
+        sp.mode_x = sp.mode_y = sp.mode_z = ABS
+        sp.position = [float(ev[0, 0]), float(ev[1, 0]), float(ev[2, 0])]
+        sp.velocity = [float(ev[0, 1]), float(ev[1, 1]), float(ev[2, 1])]
+        sp.acceleration = [float(ev[0, 2]), float(ev[1, 2]), float(ev[2, 2])]
+        sp.mode_yaw = ABS
+        sp.attitude[2] = math.degrees(float(ev[3, 0]))
+        sp.attitude_rate[2] = math.degrees(float(ev[3, 1]))
+        self.commander.set(sp, PRIORITY_HIGHLEVEL, now)
+
+    def _disturbance(self, t: float) -> None:
+        io = self.io
+        d = self.d[0]
+        d[0:3] = io.force_ned
+        d[6] = io.added_mass
+        d[7:10] = io.wind_ned
+        if t < self.gust_until:
+            ph = 2.0 * math.pi * (t - self.gust_t0) / max(1e-3, self.gust_until - self.gust_t0)
+            d[7:10] += 0.5 * io.gust_ned * (1.0 - math.cos(ph))
+        elif self.gust_until > 0:
+            self.gust_until = -1.0
+            io.gust_finished()
+
+    def start_gust(self, duration: float) -> None:
+        t = self.now_ms() / 1e3
+        self.gust_t0, self.gust_until = t, t + max(1e-3, duration)
+
+    def _sense(self, sf: np.ndarray) -> None:
+        """IMU + estimate from the true state (and the specific force of the last step)."""
+        x = self.x[0]
+        n = self.white.step()
+        g = self.gyro_lpf.apply(x[10] + n[0], x[11] + n[1], x[12] + n[2])
+        a = self.acc_lpf.apply(sf[0] + n[3], sf[1] + n[4], sf[2] + n[5])
+        s = self.sensed
+        s.gyro[:] = g
+        s.acc[:] = a
+        e = self.est_noise.step()
+        s.pos[:] = x[0:3] + e[0:3]
+        s.vel[:] = x[3:6] + e[3:6]
+        qx, qy, qz, qw = x[6:10]
+        hx, hy, hz = 0.5 * e[6], 0.5 * e[7], 0.5 * e[8]  # q * [h, 1] (small rotation)
+        q = np.array([qw * hx + qx + qy * hz - qz * hy, qw * hy - qx * hz + qy + qz * hx,
+                      qw * hz + qx * hy - qy * hx + qz, qw - qx * hx - qy * hy - qz * hz])
+        s.quat[:] = q / math.sqrt(float(q @ q))
+        s.vbat = self.battery.v_sensed
+        self.sf = sf
+
+
+_NULL = Setpoint(source="null")
+
+
+def _level_out(sp: Setpoint) -> Setpoint:
+    """fw supervisor WarningLevelOut: x/y off, roll = pitch = 0, yaw rate 0, z kept."""
+    out = sp.copy()
+    out.mode_x = out.mode_y = DISABLE
+    out.mode_roll = out.mode_pitch = ABS
+    out.attitude[0] = out.attitude[1] = 0.0
+    out.mode_yaw = VELOCITY
+    out.attitude_rate[2] = 0.0
+    out.source = "level-out"
+    return out

@@ -1,0 +1,77 @@
+"""Fixtures: in-process mocks on ephemeral ports and connected unmodified cflib clients.
+
+Usage from any test package (copy or import ``tests.mock.conftest`` helpers)::
+
+    def test_x(mock_factory, cflib_connect):
+        m = mock_factory(speed="stepped", seed=3)     # MockCrazyflie, stopped at teardown
+        cf = cflib_connect(m.uri)                    # cflib Crazyflie, fully connected
+"""
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+import pytest
+
+import cflib.crtp
+from cflib.crazyflie import Crazyflie
+
+from mock import MockCrazyflie
+
+cflib.crtp.init_drivers()
+
+
+def wait_until(pred: Callable[[], bool], timeout: float = 5.0, poll: float = 0.005) -> bool:
+    """Condition wait with a deadline (polls ``pred``; not a fixed sleep)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(poll)
+    return pred()
+
+
+@pytest.fixture
+def mock_factory():
+    made: list[MockCrazyflie] = []
+
+    def make(**kw) -> MockCrazyflie:
+        kw.setdefault("port", 0)
+        m = MockCrazyflie(**kw)
+        made.append(m)
+        return m
+
+    yield make
+    for m in made:
+        errors = m.errors
+        m.stop()
+        assert not errors, errors[0]
+
+
+def connect(uri: str, cache: str | None = None, timeout: float = 5.0) -> Crazyflie:
+    """Open an unmodified cflib Crazyflie and wait for fully_connected."""
+    cf = Crazyflie(rw_cache=cache)
+    ev = threading.Event()
+    failed: list[str] = []
+    cf.fully_connected.add_callback(lambda uri: ev.set())
+    cf.connection_failed.add_callback(lambda uri, msg: (failed.append(msg), ev.set()))
+    cf.open_link(uri)
+    if not ev.wait(timeout) or failed:
+        cf.close_link()
+        raise AssertionError(f"cflib did not connect to {uri}: {failed or 'timeout'}")
+    return cf
+
+
+@pytest.fixture
+def cflib_connect():
+    opened: list[Crazyflie] = []
+
+    def make(uri: str, cache: str | None = None) -> Crazyflie:
+        cf = connect(uri, cache)
+        opened.append(cf)
+        return cf
+
+    yield make
+    for cf in opened:
+        cf.close_link()

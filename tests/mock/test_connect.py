@@ -1,0 +1,114 @@
+"""Unmodified cflib connects over real UDP: handshake, TOC (cold + cached), scan, reconnect."""
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import cflib.crtp
+import pytest
+from cflib.crazyflie import Crazyflie
+
+from cfindi.errors import LinkError
+from cfindi.fw import toc as fwtoc
+from mock import MockCrazyflie
+from tests.mock.conftest import connect
+
+
+def _timed_connect(uri: str, cache: str | None) -> tuple[Crazyflie, float]:
+    t0 = time.perf_counter()
+    cf = connect(uri, cache)
+    return cf, time.perf_counter() - t0
+
+
+def test_connect_cold_then_cached(mock_factory, tmp_path):
+    m = mock_factory()
+    cf, cold = _timed_connect(m.uri, str(tmp_path))
+    log_names = {f"{g}.{n}" for g, v in cf.log.toc.toc.items() for n in v}
+    param_names = {f"{g}.{n}" for g, v in cf.param.toc.toc.items() for n in v}
+    cf.close_link()
+    assert cold < 0.5, f"cold connect {cold:.3f} s"
+    # every general firmware name is in the TOC with its type
+    for spec in fwtoc.LOG_VARS:
+        assert spec.name in log_names
+    for spec in fwtoc.PARAMS:
+        assert spec.name in param_names
+    assert {"sim.x", "sim.w1", "sim.addMass", "sim.windX"} <= log_names | param_names
+    # both TOCs were cached under different keys (Pitfall 1)
+    files = sorted(p.name for p in tmp_path.glob("*.json"))
+    assert len(files) == 2
+    cf2, cached = _timed_connect(m.uri, str(tmp_path))
+    try:
+        assert cached < 0.2, f"cached connect {cached:.3f} s"
+        el = cf2.log.toc.get_element_by_complete_name("stateEstimateZ.quat")
+        assert el.ctype == "uint32_t"
+        pe = cf2.param.toc.get_element_by_complete_name("deck.bcFlow2")
+        assert pe.get_readable_access() == "RO" and pe.ctype == "uint8_t"
+        assert cf2.param.get_value("deck.bcFlow2") == "1"
+        assert cf2.param.get_value("firmware.revision0") == str(0x2A18FC29)
+        assert cf2.platform.get_protocol_version() == fwtoc.CRTP_PROTOCOL_VERSION
+    finally:
+        cf2.close_link()
+
+
+def test_param_defaults_match_catalogue(mock_factory, cflib_connect):
+    m = mock_factory()
+    cf = cflib_connect(m.uri)
+    for spec in fwtoc.PARAMS:
+        if spec.name == "stabilizer.controller":
+            continue  # auto-select resolves 0 to the firmware default controller
+        got = float(cf.param.get_value(spec.name))
+        assert got == pytest.approx(float(spec.default), rel=1e-6), spec.name
+
+
+def test_reconnect_same_object(mock_factory):
+    m = mock_factory()
+    cf = Crazyflie(rw_cache=None)
+    for _ in range(3):
+        ev = threading.Event()
+        cb = lambda uri: ev.set()  # noqa: E731
+        cf.fully_connected.add_callback(cb)
+        cf.open_link(m.uri)
+        assert ev.wait(5)
+        cf.fully_connected.remove_callback(cb)
+        cf.close_link()
+
+
+def test_scan_lists_the_mock():
+    m = None
+    for port in range(19859, 19849, -1):  # free port in cflib's scan range
+        try:
+            m = MockCrazyflie(port=port)
+            break
+        except LinkError:
+            continue
+    if m is None:
+        pytest.skip("every port of cflib's scan range 19850-19859 is in use")
+    try:
+        found = [uri for uri, _ in cflib.crtp.scan_interfaces()]
+        assert f"udp://127.0.0.1:{m.port}" in found
+    finally:
+        m.stop()
+
+
+def test_replies_from_bound_socket_and_masked_link_bits(mock_factory):
+    m = mock_factory()
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.connect(("127.0.0.1", m.port))  # a connected socket drops foreign sources
+    s.settimeout(2)
+    try:
+        s.send(bytes((0xF1,)) + b"\x00")  # link source with link bits 0
+        assert s.recv(64)[1:19] == b"Bitcraze Crazyflie"
+        s.send(bytes((0xFD,)) + b"\x00")  # same with link bits 0x0C
+        rep = s.recv(64)
+        assert rep[0] >> 4 == 15 and rep[0] & 3 == 1 and len(rep) == 31
+        s.send(b"\xdd\x00")
+        assert s.recv(64) == b"\xd1\x00\x0c\x00\x00\x00"
+    finally:
+        s.close()
+
+
+def test_two_instances_bind_conflict(mock_factory):
+    m = mock_factory()
+    with pytest.raises(LinkError):
+        MockCrazyflie(port=m.port)
