@@ -1,0 +1,265 @@
+"""Flight controller on the host: the thesis INDI outer loop at 100 Hz (offboard) or position
+setpoints for the firmware's onboard INDI outer loop (onboard), behind the same failsafes.
+
+Runs as the *producer* of the vehicle's :class:`~cfindi.link.streamer.SetpointStreamer` (the one
+fixed-rate thread per vehicle): each telemetry sample wakes the streamer, which calls
+:meth:`FlightController.produce`; the setpoint is sent right after (sample-to-setpoint latency =
+decode + outer loop + cflib send). Without a new sample the streamer re-sends the held setpoint
+after 1.5 periods (watchdog fed) and the stale-telemetry failsafe counts the age.
+
+* offboard NOMINAL: ``stateEstimate.*`` -> NED (cfindi.frames) -> ThesisOuterLoop (cfindi.control)
+  -> tilt/thrust limits -> K_cmd thrust map -> RPYT :class:`AttitudeSetpoint`.
+* onboard NOMINAL: :class:`PositionSetpoint` of the reference (firmware INDI tracks it).
+* HOVER / LAND (failsafes): position setpoints to the onboard loop; STOPPED: stop setpoint;
+  ESTOP: supervisor emergency stop (latched).
+"""
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfindi import frames
+from cfindi.fw import link_names as N
+from cfindi.link.events import Signal
+from cfindi.link.setpoints import AttitudeSetpoint, PositionSetpoint, Setpoint, StopSetpoint
+from cfindi.link.state import LinkState
+from cfindi.offboard.reference import ReferenceTrack
+from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, land_target,
+                                    limit_command, safety_step)
+from cfindi.offboard.thrust import ThrustMap
+
+_log = logging.getLogger(__name__)
+
+#: telemetry a flight controller needs (one 22-byte stateEstimateZ block at 100 Hz)
+STATE_VARS: tuple[str, ...] = N.POS + N.VEL + N.ACC + N.QUAT
+YAW_GAIN = 1.0  #: heading hold P [1/s] -> RPYT yaw rate
+YAW_RATE_MAX = math.radians(45.0)
+
+
+@dataclass(frozen=True)
+class NedState:
+    """Decoded telemetry: NED position [m], velocity [m/s], kinematic acceleration [m/s^2],
+    quaternion [x, y, z, w] body FRD -> NED, ZYX Euler (roll, pitch, yaw) [rad], tilt [rad]."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    acc: np.ndarray
+    quat: np.ndarray
+    euler: np.ndarray
+    tilt: float
+
+
+def decode_state(values: dict[str, float]) -> NedState:
+    """``stateEstimate.*`` (firmware units) -> :class:`NedState` through cfindi.frames."""
+    from cfindi.control.mathutil import quat_to_euler
+
+    pos = frames.enu_to_ned([values[n] for n in N.POS])
+    vel = frames.enu_to_ned([values[n] for n in N.VEL])
+    acc = frames.fw_world_acc_to_ned([values[n] for n in N.ACC])
+    q = frames.quat_enu_to_ned([values[n] for n in N.QUAT])
+    q = q / max(1e-9, float(np.linalg.norm(q)))
+    eul = np.array(quat_to_euler(float(q[0]), float(q[1]), float(q[2]), float(q[3])))
+    tilt = math.acos(max(-1.0, min(1.0, math.cos(eul[0]) * math.cos(eul[1]))))
+    return NedState(pos, vel, acc, q, eul, tilt)
+
+
+@dataclass(frozen=True)
+class LoopMetrics:
+    """Offboard loop timing over the recorded window (host clock)."""
+
+    steps: int
+    rate_hz: float
+    period_p50_ms: float
+    jitter_p99_ms: float  #: 99th percentile of |period - median period|
+    latency_p50_ms: float  #: sample complete (cflib thread) -> setpoint handed to cflib
+    latency_p99_ms: float
+    compute_p99_ms: float  #: decode + outer loop + limits
+    missed: int  #: periods > 1.5 x nominal
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+class FlightController:
+    """One vehicle's host-side controller (both modes), failsafes, and timing metrics.
+
+    Args:
+        vehicle: connected :class:`~cfindi.link.vehicle.Vehicle` (its streamer is used).
+        stream: telemetry with :data:`STATE_VARS` at ``rate_hz``.
+        mode: "offboard" or "onboard".
+        reference: the position reference (the mission runner drives it).
+        outer: a :class:`cfindi.control.indi_outer.ThesisOuterLoop` at ``rate_hz`` (offboard).
+        thrust_map: N -> command (offboard).
+        safety: limits and failsafe timing.
+        clock: host monotonic clock [s].
+    """
+
+    def __init__(self, vehicle, stream, *, mode: str, reference: ReferenceTrack,
+                 outer=None, thrust_map: ThrustMap | None = None,
+                 safety: SafetyConfig | None = None, rate_hz: float = 100.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if mode not in ("offboard", "onboard"):
+            raise ValueError(f"mode must be offboard or onboard, got {mode!r}")
+        if mode == "offboard" and (outer is None or thrust_map is None):
+            raise ValueError("offboard mode needs an outer loop and a thrust map")
+        self.vehicle = vehicle
+        self.stream = stream
+        self.mode = mode
+        self.reference = reference
+        self.outer = outer
+        self.thrust_map = thrust_map
+        self.safety_cfg = safety or SafetyConfig()
+        self.period = 1.0 / rate_hz
+        self._clock = clock
+        self.safety = SafetyState()
+        self.on_mode: Signal[Mode] = Signal("flight.on_mode")
+        self._estop_req = threading.Event()
+        self._last_seq = -1
+        self._state = None if outer is None else outer.init()
+        self._out = np.zeros(8)
+        self._meas = np.zeros(12)
+        self._ref = None
+        self._last = None  # last decoded NedState
+        self._last_sample_t = -math.inf
+        self._pending: tuple[Setpoint, float] | None = None
+        self._t_steps: deque[float] = deque(maxlen=20000)
+        self._lat: deque[float] = deque(maxlen=20000)
+        self._comp: deque[float] = deque(maxlen=20000)
+        self.last_command: dict[str, float] = {}
+        self.airborne = True
+        self.ground_idle = False  # True: on the ground, motors off (StopSetpoint) until takeoff
+        self._running = False
+
+    # -- life cycle -------------------------------------------------------------------------
+    def start(self, *, initial_thrust: float | None = None) -> None:
+        """Attach as the streamer's producer; samples wake the streamer."""
+        from cfindi.control.base import pack_reference
+
+        self._ref = pack_reference(batch_shape=())
+        if self.outer is not None:
+            self._state = self.outer.init(thrust=initial_thrust)
+        self.stream.on_sample.connect(self._on_sample)
+        self.vehicle.streamer.on_sent.connect(self._on_sent)
+        self.vehicle.streamer.set_producer(self.produce)
+        self._running = True
+
+    def stop(self) -> None:
+        """Detach (the streamer keeps the last setpoint until released or replaced)."""
+        self._running = False
+        self.stream.on_sample.disconnect(self._on_sample)
+        if self.vehicle.streamer is not None:
+            self.vehicle.streamer.on_sent.disconnect(self._on_sent)
+            self.vehicle.streamer.set_producer(None)
+
+    def request_estop(self) -> None:
+        """Emergency stop: handled at the next tick AND sent now (never waits)."""
+        self._estop_req.set()
+        self.vehicle.emergency_stop()
+
+    def reset_metrics(self) -> None:
+        self._t_steps.clear()
+        self._lat.clear()
+        self._comp.clear()
+
+    @property
+    def state(self) -> NedState | None:
+        return self._last
+
+    # -- callbacks ------------------------------------------------------------------------------
+    def _on_sample(self, _sample) -> None:  # cflib thread: just wake the streamer
+        streamer = self.vehicle.streamer
+        if streamer is not None:
+            streamer.wake()
+
+    def _on_sent(self, sp: Setpoint) -> None:  # streamer thread, right after the send
+        pend = self._pending
+        if pend is not None and pend[0] is sp:
+            self._lat.append(self._clock() - pend[1])
+            self._pending = None
+
+    # -- the producer (streamer thread) ----------------------------------------------------
+    def produce(self, now: float) -> Setpoint | None:
+        sample = self.stream.latest()
+        seq = self.stream.sequence
+        new = sample is not None and seq != self._last_seq
+        if new:
+            self._last_seq = seq
+            self._last = decode_state(sample.values)
+            self._last_sample_t = sample.t_host
+        st = self._last
+        link_ok = self.vehicle.state == LinkState.CONNECTED
+        age = now - self._last_sample_t
+        prev = self.safety.mode
+        self.safety = safety_step(self.safety, SafetyInputs(
+            now=now, pos=None if st is None else st.pos, tilt=math.nan if st is None else st.tilt,
+            telemetry_age=age, link_ok=link_ok, estop=self._estop_req.is_set()), self.safety_cfg)
+        mode = self.safety.mode
+        if mode != prev:
+            _log.warning("failsafe: %s -> %s (%s)", prev.value, mode.value, self.safety.reason)
+            self.on_mode.emit(mode)
+            if mode == Mode.ESTOP:
+                self.vehicle.emergency_stop()
+        if mode == Mode.ESTOP or mode == Mode.STOPPED:
+            return StopSetpoint()
+        if mode in (Mode.HOVER, Mode.LAND):
+            pos = land_target(self.safety, now, self.safety_cfg)
+            return PositionSetpoint(pos, 0.0)
+        if self.ground_idle:
+            return StopSetpoint() if new else None
+        if not new:
+            return None
+        if self.mode == "onboard":
+            p, yaw = self.reference.at(now)
+            sp = PositionSetpoint((float(p[0]), float(p[1]), float(p[2])), float(yaw))
+            self._record(now, sample.t_host, sp)
+            return sp
+        return self._offboard_step(now, st, sample.t_host)
+
+    def _offboard_step(self, now: float, st: NedState, t_sample: float) -> Setpoint:
+        from cfindi.control.base import R_POS, R_YAW
+
+        t0 = time.perf_counter()
+        p, yaw = self.reference.at(now)
+        self._ref[R_POS] = p
+        self._ref[R_YAW] = yaw
+        m = self._meas
+        m[0:3], m[3:6], m[6:9], m[9:12] = st.pos, st.vel, st.acc, st.euler
+        self.outer.step_inplace(self._state, m, self._ref, self._out)
+        roll, pitch, yaw_ref, thrust = (float(v) for v in self._out[0:4])
+        roll, pitch, thrust = limit_command(roll, pitch, thrust, self.safety_cfg)
+        yaw_err = float(frames.wrap_pi(yaw_ref - st.euler[2]))
+        yaw_rate = max(-YAW_RATE_MAX, min(YAW_RATE_MAX, YAW_GAIN * yaw_err))
+        sp = AttitudeSetpoint(roll, pitch, yaw_rate, self.thrust_map.to_cmd(thrust))
+        self._comp.append(time.perf_counter() - t0)
+        self.last_command = {"roll": roll, "pitch": pitch, "thrust": thrust,
+                             "thrust_cmd": float(sp.thrust_cmd)}
+        self._record(now, t_sample, sp)
+        return sp
+
+    def _record(self, now: float, t_sample: float, sp: Setpoint) -> None:
+        self._t_steps.append(now)
+        self._pending = (sp, t_sample)
+
+    # -- metrics ----------------------------------------------------------------------------
+    def metrics(self) -> LoopMetrics:
+        t = np.array(self._t_steps)
+        lat = np.array(self._lat) * 1e3
+        comp = np.array(self._comp) * 1e3
+        if len(t) < 3:
+            nan = math.nan
+            return LoopMetrics(len(t), nan, nan, nan, nan, nan, nan, 0)
+        dt = np.diff(t) * 1e3
+        med = float(np.median(dt))
+        pct = (lambda a, q: float(np.percentile(a, q)) if len(a) else math.nan)
+        return LoopMetrics(
+            steps=len(t), rate_hz=(len(t) - 1) / float(t[-1] - t[0]), period_p50_ms=med,
+            jitter_p99_ms=pct(np.abs(dt - med), 99), latency_p50_ms=pct(lat, 50),
+            latency_p99_ms=pct(lat, 99), compute_p99_ms=pct(comp, 99),
+            missed=int(np.count_nonzero(dt > 1.5 * self.period * 1e3)))

@@ -1,0 +1,97 @@
+"""Thrust mapping: collective thrust [N] -> legacy thrust command (the RPYT ``thrust`` field).
+
+The thesis' mapping is T = K_cmd * T_cmd (§3.3.3). ``K_cmd`` comes from the identification output
+(a TOML with ``K_cmd`` / ``k_cmd`` [N per command unit], or ``K_thr`` [m/s^2 per unit] times the
+mass) or, by default, from the vehicle's motor map: with the firmware's battery compensation
+each of the 4 motors gives cmd/65535 * THRUST_MAX, so K_cmd = 4 * THRUST_MAX / 65535.
+Every ThrustMap carries the source of its number.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cfindi import frames
+from cfindi.errors import ConfigError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+RPYT_MIN, RPYT_MAX = 1000, 60000  # fw crtp_commander_rpyt.c: < 1000 -> 0, capped at 60000
+
+
+@dataclass(frozen=True)
+class ThrustMap:
+    """``k_cmd`` [N of collective thrust per command unit] and where it came from."""
+
+    k_cmd: float
+    source: str
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.k_cmd) and 1e-7 < self.k_cmd < 1e-3):
+            raise ConfigError(f"K_cmd = {self.k_cmd!r} N/unit is not plausible for a Crazyflie "
+                              f"(expected ~7e-6; source {self.source})")
+
+    def to_cmd(self, thrust_n: float) -> int:
+        """Collective thrust [N] -> RPYT thrust command (0 below the firmware's 1000, cap 60000)."""
+        cmd = float(thrust_n) / self.k_cmd if math.isfinite(thrust_n) else 0.0
+        if cmd < RPYT_MIN:
+            return 0
+        return int(min(cmd, RPYT_MAX))
+
+    def to_newton(self, cmd: float) -> float:
+        return float(cmd) * self.k_cmd
+
+
+def default_thrust_map(vehicle_name: str = "cf21") -> ThrustMap:
+    """From the vehicle parameters' motor map (THRUST_MAX per motor), via cfindi.frames."""
+    from cfindi.params.vehicle import load_vehicle
+
+    vp = load_vehicle(vehicle_name)
+    if vp.motor_map is None:
+        raise ConfigError(f"vehicle {vehicle_name!r} has no motor map: give a thrust map file")
+    per_unit = float(frames.cmd_to_collective_thrust(1.0, vp.motor_map.cmd_thrust_max))
+    return ThrustMap(per_unit, f"vehicle {vehicle_name}: 4 x THRUST_MAX "
+                               f"{vp.motor_map.cmd_thrust_max} N / 65535 (battery-compensated)")
+
+
+def _find(d: Any, keys: tuple[str, ...]) -> tuple[str, Any] | None:
+    if isinstance(d, dict):
+        for k, v in d.items():
+            if k in keys:
+                return k, v
+        for v in d.values():
+            hit = _find(v, keys)
+            if hit:
+                return hit
+    return None
+
+
+def load_thrust_map(path: str | Path, mass: float | None = None) -> ThrustMap:
+    """Read ``K_cmd`` from an identification TOML (``K_cmd``/``k_cmd`` [N/unit], or
+    ``K_thr`` [m/s^2/unit] with ``mass`` [kg]); values may be plain or ``{value = ...}`` tables."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"cannot read thrust map {p}: {exc}") from exc
+    hit = _find(data, ("K_cmd", "k_cmd"))
+    scale = 1.0
+    if hit is None:
+        hit = _find(data, ("K_thr", "k_thr"))
+        if hit is None:
+            raise ConfigError(f"{p}: no K_cmd (or K_thr) entry")
+        if mass is None:
+            raise ConfigError(f"{p}: K_thr is per unit mass; the vehicle mass is needed")
+        scale = float(mass)
+    key, val = hit
+    if isinstance(val, dict):
+        val = val.get("value")
+    if isinstance(val, bool) or not isinstance(val, (int, float)):
+        raise ConfigError(f"{p}: {key} must be a number")
+    return ThrustMap(float(val) * scale, f"{p.name}: {key} = {val}")
