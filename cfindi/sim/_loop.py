@@ -1,0 +1,59 @@
+"""numba helper of the simulator loop: exit-status checks per vehicle (one call per tick)."""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# limits vector layout
+L_POS_ERR = 0      #: |pos - ref_pos| beyond this [m] -> DIVERGED
+L_RATE = 1         #: |body rate| beyond this [rad/s] -> DIVERGED
+L_CRASH_VZ = 2     #: floor contact with previous down speed above this [m/s] -> CRASHED
+L_CRASH_TILT = 3   #: floor contact with tilt above this [rad] -> CRASHED
+N_LIMITS = 4
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def check_status(x, prev, ref, limits, t, status, status_time):
+    """Update status (n,) int64 / status_time (n,) for states x (n, 17) after a step.
+
+    ref (1|n, >=3) reference rows (position 0:3). Returns the number of vehicles still running.
+    prev (n, 2) holds the down speed and tilt before the step (the floor contact levels a resting
+    vehicle, so the touchdown is judged on the pre-contact values); updated in place.
+    """
+    n = x.shape[0]
+    nr = 1 if ref.shape[0] > 1 else 0
+    running = 0
+    for i in range(n):
+        xi = x[i]
+        if status[i] != 0:
+            continue
+        finite = True
+        for k in range(17):
+            if not np.isfinite(xi[k]):
+                finite = False
+                break
+        if not finite:
+            status[i] = 3
+            status_time[i] = t
+            continue
+        r = ref[i * nr]
+        if not np.isfinite(r[0]):  # no position reference (attitude mode): only rate checks
+            err = 0.0
+        else:
+            err = np.sqrt((xi[0] - r[0]) ** 2 + (xi[1] - r[1]) ** 2 + (xi[2] - r[2]) ** 2)
+        rate = np.sqrt(xi[10] ** 2 + xi[11] ** 2 + xi[12] ** 2)
+        c22 = 1.0 - 2.0 * (xi[6] ** 2 + xi[7] ** 2)
+        tilt = np.arccos(min(1.0, max(-1.0, c22)))
+        if xi[2] >= 0.0:
+            if prev[i, 0] > limits[L_CRASH_VZ] or max(tilt, prev[i, 1]) > limits[L_CRASH_TILT]:
+                status[i] = 2
+                status_time[i] = t
+                continue
+        if err > limits[L_POS_ERR] or rate > limits[L_RATE]:
+            status[i] = 1
+            status_time[i] = t
+            continue
+        prev[i, 0] = xi[5]
+        prev[i, 1] = tilt
+        running += 1
+    return running
