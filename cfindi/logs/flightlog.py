@@ -95,11 +95,12 @@ class FlightLog:
     def series(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(time, values) of one column at the rows where it was sampled (NaN rows dropped)."""
         v = self[name]
-        ok = np.isfinite(v)
+        ok = ~np.isnan(v)
         return self.time[ok], v[ok]
 
     def uniform(self, names: Sequence[str], rate_hz: float | None = None,
-                t_span: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+                t_span: tuple[float, float] | None = None,
+                max_gap: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
         """Resample ``names`` on a uniform grid by linear interpolation.
 
         Returns ``(t, X)`` with ``t`` shape (M,) [s] and ``X`` shape (M, len(names)). The grid runs
@@ -118,6 +119,19 @@ class FlightLog:
         t1 = min(tt[-1] for tt, _ in ser)
         if t_span is not None:
             t0, t1 = max(t0, t_span[0]), min(t1, t_span[1])
+        for n, (tt, vv) in zip(names, ser):
+            if not np.all(np.isfinite(vv)):
+                k = int(np.flatnonzero(~np.isfinite(vv))[0])
+                raise LogFormatError(f"{self._where()}: column {n!r} holds inf at t = {tt[k]:.3f} s")
+            gaps = np.diff(tt)
+            med = float(np.median(gaps))
+            inside = (tt[1:] > t0) & (tt[:-1] < t1)
+            big = np.flatnonzero(inside & (gaps > max_gap * med))
+            if big.size:
+                k = int(big[0])
+                raise LogFormatError(
+                    f"{self._where()}: column {n!r} has no values (NaN) from t = {tt[k]:.3f} s "
+                    f"to {tt[k + 1]:.3f} s ({gaps[k] / med:.0f} sample periods)")
         if t1 <= t0:
             raise LogFormatError(f"{self._where()}: the columns {list(names)} do not overlap in time")
         n = int(np.floor((t1 - t0) * rate + 1e-9)) + 1

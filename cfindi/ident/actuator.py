@@ -1,0 +1,186 @@
+"""Actuator time constant from step responses: nonlinear least squares of eq 3.11 and the 63.2 %
+rule (thesis §3.3.2, Fig 3-7).
+
+Steps are detected in a command column (default: the collective thrust command, flown as thrust
+steps in attitude mode) and the response is a column proportional to the actuator state (default
+``acc.z``: the specific force is thrust/mass; a logged rotor speed works the same way). For each
+step at t_s with size Δu the response is fitted with
+
+    a(t) = y0 + Δy·(1 − exp(−(t − t_s − t_d)/T))   for t ≥ t_s + t_d, y0 before      (eq 3.11)
+
+(k = Δy/Δu free, t_d = ``delay_s`` or fitted with ``fit_delay``). The 63.2 % rule reads the time
+the (5-sample centred average of the) response first crosses y0 + 0.632·(y_end − y0), y_end the
+mean of the last 30 % of the hold. Results: mean over steps with a t-based 95 % interval, and the
+firmware's ``act_dyn_*`` α = 1 − exp(−2 ms/T).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize, stats
+
+from cfindi.errors import EstimationError
+from cfindi.ident.signals import (CMD_THRUST, FW_RATE_HZ, alpha_from_tau, check_duration,
+                                  check_finite, pick_one)
+from cfindi.logs import FlightLog
+
+
+@dataclass
+class StepFit:
+    """One detected step: start [s], command change, fitted T, 63.2 % T, fit RMS, curves."""
+
+    t_step: float
+    du: float
+    dy: float
+    tau_fit: float
+    tau_63: float
+    delay: float
+    rms: float
+    t: np.ndarray = field(repr=False)
+    y: np.ndarray = field(repr=False)
+    y_fit: np.ndarray = field(repr=False)
+
+
+@dataclass
+class ActuatorResult:
+    """Time constant by fit and by the 63.2 % rule (mean over steps, 95 % intervals)."""
+
+    tau_fit: float
+    tau_fit_ci95: float
+    tau_63: float
+    tau_63_ci95: float
+    steps: list[StepFit]
+    command: str
+    response: str
+
+    @property
+    def act_dyn(self) -> float:
+        """Firmware α at 500 Hz from the fitted T."""
+        return alpha_from_tau(self.tau_fit, FW_RATE_HZ)
+
+    def fw_params(self) -> dict[str, float]:
+        a = float(self.act_dyn)
+        return {"ctrlINDI.act_dyn_p": a, "ctrlINDI.act_dyn_q": a, "ctrlINDI.act_dyn_r": a}
+
+    def to_dict(self) -> dict:
+        return {"estimator": "actuator", "method": "NLLS of eq 3.11 per step; 63.2 % rule",
+                "command": self.command, "response": self.response,
+                "tau_fit_s": self.tau_fit, "tau_fit_ci95_s": self.tau_fit_ci95,
+                "tau_63_s": self.tau_63, "tau_63_ci95_s": self.tau_63_ci95,
+                "n_steps": len(self.steps), "act_dyn_500Hz": self.act_dyn,
+                "firmware": self.fw_params(),
+                "steps": [{"t": s.t_step, "du": s.du, "tau_fit_s": s.tau_fit,
+                           "tau_63_s": s.tau_63, "delay_s": s.delay, "rms": s.rms}
+                          for s in self.steps]}
+
+
+def _mean_ci(x: np.ndarray) -> tuple[float, float]:
+    x = np.asarray(x, dtype=float)
+    if x.size < 2:
+        return float(x.mean()), float("inf")
+    return float(x.mean()), float(stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / np.sqrt(x.size))
+
+
+def detect_steps(t: np.ndarray, c: np.ndarray, min_step: float, hold_s: float,
+                 pre_s: float, tol: float = 0.1) -> list[int]:
+    """Indices k where c jumps by ≥ ``min_step`` and is flat (±tol·|jump|) ``pre_s`` before and
+    ``hold_s`` after."""
+    dt = float(np.median(np.diff(t)))
+    npre, nhold = max(2, int(round(pre_s / dt))), max(4, int(round(hold_s / dt)))
+    dc = np.diff(c)
+    out = []
+    for k in np.flatnonzero(np.abs(dc) >= min_step) + 1:
+        if k - npre < 0 or k + nhold > c.size:
+            continue
+        jump = c[k] - c[k - 1]
+        before, after = c[k - npre:k], c[k:k + nhold]
+        if np.all(np.abs(before - c[k - 1]) <= tol * abs(jump)) and \
+                np.all(np.abs(after - c[k]) <= tol * abs(jump)):
+            if not out or k - out[-1] >= nhold:
+                out.append(int(k))
+    return out
+
+
+def _model(p: np.ndarray, tt: np.ndarray, fit_delay: bool, delay: float) -> np.ndarray:
+    tau, y0, dy = p[0], p[1], p[2]
+    td = p[3] if fit_delay else delay
+    s = np.clip(tt - td, 0.0, None)
+    return y0 + dy * (1.0 - np.exp(-s / tau))
+
+
+def fit_step(tt: np.ndarray, y: np.ndarray, *, delay: float = 0.0, fit_delay: bool = False,
+             tau0: float = 0.06) -> tuple[np.ndarray, float]:
+    """NLLS fit of eq 3.11 to one step (``tt`` time since the step [s]); returns (params, rms)."""
+    pre = tt < 0
+    y0 = float(y[pre].mean()) if pre.any() else float(y[0])
+    dy = float(y[-max(3, y.size // 5):].mean() - y0)
+    p0 = [tau0, y0, dy] + ([max(delay, 1e-3)] if fit_delay else [])
+    lo = [1e-3, -np.inf, -np.inf] + ([0.0] if fit_delay else [])
+    hi = [2.0, np.inf, np.inf] + ([0.1] if fit_delay else [])
+    sol = optimize.least_squares(lambda p: _model(p, tt, fit_delay, delay) - y, p0,
+                                 bounds=(lo, hi), x_scale="jac")
+    rms = float(np.sqrt(np.mean(sol.fun ** 2)))
+    return sol.x, rms
+
+
+def tau_63(tt: np.ndarray, y: np.ndarray, delay: float = 0.0) -> float:
+    """Time [s] from the step (+delay) to 63.2 % of the final value (see module docstring)."""
+    ys = np.convolve(y, np.ones(5) / 5.0, mode="same")
+    ys[:2], ys[-2:] = y[:2], y[-2:]
+    pre = tt < 0
+    y0 = float(y[pre].mean()) if pre.any() else float(y[0])
+    y_end = float(y[int(0.7 * y.size):].mean())
+    level = y0 + 0.632 * (y_end - y0)
+    sgn = np.sign(y_end - y0)
+    post = np.flatnonzero((tt >= 0) & (sgn * (ys - level) >= 0))
+    if post.size == 0:
+        return float("nan")
+    k = post[0]
+    if k == 0 or tt[k - 1] < 0:
+        return float(tt[k] - delay)
+    # linear interpolation between the samples around the crossing
+    f = (level - ys[k - 1]) / (ys[k] - ys[k - 1])
+    return float(tt[k - 1] + f * (tt[k] - tt[k - 1]) - delay)
+
+
+def estimate_actuator(log: FlightLog, *, command: str | None = None, response: str = "acc.z",
+                      rate_hz: float | None = None, min_step: float = 1000.0,
+                      hold_s: float = 0.3, pre_s: float = 0.05, delay_s: float = 0.0,
+                      fit_delay: bool = False, min_steps: int = 2,
+                      t_span: tuple[float, float] | None = None) -> ActuatorResult:
+    """Estimate the actuator time constant from the steps of ``command`` seen in ``response``.
+
+    Raises LogFormatError for missing columns/NaNs and EstimationError when fewer than
+    ``min_steps`` clean steps (≥ ``min_step`` command units, flat for ``hold_s``) are found.
+    """
+    cmd = command or pick_one(log, CMD_THRUST, "thrust command")
+    log.require([cmd, response], purpose="actuator estimation")
+    t, X = log.uniform([cmd, response], rate_hz, t_span)
+    check_finite(X, [cmd, response], str(log.path or "log"))
+    check_duration(t, hold_s + pre_s, "actuator estimation")
+    c, y = X[:, 0], X[:, 1]
+    ks = detect_steps(t, c, min_step, hold_s, pre_s)
+    if len(ks) < min_steps:
+        raise EstimationError(
+            f"{log.path or 'log'}: found {len(ks)} clean steps of ≥ {min_step:g} in {cmd} "
+            f"(flat {pre_s:g} s before and {hold_s:g} s after); need {min_steps}. Fly thrust "
+            f"steps (cfindi.ident.manoeuvres) or lower --min-step")
+    dt = float(np.median(np.diff(t)))
+    npre, nhold = int(round(pre_s / dt)), int(round(hold_s / dt))
+    fits = []
+    for k in ks:
+        sl = slice(k - npre, k + nhold)
+        tt = t[sl] - t[k]
+        p, rms = fit_step(tt, y[sl], delay=delay_s, fit_delay=fit_delay)
+        td = float(p[3]) if fit_delay else delay_s
+        fits.append(StepFit(float(t[k]), float(c[k] - c[k - 1]), float(p[2]), float(p[0]),
+                            tau_63(tt, y[sl], td), td, rms, tt, y[sl],
+                            _model(p, tt, fit_delay, delay_s)))
+    tf, tfci = _mean_ci(np.array([f.tau_fit for f in fits]))
+    t63 = np.array([f.tau_63 for f in fits])
+    t63 = t63[np.isfinite(t63)]
+    if t63.size == 0:
+        raise EstimationError("63.2 % level never reached in any step")
+    tm, tmci = _mean_ci(t63)
+    return ActuatorResult(tf, tfci, tm, tmci, fits, cmd, response)

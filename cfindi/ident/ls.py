@@ -1,0 +1,70 @@
+"""Ordinary least squares with honest uncertainty for filtered, differentiated signals.
+
+The regressors and residuals of the estimators are low-pass filtered and differentiated, so
+neighbouring samples are strongly correlated and the textbook covariance σ²(XᵀX)⁻¹ is far too
+optimistic. The standard errors here are Newey-West (Bartlett-kernel HAC) with a lag window
+covering the filter's correlation length.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cfindi.errors import EstimationError
+
+Z95 = 1.959963984540054  #: two-sided 95 % normal quantile
+
+
+@dataclass(frozen=True)
+class LsFit:
+    """Result of y ≈ X·θ: estimates, HAC standard errors, 95 % half-widths, R², residuals."""
+
+    theta: np.ndarray
+    se: np.ndarray
+    ci95: np.ndarray
+    r2: float
+    residual: np.ndarray
+    fitted: np.ndarray
+    n: int
+    lags: int
+
+    @property
+    def rel_ci95(self) -> np.ndarray:
+        """95 % half-width relative to |θ| (inf where θ = 0)."""
+        with np.errstate(divide="ignore"):
+            return np.abs(self.ci95 / self.theta)
+
+
+def ols_hac(X: np.ndarray, y: np.ndarray, lags: int) -> LsFit:
+    """Fit y = X θ by least squares; Newey-West covariance with ``lags`` Bartlett lags."""
+    X = np.asarray(X, dtype=float)
+    y = np.asarray(y, dtype=float).reshape(-1)
+    if X.ndim == 1:
+        X = X[:, None]
+    n, k = X.shape
+    if n <= 4 * k:
+        raise EstimationError(f"too few samples for least squares ({n} for {k} parameters)")
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(y))):
+        raise EstimationError("non-finite values in the regression data")
+    scale = np.sqrt(np.sum(X * X, axis=0))
+    if np.any(scale == 0.0):
+        raise EstimationError("a regressor is identically zero (no excitation)")
+    Xs = X / scale
+    theta_s, *_ = np.linalg.lstsq(Xs, y, rcond=None)
+    fitted = Xs @ theta_s
+    res = y - fitted
+    XtX_inv = np.linalg.inv(Xs.T @ Xs)
+    g = Xs * res[:, None]
+    S = g.T @ g
+    L = int(max(0, min(lags, n - 1)))
+    for l in range(1, L + 1):
+        w = 1.0 - l / (L + 1.0)
+        G = g[l:].T @ g[:-l]
+        S += w * (G + G.T)
+    cov = XtX_inv @ S @ XtX_inv
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0)) / scale
+    theta = theta_s / scale
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(res ** 2)) / ss_tot if ss_tot > 0 else float("nan")
+    return LsFit(theta, se, Z95 * se, r2, res, fitted, n, L)

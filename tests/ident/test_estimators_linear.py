@@ -1,0 +1,96 @@
+"""Estimator cores on synthetic logs of known linear models (no simulator)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cfindi.errors import EstimationError, LogFormatError
+from cfindi.ident.actuator import estimate_actuator
+from cfindi.ident.effectiveness import estimate_effectiveness
+from cfindi.ident.paramfile import read_params, write_params
+from cfindi.ident.thrust_map import estimate_thrust_map
+from cfindi.logs import FlightLog
+
+from .synth import linear_log
+
+
+@pytest.fixture(scope="module")
+def log45():
+    return linear_log(tau=0.045, g1=(0.006, 0.0081, 0.0012), g2=2.0e-5, k_cmd=2.3e-4, seed=4)
+
+
+def test_effectiveness_recovers_non_default_truth(log45):
+    r = estimate_effectiveness(log45, tau=0.045)
+    for a, g in zip(r.axes, (0.006, 0.0081, 0.0012)):
+        assert a.g1 == pytest.approx(g, rel=0.03)
+        assert a.g1_ci95 < 0.05 * a.g1 and a.r2 > 0.6
+        assert abs(a.g1 - g) < 3 * a.g1_ci95 + 0.01 * g    # interval is honest
+    yaw = r.axis("r")
+    assert yaw.g2_si == pytest.approx(2.0e-5, rel=0.15)
+    fw = r.fw_params()
+    assert fw["ctrlINDI.g2"] == pytest.approx(yaw.g2_si * 500.0)
+
+
+def test_actuator_fit_and_63_rule(log45):
+    r = estimate_actuator(log45)
+    assert len(r.steps) >= 15
+    assert r.tau_fit == pytest.approx(0.045, rel=0.03)
+    assert r.tau_63 == pytest.approx(0.045, rel=0.10)
+    assert r.act_dyn == pytest.approx(1 - np.exp(-0.002 / r.tau_fit))
+
+
+def test_thrust_map(log45):
+    r = estimate_thrust_map(log45, tau=0.045)
+    assert r.k_cmd == pytest.approx(2.3e-4, rel=0.03)
+    assert r.to_dict()["ratio_to_firmware"] == pytest.approx(2.3e-4 / 2.473e-4, rel=0.03)
+
+
+def test_no_excitation_is_refused():
+    log = linear_log(duration=6.0, seed=1)
+    flat = dict(log.columns)
+    flat["ctrlINDI.cmd_pitch"] = np.zeros(len(log))
+    with pytest.raises(EstimationError, match="no excitation on the pitch axis"):
+        estimate_effectiveness(FlightLog(log.time, flat, log.meta))
+    flat = dict(log.columns)
+    flat["ctrlINDI.cmd_thrust"] = np.full(len(log), 40000.0)
+    with pytest.raises(EstimationError, match="clean steps"):
+        estimate_actuator(FlightLog(log.time, flat, log.meta))
+    with pytest.raises(EstimationError, match="no thrust excitation"):
+        estimate_thrust_map(FlightLog(log.time, flat, log.meta))
+
+
+def test_bad_logs_name_what_is_missing():
+    log = linear_log(duration=6.0, seed=2)
+    cols = {k: v for k, v in log.columns.items() if k not in ("gyro.y", "ctrlINDI.cmd_yaw")}
+    with pytest.raises(LogFormatError, match=r"body-rate columns; need \(gyro\.x"):
+        estimate_effectiveness(FlightLog(log.time, cols, log.meta))
+    cols = dict(log.columns)
+    cols["ctrlINDI.cmd_roll"] = np.full(len(log), np.nan)
+    with pytest.raises(LogFormatError, match="without a single finite value: ctrlINDI.cmd_roll"):
+        estimate_effectiveness(FlightLog(log.time, cols, log.meta))
+    cols = dict(log.columns)
+    cols["gyro.x"] = cols["gyro.x"].copy()
+    cols["gyro.x"][1000] = np.inf
+    with pytest.raises(LogFormatError, match="'gyro.x' holds inf"):
+        estimate_effectiveness(FlightLog(log.time, cols, log.meta))
+    cols = dict(log.columns)
+    cols["gyro.z"] = cols["gyro.z"].copy()
+    cols["gyro.z"][1000:1100] = np.nan                  # a 0.2 s hole in a 500 Hz column
+    with pytest.raises(LogFormatError, match=r"'gyro.z' has no values \(NaN\) from t = 1.998"):
+        estimate_effectiveness(FlightLog(log.time, cols, log.meta))
+    short = log.slice(0.0, 1.0)
+    with pytest.raises(EstimationError, match="too short"):
+        estimate_effectiveness(short)
+    with pytest.raises(EstimationError, match="too short"):
+        estimate_thrust_map(short)
+
+
+def test_param_file_round_trip_and_merge(tmp_path):
+    p = tmp_path / "ident.toml"
+    write_params(p, {"ctrlINDI.act_dyn_p": 0.044}, ci95={"ctrlINDI.act_dyn_p": 0.001},
+                 estimator="actuator", source="a.csv")
+    write_params(p, {"ctrlINDI.g1_p": 0.0071}, not_uploadable={"K_thr": 2.5e-4},
+                 estimator="effectiveness", source="b.csv")
+    assert read_params(p) == {"ctrlINDI.act_dyn_p": 0.044, "ctrlINDI.g1_p": 0.0071}
+    text = p.read_text()
+    assert "K_thr" in text and "[not_uploadable]" in text and '"ctrlINDI.g1_p" = 0.0071' in text
