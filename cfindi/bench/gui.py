@@ -1,0 +1,238 @@
+"""`cfindi bench gui`: live-plot redraw rate and UI-thread blocking under 12 curves at 100 Hz.
+
+A feeder thread pushes ``--gui-curves`` synthetic variables at ``--gui-rate`` Hz into the GUI's
+telemetry store (as the link's cflib thread does); the real plots panel of the main window shows
+them (4 curves per plot) and redraws on its ``QTimer``. Measured on the UI thread:
+
+* frames actually painted per second, per plot (paint events on each plot's viewport);
+* the longest gap between ticks of a 5 ms heartbeat ``QTimer`` (wall clock: the longest time the
+  UI could not react, whatever the cause), and the UI thread's own CPU time inside that gap
+  (``time.thread_time``: the part our code was busy). On this 2-vCPU VM a process is sometimes
+  descheduled for 100-200 ms when anything else runs (a plain ``sleep(5 ms)`` loop shows the same
+  spikes next to one busy process, and the stolen time is charged to whatever thread was
+  running), so a *probe* process runs the same 5 ms sleep loop during the measurement: a UI gap
+  > 50 ms that overlaps a probe gap > 30 ms is counted as a machine stall, not a UI block. An idle
+  baseline (same window, no data) is measured in the same run too;
+* the duration of each redraw tick;
+* the age of the newest sample shown when a frame is painted.
+
+Targets (issue 6): >= 30 fps with 12 curves at 100 Hz, UI thread never blocked > 50 ms.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of this benchmark (all prefixed ``--gui-``)."""
+    parser.add_argument("--gui-duration", type=float, default=None,
+                        help="gui bench: seconds to run (default 10, 3 with --quick)")
+    parser.add_argument("--gui-curves", type=int, default=12, help="gui bench: number of curves")
+    parser.add_argument("--gui-rate", type=float, default=100.0, help="gui bench: samples/s per curve")
+    parser.add_argument("--gui-fps", type=float, default=40.0,
+                        help="gui bench: redraw timer rate (the GUI default, 40 Hz)")
+    parser.add_argument("--gui-window", type=float, default=10.0, help="gui bench: plot window [s]")
+
+
+def _pct(a: list[float], q: float) -> float:
+    return float(np.percentile(np.asarray(a), q)) if a else float("nan")
+
+
+class _Feeder(threading.Thread):
+    """Pushes ``n`` sinusoid+noise channels at ``rate`` Hz into the store (seeded)."""
+
+    def __init__(self, store, names: list[str], rate: float) -> None:
+        super().__init__(daemon=True, name="bench-gui-feeder")
+        self.store, self.names, self.period = store, names, 1.0 / rate
+        self.stop_event = threading.Event()
+        self.pushed = 0
+        self.t0 = time.monotonic()
+
+    def run(self) -> None:
+        rng = np.random.default_rng(0)
+        freqs = 0.2 + 0.1 * np.arange(len(self.names))
+        k = 0
+        while not self.stop_event.is_set():
+            t = k * self.period
+            vals = np.sin(2 * math.pi * freqs * t) + 0.05 * rng.standard_normal(len(self.names))
+            self.store.push(t, dict(zip(self.names, vals)))
+            self.pushed += 1
+            k += 1
+            delay = self.t0 + k * self.period - time.monotonic()
+            if delay > 0:
+                self.stop_event.wait(delay)  # pacing, not synchronisation
+
+
+_PROBE = (
+    "import json,sys,time\n"
+    "end=time.monotonic()+float(sys.argv[1]); b=[]\n"
+    "while time.monotonic()<end:\n"
+    "    time.sleep(0.005); b.append(time.monotonic())\n"
+    "g=[(b[i],b[i+1]) for i in range(len(b)-1) if b[i+1]-b[i]>0.03]\n"
+    "print(json.dumps({'stalls':g,'n':len(b)}))\n"
+)
+
+
+def _start_probe(seconds: float) -> subprocess.Popen:
+    """A separate process measuring its own 5 ms sleep-loop stalls (CLOCK_MONOTONIC is global)."""
+    return subprocess.Popen([sys.executable, "-c", _PROBE, str(seconds)], stdout=subprocess.PIPE,
+                            text=True)
+
+
+def run(args: argparse.Namespace) -> dict:
+    """Run the benchmark and return its figures (see module docstring)."""
+    if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+        os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+    import pyqtgraph as pg
+    from PySide6 import QtCore
+
+    from ui.main_window import MainWindow
+
+    duration = args.gui_duration or (3.0 if getattr(args, "quick", False) else 10.0)
+    n_curves = int(args.gui_curves)
+    app = pg.mkQApp()
+    win = MainWindow(fps=args.gui_fps)
+    win.resize(1600, 1000)
+    win.show()
+    names = [f"bench.v{i:02d}" for i in range(n_curves)]
+    panel = win.plots_panel
+    panel.window.setValue(args.gui_window)
+    while panel.plots:
+        panel.remove_last_plot()
+    per_plot = 3
+    for i in range(0, n_curves, per_plot):
+        panel.add_plot(names[i:i + per_plot], title=f"bench {i // per_plot + 1}")
+    app.processEvents()
+
+    paints: dict[int, list[float]] = {i: [] for i in range(len(panel.plots))}
+    ages: list[float] = []
+    feeder = _Feeder(win.ctx.store, names, args.gui_rate)
+
+    class _PaintCounter(QtCore.QObject):
+        def __init__(self, idx: int, plot) -> None:
+            super().__init__()
+            self.idx, self.plot = idx, plot
+
+        def eventFilter(self, obj, ev):  # noqa: N802 - Qt API
+            if ev.type() == QtCore.QEvent.Type.Paint:
+                now = time.monotonic()
+                paints[self.idx].append(now)
+                shown = self.plot.shown_data(self.plot.channels[0])[0]
+                if len(shown):
+                    ages.append(now - feeder.t0 - shown[-1])
+            return False
+
+    counters = []
+    for i, p in enumerate(panel.plots):
+        c = _PaintCounter(i, p)
+        p.plot.viewport().installEventFilter(c)
+        counters.append(c)
+
+    tick_ms: list[float] = []
+    refresher = win.ctx.refresher
+    orig_tick = refresher.tick
+
+    def timed_tick() -> None:
+        t = time.perf_counter()
+        orig_tick()
+        tick_ms.append(1e3 * (time.perf_counter() - t))
+
+    refresher.timer.timeout.disconnect(orig_tick)
+    refresher.timer.timeout.connect(timed_tick)
+
+    beats: list[tuple[float, float]] = []
+    heart = QtCore.QTimer()
+    heart.setTimerType(QtCore.Qt.TimerType.PreciseTimer)
+    heart.setInterval(5)
+    heart.timeout.connect(lambda: beats.append((time.monotonic(), time.thread_time())))
+
+    # Idle baseline: same window and timers, no data flowing.
+    heart.start()
+    loop = QtCore.QEventLoop()
+    QtCore.QTimer.singleShot(1000, loop.quit)
+    loop.exec()
+    heart.stop()
+    base = np.asarray(beats)
+    base_gaps = np.diff(base[:, 0]) * 1e3 if len(base) > 1 else np.zeros(1)
+    beats.clear()
+
+    warmup = 0.5
+    probe = _start_probe(duration + warmup + 0.5)
+    t_start = time.monotonic()
+    feeder.t0 = t_start
+    feeder.start()
+    heart.start()
+    loop = QtCore.QEventLoop()
+    QtCore.QTimer.singleShot(int(1000 * (duration + warmup)), loop.quit)
+    loop.exec()
+    heart.stop()
+    feeder.stop_event.set()
+    feeder.join(2.0)
+    t_end = time.monotonic()
+
+    t_cut = t_start + warmup
+    fps = []
+    for ts in paints.values():
+        ts = [t for t in ts if t >= t_cut]
+        fps.append(len(ts) / max(t_end - t_cut, 1e-9))
+    b = np.asarray(beats).reshape(-1, 2)
+    b = b[b[:, 0] >= t_cut]
+    gaps_ms = (np.diff(b[:, 0]) * 1e3).tolist() if len(b) > 1 else []
+    busy_ms = (np.diff(b[:, 1]) * 1e3).tolist() if len(b) > 1 else []
+    try:
+        out, _ = probe.communicate(timeout=10)
+        stalls = json.loads(out)["stalls"]
+    except (subprocess.TimeoutExpired, ValueError, KeyError):
+        probe.kill()
+        stalls = []
+    big = [(b[i, 0], b[i + 1, 0]) for i in range(len(b) - 1) if b[i + 1, 0] - b[i, 0] > 0.05]
+    machine = [g for g in big if any(s0 < g[1] and g[0] < s1 for s0, s1 in stalls)]
+    own = [1e3 * (g1 - g0) for g0, g1 in big if (g0, g1) not in machine]
+    win.close()
+    app.processEvents()
+    fps_min = min(fps) if fps else 0.0
+    block_max = max(gaps_ms) if gaps_ms else float("nan")
+    busy_max = max(busy_ms) if busy_ms else float("nan")
+    return {
+        "curves": n_curves,
+        "plots": len(paints),
+        "rate_hz_per_curve": args.gui_rate,
+        "samples_per_s_achieved": feeder.pushed / max(t_end - t_start, 1e-9) * n_curves,
+        "duration_s": round(t_end - t_cut, 3),
+        "redraw_timer_fps": args.gui_fps,
+        "fps_painted_min_plot": round(fps_min, 2),
+        "fps_painted_mean": round(float(np.mean(fps)) if fps else 0.0, 2),
+        "target_fps": 30.0,
+        "ui_block_max_ms": round(block_max, 2),
+        "ui_heartbeat_gap_p99_ms": round(_pct(gaps_ms, 99), 2),
+        "ui_block_max_ms_idle_baseline": round(float(base_gaps.max()), 2),
+        "ui_busy_max_ms": round(busy_max, 2),
+        "ui_busy_p99_ms": round(_pct(busy_ms, 99), 2),
+        "gaps_over_50ms": len(big),
+        "gaps_over_50ms_during_machine_stall": len(machine),
+        "ui_block_max_ms_excluding_machine_stalls": round(max(own), 2) if own else
+        round(float(max((g for g in gaps_ms if g <= 50.0), default=float("nan"))), 2),
+        "probe_process_stalls_over_30ms": len(stalls),
+        "target_ui_block_max_ms": 50.0,
+        "ui_thread_cpu_share": round((b[-1, 1] - b[0, 1]) / max(b[-1, 0] - b[0, 0], 1e-9), 3)
+        if len(b) > 1 else None,
+        "redraw_tick_ms_p50": round(_pct(tick_ms, 50), 3),
+        "redraw_tick_ms_p99": round(_pct(tick_ms, 99), 3),
+        "redraw_tick_ms_max": round(max(tick_ms), 3) if tick_ms else None,
+        "data_age_at_paint_ms_p50": round(1e3 * _pct(ages, 50), 2),
+        "data_age_at_paint_ms_p99": round(1e3 * _pct(ages, 99), 2),
+        "qpa_platform": app.platformName(),
+        "pass": bool(fps_min >= 30.0 and not own),
+        "note": "2 vCPUs shared with other work; offscreen platform renders into a raster "
+                "backing store (no GPU, no compositor). Machine stalls are identified with a "
+                "probe process (see module docstring).",
+    }

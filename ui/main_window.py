@@ -1,0 +1,155 @@
+"""Main window: connect bar (with the emergency stop) on top, live plots in the centre, docks.
+
+Panels are registered in :data:`DOCKS` (cfclient's ``tabs/__init__.py`` list idea); each is built
+with the shared :class:`ui.context.AppContext` and only binds widgets to `cfindi` logic.
+"""
+from __future__ import annotations
+
+import importlib
+
+from PySide6 import QtCore, QtGui, QtWidgets
+
+from ui.bridge import LinkBridge
+from ui.context import AppContext
+from ui.panels.console import ConsolePanel
+from ui.panels.plots import PlotsPanel
+from ui.tasks import TaskRunner
+from ui.viewmodels import TelemetryStore
+from ui.widgets.scrolling_plot import PlotRefresher
+
+#: (module, class, dock title, area); a missing module is skipped and reported in the console.
+DOCKS: tuple[tuple[str, str, str, str], ...] = (
+    ("ui.panels.vehicle", "VehiclePanel", "Vehicle", "right"),
+    ("ui.panels.flight", "FlightPanel", "Flight", "right"),
+    ("ui.panels.indi", "IndiPanel", "INDI parameters", "left"),
+    ("ui.panels.ident", "IdentPanel", "Identification", "left"),
+    ("ui.panels.disturbance", "DisturbancePanel", "Disturbance", "left"),
+    ("ui.panels.recording", "RecordingPanel", "Log recording", "bottom"),
+)
+
+DEFAULT_PLOTS: tuple[tuple[str, ...], ...] = (
+    ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z"),
+    ("stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw"),
+    ("gyro.x", "gyro.y", "gyro.z"),
+)
+
+
+class MainWindow(QtWidgets.QMainWindow):
+    """The cfindi ground-station window."""
+
+    def __init__(self, ctx: AppContext | None = None, *, fps: float = 40.0,
+                 default_plots: bool = True, parent: QtWidgets.QWidget | None = None) -> None:
+        super().__init__(parent)
+        self.setWindowTitle("cfindi ground station")
+        if ctx is None:
+            store = TelemetryStore(seconds=60.0, rate_hz=100.0)
+            ctx = AppContext(store=store, bridge=LinkBridge(store, self), tasks=TaskRunner(self),
+                             refresher=PlotRefresher(fps, self))
+        self.ctx = ctx
+        self.panels: dict[str, QtWidgets.QWidget] = {}
+        self.docks: dict[str, QtWidgets.QDockWidget] = {}
+
+        self.console = ConsolePanel(ctx.bridge)
+        self._add_dock("Console", self.console, "bottom")
+        self.plots_panel = PlotsPanel(ctx.store, ctx.refresher, names_provider=self._variable_names)
+        self.setCentralWidget(self.plots_panel)
+        if default_plots:
+            for chans in DEFAULT_PLOTS:
+                self.plots_panel.add_plot(chans)
+        self._build_connect_bar()
+        for module, cls, title, area in DOCKS:
+            try:
+                panel = getattr(importlib.import_module(module), cls)(ctx)
+            except ModuleNotFoundError as exc:
+                ctx.bridge.log(f"panel {title} not available: {exc}")
+                continue
+            self.panels[cls] = panel
+            self._add_dock(title, panel, area)
+        self._tabify("left")
+        self._tabify("right")
+        self._tabify("bottom")
+
+        self.status_rate = QtWidgets.QLabel("no telemetry")
+        self.statusBar().addPermanentWidget(self.status_rate)
+        ctx.bridge.telemetry_rate.connect(lambda r: self.status_rate.setText(f"{r:.0f} frames/s"))
+        ctx.bridge.error.connect(self._show_error)
+        ctx.tasks.failed.connect(lambda name, msg, tb: ctx.bridge.report_error(name, msg))
+        ctx.tasks.failed.connect(lambda name, msg, tb: ctx.bridge.log(tb.rstrip()))
+        ctx.tasks.progress.connect(self._show_progress)
+        ctx.refresher.start()
+
+    # ---- layout -----------------------------------------------------------------------------
+    def _build_connect_bar(self) -> None:
+        try:
+            from ui.panels.connect_bar import ConnectBar
+        except ModuleNotFoundError as exc:
+            self.ctx.bridge.log(f"connect bar not available: {exc}")
+            self.connect_bar = None
+            return
+        self.connect_bar = ConnectBar(self.ctx)
+        tb = QtWidgets.QToolBar("Connection")
+        tb.setMovable(False)
+        tb.setObjectName("connectionToolbar")
+        tb.addWidget(self.connect_bar)
+        self.addToolBar(QtCore.Qt.ToolBarArea.TopToolBarArea, tb)
+        # Emergency stop: always reachable, whatever widget has the focus.
+        sc = QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key.Key_Escape), self)
+        sc.setContext(QtCore.Qt.ShortcutContext.ApplicationShortcut)
+        sc.activated.connect(self.connect_bar.emergency_stop)
+        self.estop_shortcut = sc
+
+    def _add_dock(self, title: str, widget: QtWidgets.QWidget, area: str) -> None:
+        dock = QtWidgets.QDockWidget(title, self)
+        dock.setObjectName(f"dock_{title}")
+        scroll = QtWidgets.QScrollArea()
+        scroll.setWidgetResizable(True)
+        scroll.setWidget(widget)
+        dock.setWidget(scroll)
+        where = {"left": QtCore.Qt.DockWidgetArea.LeftDockWidgetArea,
+                 "right": QtCore.Qt.DockWidgetArea.RightDockWidgetArea,
+                 "bottom": QtCore.Qt.DockWidgetArea.BottomDockWidgetArea}[area]
+        self.addDockWidget(where, dock)
+        dock.setProperty("cfindi_area", area)
+        self.docks[title] = dock
+
+    def _tabify(self, area: str) -> None:
+        docks = [d for d in self.docks.values() if d.property("cfindi_area") == area]
+        for a, b in zip(docks, docks[1:]):
+            self.tabifyDockWidget(a, b)
+        if docks:
+            docks[0].raise_()
+
+    def show_dock(self, title: str) -> None:
+        """Bring a dock to the front (tests, menu)."""
+        self.docks[title].show()
+        self.docks[title].raise_()
+
+    # ---- status -----------------------------------------------------------------------------
+    def _variable_names(self) -> list[str]:
+        session = self.ctx.session
+        names = set(self.ctx.store.names())
+        if session is not None:
+            try:
+                names.update(session.log_names())
+            except Exception as exc:  # noqa: BLE001 - shown, not fatal for the picker
+                self.ctx.bridge.report_error("variables", str(exc))
+        return sorted(names)
+
+    def _show_error(self, where: str, message: str) -> None:
+        self.statusBar().setStyleSheet("color: #c00000")
+        self.statusBar().showMessage(f"ERROR [{where}] {message}", 15000)
+
+    def _show_progress(self, name: str, frac: float, text: str) -> None:
+        self.statusBar().setStyleSheet("")
+        self.statusBar().showMessage(f"{name}: {100 * frac:.0f} % {text}", 5000)
+
+    def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt API
+        """Stop timers, disconnect and stop the embedded mock."""
+        self.ctx.refresher.stop()
+        for p in self.panels.values():
+            if hasattr(p, "shutdown"):
+                p.shutdown()
+        if self.connect_bar is not None:
+            self.connect_bar.shutdown()
+        self.ctx.tasks.wait(5000)
+        super().closeEvent(event)
