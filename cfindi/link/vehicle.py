@@ -153,21 +153,45 @@ class Vehicle(VehicleCommands):
         self._start_monitor()
         return self
 
-    def _abort_connect(self) -> None:
-        try:
-            if self.cf is not None:
-                self.cf.close_link()
-        except Exception as exc:  # noqa: BLE001
-            _log.debug("close after failed connect: %s", exc)
-        self._set_state(LinkState.DISCONNECTED)
+    def _abort_connect(self, state: LinkState = LinkState.DISCONNECTED) -> None:
+        # cflib's close_link joins its receive thread (up to ~1.5 s): do it in the background on
+        # a discarded Crazyflie so a timeout returns on time; the next connect makes a new one.
+        cf, self.cf = self.cf, None
 
-    def reconnect(self, timeout: float = 10.0) -> Vehicle:
-        """Close (if needed) and connect again on the same cflib object; restarts telemetry."""
+        def _close() -> None:
+            try:
+                if cf is not None:
+                    cf.close_link()
+            except Exception as exc:  # noqa: BLE001
+                _log.debug("close after failed connect: %s", exc)
+
+        threading.Thread(target=_close, name="cfindi-abort-connect", daemon=True).start()
+        self._set_state(state)
+
+    def reconnect(self, timeout: float = 10.0, *, attempt_timeout: float = 1.5) -> Vehicle:
+        """Close (if needed) and connect again, retrying every ``attempt_timeout`` [s] until
+        ``timeout`` [s] (over UDP cflib never retransmits: one lost handshake packet stalls an
+        attempt for good, so attempts are bounded). Restarts every telemetry stream.
+
+        Raises:
+            LinkTimeout: no attempt succeeded within ``timeout``.
+        """
         self._stop_monitor()
-        if self.cf is not None and self.cf.link is not None:
-            self.cf.close_link()
+        if self.cf is not None:
+            self._abort_connect()
         self._set_state(LinkState.DISCONNECTED)
-        self.connect(timeout)
+        deadline = time.monotonic() + timeout
+        last: Exception | None = None
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise LinkTimeout(f"{self.uri}: reconnect failed within {timeout:.1f} s ({last})")
+            try:
+                self.connect(min(attempt_timeout, left))
+                break
+            except LinkError as exc:
+                last = exc
+                threading.Event().wait(0.1)  # back-off: a refused port fails immediately
         self.telemetry.restart_all()
         return self
 
@@ -227,6 +251,8 @@ class Vehicle(VehicleCommands):
                 return
         self._losses += 1
         self._set_state(LinkState.LOST)
+        self._monitor_stop.set()
+        self._abort_connect(LinkState.LOST)  # discard the dead cflib object; reconnect() reopens
         self.link_lost.emit(reason)
 
     # -- monitor ------------------------------------------------------------------------------
@@ -250,12 +276,6 @@ class Vehicle(VehicleCommands):
             silent = time.monotonic() - self._last_rx
             if silent > self.loss_timeout:
                 self._on_lost(f"no packet for {silent * 1000:.0f} ms")
-                cf = self.cf
-                if cf is not None and cf.link is not None:
-                    try:  # stop cflib's threads on the dead link; reconnect() reopens
-                        cf.close_link()
-                    except Exception as exc:  # noqa: BLE001
-                        _log.debug("close after loss: %s", exc)
                 return
 
     # -- statistics -----------------------------------------------------------------------------

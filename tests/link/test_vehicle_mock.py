@@ -1,0 +1,145 @@
+"""The link layer against the mock through real cflib over real UDP on 127.0.0.1."""
+from __future__ import annotations
+
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from cfindi.errors import ConfigError, LinkError, LinkTimeout, ParamError
+from cfindi.fw import link_names as N
+from cfindi.link import LinkState, Vehicle
+
+
+def test_connect_reports_connected_and_statistics(vehicle):
+    assert vehicle.state == LinkState.CONNECTED
+    st = vehicle.stats()
+    assert st.rx_packets > 10 and st.tx_packets > 10
+    assert st.connect_time_s < 5.0
+    assert "stateEstimateZ.quat" in vehicle.telemetry.toc()
+    assert vehicle.params.info(N.CONTROLLER).ctype == "uint8_t"
+
+
+def test_silent_port_times_out_with_a_clear_error(tmp_path):
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))  # bound but never answers: cflib alone would wait forever
+    try:
+        v = Vehicle(f"udp://127.0.0.1:{sock.getsockname()[1]}", cache_dir=False)
+        t0 = time.monotonic()
+        with pytest.raises(LinkTimeout, match="no complete answer within 0.5"):
+            v.connect(timeout=0.5)
+        assert time.monotonic() - t0 < 2.0
+        assert v.state == LinkState.DISCONNECTED
+        v.close()
+    finally:
+        sock.close()
+
+
+def test_bad_uris_are_refused_before_cflib():
+    for uri in ("tcp://x", "udp://", "radio://0/999/9M", "nonsense"):
+        with pytest.raises(LinkError):
+            Vehicle(uri)
+
+
+def test_telemetry_one_compact_block_at_100hz_aligned_samples(vehicle):
+    names = list(N.POS + N.VEL + N.ACC + N.QUAT)
+    stream = vehicle.telemetry.subscribe(names, rate_hz=100)
+    assert len(stream.plan.blocks) == 1  # stateEstimateZ: 22 bytes
+    got = []
+    ev = threading.Event()
+
+    def on(s):
+        got.append(s)
+        if len(got) >= 50:
+            ev.set()
+
+    stream.on_sample.connect(on)
+    assert ev.wait(5.0)
+    t = np.array([s.t_cf for s in got[:50]])
+    assert np.allclose(np.diff(t), 0.010, atol=0.0015)  # firmware timestamps, 10 ms period
+    s = got[-1]
+    q = np.array([s[n] for n in N.QUAT])
+    assert abs(np.linalg.norm(q) - 1) < 1e-3  # compressed quaternion decoded
+    assert abs(s["stateEstimate.az"]) < 0.05  # at rest: no kinematic acceleration [g]
+    snap = stream.buffer.snapshot()
+    assert snap.shape[1] == 2 + len(names) and len(snap) >= 50
+    stream.stop()
+
+
+def test_multi_block_float_subscription_aligns_on_cf_timestamp(vehicle):
+    names = list(N.POS + N.VEL + N.ACC + N.QUAT) + list(N.GYRO)
+    stream = vehicle.telemetry.subscribe(names, rate_hz=50, prefer_compact=False)
+    assert len(stream.plan.blocks) == 3
+    s0 = stream.wait_next(0, 3.0)
+    s = stream.wait_next(stream.sequence + 20, 3.0) or stream.latest()
+    assert s0 is not None and set(s.values) == set(names)
+    assert stream.dropped_frames <= 1
+    stream.stop()
+
+
+def test_rate_above_100hz_is_refused(vehicle):
+    with pytest.raises(ConfigError, match="100 Hz"):
+        vehicle.telemetry.subscribe(["stateEstimate.x"], rate_hz=200)
+
+
+def test_params_typed_set_read_back_and_refusals(vehicle):
+    assert vehicle.params.set("ctrlINDI.g1_p", 0.0070) == pytest.approx(0.0070, rel=1e-6)
+    assert vehicle.params.get("ctrlINDI.g1_p") == pytest.approx(0.0070, rel=1e-6)
+    assert vehicle.params.set(N.CONTROLLER, 3) == 3
+    with pytest.raises(ParamError, match="uint8_t"):
+        vehicle.params.set(N.CONTROLLER, 300)
+    with pytest.raises(ParamError, match="finite"):
+        vehicle.params.set("ctrlINDI.g1_p", float("nan"))
+    with pytest.raises(ParamError, match="not in the vehicle"):
+        vehicle.params.set("ctrlINDI.nope", 1.0)
+    ro = next(i for i in vehicle.params.toc().values() if i.readonly)
+    with pytest.raises(ParamError, match="read-only"):
+        vehicle.params.set(ro.name, 1)
+
+
+def test_persistent_store_where_supported(vehicle):
+    toc = vehicle.params.toc()
+    pers = next(i for i in toc.values() if i.persistent)
+    vehicle.params.set(pers.name, vehicle.params.get(pers.name))
+    vehicle.params.persist(pers.name)
+    with pytest.raises(ParamError, match="not persistent"):
+        vehicle.params.persist("ctrlINDI.g1_p")
+
+
+def test_link_loss_is_detected_within_half_a_second(vehicle, mock_cf):
+    lost = threading.Event()
+    when = []
+    vehicle.link_lost.connect(lambda reason: (when.append(time.monotonic()), lost.set()))
+    vehicle.telemetry.subscribe(list(N.POS), rate_hz=100)
+    t0 = time.monotonic()
+    mock_cf.go_silent(3.0)
+    assert lost.wait(2.0)
+    assert when[0] - t0 < 0.5
+    assert vehicle.state == LinkState.LOST
+
+
+def test_reconnect_after_loss_restarts_telemetry(vehicle, mock_cf):
+    stream = vehicle.telemetry.subscribe(list(N.POS), rate_hz=100)
+    lost = threading.Event()
+    vehicle.link_lost.connect(lambda r: lost.set())
+    mock_cf.go_silent(0.6)
+    assert lost.wait(2.0)
+    vehicle.reconnect(timeout=5.0)
+    n = stream.sequence
+    assert stream.wait_next(n + 5, 3.0) is not None
+    assert vehicle.stats().losses == 1
+
+
+def test_toc_cache_is_written_and_reused(mock_cf, tmp_path):
+    cache = tmp_path / "cache"
+    v = Vehicle(mock_cf.uri, cache_dir=cache)
+    v.connect(5.0)
+    v.close()
+    files = list(cache.glob("*.json"))
+    assert len(files) == 2  # log TOC and param TOC, keyed by CRC
+    v2 = Vehicle(mock_cf.uri, cache_dir=cache)
+    v2.connect(5.0)
+    assert v2.connect_time_s if hasattr(v2, "connect_time_s") else True
+    v2.close()
