@@ -23,6 +23,7 @@ from cfindi.dynamics.state import NDIST, NX
 from cfindi.params.vehicle import load_vehicle
 from mock.battery import Battery
 from mock.clock import SIM_DT
+from mock.faults import Faults
 from mock.controllers import indi_log_vars, indi_params, make_controller
 from mock.hlcommander import HighLevelCommander
 from mock.imu import EstimateNoise, Lpf2p, WhiteNoise
@@ -70,7 +71,7 @@ class Vehicle:
         self.vp = load_vehicle(options.vehicle)
         self.params = None  # ParamStore, bound later
         self.memory = bytearray()
-        self.faults = None
+        self.faults = Faults()  # replaced by the server's (shared with the link)
         self.stepper = PlantStepper(self.vp, 1, SIM_DT)
         self.commander = Commander()
         self.hl = HighLevelCommander()

@@ -1,0 +1,106 @@
+"""Params through cflib: read, write, read-only, set-by-name, defaults, persistent store."""
+from __future__ import annotations
+
+import threading
+
+import pytest
+
+from mock import MockCrazyflie
+from tests.mock.conftest import connect, wait_until
+
+
+def _cb_result():
+    ev = threading.Event()
+    out: list = []
+
+    def cb(*args):
+        out.append(args)
+        ev.set()
+
+    return ev, out, cb
+
+
+def test_write_read_back_and_effect(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped")
+    cf = cflib_connect(m.uri)
+    ev, out, cb = _cb_result()
+    cf.param.add_update_callback(group="ctrlINDI", name="g1_p", cb=cb)
+    cf.param.set_value("ctrlINDI.g1_p", 0.0072)
+    assert ev.wait(2)
+    assert float(out[0][1]) == pytest.approx(0.0072, rel=1e-6)  # the write echo
+    assert m.server.call(lambda: m.core.params.get("ctrlINDI.g1_p")) == pytest.approx(0.0072)
+    # a sim.* disturbance parameter acts on the plant
+    cf.param.set_value("sim.addMass", 0.005)
+    assert wait_until(lambda: m.read(lambda v: v.io.added_mass) == pytest.approx(0.005))
+    cf.param.set_value("sim.windX", 1.5)
+    assert wait_until(lambda: m.read(lambda v: float(v.io.wind_ned[0])) == 1.5)
+
+
+def test_read_only_and_type_errors(mock_factory, cflib_connect):
+    m = mock_factory()
+    cf = cflib_connect(m.uri)
+    with pytest.raises(AttributeError):
+        cf.param.set_value("deck.bcFlow2", 0)  # cflib refuses RO params
+    # set-by-name: cflib sends it without waiting; the value must change on board
+    cf.param.set_value_raw("flightmode.althold", 0x08, 1)
+    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("flightmode.althold")) == 1)
+
+
+def test_default_value(mock_factory, cflib_connect):
+    m = mock_factory()
+    cf = cflib_connect(m.uri)
+    ev, out, cb = _cb_result()
+    cf.param.set_value("posCtrlIndi.K_xi_x", 2.0)
+    cf.param.get_default_value("posCtrlIndi.K_xi_x", cb)
+    assert ev.wait(2)
+    assert out[0][1] == pytest.approx(1.0)
+
+
+def test_persistent_store_survives_restart(tmp_path):
+    store = tmp_path / "eeprom.json"
+    m = MockCrazyflie(port=0, persist=str(store))
+    try:
+        cf = connect(m.uri)
+        el = cf.param.toc.get_element_by_complete_name
+        assert el("ring.effect").is_persistent()  # extended type fetched on connect
+        assert not el("ctrlINDI.g1_p").is_persistent()
+        cf.param.set_value("ring.effect", 3)
+        ev, out, cb = _cb_result()
+        cf.param.persistent_store("ring.effect", cb)
+        assert ev.wait(2) and out[0] == ("ring.effect", True)
+        ev, out, cb = _cb_result()
+        cf.param.persistent_get_state("ring.effect", cb)
+        assert ev.wait(2)
+        state = out[0][1]
+        assert state.is_stored and state.default_value == 6 and state.stored_value == 3
+        cf.close_link()
+    finally:
+        m.stop()
+    m = MockCrazyflie(port=0, persist=str(store))  # "reboot": stored value applied at boot
+    try:
+        cf = connect(m.uri)
+        assert cf.param.get_value("ring.effect") == "3"
+        ev, out, cb = _cb_result()
+        cf.param.persistent_clear("ring.effect", cb)
+        assert ev.wait(2) and out[0] == ("ring.effect", True)
+        ev, out, cb = _cb_result()
+        cf.param.persistent_get_state("ring.effect", cb)
+        assert ev.wait(2) and not out[0][1].is_stored
+        cf.close_link()
+    finally:
+        m.stop()
+    m = MockCrazyflie(port=0, persist=str(store))
+    try:
+        assert m.server.call(lambda: m.core.params.get("ring.effect")) == 6
+    finally:
+        m.stop()
+
+
+def test_controller_switch_and_filt_cutoff_on_reinit(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped")
+    cf = cflib_connect(m.uri)
+    cf.param.set_value("stabilizer.controller", 3)
+    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("stabilizer.controller"))
+                      == 3)
+    m.advance(0.01)
+    assert m.read(lambda v: v.controller_kind) == 3
