@@ -59,6 +59,12 @@ class ActuatorResult:
         """Firmware α at 500 Hz from the fitted T."""
         return alpha_from_tau(self.tau_fit, FW_RATE_HZ)
 
+    @property
+    def act_dyn_ci95(self) -> float:
+        """95 % half-width of α (delta method: dα/dT = −(1 − α)·Ts/T²)."""
+        ts = 1.0 / FW_RATE_HZ
+        return float((1.0 - self.act_dyn) * ts / self.tau_fit ** 2 * self.tau_fit_ci95)
+
     def fw_params(self) -> dict[str, float]:
         a = float(self.act_dyn)
         return {"ctrlINDI.act_dyn_p": a, "ctrlINDI.act_dyn_q": a, "ctrlINDI.act_dyn_r": a}

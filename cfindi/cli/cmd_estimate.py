@@ -1,0 +1,118 @@
+"""`cfindi estimate effectiveness|actuator|thrust-map LOG`: identification from a flight log.
+
+Prints a summary (or JSON with ``--json``), writes PNG fit plots to ``--out DIR`` (default
+``<log dir>/<log stem>-<verb>/``; ``--no-plots`` to skip) and, with ``--params-out FILE``,
+merges the results into a parameter TOML the link layer can upload (cfindi.ident.paramfile).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from cfindi.logs import read_log
+
+
+def _span(args: argparse.Namespace) -> tuple[float, float] | None:
+    if args.t0 is None and args.t1 is None:
+        return None
+    return (float("-inf") if args.t0 is None else args.t0,
+            float("inf") if args.t1 is None else args.t1)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from cfindi.ident import paramfile
+
+    log = read_log(args.log)
+    verb = args.verb
+    out_dir = Path(args.out) if args.out else Path(args.log).with_name(
+        f"{Path(args.log).stem}-{verb}")
+    if verb == "effectiveness":
+        from cfindi.ident.effectiveness import estimate_effectiveness
+        from cfindi.ident.plots import plot_effectiveness
+
+        res = estimate_effectiveness(log, tau=args.tau, cutoff_hz=args.cutoff,
+                                     rate_hz=args.rate, t_span=_span(args))
+        summary = res.to_dict()
+        params = res.fw_params()
+        ci = {k: v["ci95"] for k, v in summary["firmware"].items()}
+        extra: dict[str, float] = {}
+        plot = plot_effectiveness
+        lines = [f"{k} = {v:.6g} ± {ci[k]:.2g} (95 %)" for k, v in params.items()]
+        lines += [f"R² {ax}: {d['r2']:.3f}" for ax, d in summary["si"].items()]
+    elif verb == "actuator":
+        from cfindi.ident.actuator import estimate_actuator
+        from cfindi.ident.plots import plot_actuator
+
+        res = estimate_actuator(log, command=args.command, response=args.response,
+                                rate_hz=args.rate, min_step=args.min_step, hold_s=args.hold,
+                                delay_s=args.delay, fit_delay=args.fit_delay, t_span=_span(args))
+        summary = res.to_dict()
+        params = res.fw_params()
+        ci = {k: res.act_dyn_ci95 for k in params}
+        extra = {}
+        plot = plot_actuator
+        lines = [f"T (eq 3.11 fit)  = {res.tau_fit * 1e3:.2f} ± {res.tau_fit_ci95 * 1e3:.2f} ms "
+                 f"over {len(res.steps)} steps",
+                 f"T (63.2 % rule) = {res.tau_63 * 1e3:.2f} ± {res.tau_63_ci95 * 1e3:.2f} ms",
+                 f"ctrlINDI.act_dyn_p/q/r = {res.act_dyn:.5f} (α at 500 Hz)"]
+    else:
+        from cfindi.ident.plots import plot_thrust_map
+        from cfindi.ident.thrust_map import K_THR_FIRMWARE, estimate_thrust_map
+
+        res = estimate_thrust_map(log, tau=args.tau, cutoff_hz=args.cutoff, rate_hz=args.rate,
+                                  t_span=_span(args))
+        summary = res.to_dict()
+        params = {}
+        ci = {}
+        extra = {"K_thr": res.k_cmd}
+        plot = plot_thrust_map
+        lines = [f"K_cmd = {res.k_cmd:.5g} ± {res.k_cmd_ci95:.2g} (m/s²)/unit (95 %), "
+                 f"R² {res.r2:.3f}",
+                 f"firmware K_thr = {K_THR_FIRMWARE:.4g}: ratio {res.k_cmd / K_THR_FIRMWARE:.4f}",
+                 f"hover command = {res.hover_command:.0f}"]
+    figures = [] if args.no_plots else [str(p) for p in plot(res, out_dir)]
+    summary["figures"] = figures
+    summary["log"] = str(args.log)
+    if args.params_out:
+        p = paramfile.write_params(args.params_out, params, ci95=ci, not_uploadable=extra,
+                                   source=str(args.log), estimator=verb)
+        summary["params_file"] = str(p)
+    if args.json:
+        sys.stdout.write(json.dumps(summary, indent=2, default=float) + "\n")
+    else:
+        print(f"cfindi estimate {verb}: {args.log}")
+        for ln in lines:
+            print("  " + ln)
+        for f in figures:
+            print(f"  figure: {f}")
+        if args.params_out:
+            print(f"  parameters written to {summary['params_file']}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the `estimate` sub-command."""
+    p = sub.add_parser("estimate", help="estimate INDI parameters from a flight log",
+                       description=__doc__.splitlines()[0])
+    p.add_argument("verb", choices=["effectiveness", "actuator", "thrust-map"])
+    p.add_argument("log", help="flight log: cfindi CSV (+ .json sidecar), cfclient CSV or usdlog")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--out", help="directory for the PNG figures")
+    p.add_argument("--no-plots", action="store_true", help="do not write figures")
+    p.add_argument("--params-out", help="merge the results into this parameter TOML")
+    p.add_argument("--tau", type=float, help="actuator time constant [s] for the model A' "
+                   "(default: the log's ctrlINDI.act_dyn_*)")
+    p.add_argument("--cutoff", type=float, default=8.0, help="filter H cutoff [Hz] (8)")
+    p.add_argument("--rate", type=float, help="resampling rate [Hz] (default: the log's)")
+    p.add_argument("--t0", type=float, help="analyse from this time [s]")
+    p.add_argument("--t1", type=float, help="analyse up to this time [s]")
+    p.add_argument("--command", help="actuator: step command column (default: thrust command)")
+    p.add_argument("--response", default="acc.z", help="actuator: response column (acc.z)")
+    p.add_argument("--min-step", type=float, default=1000.0,
+                   help="actuator: smallest command step to use (1000 units)")
+    p.add_argument("--hold", type=float, default=0.3, help="actuator: hold after a step [s]")
+    p.add_argument("--delay", type=float, default=0.0, help="actuator: known sensor delay [s]")
+    p.add_argument("--fit-delay", action="store_true", help="actuator: fit a dead time too")
+    p.set_defaults(func=_run)
