@@ -92,6 +92,8 @@ class MainWindow(QtWidgets.QMainWindow):
         tb.setObjectName("connectionToolbar")
         tb.addWidget(self.connect_bar)
         self.addToolBar(QtCore.Qt.ToolBarArea.TopToolBarArea, tb)
+        self.connect_bar.connected.connect(self._subscribe_plotted)
+        self.plots_panel.subscribe_requested.connect(lambda name: self.subscribe([name]))
         # Emergency stop: always reachable, whatever widget has the focus.
         sc = QtGui.QShortcut(QtGui.QKeySequence(QtCore.Qt.Key.Key_Escape), self)
         sc.setContext(QtCore.Qt.ShortcutContext.ApplicationShortcut)
@@ -123,6 +125,26 @@ class MainWindow(QtWidgets.QMainWindow):
         """Bring a dock to the front (tests, menu)."""
         self.docks[title].show()
         self.docks[title].raise_()
+
+    # ---- telemetry subscriptions --------------------------------------------------------------
+    def subscribe(self, names: list[str], rate_hz: float = 100.0) -> None:
+        """Ask the link to stream ``names`` (worker thread; unknown names are reported)."""
+        session = self.ctx.session
+        if session is None:
+            return
+        toc = set(session.log_names())
+        unknown = [n for n in names if n not in toc]
+        if unknown:
+            self.ctx.bridge.report_error("plots", f"not in the vehicle's log TOC: {', '.join(unknown)}")
+        known = [n for n in names if n in toc and n not in session.subscribed]
+        if known:
+            key = "subscribe:" + ",".join(known)
+            self.ctx.tasks.run(key, lambda p: session.subscribe(known, rate_hz))
+
+    def _subscribe_plotted(self, session: object) -> None:
+        chans = self.plots_panel.channels()
+        if chans:
+            self.subscribe(chans)
 
     # ---- status -----------------------------------------------------------------------------
     def _variable_names(self) -> list[str]:

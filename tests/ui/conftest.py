@@ -1,0 +1,48 @@
+"""GUI test fixtures: a real mock over UDP on an ephemeral port and the real main window."""
+from __future__ import annotations
+
+import os
+
+import pytest
+
+os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+
+@pytest.fixture
+def mock_cf(tmp_path, monkeypatch):
+    """A running embedded mock (real-time, onboard INDI) on 127.0.0.1:<ephemeral>."""
+    from mock.instance import MockCrazyflie
+
+    monkeypatch.setenv("CFINDI_CACHE", str(tmp_path / "cache"))
+    m = MockCrazyflie(port=0, speed="realtime", controller=3, seed=1)
+    try:
+        yield m
+    finally:
+        m.stop()
+
+
+@pytest.fixture
+def window(qtbot, tmp_path, monkeypatch):
+    """The main window, shown offscreen; closed (session and mock stopped) at teardown."""
+    from ui.main_window import MainWindow
+
+    monkeypatch.setenv("CFINDI_CACHE", str(tmp_path / "cache"))
+    win = MainWindow()
+    qtbot.addWidget(win)
+    win.resize(1500, 950)
+    win.show()
+    errors: list[str] = []
+    win.ctx.bridge.error.connect(lambda where, msg: errors.append(f"{where}: {msg}"))
+    win.test_errors = errors  # type: ignore[attr-defined]
+    yield win
+    win.close()
+
+
+def connect(qtbot, win, uri: str, timeout_ms: int = 8000):
+    """Type ``uri`` in the connect bar, click Connect, wait for the session."""
+    bar = win.connect_bar
+    bar.uri.setCurrentText(uri)
+    qtbot.mouseClick(bar.connect_btn, __import__("PySide6.QtCore", fromlist=["Qt"]).Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: win.ctx.session is not None or bool(win.test_errors), timeout=timeout_ms)
+    assert win.ctx.session is not None, win.test_errors
+    return win.ctx.session

@@ -1,0 +1,61 @@
+"""Connect through the connect bar to the mock over real UDP; plots and vehicle view get data."""
+from __future__ import annotations
+
+import numpy as np
+from PySide6 import QtCore
+
+from tests.ui.conftest import connect
+from tests.ui.pixels import color_mask, grab, widget_rect_in
+from ui.widgets.scrolling_plot import COLORS
+
+
+def test_connect_stream_plot_and_status(qtbot, window, mock_cf):
+    win = window
+    session = connect(qtbot, win, mock_cf.uri)
+    store = win.ctx.store
+    # default plots ask for position, attitude and gyro; the status stream gives battery etc.
+    qtbot.waitUntil(lambda: len(store.window("gyro.x")[0]) > 50, timeout=5000)
+    qtbot.waitUntil(lambda: store.latest("pm.vbat") is not None, timeout=3000)
+    assert 3.0 < store.latest("pm.vbat") < 4.3
+    t, z = store.window("stateEstimate.z")
+    assert len(t) > 20 and np.all(np.diff(t) > 0) and abs(np.median(z)) < 0.05  # on the ground
+    # the plot timer has copied the data into the first plot's curves
+    plot = win.plots_panel.plots[0]
+    qtbot.waitUntil(lambda: len(plot.shown_data("stateEstimate.x")[0]) > 20, timeout=2000)
+    bar = win.connect_bar
+    qtbot.waitUntil(lambda: "V" in bar.battery_lbl.text() and "latency" in bar.latency_lbl.text()
+                    and "ms" in bar.latency_lbl.text(), timeout=3000)
+    assert bar.state_lbl.text().startswith("connected")
+    # any TOC variable can be added: motor.m1 is not plotted by default
+    plot.add_channel("motor.m1")
+    qtbot.waitUntil(lambda: "motor.m1" in session.subscribed and store.latest("motor.m1") is not None,
+                    timeout=4000)
+    gyro_plot = win.plots_panel.plots[2]
+    qtbot.waitUntil(lambda: gyro_plot.redraws > 3, timeout=2000)
+    x0, y0, x1, y1 = widget_rect_in(win, gyro_plot.plot)
+    img = grab(win, "main_window_connected")[y0:y1, x0:x1].copy()
+    img[:110, :200] = 255  # legend swatches
+    assert color_mask(img, COLORS[0]).sum() > 100, "gyro.x curve not drawn in the plot"
+    # vehicle view follows the state
+    vp = win.panels["VehiclePanel"]
+    qtbot.waitUntil(lambda: vp.position.position is not None, timeout=2000)
+    assert "x " in vp.readout.text()
+    assert not win.test_errors, win.test_errors
+
+
+def test_unknown_variable_is_reported(qtbot, window, mock_cf):
+    win = window
+    connect(qtbot, win, mock_cf.uri)
+    win.plots_panel.plots[0].add_channel("nope.notAVariable")
+    qtbot.waitUntil(lambda: any("nope.notAVariable" in e for e in win.test_errors), timeout=2000)
+    assert "nope.notAVariable" in win.console.plain_text()
+
+
+def test_connect_timeout_is_shown(qtbot, window):
+    win = window
+    bar = win.connect_bar
+    bar.uri.setCurrentText("udp://127.0.0.1:9")  # nothing listens there
+    qtbot.mouseClick(bar.connect_btn, QtCore.Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: bool(win.test_errors), timeout=9000)
+    assert win.ctx.session is None and bar.connect_btn.isEnabled()
+    assert "connect" in win.test_errors[0]
