@@ -65,33 +65,35 @@ def _find(d: Any, keys: tuple[str, ...]) -> tuple[str, Any] | None:
         for k, v in d.items():
             if k in keys:
                 return k, v
-        for v in d.values():
+        for k, v in d.items():
+            if k == "ci95":  # half-widths, never the value
+                continue
             hit = _find(v, keys)
             if hit:
                 return hit
     return None
 
 
-def load_thrust_map(path: str | Path, mass: float | None = None) -> ThrustMap:
-    """Read ``K_cmd`` from an identification TOML (``K_cmd``/``k_cmd`` [N/unit], or
-    ``K_thr`` [m/s^2/unit] with ``mass`` [kg]); values may be plain or ``{value = ...}`` tables."""
+def load_thrust_map(path: str | Path, mass: float) -> ThrustMap:
+    """Read the identified ``K_cmd`` from a TOML (the identification output, any table).
+
+    ``K_cmd`` (or ``K_thr``) is the thesis' specific mapping [m/s^2 per motor unit] (eq 3.17,
+    same unit as the firmware's K_thr = 2.473e-4); the collective thrust per unit is
+    ``K_cmd * mass`` [N]. Values may be plain numbers or ``{value = ...}`` tables.
+    """
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ConfigError(f"cannot read thrust map {p}: {exc}") from exc
-    hit = _find(data, ("K_cmd", "k_cmd"))
-    scale = 1.0
+    hit = _find(data, ("K_cmd", "k_cmd", "K_thr", "k_thr"))
     if hit is None:
-        hit = _find(data, ("K_thr", "k_thr"))
-        if hit is None:
-            raise ConfigError(f"{p}: no K_cmd (or K_thr) entry")
-        if mass is None:
-            raise ConfigError(f"{p}: K_thr is per unit mass; the vehicle mass is needed")
-        scale = float(mass)
+        raise ConfigError(f"{p}: no K_cmd (or K_thr) entry [m/s^2 per motor unit]")
     key, val = hit
     if isinstance(val, dict):
         val = val.get("value")
-    if isinstance(val, bool) or not isinstance(val, (int, float)):
-        raise ConfigError(f"{p}: {key} must be a number")
-    return ThrustMap(float(val) * scale, f"{p.name}: {key} = {val}")
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not 1e-5 < float(val) < 1e-2:
+        raise ConfigError(f"{p}: {key} = {val!r} is not a plausible m/s^2 per unit value (~2.5e-4)")
+    if not (math.isfinite(mass) and mass > 0):
+        raise ConfigError(f"vehicle mass must be > 0 to use {key}")
+    return ThrustMap(float(val) * mass, f"{p.name}: {key} = {val} m/s^2/unit x mass {mass} kg")

@@ -1,0 +1,169 @@
+"""INDI parameter sets (TOML) for the onboard firmware controller: load and validate.
+
+Accepted layouts (firmware parameter names, exactly as the firmware spells them):
+
+* the identification output (``cfindi estimate``): its ``[params]`` table is used, ``[meta]``,
+  ``[ci95]`` and ``[not_uploadable]`` are ignored;
+* a flat table: ``"ctrlINDI.g1_p" = 0.0066``;
+* group tables: ``[ctrlINDI]`` / ``g1_p = 0.0066``;
+* any value may be ``{ value = 0.0066, source = "..." }``.
+
+Validation (before anything is sent): every name belongs to ``ctrlINDI`` / ``posCtrlIndi`` or is
+``stabilizer.controller`` (which must be 3), exists in the vehicle's TOC, is writable, the value is
+finite and representable in the TOC type, and inside the plausibility range of :data:`SAFE_RANGES`
+(values outside are refused as unsafe: e.g. a negative G1 inverts the control, a filter cut-off
+above Nyquist, ``outerLoopActive = 0`` with its degrees-as-radians bug).
+"""
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from cfindi.errors import ConfigError, ParamError
+from cfindi.fw import link_names as N
+from cfindi.fw import names as fwnames
+from cfindi.link.params import ParamInfo, coerce
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+#: plausibility ranges [lo, hi] (inclusive) of the INDI parameters; the sources are the firmware
+#: defaults (fw/names.py) with margins: the physical G1 of a Crazyflie is ~5e-3 (firmware-indi.md
+#: 1.4), the inner loop runs at 500 Hz (Nyquist 250 Hz), pq_clamping beyond ~30 deg leaves no
+#: thrust margin, and outerLoopActive = 0 has the 2021.06+ degrees-as-radians bug (6.3).
+SAFE_RANGES: dict[str, tuple[float, float]] = {
+    "ctrlINDI.thrust_threshold": (0.0, 5000.0),
+    "ctrlINDI.bound_ctrl_input": (1000.0, 32767.0),
+    "ctrlINDI.g1_p": (1e-4, 0.05), "ctrlINDI.g1_q": (1e-4, 0.05), "ctrlINDI.g1_r": (1e-5, 0.05),
+    "ctrlINDI.g2": (0.0, 0.01),
+    **{f"ctrlINDI.ref_err_{a}": (0.0, 30.0) for a in "pqr"},
+    **{f"ctrlINDI.ref_rate_{a}": (0.0, 100.0) for a in "pqr"},
+    **{f"ctrlINDI.act_dyn_{a}": (1e-3, 1.0) for a in "pqr"},
+    "ctrlINDI.filt_cutoff": (1.0, 100.0), "ctrlINDI.filt_cutoff_r": (1.0, 100.0),
+    "ctrlINDI.outerLoopActive": (1.0, 1.0),
+    **{f"posCtrlIndi.K_xi_{a}": (0.0, 5.0) for a in "xyz"},
+    **{f"posCtrlIndi.K_dxi_{a}": (0.0, 20.0) for a in "xyz"},
+    "posCtrlIndi.pq_clamping": (1.0, 30.0),
+    N.CONTROLLER: (N.CONTROLLER_INDI, N.CONTROLLER_INDI),
+}
+#: parameters read only when the controller is (re)initialised (firmware-indi.md 1.3, 3.1)
+INIT_ONLY = ("ctrlINDI.filt_cutoff", "ctrlINDI.filt_cutoff_r")
+
+
+@dataclass(frozen=True)
+class ParamSet:
+    """Ordered firmware name -> value, with the file it came from."""
+
+    values: dict[str, float | int]
+    source: str
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+
+def _num(v: Any, where: str) -> float | int:
+    if isinstance(v, Mapping):
+        if "value" not in v:
+            raise ConfigError(f"{where}: table without 'value'")
+        v = v["value"]
+    if isinstance(v, bool):
+        return int(v)
+    if not isinstance(v, (int, float)):
+        raise ConfigError(f"{where}: value {v!r} is not a number")
+    if not math.isfinite(float(v)):
+        raise ConfigError(f"{where}: value {v!r} is not finite")
+    return v
+
+
+def param_set_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> ParamSet:
+    """Flatten any accepted layout to ``{firmware name: value}`` (ConfigError if malformed)."""
+    if "params" in data and isinstance(data["params"], Mapping):
+        data = data["params"]
+    out: dict[str, float | int] = {}
+    for key, val in data.items():
+        if key in ("meta", "ci95", "not_uploadable"):
+            continue
+        if "." in key:
+            out[key] = _num(val, f"{source}: {key}")
+        elif isinstance(val, Mapping) and "value" not in val:
+            for sub, v in val.items():
+                out[f"{key}.{sub}"] = _num(v, f"{source}: {key}.{sub}")
+        else:
+            raise ConfigError(f"{source}: {key!r} is not a firmware parameter name (group.name)")
+    if not out:
+        raise ConfigError(f"{source}: no parameters")
+    return ParamSet(out, source)
+
+
+def load_param_set(path: str | Path) -> ParamSet:
+    """Read an INDI parameter TOML (any accepted layout)."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError as exc:
+        raise ConfigError(f"parameter file not found: {p}") from exc
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{p}: not a readable TOML file: {exc}") from exc
+    return param_set_from_dict(data, str(p))
+
+
+def validate(pset: ParamSet, toc: Mapping[str, ParamInfo] | None = None) -> dict[str, float | int]:
+    """Check every entry; returns the values as they will be stored (TOC-typed).
+
+    Args:
+        toc: the vehicle's parameter TOC; None checks only against the firmware catalogue
+            (cfindi.fw.names), e.g. before connecting.
+
+    Raises:
+        ConfigError: listing every problem found (nothing is sent when this raises).
+    """
+    problems: list[str] = []
+    out: dict[str, float | int] = {}
+    groups = tuple(f"{g}." for g in N.INDI_GROUPS)
+    for name, value in pset.values.items():
+        if not (name.startswith(groups) or name == N.CONTROLLER):
+            problems.append(f"{name}: not part of an INDI parameter set "
+                            f"({', '.join(N.INDI_GROUPS)}, {N.CONTROLLER})")
+            continue
+        if toc is not None:
+            info = toc.get(name)
+            if info is None:
+                problems.append(f"{name}: not in the vehicle's parameter TOC")
+                continue
+        else:
+            fw = fwnames.PARAM_BY_NAME.get(name)
+            if fw is None:
+                problems.append(f"{name}: unknown firmware parameter")
+                continue
+            info = ParamInfo(name, fw.ctype, fw.readonly, fw.persistent)
+        if info.readonly:
+            problems.append(f"{name}: read-only")
+            continue
+        try:
+            stored = coerce(info, value)
+        except ParamError as exc:
+            problems.append(str(exc))
+            continue
+        lo, hi = SAFE_RANGES.get(name, (-math.inf, math.inf))
+        if not lo <= stored <= hi:
+            problems.append(f"{name} = {value!r}: unsafe, allowed [{lo:g}, {hi:g}]")
+            continue
+        out[name] = stored
+    if problems:
+        raise ConfigError(f"{pset.source}: parameter set refused, nothing sent:\n  "
+                          + "\n  ".join(problems))
+    return out
+
+
+def upload_order(values: Mapping[str, float | int]) -> list[tuple[str, float | int]]:
+    """Upload order: the INDI groups in file order, ``stabilizer.controller = 3`` LAST (so the
+    controller init reads the new filter cut-offs)."""
+    order = [(k, v) for k, v in values.items() if k != N.CONTROLLER]
+    order.append((N.CONTROLLER, N.CONTROLLER_INDI))
+    return order
