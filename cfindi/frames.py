@@ -326,3 +326,33 @@ def ned_position_setpoint_to_cflib(pos_ned, yaw_ned):
     arguments (firmware world [m], ENU yaw [deg]) as a tuple of floats."""
     x, y, z = (float(c) for c in ned_to_enu(pos_ned))
     return x, y, z, float(rad2deg(ned_yaw_to_enu(yaw_ned)))
+
+
+# =============================== 11. firmware-form controller inputs =========================
+# (added by the control engineer, additively; tests in tests/test_frames_fw.py)
+def quat_ned_to_euler(q):
+    """Body FRD -> NED quaternion [x, y, z, w] (..., 4) -> ZYX Euler (roll, pitch, yaw) [rad]."""
+    q = np.asarray(q, dtype=float)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def ned_state_to_fw(pos, vel, quat, pqr, f_frd, g: float = 9.81):
+    """Science-core state/sensors -> what the firmware's controllers read, as one (..., 15) array:
+    ``state.position`` [m, ENU] 0:3, ``state.velocity`` [m/s, ENU] 3:6, ``state.attitude`` roll,
+    legacy pitch, yaw [deg] 6:9, ``sensors.gyro`` [deg/s, FLU] 9:12, ``sensors.acc`` [g, FLU] 12:15.
+    """
+    rd, pd, yd = ned_to_fw_attitude(quat_ned_to_euler(quat))
+    parts = [ned_to_enu(pos), ned_to_enu(vel), np.stack([rd, pd, yd], axis=-1),
+             frd_to_gyro_fw(pqr), frd_to_acc_fw(f_frd, g)]
+    shape = np.broadcast_shapes(*(p.shape[:-1] for p in parts))
+    return np.concatenate([np.broadcast_to(p, shape + (3,)) for p in parts], axis=-1)
+
+
+def ned_position_setpoint_to_fw(pos_ned, yaw_ned):
+    """NED position [m] and heading [rad] -> firmware ``setpoint.position`` [m, ENU] (..., 3) and
+    ``setpoint.attitude.yaw`` [deg, ENU] (...), as the position packet (type 7) fills them."""
+    return ned_to_enu(pos_ned), rad2deg(ned_yaw_to_enu(yaw_ned))
