@@ -13,38 +13,39 @@ import importlib
 from cfindi.fw.toc import CONTROLLER_AUTO, CONTROLLER_INDI, CONTROLLER_PID
 
 
-def _available(module: str) -> bool:
+def _available(module: str, attr: str | None = None) -> bool:
     try:
-        importlib.import_module(module)
-    except ModuleNotFoundError:
+        mod = importlib.import_module(module)
+    except ImportError:
         return False
-    return True
+    return attr is None or hasattr(mod, attr)
+
+
+def _pid_available() -> bool:
+    """The firmware PID (attitude + rate + position loops) as one tick kernel, if written."""
+    return _available("cfindi.fw.pid", "pid_tick_kernel")
 
 
 def make_controller(value: int, vehicle):
     """Adapter for ``stabilizer.controller = value`` and the value the firmware reports."""
     if value == CONTROLLER_AUTO:
-        value = CONTROLLER_PID if _available("cfindi.fw.pid") else CONTROLLER_INDI
-    if value == CONTROLLER_PID and _available("cfindi.fw.pid"):
+        value = CONTROLLER_PID if _pid_available() else CONTROLLER_INDI
+    if value == CONTROLLER_PID and _pid_available():
         from mock.ctrl_adapters import PidAdapter
         return PidAdapter(vehicle), CONTROLLER_PID
-    if value == CONTROLLER_INDI and _available("cfindi.fw.indi"):
-        from mock.ctrl_adapters import IndiAdapter
-        return IndiAdapter(vehicle), CONTROLLER_INDI
-    # unknown / unavailable controller: the firmware falls back to its default
-    if _available("cfindi.fw.indi"):
-        from mock.ctrl_adapters import IndiAdapter
-        return IndiAdapter(vehicle), CONTROLLER_INDI
-    return None, CONTROLLER_INDI
+    # INDI, or an unknown/unavailable controller (the firmware falls back to its default)
+    from mock.ctrl_adapters import IndiAdapter
+    return IndiAdapter(vehicle), CONTROLLER_INDI
 
 
 def indi_params() -> list[tuple[str, str, float | int, bool]]:
-    """(name, ctype, default, readonly) of every ctrlINDI.*/posCtrlIndi.* param (fw/names.py)."""
+    """(name, ctype, default, readonly, persistent) of the INDI and PID params (fw/names.py)."""
     try:
         from cfindi.fw import names
     except ImportError:
         return []
-    return [(p.name, p.ctype, p.default, False) for p in names.INDI_PARAMS]
+    return [(p.name, p.ctype, p.default, False, p.persistent)
+            for p in names.INDI_PARAMS + getattr(names, "PID_PARAMS", ())]
 
 
 def indi_log_vars(vehicle) -> list[tuple[str, str, object]]:

@@ -47,8 +47,8 @@ class Core:
                                persistent=spec.persistent, core=spec.core)
         for name, ctype, getter in self.vehicle.extra_log_vars():
             self.log_toc.add(name, ctype, getter)
-        for name, ctype, default, ro in self.vehicle.extra_params():
-            self.param_toc.add(name, ctype, default, readonly=ro)
+        for name, ctype, default, ro, persistent in self.vehicle.extra_params():
+            self.param_toc.add(name, ctype, default, readonly=ro, persistent=persistent)
         self.params = ParamStore(self.param_toc, persist_path)
         self.logs = LogBlocks(self.log_toc)
         self.vehicle.bind_params(self.params)

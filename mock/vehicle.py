@@ -135,6 +135,10 @@ class Vehicle:
         """Hook firmware params (controller select, stop, ...) and the sim.* group."""
         self.params = store
         self.io.bind(store)
+        from mock.ctrl_adapters import PRM_NAMES
+        self.ctrl_prm = np.array([float(store.get(n)) for n in PRM_NAMES])
+        for i, n in enumerate(PRM_NAMES):
+            store.on_change(n, lambda e, i=i: self.ctrl_prm.__setitem__(i, float(e.value)))
         if self._want_controller:
             store.set("stabilizer.controller", self._want_controller)
         self._select_controller(int(store.get("stabilizer.controller")))

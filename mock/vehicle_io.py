@@ -171,10 +171,11 @@ class VehicleIO:
         return 0.0 if srv is None else srv.clock.lag(__import__("time").perf_counter()) * 1e3
 
     def extra_params(self):
-        out = [("sim." + n, "float", 1.0 if n == "gustDur" else 0.0, False)
+        out = [("sim." + n, "float", 1.0 if n == "gustDur" else 0.0, False, False)
                for n in _SIM_FLOAT_PARAMS]
-        out += [("sim.gustGo", "uint8_t", 0, False), ("sim.silentMs", "uint16_t", 0, False),
-                ("sim.reboot", "uint8_t", 0, False)]
+        out += [("sim.gustGo", "uint8_t", 0, False, False),
+                ("sim.silentMs", "uint16_t", 0, False, False),
+                ("sim.reboot", "uint8_t", 0, False, False)]
         return out
 
     def bind(self, store) -> None:
