@@ -29,3 +29,9 @@ STOP = "stabilizer.stop"  #: uint8, != 0 emergency stop
 OUTER_LOOP_ACTIVE = "ctrlINDI.outerLoopActive"  #: uint8 0/1
 EN_HIGH_LEVEL = "commander.enHighLevel"  #: uint8
 INDI_GROUPS = ("ctrlINDI", "posCtrlIndi")  #: parameter groups of the firmware INDI
+
+# --- mock-only sim.* group (mock/vehicle_io.py: ground truth and disturbance injection) -------
+SIM_POS = ("sim.x", "sim.y", "sim.z")  #: true position [m], firmware world ENU
+SIM_ADD_MASS = "sim.addMass"  #: added mass [kg]
+SIM_WIND = ("sim.windX", "sim.windY", "sim.windZ")  #: wind [m/s], firmware world ENU
+SIM_SILENT_MS = "sim.silentMs"  #: uint16: link silent for that long [ms]

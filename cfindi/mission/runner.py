@@ -1,0 +1,366 @@
+"""Mission runner: one mission on one vehicle, in onboard or offboard mode (Python API of
+``cfindi fly``; the GUI uses the same class).
+
+    runner = MissionRunner(load_mission("missions/demo.toml"), uri="udp://127.0.0.1:19850",
+                           mode="offboard", out_dir="out/demo")
+    runner.progress.connect(lambda p: print(p.text))   # Progress events (runner thread)
+    report = runner.run()          # blocking; or runner.start() + runner.join()
+    runner.cancel()                # from any thread: remaining steps skipped, the vehicle lands
+    runner.emergency_stop()        # motors off now, latched
+
+Before anything is sent the mission is checked against the vehicle (``sim.*`` present for
+disturbance steps, the INDI parameter file valid against the TOC, the link budget). Failsafes
+(link loss, stale telemetry, geofence, tumble) abort the mission: the remaining steps are skipped
+while the failsafe lands the vehicle; the report says why.
+"""
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cfindi.errors import CfindiError, ConfigError, LinkError, MissionAbort
+from cfindi.fw import link_names as N
+from cfindi.link.backend import budget_kind
+from cfindi.link.events import Signal
+from cfindi.link.planner import link_budget
+from cfindi.logs.meta import LogMeta
+from cfindi.mission.criteria import evaluate
+from cfindi.mission.recorder import FlightRecorder
+from cfindi.mission.report import MissionReport, StepReport, save_plots
+from cfindi.mission.spec import Mission
+from cfindi.mission.steps import RUNNERS, Window, step_land
+from cfindi.offboard.controller import STATE_VARS, FlightController
+from cfindi.offboard.reference import ReferenceTrack
+from cfindi.offboard.safety import Mode
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class Progress:
+    """A progress event: ``kind`` in start | done | info | failsafe | end."""
+
+    step: int
+    n_steps: int
+    title: str
+    kind: str
+    text: str
+    t: float
+
+
+class Flight:
+    """Everything a running step needs (built by the runner)."""
+
+    def __init__(self, runner: MissionRunner, vehicle, ctrl: FlightController,
+                 reference: ReferenceTrack, recorder: FlightRecorder) -> None:
+        self.runner = runner
+        self.vehicle = vehicle
+        self.ctrl = ctrl
+        self.reference = reference
+        self.recorder = recorder
+        self.clock = runner.clock
+        self.ground_z = 0.0
+        self.airborne = False
+
+    @property
+    def failsafe_active(self) -> bool:
+        return self.ctrl.safety.mode != Mode.NOMINAL
+
+    @property
+    def stopping(self) -> bool:
+        return self.runner._cancel.is_set() or self.failsafe_active
+
+    def wait(self, seconds: float, honour_cancel: bool = True) -> None:
+        """Wait ``seconds`` of flight; returns early on cancel or failsafe."""
+        deadline = self.clock() + seconds
+        while True:
+            left = deadline - self.clock()
+            if left <= 0 or self.failsafe_active or (honour_cancel and self.runner._cancel.is_set()):
+                return
+            self.runner._wake.wait(min(left, 0.05))
+
+    def say(self, text: str) -> None:
+        self.runner._emit(-1, "", "info", text)
+
+
+class MissionRunner:
+    """Run ``mission`` on ``vehicle`` (a connected :class:`~cfindi.link.Vehicle`) or ``uri``."""
+
+    def __init__(self, mission: Mission, *, uri: str | None = None, vehicle=None,
+                 mode: str | None = None, out_dir: str | Path | None = None,
+                 gains: str = "thesis", connect_timeout: float = 10.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        if (uri is None) == (vehicle is None):
+            raise ValueError("give exactly one of uri= or vehicle=")
+        self.mission = mission.with_mode(mode)
+        self.uri = uri or vehicle.uri
+        self._vehicle = vehicle
+        self._owns_vehicle = vehicle is None
+        self.out_dir = None if out_dir is None else Path(out_dir)
+        self.gains_name = gains
+        self.connect_timeout = connect_timeout
+        self.clock = clock
+        self.progress: Signal[Progress] = Signal("mission.progress")
+        self._cancel = threading.Event()
+        self._wake = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._t0 = clock()
+        self.report = MissionReport(self.mission.name, self.mission.mode, self.uri)
+        self.flight: Flight | None = None
+
+    # -- control (any thread) -----------------------------------------------------------------
+    def cancel(self) -> None:
+        """Skip the remaining steps and land (Ctrl-C)."""
+        self._cancel.set()
+        self._wake.set()
+
+    def emergency_stop(self) -> None:
+        """Motors off immediately (latched); the mission ends as aborted."""
+        self._cancel.set()
+        if self.flight is not None:
+            self.flight.ctrl.request_estop()
+        elif self._vehicle is not None:
+            self._vehicle.emergency_stop()
+        self._wake.set()
+
+    def start(self) -> threading.Thread:
+        self._thread = threading.Thread(target=self.run, name=f"mission-{self.mission.name}",
+                                        daemon=True)
+        self._thread.start()
+        return self._thread
+
+    def join(self, timeout: float | None = None) -> MissionReport:
+        if self._thread is not None:
+            self._thread.join(timeout)
+        return self.report
+
+    def _emit(self, step: int, title: str, kind: str, text: str) -> None:
+        self.progress.emit(Progress(step, len(self.mission.steps), title, kind, text,
+                                    self.clock() - self._t0))
+
+    # -- the run ------------------------------------------------------------------------------
+    def run(self) -> MissionReport:
+        """Fly the mission; never raises for flight problems (they end up in the report)."""
+        rep = self.report
+        self._t0 = self.clock()
+        try:
+            self._run()
+            if rep.status == "running":
+                rep.status = "completed"
+        except ConfigError as exc:
+            rep.status, rep.reason = "refused", str(exc)
+        except (CfindiError, OSError) as exc:
+            rep.status, rep.reason = "error", str(exc)
+            _log.exception("mission error")
+        finally:
+            rep.duration_s = self.clock() - self._t0
+            self._finish()
+        self._emit(-1, "", "end", f"mission {rep.status}: {'PASS' if rep.passed else 'FAIL'}")
+        return rep
+
+    def _connect(self):
+        from cfindi.link.vehicle import Vehicle
+
+        if self._vehicle is None:
+            self._emit(-1, "", "info", f"connecting to {self.uri}")
+            self._vehicle = Vehicle(self.uri)
+            self._vehicle.connect(self.connect_timeout)
+        return self._vehicle
+
+    def _preflight(self, v) -> tuple[list[str], dict]:
+        """Checks against the vehicle; nothing is sent before they all pass."""
+        m = self.mission
+        ltoc = v.telemetry.toc()
+        ptoc = v.params.toc()
+        if m.needs_sim and not all(n in ptoc for n in (N.SIM_ADD_MASS, *N.SIM_WIND)):
+            raise ConfigError(f"{m.source}: disturbance steps need the mock's sim.* parameters; "
+                              f"{self.uri} does not have them (not a mock?)")
+        upload_values = {}
+        if m.params is not None:
+            from cfindi.params.indi_set import load_param_set, validate
+
+            upload_values = validate(load_param_set(m.params), ptoc)
+        names = list(STATE_VARS) + ([n for n in N.SIM_POS] if all(n in ltoc for n in N.SIM_POS) else [])
+        plans = [v.telemetry.plan(STATE_VARS, m.telemetry_rate_hz)]
+        if len(names) > len(STATE_VARS):
+            plans.append(v.telemetry.plan(names[len(STATE_VARS):], m.telemetry_rate_hz))
+        budget = link_budget(plans, setpoint_rate_hz=m.telemetry_rate_hz, kind=budget_kind(self.uri))
+        self.report.budget = budget.to_dict()
+        self._emit(-1, "", "info", budget.summary())
+        if not budget.ok:
+            raise ConfigError(f"telemetry plan exceeds the link budget: {budget.summary()}")
+        return names, upload_values
+
+    def _setup_controller(self, v, upload_values: dict):
+        from cfindi.params.indi_set import ParamSet
+        from cfindi.params.upload import upload
+
+        m = self.mission
+        if upload_values:
+            rep = upload(v, ParamSet(upload_values, str(m.params)),
+                         progress=lambda s: self._emit(-1, "", "info", "param " + s))
+            self.report.upload = rep.to_dict()
+        # both modes fly on the firmware INDI (offboard: inner loop tracks our attitude setpoints)
+        v.params.set(N.OUTER_LOOP_ACTIVE, 1)
+        v.params.set(N.CONTROLLER, N.CONTROLLER_INDI)
+        if m.mode == "onboard":
+            return None, None
+        from cfindi.control.gains import load_gains
+        from cfindi.control.indi_outer import ThesisOuterLoop
+        from cfindi.offboard.thrust import default_thrust_map, load_thrust_map
+        from cfindi.params.vehicle import load_vehicle
+
+        vp = load_vehicle(m.vehicle)
+        gains = load_gains(self.gains_name).with_(outer_rate_hz=m.telemetry_rate_hz,
+                                                  inner_rate_hz=500.0)
+        tmap = (load_thrust_map(m.thrust_map, vp.mass) if m.thrust_map is not None
+                else default_thrust_map(m.vehicle))
+        self.report.thrust_map = tmap.source
+        self.report.gains = f"{self.gains_name} (outer loop at {m.telemetry_rate_hz:g} Hz)"
+        outer = ThesisOuterLoop(gains, vp.mass, vp.max_thrust(), vp.motor_tau, vp.gravity)
+        return outer, tmap
+
+    def _run(self) -> None:
+        m = self.mission
+        v = self._connect()
+        names, upload_values = self._preflight(v)
+        outer, tmap = self._setup_controller(v, upload_values)
+        stream = v.telemetry.subscribe(names, m.telemetry_rate_hz, name=f"mission-{m.name}")
+        if stream.wait_next(0, 2.0) is None:
+            raise LinkError("no telemetry within 2 s")
+        ref = ReferenceTrack()
+        ctrl = FlightController(v, stream, mode=m.mode, reference=ref, outer=outer, thrust_map=tmap,
+                                safety=m.safety, rate_hz=m.telemetry_rate_hz, clock=self.clock)
+        ctrl.ground_idle = True
+        meta = LogMeta(source="cfindi fly", vehicle={"name": m.vehicle, "uri": self.uri},
+                       controller={"mode": m.mode, "gains": self.report.gains,
+                                   "thrust_map": self.report.thrust_map},
+                       params={k: v_ for k, v_ in upload_values.items()},
+                       rate_hz=m.telemetry_rate_hz, extra={"mission": m.name})
+        path = None if self.out_dir is None else self.out_dir / f"{m.name}_{m.mode}.csv"
+        rec = FlightRecorder(path, stream, ctrl, meta)
+        self.flight = f = Flight(self, v, ctrl, ref, rec)
+        ctrl.on_mode.connect(lambda mode: (self._emit(-1, "", "failsafe",
+                                                      f"failsafe {mode.value}: {ctrl.safety.reason}"),
+                                           rec.event(self.clock(), "failsafe", mode=mode.value,
+                                                     reason=ctrl.safety.reason), self._wake.set()))
+        ctrl.start()
+        for step in m.steps:
+            if f.stopping:
+                break
+            self._run_step(f, step)
+        if f.failsafe_active:
+            self._await_failsafe(f)
+        elif f.airborne:
+            self._emit(-1, "", "info", "cancelled: landing")
+            self._run_step(f, None)
+
+    def _run_step(self, f: Flight, step) -> None:
+        idx = -1 if step is None else step.index
+        title = "land (cancel)" if step is None else step.title
+        t_start = self.clock()
+        self._emit(idx, title, "start", f"[{idx + 1}/{len(self.mission.steps)}] {title}")
+        f.recorder.event(t_start, "step", index=idx, title=title)
+        if step is None:
+            wins = step_land(f, None)
+        else:
+            if step.type == "takeoff" and f.ctrl.mode == "offboard":
+                f.ctrl.reset_metrics()
+            wins = RUNNERS[step.type](f, step)
+        sr = StepReport(idx, title, "land" if step is None else step.type,
+                        t_start - self._t0, self.clock() - self._t0)
+        if step is not None and step.criteria:
+            self._evaluate(f, step, wins, sr)
+        if f.failsafe_active:
+            sr.message = f"failsafe: {f.ctrl.safety.reason}"
+        self.report.steps.append(sr)
+        verdict = "ok" if sr.passed else "FAIL"
+        self._emit(idx, title, "done", f"[{idx + 1}/{len(self.mission.steps)}] {title}: {verdict}"
+                   + "".join(f"\n    {r.criterion}: {r.detail}" for r in sr.results))
+
+    def _evaluate(self, f: Flight, step, wins: list[Window], sr: StepReport) -> None:
+        a = f.recorder.arrays()
+        for w in wins:
+            sel = (a["t_host"] >= w.t0) & (a["t_host"] <= w.t1)
+            t, pos = a["t_host"][sel], a["pos"][sel]
+            target = np.tile(np.asarray(w.target, float), (len(t), 1))
+            start = pos[0] if len(pos) else None
+            for c in step.criteria:
+                r = evaluate(c, t, pos, target, start=start)
+                if len(wins) > 1:
+                    r = type(r)(f"{w.label}: {r.criterion}", r.passed, r.value, r.limit, r.detail)
+                sr.results.append(r)
+            if len(t):
+                err = np.linalg.norm(pos - target, axis=1)
+                key = w.label.replace(" ", "_")
+                sr.figures[f"{key}.max_error_m"] = float(err.max())
+                sr.figures[f"{key}.final_error_m"] = float(err[-1])
+                truth = a["truth"][sel]
+                if np.all(np.isfinite(truth)):
+                    sr.figures[f"{key}.max_truth_error_m"] = float(
+                        np.linalg.norm(truth - target, axis=1).max())
+
+    def _await_failsafe(self, f: Flight) -> None:
+        cfg = self.mission.safety
+        self.report.status = "aborted"
+        self.report.reason = f.ctrl.safety.reason
+        limit = self.clock() + cfg.hover_s + 12.0
+        while f.ctrl.safety.mode not in (Mode.STOPPED, Mode.ESTOP) and self.clock() < limit:
+            self._wake.wait(0.05)
+        f.airborne = False
+
+    def _finish(self) -> None:
+        rep, f = self.report, self.flight
+        if self._cancel.is_set() and rep.status == "completed":
+            rep.status, rep.reason = "cancelled", "cancelled by the user"
+        if f is not None:
+            ctrl = f.ctrl
+            if ctrl.safety.mode == Mode.ESTOP and rep.status == "completed":
+                rep.status, rep.reason = "aborted", ctrl.safety.reason
+            rep.failsafe_events = list(ctrl.safety.events)
+            if ctrl.mode == "offboard":
+                rep.loop = ctrl.metrics().to_dict()
+            ctrl.stop()
+            if f.vehicle.streamer is not None and not f.vehicle.streamer.estopped:
+                f.vehicle.streamer.release()
+            path = f.recorder.close()
+            rep.log = "" if path is None else str(path)
+            rep.summary = summarise(rep)
+            if self.out_dir is not None:
+                try:
+                    rep.plots = save_plots(self.out_dir, f"{self.mission.name}_{self.mission.mode}",
+                                           f.recorder.arrays(), rep.steps)
+                except Exception as exc:  # noqa: BLE001 - a plot failure must not lose the report
+                    _log.warning("plots failed: %s", exc)
+        if self._vehicle is not None:
+            try:
+                rep.link = self._vehicle.stats().to_dict()
+            except Exception:  # noqa: BLE001
+                pass
+            if self._owns_vehicle:
+                self._vehicle.close()
+        if self.out_dir is not None:
+            rep.write_json(self.out_dir / f"{self.mission.name}_{self.mission.mode}.json")
+
+
+def summarise(rep: MissionReport) -> dict:
+    """Headline figures: hover error, step tracking, disturbance rejection."""
+    out: dict = {}
+    for s in rep.steps:
+        for r in s.results:
+            if s.type == "hover":
+                out.setdefault("hover_max_error_m", r.value)
+            elif s.type == "steps" and "settle" in r.criterion:
+                out.setdefault("steps_worst_settled_error_m", 0.0)
+                out["steps_worst_settled_error_m"] = max(out["steps_worst_settled_error_m"], r.value)
+            elif s.type == "disturb" and "deviation" in r.criterion:
+                out.setdefault("disturbance_max_deviation_m", r.value)
+            elif s.type == "disturb" and "settle" in r.criterion:
+                out.setdefault("disturbance_recovery", r.detail)
+    return out

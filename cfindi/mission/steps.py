@@ -1,0 +1,148 @@
+"""Execution of each mission step type on a :class:`~cfindi.mission.runner.Flight`.
+
+Every function drives the reference (or the vehicle), waits for the step's duration on the
+flight's cancel event (returns early when cancelled or when a failsafe takes over), and returns the
+evaluation windows ``(t0, t1, target NED, label)`` for the step's criteria. Times are host
+monotonic seconds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from cfindi import frames
+from cfindi.errors import MissionAbort
+from cfindi.fw import link_names as N
+
+if TYPE_CHECKING:
+    from cfindi.mission.runner import Flight
+    from cfindi.mission.spec import Step
+
+
+@dataclass(frozen=True)
+class Window:
+    t0: float
+    t1: float
+    target: tuple[float, float, float]
+    label: str = ""
+
+
+def _pos(f: Flight) -> np.ndarray:
+    st = f.ctrl.state
+    if st is None:
+        raise MissionAbort("no telemetry from the vehicle")
+    return st.pos.copy()
+
+
+def _tup(p: np.ndarray) -> tuple[float, float, float]:
+    return (float(p[0]), float(p[1]), float(p[2]))
+
+
+def step_arm(f: Flight, step: Step) -> list[Window]:
+    f.vehicle.arm()
+    f.say("armed (supervisor)")
+    return []
+
+
+def step_takeoff(f: Flight, step: Step) -> list[Window]:
+    p0 = _pos(f)
+    f.ground_z = float(p0[2])
+    target = (float(p0[0]), float(p0[1]), f.ground_z - step.height)
+    now = f.clock()
+    f.reference.hold(_tup(p0), now=now)
+    f.ctrl.ground_idle = False
+    f.reference.ramp_to(target, step.duration, now)
+    f.airborne = True
+    f.wait(step.duration + step.hold)
+    return [Window(now, f.clock(), target, f"takeoff to {step.height:g} m")]
+
+
+def step_hover(f: Flight, step: Step) -> list[Window]:
+    target = _tup(f.reference.target())
+    now = f.clock()
+    f.reference.hold(target, now=now)
+    f.wait(step.duration)
+    return [Window(now, f.clock(), target, "hover")]
+
+
+def step_goto(f: Flight, step: Step) -> list[Window]:
+    now = f.clock()
+    f.reference.ramp_to(step.pos_ned, step.ramp, now, yaw=step.yaw)
+    f.wait(step.duration)
+    return [Window(now, f.clock(), step.pos_ned, f"go to {list(step.pos_ned)}")]
+
+
+def step_steps(f: Flight, step: Step) -> list[Window]:
+    wins = []
+    for k, target in enumerate(step.targets):
+        now = f.clock()
+        f.reference.step_to(target, now, yaw=step.yaw)
+        f.say(f"  step {k + 1}/{len(step.targets)} -> {list(target)}")
+        f.wait(step.hold)
+        wins.append(Window(now, f.clock(), target, f"step {k + 1} to {list(target)}"))
+        if f.stopping:
+            break
+    return wins
+
+
+def step_excite(f: Flight, step: Step) -> list[Window]:
+    target = _tup(f.reference.target())
+    now = f.clock()
+    f.reference.excite("xyz".index(step.axis), step.kind, step.amplitude, step.duration, now,
+                       step.f0, step.f1)
+    f.recorder.event(now, "excitation", axis=step.axis, kind=step.kind, amplitude=step.amplitude)
+    f.wait(step.duration)
+    return [Window(now, f.clock(), target, f"{step.kind} on {step.axis}")]
+
+
+def _set_sim(f: Flight, name: str, value: float) -> None:
+    f.vehicle.params.set(name, float(value))
+
+
+def step_disturb(f: Flight, step: Step) -> list[Window]:
+    target = _tup(f.reference.target())
+    now = f.clock()
+    if step.action == "attach_mass":
+        _set_sim(f, N.SIM_ADD_MASS, step.mass)
+        f.recorder.event(now, "mass_attach", mass_kg=step.mass)
+    elif step.action == "remove_mass":
+        _set_sim(f, N.SIM_ADD_MASS, 0.0)
+        f.recorder.event(now, "mass_remove")
+    else:
+        wind = np.zeros(3) if step.action == "calm" else np.asarray(step.wind_ned, float)
+        for name, v in zip(N.SIM_WIND, frames.ned_to_enu(wind)):
+            _set_sim(f, name, float(v))
+        f.recorder.event(now, "wind", wind_ned=[float(w) for w in wind])
+    f.say(f"  disturbance: {step.action}")
+    f.wait(step.duration)
+    return [Window(now, f.clock(), target, step.action)]
+
+
+def step_wait(f: Flight, step: Step) -> list[Window]:
+    f.wait(step.duration)
+    return []
+
+
+def step_land(f: Flight, step: Step | None, duration: float = 2.0) -> list[Window]:
+    """Ramp the reference to the ground, then motors off and release the setpoint stream."""
+    dur = duration if step is None else step.duration
+    p = f.reference.target()
+    ground = (float(p[0]), float(p[1]), f.ground_z)
+    now = f.clock()
+    f.reference.ramp_to(ground, dur, now)
+    f.wait(dur, honour_cancel=False)
+    deadline = f.clock() + 2.0
+    while f.clock() < deadline and f.ctrl.state is not None \
+            and f.ground_z - f.ctrl.state.pos[2] > 0.03 and not f.failsafe_active:
+        f.wait(0.05, honour_cancel=False)
+    f.ctrl.ground_idle = True
+    f.wait(0.3, honour_cancel=False)  # stop setpoints go out
+    f.airborne = False
+    return [Window(now, f.clock(), ground, "land")]
+
+
+RUNNERS = {"arm": step_arm, "takeoff": step_takeoff, "hover": step_hover, "goto": step_goto,
+           "steps": step_steps, "excite": step_excite, "disturb": step_disturb,
+           "wait": step_wait, "land": step_land}
