@@ -181,3 +181,49 @@ VBAT_INIT = 4.2  #: V, initial filtered supply voltage
 VBAT_MIN_COMP = 2.0  #: V; below it the compensated output is 0
 UINT16_MAX = 65535
 IDLE_THRUST = 0  #: powerDist.idleThrust (forced 0 without CONFIG_MOTORS_REQUIRE_ARMING)
+
+# ---------------------------------------------------------------- PID baseline -------------
+SRC_PID_GAINS = ("platform_defaults_cf2.h (PID_* defaults, read at 0555cb12) and "
+                 "position_controller_pid.c / attitude_pid_controller.c PARAM groups (42f1a94b)")
+
+
+def _g(group: str, prefix_names: str, values: tuple[float, ...], unit: str, doc: str,
+       ctype: str = "float") -> list[FwParam]:
+    return [FwParam(f"{group}.{n}", ctype, v, unit, doc, SRC_PID_GAINS, persistent=True)
+            for n, v in zip(prefix_names.split(), values)]
+
+
+#: Position/velocity PID (``posCtlPid``, ``velCtlPid``), kernel order of cfindi.fw.pid.
+PID_POS_PARAMS: tuple[FwParam, ...] = tuple(
+    _g("posCtlPid", "xKp xKi xKd xKff yKp yKi yKd yKff zKp zKi zKd zKff",
+       (2.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 2.0, 0.5, 0.0, 0.0), "(m/s)/m",
+       "position PID (body-yaw-aligned x, y; world z)")
+    + _g("velCtlPid", "vxKp vxKi vxKd vxKFF vyKp vyKi vyKd vyKFF vzKp vzKi vzKd vzKFF",
+         (25.0, 1.0, 0.0, 0.0, 25.0, 1.0, 0.0, 0.0, 25.0, 15.0, 0.0, 0.0), "deg/(m/s)",
+         "velocity PID (x, y -> pitch/roll deg; z -> thrust/1000)")
+    + _g("posCtlPid", "thrustBase thrustMin", (36000, 20000), "motor units",
+         "hover thrust feed-forward, minimum thrust", ctype="uint16_t")
+    + _g("posCtlPid", "rLimit pLimit", (20.0, 20.0), "deg", "roll/pitch limits")
+    + _g("posCtlPid", "xVelMax yVelMax zVelMax", (1.0, 1.0, 1.0), "m/s", "velocity limits")
+)
+#: Attitude and rate PID (``pid_attitude``, ``pid_rate``), kernel order of cfindi.fw.pid.
+PID_ATT_PARAMS: tuple[FwParam, ...] = tuple(
+    _g("pid_attitude", "roll_kp roll_ki roll_kd roll_kff pitch_kp pitch_ki pitch_kd pitch_kff "
+       "yaw_kp yaw_ki yaw_kd yaw_kff",
+       (6.0, 3.0, 0.0, 0.0, 6.0, 3.0, 0.0, 0.0, 6.0, 1.0, 0.35, 0.0), "(deg/s)/deg",
+       "attitude PID (500 Hz)")
+    + _g("pid_rate", "roll_kp roll_ki roll_kd roll_kff pitch_kp pitch_ki pitch_kd pitch_kff "
+         "yaw_kp yaw_ki yaw_kd yaw_kff",
+         (250.0, 500.0, 2.5, 0.0, 250.0, 500.0, 2.5, 0.0, 120.0, 16.7, 0.0, 0.0),
+         "motor units/(deg/s)", "rate PID (500 Hz)")
+    + _g("pid_attitude", "yawMaxDelta", (0.0,), "deg", "0: yaw setpoint not limited")
+)
+PID_PARAMS: tuple[FwParam, ...] = PID_POS_PARAMS + PID_ATT_PARAMS
+PARAM_BY_NAME.update({p.name: p for p in PID_PARAMS})
+# compile-time PID constants (platform_defaults_cf2.h, pid.h, position_controller_pid.c)
+PID_RATE_ILIMIT = (33.3, 33.3, 166.7)  #: rate PID integration limits roll, pitch, yaw
+PID_ATT_ILIMIT = (20.0, 20.0, 360.0)  #: attitude PID integration limits
+PID_DEFAULT_ILIMIT = 5000.0  #: DEFAULT_PID_INTEGRATION_LIMIT (position/velocity PIDs)
+PID_POS_FILT_CUTOFF = 20.0  #: Hz, D-term lpf2p of the position/velocity PIDs (enabled)
+PID_THRUST_SCALE = 1000.0  #: thrustScale
+PID_LIMIT_OVERHEAD = 1.10  #: rpLimitOverhead = velMaxOverhead

@@ -1,0 +1,184 @@
+"""Firmware-form INDI (``stabilizer.controller = 3``): the onboard controller of the mock.
+
+Two ways to drive it (one kernel, :mod:`cfindi.fw.indi_kernel`):
+
+* firmware units (the mock): ``ctrl.tick(state, fw_in, setpoint)`` once per 1 kHz stabilizer
+  step with ``fw_in`` (..., N_FI) = state_t/sensorData_t/battery and ``setpoint`` (..., N_FSP)
+  = setpoint_t (layouts in :mod:`cfindi.fw.indi_layout`); then read ``ctrl.pwm(state)``
+  (``motor.m1..m4``), ``ctrl.motor_req(state)``, ``ctrl.control(state)`` and
+  ``ctrl.log_value(state, "ctrlINDI.du_p")``. Parameters by firmware name:
+  ``ctrl.params.set("ctrlINDI.g1_p", 0.007)`` (shared :class:`FwParams` allowed). Gains act at
+  the next tick; ``filt_cutoff`` only after ``ctrl.reinit(state)`` (writing
+  ``stabilizer.controller``), as on board.
+* science-core units (``simulate()``): the :class:`cfindi.control.base.Controller` protocol,
+  NED measurements and references in, per-motor PWM ratios 0..65535 out (``output = "pwm"``),
+  ``rate_hz = 1000`` (the INDI itself runs on every second call, as on board).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from cfindi import frames
+from cfindi.control.base import (
+    M_ACC, M_GYRO, M_POS, M_QUAT, M_VBAT, M_VEL, MODE_ATTITUDE, MODE_VELOCITY, N_MEAS, N_REF,
+    OUTPUT_PWM, R_PITCH, R_POS, R_ROLL, R_THRUST, R_VEL, R_YAW, flat2,
+)
+from cfindi.errors import ConfigError
+from cfindi.fw import names as N
+from cfindi.fw.indi_kernel import N_IP, fw_init_kernel, fw_tick_batch
+from cfindi.fw.indi_layout import (
+    FI_VBAT, FS_CTRL, FS_MREQ, FS_PWM, FS_VBATF, FSP_ATT, FSP_MODE, FSP_POS, FSP_THRUST, FSP_VEL,
+    LOG_SLOT, N_FI, N_FS, N_FSP,
+)
+from cfindi.fw.params import FwParams
+
+PARAM_ORDER: tuple[str, ...] = N.INDI_PARAM_NAMES + tuple(p.name for p in N.PID_POS_PARAMS)
+assert len(N.INDI_PARAM_NAMES) == N_IP
+assert N.INDI_PARAM_NAMES[17] == "ctrlINDI.outerLoopActive"
+assert N.INDI_PARAM_NAMES[24] == "posCtrlIndi.pq_clamping"
+
+#: Extra (non-INDI-group) logs the controller provides, firmware spelling.
+OUTPUT_LOGS = ("stabilizer.thrust", "motor.m1", "motor.m2", "motor.m3", "motor.m4",
+               "motor.m1req", "motor.m2req", "motor.m3req", "motor.m4req")
+
+
+def setpoint_from_reference(ref: np.ndarray) -> np.ndarray:
+    """Firmware setpoint_t (..., N_FSP) for a science-core reference (..., N_REF).
+
+    Position mode -> like a position packet (type 7): x, y, z, yaw Abs, roll/pitch disabled.
+    Velocity mode -> velocity-world packet (x, y, z Velocity; yaw Abs here, not the quirky rate).
+    Attitude mode -> RPYT-like: x, y, z disabled, roll/pitch/yaw Abs [deg], thrust [motor units]
+    from the reference thrust [N] with the battery-compensated map (0.12 N per motor at 65535).
+    """
+    r = np.asarray(ref, dtype=float)
+    sp = np.zeros(r.shape[:-1] + (N_FSP,))
+    mode = r[..., 13]
+    pos, yaw_deg = frames.ned_position_setpoint_to_fw(r[..., R_POS], r[..., R_YAW])
+    att = mode == MODE_ATTITUDE
+    vel = mode == MODE_VELOCITY
+    xyz = np.where(att, N.MODE_DISABLE, np.where(vel, N.MODE_VELOCITY, N.MODE_ABS))
+    for i in range(3):
+        sp[..., FSP_MODE + i] = xyz
+    sp[..., FSP_MODE + 3] = np.where(att, N.MODE_ABS, N.MODE_DISABLE)
+    sp[..., FSP_MODE + 4] = np.where(att, N.MODE_ABS, N.MODE_DISABLE)
+    sp[..., FSP_MODE + 5] = N.MODE_ABS
+    sp[..., FSP_POS:FSP_POS + 3] = pos
+    sp[..., FSP_VEL:FSP_VEL + 3] = frames.ned_to_enu(r[..., R_VEL])
+    rd, pd, _ = frames.ned_to_fw_attitude(np.stack([r[..., R_ROLL], r[..., R_PITCH],
+                                                    r[..., R_YAW]], axis=-1))
+    sp[..., FSP_ATT] = np.where(att, rd, 0.0)
+    sp[..., FSP_ATT + 1] = np.where(att, pd, 0.0)
+    sp[..., FSP_ATT + 2] = yaw_deg
+    sp[..., FSP_THRUST] = np.where(att, frames.collective_thrust_to_cmd(
+        r[..., R_THRUST], N.THRUST_MAX_N), 0.0)
+    return sp
+
+
+def fw_inputs_from_meas(meas: np.ndarray) -> np.ndarray:
+    """Firmware inputs (..., N_FI) from a science-core measurement (..., N_MEAS) via frames."""
+    m = np.asarray(meas, dtype=float)
+    fi = np.empty(m.shape[:-1] + (N_FI,))
+    fi[..., :15] = frames.ned_state_to_fw(m[..., M_POS], m[..., M_VEL], m[..., M_QUAT],
+                                          m[..., M_GYRO], m[..., M_ACC], N.GRAVITY_FW)
+    vb = m[..., M_VBAT]
+    fi[..., FI_VBAT] = np.where(np.isfinite(vb), vb, N.VBAT_INIT)
+    return fi
+
+
+class FirmwareINDI:
+    """The firmware's INDI (inner + outer + legacy PID fallback) with its output chain."""
+
+    name = "fw-indi"
+    output = OUTPUT_PWM
+    rate_hz = float(N.MAIN_LOOP_RATE)
+    n_state = N_FS
+
+    def __init__(self, params: FwParams | None = None) -> None:
+        self.params = params if params is not None else FwParams()
+        missing = [n for n in PARAM_ORDER if n not in self.params]
+        if missing:
+            raise ConfigError(f"parameter store lacks {missing[:3]}...")
+
+    # ---------------------------------------------------------------- state ---------------
+    def _prm(self) -> np.ndarray:
+        return self.params.vector(PARAM_ORDER)
+
+    def init(self, batch_shape: tuple[int, ...] = (), meas: np.ndarray | None = None,
+             vbat: float = N.VBAT_INIT) -> np.ndarray:
+        """State after boot + controllerINDIInit() (filters at 0, as the firmware)."""
+        S = np.zeros(tuple(batch_shape) + (N_FS,))
+        self.reinit(S, vbat)
+        return S
+
+    def reinit(self, state: np.ndarray, vbat: float = N.VBAT_INIT) -> None:
+        """controllerINDIInit() in place: re-creates the filters with the current filt_cutoff."""
+        flat = state.reshape(-1, N_FS)
+        prm = self._prm()
+        for k in range(flat.shape[0]):
+            fw_init_kernel(flat[k], prm, vbat)
+
+    # ---------------------------------------------------------------- firmware units -------
+    def tick(self, state: np.ndarray, fw_in: np.ndarray, setpoint: np.ndarray) -> None:
+        """One 1 kHz stabilizer step in place (firmware units; see module docstring)."""
+        fw_tick_batch(state.reshape(-1, N_FS), self._prm(), flat2(fw_in, N_FI),
+                      flat2(setpoint, N_FSP))
+
+    @staticmethod
+    def pwm(state: np.ndarray) -> np.ndarray:
+        """``motor.m1..m4`` (..., 4) as uint16."""
+        return np.asarray(state)[..., FS_PWM:FS_PWM + 4].astype(np.uint16)
+
+    @staticmethod
+    def motor_req(state: np.ndarray) -> np.ndarray:
+        """``motor.m1req..m4req`` (..., 4) as int32 (after battery compensation, before the cap)."""
+        return np.asarray(state)[..., FS_MREQ:FS_MREQ + 4].astype(np.int32)
+
+    @staticmethod
+    def control(state: np.ndarray) -> np.ndarray:
+        """control_t (..., 4): thrust (float), roll, pitch, yaw (int16 values)."""
+        return np.asarray(state)[..., FS_CTRL:FS_CTRL + 4].copy()
+
+    @staticmethod
+    def log_value(state: np.ndarray, name: str) -> np.ndarray | float:
+        """A ``ctrlINDI.*``/``posCtrlIndi.*`` log (or an OUTPUT_LOGS name) read from ``state``."""
+        s = np.asarray(state)
+        if name in LOG_SLOT:
+            return s[..., LOG_SLOT[name]]
+        if name == "stabilizer.thrust":
+            return s[..., FS_CTRL]
+        for i in range(4):
+            if name == f"motor.m{i + 1}":
+                return s[..., FS_PWM + i]
+            if name == f"motor.m{i + 1}req":
+                return s[..., FS_MREQ + i]
+        raise ConfigError(f"unknown log variable {name!r}")
+
+    def logs(self, state: np.ndarray) -> dict[str, np.ndarray]:
+        """Every INDI log variable and OUTPUT_LOGS by firmware name."""
+        out = {v.name: self.log_value(state, v.name) for v in N.INDI_LOGS}
+        for n in OUTPUT_LOGS:
+            out[n] = self.log_value(state, n)
+        return out
+
+    # ---------------------------------------------------------------- Controller protocol --
+    def step(self, state: np.ndarray, meas: np.ndarray,
+             ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pure step on NED measurements/references: (new state, PWM ratios (..., 4) float)."""
+        new = np.array(state, dtype=np.float64, copy=True)
+        u = np.empty(new.shape[:-1] + (4,))
+        self.step_inplace(new, meas, ref, u)
+        return new, u
+
+    def step_inplace(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray,
+                     u_out: np.ndarray) -> None:
+        """In-place step: converts with cfindi.frames, ticks, writes motor.m1..m4 into u_out."""
+        m = flat2(meas, N_MEAS)
+        r = flat2(ref, N_REF)
+        self.tick(state, fw_inputs_from_meas(m), setpoint_from_reference(r))
+        u_out[...] = np.asarray(state)[..., FS_PWM:FS_PWM + 4].reshape(u_out.shape)
+
+    def log(self, state: np.ndarray) -> dict[str, np.ndarray]:
+        """Protocol log: the firmware-named signals plus the filtered battery voltage."""
+        out = self.logs(state)
+        out["vbat_filtered"] = np.asarray(state)[..., FS_VBATF]
+        return out
