@@ -18,121 +18,86 @@ _JIT = dict(cache=True, fastmath=False, nogil=True)
 
 
 @njit(**_JIT, inline="always")
-def _rotmat(qx, qy, qz, qw, R):
-    """Body->world rotation matrix of a unit quaternion [qx, qy, qz, qw] into R (3, 3)."""
-    R[0, 0] = 1.0 - 2.0 * (qy * qy + qz * qz)
-    R[0, 1] = 2.0 * (qx * qy - qz * qw)
-    R[0, 2] = 2.0 * (qx * qz + qy * qw)
-    R[1, 0] = 2.0 * (qx * qy + qz * qw)
-    R[1, 1] = 1.0 - 2.0 * (qx * qx + qz * qz)
-    R[1, 2] = 2.0 * (qy * qz - qx * qw)
-    R[2, 0] = 2.0 * (qx * qz - qy * qw)
-    R[2, 1] = 2.0 * (qy * qz + qx * qw)
-    R[2, 2] = 1.0 - 2.0 * (qx * qx + qy * qy)
+def _prop_fm(pr, qr, w0, w1, w2, w3, wd0, wd1, wd2, wd3, p):
+    """Propulsion force/moment of one vehicle (body FRD): returns (Fz [N], Mx, My, Mz [N m]).
 
-
-@njit(**_JIT)
-def _prop_fm(x, w, wdot, p, out):
-    """Propulsion force (body, out[0:3]) [N] and moment (body, out[3:6]) [N m] of one vehicle.
-
-    w: rotor speeds [rad/s]; wdot: rotor accelerations [rad/s^2] (spin-up reaction torque).
+    pr, qr: body rates [rad/s] (gyroscopic moment); w*: rotor speeds [rad/s]; wd*: rotor
+    accelerations [rad/s^2] (spin-up reaction torque). Fx = Fy = 0.
     """
     kf1, kf2, km1, km2 = p[P_KF1], p[P_KF2], p[P_KM1], p[P_KM2]
-    T = 0.0
-    mx = 0.0
-    my = 0.0
-    mz = 0.0
-    h = 0.0
-    hdot = 0.0
-    for i in range(4):
-        wi = w[i]
-        ti = kf1 * wi + kf2 * wi * wi
-        qi = km1 * wi + km2 * wi * wi
-        s = p[P_SPIN + i]
-        T += ti
-        # r x (0, 0, -t) = (-y t, x t, 0); drag torque on the body opposes the spin: -s*q*e_z
-        mx -= p[P_RY + i] * ti
-        my += p[P_RX + i] * ti
-        mz -= s * qi
-        h += s * wi
-        hdot += s * wdot[i]
+    t0 = kf1 * w0 + kf2 * w0 * w0
+    t1 = kf1 * w1 + kf2 * w1 * w1
+    t2 = kf1 * w2 + kf2 * w2 * w2
+    t3 = kf1 * w3 + kf2 * w3 * w3
+    q0 = km1 * w0 + km2 * w0 * w0
+    q1 = km1 * w1 + km2 * w1 * w1
+    q2 = km1 * w2 + km2 * w2 * w2
+    q3 = km1 * w3 + km2 * w3 * w3
+    s0, s1, s2, s3 = p[P_SPIN], p[P_SPIN + 1], p[P_SPIN + 2], p[P_SPIN + 3]
+    # r_i x (0, 0, -t_i) = (-y_i t_i, x_i t_i, 0); drag torque on the body opposes the spin
+    mx = -(p[P_RY] * t0 + p[P_RY + 1] * t1 + p[P_RY + 2] * t2 + p[P_RY + 3] * t3)
+    my = p[P_RX] * t0 + p[P_RX + 1] * t1 + p[P_RX + 2] * t2 + p[P_RX + 3] * t3
+    mz = -(s0 * q0 + s1 * q1 + s2 * q2 + s3 * q3)
     if p[P_GYRO] != 0.0:
         ir = p[P_IR]
-        # rotor angular momentum h_r = Ir*h e_z (body): moment -omega x h_r - dh_r/dt
-        mx -= x[11] * ir * h
-        my += x[10] * ir * h
-        mz -= ir * hdot
-    out[0] = 0.0
-    out[1] = 0.0
-    out[2] = -T
-    out[3] = mx
-    out[4] = my
-    out[5] = mz
+        h = ir * (s0 * w0 + s1 * w1 + s2 * w2 + s3 * w3)
+        # rotor angular momentum h e_z (body): moment -omega x h e_z - dh/dt e_z
+        mx -= qr * h
+        my += pr * h
+        mz -= ir * (s0 * wd0 + s1 * wd1 + s2 * wd2 + s3 * wd3)
+    return -(t0 + t1 + t2 + t3), mx, my, mz
 
 
 @njit(**_JIT)
-def _deriv1(x, u, d, p, dx, R, fm, wdot, sf):
+def _deriv1(x, u, d, p, dx, sf):
     """Time derivative dx of one state x under input u, disturbance d; sf <- specific force (body)."""
     qx, qy, qz, qw = x[6], x[7], x[8], x[9]
-    _rotmat(qx, qy, qz, qw, R)
-    tau = p[P_TAU]
+    r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
+    r01 = 2.0 * (qx * qy - qz * qw)
+    r02 = 2.0 * (qx * qz + qy * qw)
+    r10 = 2.0 * (qx * qy + qz * qw)
+    r11 = 1.0 - 2.0 * (qx * qx + qz * qz)
+    r12 = 2.0 * (qy * qz - qx * qw)
+    r20 = 2.0 * (qx * qz - qy * qw)
+    r21 = 2.0 * (qy * qz + qx * qw)
+    r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
+    itau = 1.0 / p[P_TAU]
     wmin, wmax = p[P_WMIN], p[P_WMAX]
-    wsum = 0.0
-    for i in range(4):
-        uc = u[i]
-        if uc < wmin:
-            uc = wmin
-        elif uc > wmax:
-            uc = wmax
-        wdot[i] = (uc - x[13 + i]) / tau
-        dx[13 + i] = wdot[i]
-        wsum += x[13 + i]
-    _prop_fm(x, x[13:17], wdot, p, fm)
-    # air-relative velocity in body frame, drag (eq 3.2 + rotor-proportional part)
+    w0, w1, w2, w3 = x[13], x[14], x[15], x[16]
+    wd0 = (min(max(u[0], wmin), wmax) - w0) * itau
+    wd1 = (min(max(u[1], wmin), wmax) - w1) * itau
+    wd2 = (min(max(u[2], wmin), wmax) - w2) * itau
+    wd3 = (min(max(u[3], wmin), wmax) - w3) * itau
+    if u[0] != u[0] or u[1] != u[1] or u[2] != u[2] or u[3] != u[3]:  # NaN input propagates
+        wd0 = wd1 = wd2 = wd3 = np.nan
+    pr, qr, rr = x[10], x[11], x[12]
+    fz, mxp, myp, mzp = _prop_fm(pr, qr, w0, w1, w2, w3, wd0, wd1, wd2, wd3, p)
+    wsum = w0 + w1 + w2 + w3
+    # air-relative velocity in body frame and drag (eq 3.2 + rotor-proportional part)
     vax = x[3] - d[7]
     vay = x[4] - d[8]
     vaz = x[5] - d[9]
-    fb0 = fm[0]
-    fb1 = fm[1]
-    fb2 = fm[2]
-    for k in range(3):
-        vb = R[0, k] * vax + R[1, k] * vay + R[2, k] * vaz
-        c = p[P_DLIN + k] + p[P_DROT + k] * wsum
-        if k == 0:
-            fb0 -= c * vb
-        elif k == 1:
-            fb1 -= c * vb
-        else:
-            fb2 -= c * vb
-    m = p[P_MASS] + d[6]
+    fb0 = -(p[P_DLIN] + p[P_DROT] * wsum) * (r00 * vax + r10 * vay + r20 * vaz)
+    fb1 = -(p[P_DLIN + 1] + p[P_DROT + 1] * wsum) * (r01 * vax + r11 * vay + r21 * vaz)
+    fb2 = fz - (p[P_DLIN + 2] + p[P_DROT + 2] * wsum) * (r02 * vax + r12 * vay + r22 * vaz)
+    im = 1.0 / (p[P_MASS] + d[6])
     g = p[P_G]
-    # non-gravitational force in world frame / mass = specific force (world)
-    fw0 = (R[0, 0] * fb0 + R[0, 1] * fb1 + R[0, 2] * fb2 + d[0]) / m
-    fw1 = (R[1, 0] * fb0 + R[1, 1] * fb1 + R[1, 2] * fb2 + d[1]) / m
-    fw2 = (R[2, 0] * fb0 + R[2, 1] * fb1 + R[2, 2] * fb2 + d[2]) / m
-    ax, ay, az = fw0, fw1, fw2 + g
-    pr, qr, rr = x[10], x[11], x[12]
-    # Euler's equation: I wdot = M - w x I w
-    I = p[P_I:P_I + 9]
-    Ii = p[P_IINV:P_IINV + 9]
-    h0 = I[0] * pr + I[1] * qr + I[2] * rr
-    h1 = I[3] * pr + I[4] * qr + I[5] * rr
-    h2 = I[6] * pr + I[7] * qr + I[8] * rr
-    m0 = fm[3] + d[3] - (qr * h2 - rr * h1)
-    m1 = fm[4] + d[4] - (rr * h0 - pr * h2)
-    m2 = fm[5] + d[5] - (pr * h1 - qr * h0)
+    # specific force (world) = non-gravitational force / mass
+    ax = (r00 * fb0 + r01 * fb1 + r02 * fb2 + d[0]) * im
+    ay = (r10 * fb0 + r11 * fb1 + r12 * fb2 + d[1]) * im
+    az = (r20 * fb0 + r21 * fb1 + r22 * fb2 + d[2]) * im + g
+    dx[13] = wd0
+    dx[14] = wd1
+    dx[15] = wd2
+    dx[16] = wd3
     if x[2] >= 0.0 and az >= 0.0:
         # resting on the floor (z_NED >= 0) and not lifting off: the ground reaction cancels
         # all motion (no bouncing); the step function projects the state onto the floor.
         ax = 0.0
         ay = 0.0
         az = 0.0
-        m0 = 0.0
-        m1 = 0.0
-        m2 = 0.0
-        dx[0] = 0.0
-        dx[1] = 0.0
-        dx[2] = 0.0
+        for k in range(3):
+            dx[k] = 0.0
         for k in range(6, 13):
             dx[k] = 0.0
     else:
@@ -144,17 +109,24 @@ def _deriv1(x, u, d, p, dx, R, fm, wdot, sf):
         dx[7] = 0.5 * (qw * qr + qz * pr - qx * rr)
         dx[8] = 0.5 * (qw * rr + qx * qr - qy * pr)
         dx[9] = -0.5 * (qx * pr + qy * qr + qz * rr)
-        dx[10] = Ii[0] * m0 + Ii[1] * m1 + Ii[2] * m2
-        dx[11] = Ii[3] * m0 + Ii[4] * m1 + Ii[5] * m2
-        dx[12] = Ii[6] * m0 + Ii[7] * m1 + Ii[8] * m2
+        # Euler's equation: I w_dot = M - w x I w
+        h0 = p[P_I] * pr + p[P_I + 1] * qr + p[P_I + 2] * rr
+        h1 = p[P_I + 3] * pr + p[P_I + 4] * qr + p[P_I + 5] * rr
+        h2 = p[P_I + 6] * pr + p[P_I + 7] * qr + p[P_I + 8] * rr
+        m0 = mxp + d[3] - (qr * h2 - rr * h1)
+        m1 = myp + d[4] - (rr * h0 - pr * h2)
+        m2 = mzp + d[5] - (pr * h1 - qr * h0)
+        dx[10] = p[P_IINV] * m0 + p[P_IINV + 1] * m1 + p[P_IINV + 2] * m2
+        dx[11] = p[P_IINV + 3] * m0 + p[P_IINV + 4] * m1 + p[P_IINV + 5] * m2
+        dx[12] = p[P_IINV + 6] * m0 + p[P_IINV + 7] * m1 + p[P_IINV + 8] * m2
     dx[3] = ax
     dx[4] = ay
     dx[5] = az
     # specific force in body frame: R^T (a - g e_z)
-    s0, s1, s2 = ax, ay, az - g
-    sf[0] = R[0, 0] * s0 + R[1, 0] * s1 + R[2, 0] * s2
-    sf[1] = R[0, 1] * s0 + R[1, 1] * s1 + R[2, 1] * s2
-    sf[2] = R[0, 2] * s0 + R[1, 2] * s1 + R[2, 2] * s2
+    s2 = az - g
+    sf[0] = r00 * ax + r10 * ay + r20 * s2
+    sf[1] = r01 * ax + r11 * ay + r21 * s2
+    sf[2] = r02 * ax + r12 * ay + r22 * s2
 
 
 @njit(**_JIT)
@@ -185,79 +157,92 @@ def _floor_project(x, p):
 
 
 @njit(**_JIT)
-def _rk4_1(x, u, d, p, dt, substeps, xo, sf, want_sf):
-    """Advance one vehicle by dt with `substeps` RK4 steps; xo <- new state."""
-    R = np.empty((3, 3))
-    fm = np.empty(6)
-    wd = np.empty(4)
+def _rk4_range(x, u, d, p, dt, substeps, xo, sf, want_sf, i0, i1):
+    """Advance vehicles i0..i1-1 by dt with `substeps` RK4 steps each; scratch allocated once.
+
+    ``xo`` may be ``x`` (in place): each state is read once before it is overwritten.
+    """
     k1 = np.empty(17)
     k2 = np.empty(17)
     k3 = np.empty(17)
     k4 = np.empty(17)
     xt = np.empty(17)
     h = dt / substeps
-    for k in range(17):
-        xo[k] = x[k]
-    for _ in range(substeps):
-        _deriv1(xo, u, d, p, k1, R, fm, wd, sf)
+    dn = 1 if d.shape[0] > 1 else 0
+    pn = 1 if p.shape[0] > 1 else 0
+    sn = 1 if sf.shape[0] > 1 else 0
+    for i in range(i0, i1):
+        xi = x[i]
+        ui = u[i]
+        di = d[i * dn]
+        pi = p[i * pn]
+        xoi = xo[i]
+        sfi = sf[i * sn]
         for k in range(17):
-            xt[k] = xo[k] + 0.5 * h * k1[k]
-        _deriv1(xt, u, d, p, k2, R, fm, wd, sf)
-        for k in range(17):
-            xt[k] = xo[k] + 0.5 * h * k2[k]
-        _deriv1(xt, u, d, p, k3, R, fm, wd, sf)
-        for k in range(17):
-            xt[k] = xo[k] + h * k3[k]
-        _deriv1(xt, u, d, p, k4, R, fm, wd, sf)
-        for k in range(17):
-            xo[k] += h / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
-        n = np.sqrt(xo[6] ** 2 + xo[7] ** 2 + xo[8] ** 2 + xo[9] ** 2)
-        for k in range(6, 10):
-            xo[k] /= n
-        _floor_project(xo, p)
-    if want_sf:
-        _deriv1(xo, u, d, p, k1, R, fm, wd, sf)
+            xoi[k] = xi[k]
+        for _ in range(substeps):
+            _deriv1(xoi, ui, di, pi, k1, sfi)
+            for k in range(17):
+                xt[k] = xoi[k] + 0.5 * h * k1[k]
+            _deriv1(xt, ui, di, pi, k2, sfi)
+            for k in range(17):
+                xt[k] = xoi[k] + 0.5 * h * k2[k]
+            _deriv1(xt, ui, di, pi, k3, sfi)
+            for k in range(17):
+                xt[k] = xoi[k] + h * k3[k]
+            _deriv1(xt, ui, di, pi, k4, sfi)
+            for k in range(17):
+                xoi[k] += h / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
+            nq = np.sqrt(xoi[6] ** 2 + xoi[7] ** 2 + xoi[8] ** 2 + xoi[9] ** 2)
+            for k in range(6, 10):
+                xoi[k] /= nq
+            _floor_project(xoi, pi)
+        if want_sf:
+            _deriv1(xoi, ui, di, pi, k1, sfi)
 
 
 @njit(**_JIT)
 def step_kernel(x, u, d, p, dt, substeps, xo, sf, want_sf):
     """Serial batch RK4 step: x (n,17), u (n,4), d (1|n,10), p (1|n,NP) -> xo (n,17), sf (n,3)."""
-    n = x.shape[0]
-    dn = 1 if d.shape[0] > 1 else 0
-    pn = 1 if p.shape[0] > 1 else 0
-    sn = 1 if sf.shape[0] > 1 else 0
-    for i in range(n):
-        _rk4_1(x[i], u[i], d[i * dn], p[i * pn], dt, substeps, xo[i], sf[i * sn], want_sf)
+    _rk4_range(x, u, d, p, dt, substeps, xo, sf, want_sf, 0, x.shape[0])
 
 
 @njit(**_JIT, parallel=True)
 def step_kernel_par(x, u, d, p, dt, substeps, xo, sf, want_sf):
-    """Parallel (prange) version of :func:`step_kernel` for large batches."""
+    """Parallel version of :func:`step_kernel`: the batch is split into chunks (prange)."""
     n = x.shape[0]
-    dn = 1 if d.shape[0] > 1 else 0
-    pn = 1 if p.shape[0] > 1 else 0
-    sn = 1 if sf.shape[0] > 1 else 0
-    for i in prange(n):
-        _rk4_1(x[i], u[i], d[i * dn], p[i * pn], dt, substeps, xo[i], sf[i * sn], want_sf)
+    nchunk = 64
+    size = (n + nchunk - 1) // nchunk
+    for c in prange(nchunk):
+        i0 = c * size
+        i1 = min(n, i0 + size)
+        if i0 < i1:
+            _rk4_range(x, u, d, p, dt, substeps, xo, sf, want_sf, i0, i1)
 
 
 @njit(**_JIT)
 def deriv_kernel(x, u, d, p, dx, sf):
     """Batch derivatives: dx (n,17) and body specific force sf (n,3)."""
     n = x.shape[0]
-    dn = d.shape[0] > 1
-    pn = p.shape[0] > 1
-    R = np.empty((3, 3))
-    fm = np.empty(6)
-    wd = np.empty(4)
+    dn = 1 if d.shape[0] > 1 else 0
+    pn = 1 if p.shape[0] > 1 else 0
     for i in range(n):
-        _deriv1(x[i], u[i], d[i if dn else 0], p[i if pn else 0], dx[i], R, fm, wd, sf[i])
+        _deriv1(x[i], u[i], d[i * dn], p[i * pn], dx[i], sf[i])
 
 
 @njit(**_JIT)
 def fm_kernel(x, w, wdot, p, out):
-    """Batch propulsion force and moment (body): out (n, 6)."""
+    """Batch propulsion force and moment (body): out (n, 6) = (0, 0, Fz, Mx, My, Mz)."""
     n = x.shape[0]
-    pn = p.shape[0] > 1
+    pn = 1 if p.shape[0] > 1 else 0
     for i in range(n):
-        _prop_fm(x[i], w[i], wdot[i], p[i if pn else 0], out[i])
+        wi = w[i]
+        di = wdot[i]
+        fz, mx, my, mz = _prop_fm(x[i, 10], x[i, 11], wi[0], wi[1], wi[2], wi[3], di[0], di[1],
+                                  di[2], di[3], p[i * pn])
+        out[i, 0] = 0.0
+        out[i, 1] = 0.0
+        out[i, 2] = fz
+        out[i, 3] = mx
+        out[i, 4] = my
+        out[i, 5] = mz

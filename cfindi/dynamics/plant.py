@@ -130,12 +130,11 @@ class PlantStepper:
             raise ConfigError(f"{self.p.shape[0]} parameter rows for a batch of {n}")
         self.n, self.dt, self.substeps = n, float(dt), int(substeps)
         self.sf = np.zeros((n, 3))
-        self._xo = np.empty((n, NX))
-        self._kern = K.step_kernel_par if n >= PARALLEL_THRESHOLD else K.step_kernel
+        self.parallel = n >= PARALLEL_THRESHOLD
+        self._kern = K.step_kernel_par if self.parallel else K.step_kernel
 
     def advance(self, x: np.ndarray, u: np.ndarray, d: np.ndarray, want_sf: bool = True
                 ) -> np.ndarray:
         """Advance ``x`` (n, 17) in place by dt; returns the specific force array (n, 3)."""
-        self._kern(x, u, d, self.p, self.dt, self.substeps, self._xo, self.sf, want_sf)
-        x[...] = self._xo
+        self._kern(x, u, d, self.p, self.dt, self.substeps, x, self.sf, want_sf)
         return self.sf

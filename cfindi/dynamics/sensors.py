@@ -10,10 +10,23 @@ from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
-from cfindi.dynamics.rotations import quat_mul, quat_to_euler, rotvec_to_quat
-from cfindi.dynamics.state import POS, QUAT, RATES, ROTORS, VEL, check_state
+from cfindi.dynamics.rotations import quat_to_euler
+from cfindi.dynamics.state import NX, check_state
 from cfindi.errors import ConfigError
+
+# Flat measurement layout (..., N_MEAS): identical to cfindi.control.base (checked by a test).
+MEAS_POS = slice(0, 3)
+MEAS_VEL = slice(3, 6)
+MEAS_QUAT = slice(6, 10)
+MEAS_GYRO = slice(10, 13)
+MEAS_ACC = slice(13, 16)
+MEAS_ROTOR = slice(16, 20)
+MEAS_VBAT = 20
+N_MEAS = 21
+#: standard-normal draws per vehicle and sample: gyro 3, acc 3, attitude 3, pos 3, vel 3, rotor 4
+N_NOISE = 19
 
 
 class Measurement(NamedTuple):
@@ -45,6 +58,7 @@ class SensorConfig:
     pos_std: float = 0.0
     vel_std: float = 0.0
     rotor_std: float = 0.0
+    rotor_measured: bool = True    #: False -> rotor entries are NaN (no rotor-speed sensor)
     gyro_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
     accel_bias: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
@@ -74,10 +88,69 @@ class SensorConfig:
                        att_std=self.att_std * factor, pos_std=self.pos_std * factor,
                        vel_std=self.vel_std * factor, rotor_std=self.rotor_std * factor)
 
+    def vector(self) -> np.ndarray:
+        """Packed kernel configuration (13,): six std devs, gyro bias, accel bias, rotor flag."""
+        return np.array([self.gyro_std, self.accel_std, self.att_std, self.pos_std, self.vel_std,
+                         self.rotor_std, *self.gyro_bias, *self.accel_bias,
+                         1.0 if self.rotor_measured else 0.0])
+
     @property
     def noiseless(self) -> bool:
         return max(self.gyro_std, self.accel_std, self.att_std, self.pos_std, self.vel_std,
                    self.rotor_std) == 0.0
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def fill_measurement_kernel(x, sf, noise, cfg, vbat, out):
+    """Flat measurements out (n, N_MEAS) from states x (n, 17), specific force sf (n, 3),
+    standard-normal draws noise (n|1, N_NOISE) (zeros -> ideal), config cfg (13,), vbat [V]."""
+    n = x.shape[0]
+    nn = 1 if noise.shape[0] > 1 else 0
+    for i in range(n):
+        xi = x[i]
+        z = noise[i * nn]
+        o = out[i]
+        for k in range(3):
+            o[k] = xi[k] + cfg[3] * z[9 + k]
+            o[3 + k] = xi[3 + k] + cfg[4] * z[12 + k]
+            o[10 + k] = xi[10 + k] + cfg[6 + k] + cfg[0] * z[k]
+            o[13 + k] = sf[i, k] + cfg[9 + k] + cfg[1] * z[3 + k]
+        # attitude: q (x) dq with dq the quaternion of the small rotation vector att_std * z
+        qx, qy, qz, qw = xi[6], xi[7], xi[8], xi[9]
+        ax, ay, az = cfg[2] * z[6], cfg[2] * z[7], cfg[2] * z[8]
+        ang = np.sqrt(ax * ax + ay * ay + az * az)
+        if ang > 0.0:
+            s = np.sin(0.5 * ang) / ang
+            bx, by, bz, bw = ax * s, ay * s, az * s, np.cos(0.5 * ang)
+            o[6] = qw * bx + qx * bw + qy * bz - qz * by
+            o[7] = qw * by - qx * bz + qy * bw + qz * bx
+            o[8] = qw * bz + qx * by - qy * bx + qz * bw
+            o[9] = qw * bw - qx * bx - qy * by - qz * bz
+        else:
+            o[6], o[7], o[8], o[9] = qx, qy, qz, qw
+        for j in range(4):
+            o[16 + j] = xi[13 + j] + cfg[5] * z[15 + j] if cfg[12] != 0.0 else np.nan
+        o[20] = vbat
+
+
+def measure_flat(x: np.ndarray, specific_force: np.ndarray, config: SensorConfig = SensorConfig(),
+                 rng: np.random.Generator | None = None, vbat: float = np.nan) -> np.ndarray:
+    """Flat measurement (..., N_MEAS) in the controller layout (cfindi.control.base)."""
+    x = check_state(x)
+    shape = x.shape[:-1]
+    n = int(np.prod(shape)) if shape else 1
+    sf = np.ascontiguousarray(np.broadcast_to(np.asarray(specific_force, float), (*shape, 3))
+                              .reshape(n, 3))
+    if config.noiseless:
+        noise = np.zeros((1, N_NOISE))
+    else:
+        if rng is None:
+            raise ConfigError("sensor noise configured but no numpy Generator given")
+        noise = rng.standard_normal((n, N_NOISE))
+    out = np.empty((n, N_MEAS))
+    fill_measurement_kernel(np.ascontiguousarray(x.reshape(n, NX)), sf, noise, config.vector(),
+                            float(vbat), out)
+    return out.reshape(*shape, N_MEAS)
 
 
 def measure(x: np.ndarray, specific_force: np.ndarray, config: SensorConfig = SensorConfig(),
@@ -85,27 +158,10 @@ def measure(x: np.ndarray, specific_force: np.ndarray, config: SensorConfig = Se
     """Sample all sensors at state ``x`` (..., 17) given the body specific force (..., 3).
 
     ``specific_force`` comes from :func:`cfindi.dynamics.plant.specific_force` (or the stepper).
-    ``rng`` is required when ``config`` has noise.
+    ``rng`` is required when ``config`` has noise. Same kernel as the simulator uses.
     """
-    x = check_state(x)
-    shape = x.shape[:-1]
-    sf = np.broadcast_to(np.asarray(specific_force, dtype=float), (*shape, 3))
-    gyro = x[..., RATES] + np.asarray(config.gyro_bias)
-    accel = sf + np.asarray(config.accel_bias)
-    quat = x[..., QUAT].copy()
-    pos = x[..., POS].copy()
-    vel = x[..., VEL].copy()
-    rotors = x[..., ROTORS].copy()
-    if not config.noiseless:
-        if rng is None:
-            raise ConfigError("sensor noise configured but no numpy Generator given")
-        gyro = gyro + config.gyro_std * rng.standard_normal((*shape, 3))
-        accel = accel + config.accel_std * rng.standard_normal((*shape, 3))
-        if config.att_std > 0.0:
-            dq = rotvec_to_quat(config.att_std * rng.standard_normal((*shape, 3)))
-            quat = quat_mul(quat, dq)
-        pos = pos + config.pos_std * rng.standard_normal((*shape, 3))
-        vel = vel + config.vel_std * rng.standard_normal((*shape, 3))
-        rotors = rotors + config.rotor_std * rng.standard_normal((*shape, 4))
-    return Measurement(gyro=np.asarray(gyro, float), accel=np.asarray(accel, float), quat=quat,
-                       euler=quat_to_euler(quat), pos=pos, vel=vel, rotor_speed=rotors)
+    m = measure_flat(x, specific_force, config, rng)
+    quat = m[..., MEAS_QUAT]
+    return Measurement(gyro=m[..., MEAS_GYRO], accel=m[..., MEAS_ACC], quat=quat,
+                       euler=quat_to_euler(quat), pos=m[..., MEAS_POS], vel=m[..., MEAS_VEL],
+                       rotor_speed=m[..., MEAS_ROTOR])

@@ -4,6 +4,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from cfindi.dynamics import _kernels as _K
+from cfindi.dynamics import sensors as _S
+
 # limits vector layout
 L_POS_ERR = 0      #: |pos - ref_pos| beyond this [m] -> DIVERGED
 L_RATE = 1         #: |body rate| beyond this [rad/s] -> DIVERGED
@@ -56,4 +59,15 @@ def check_status(x, prev, ref, limits, t, status, status_time):
         prev[i, 0] = xi[5]
         prev[i, 1] = tilt
         running += 1
+    return running
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def tick_serial(x, u, d, p, dt, substeps, sf, noise, cfg, vbat, meas, prev, ref, limits, t,
+                status, status_time):
+    """One controller tick of a serial batch, fused: RK4 plant step in place (input held),
+    status check, sensor sampling for the next tick. Returns the number of running vehicles."""
+    _K._rk4_range(x, u, d, p, dt, substeps, x, sf, True, 0, x.shape[0])
+    running = check_status(x, prev, ref, limits, t, status, status_time)
+    _S.fill_measurement_kernel(x, sf, noise, cfg, vbat, meas)
     return running

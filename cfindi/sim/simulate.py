@@ -182,25 +182,31 @@ def simulate(controller, params: VehicleParams | Sequence[VehicleParams], *, dur
             Lidx[j] = k
             Lx[j] = x
             Lm[j] = meas
-            Lsf[j] = sf
+            Lsf[j] = stepper.sf if stepper.parallel else sf
             Lu[j] = u
             Lw[j] = w_cmd
             if Lc is not None:
                 Lc[j] = cs2
             j += 1
-        stepper.advance(x, w_cmd, d_all[k if d_all.shape[0] > 1 else 0], True)
-        sf = stepper.sf
-        running = _loop.check_status(x, prev, r_k, lim, (k + 1) * dt, status, status_time)
-        k_done = k + 1
-        if stop_on_failure and running == 0:
-            break
+        d_k = d_all[k if d_all.shape[0] > 1 else 0]
         if noisy:
             b = (k + 1) % block
             if b == 0:
                 noise = rng.standard_normal((block, n, N_NOISE))
-            fill_measurement_kernel(x, sf, noise[b], cfg, vbat, meas)
+            z = noise[b]
         else:
-            fill_measurement_kernel(x, sf, noise[0], cfg, vbat, meas)
+            z = noise[0]
+        if stepper.parallel:
+            stepper.advance(x, w_cmd, d_k, True)
+            running = _loop.check_status(x, prev, r_k, lim, (k + 1) * dt, status, status_time)
+            fill_measurement_kernel(x, stepper.sf, z, cfg, vbat, meas)
+        else:
+            running = _loop.tick_serial(x, w_cmd, d_k, stepper.p, dt, stepper.substeps, sf, z,
+                                        cfg, vbat, meas, prev, r_k, lim, (k + 1) * dt, status,
+                                        status_time)
+        k_done = k + 1
+        if stop_on_failure and running == 0:
+            break
     wall = _time.perf_counter() - wall0
     idx = Lidx[:j]
     ctrl = {}
