@@ -356,3 +356,36 @@ def ned_position_setpoint_to_fw(pos_ned, yaw_ned):
     """NED position [m] and heading [rad] -> firmware ``setpoint.position`` [m, ENU] (..., 3) and
     ``setpoint.attitude.yaw`` [deg, ENU] (...), as the position packet (type 7) fills them."""
     return ned_to_enu(pos_ned), rad2deg(ned_yaw_to_enu(yaw_ned))
+
+
+def _ned_state_to_fw_rows_py(P, V, Q, W, A, g, out):  # pragma: no cover - compiled below
+    """Row kernel of :func:`ned_state_to_fw` (same formulas; numba-compiled as
+    :func:`ned_state_to_fw_rows`)."""
+    r2d = 180.0 / np.pi
+    for k in range(out.shape[0]):
+        x, y, z, w = Q[k, 0], Q[k, 1], Q[k, 2], Q[k, 3]
+        s = 2.0 * (w * y - z * x)
+        s = min(1.0, max(-1.0, s))
+        out[k, 0] = P[k, 0]
+        out[k, 1] = -P[k, 1]
+        out[k, 2] = -P[k, 2]
+        out[k, 3] = V[k, 0]
+        out[k, 4] = -V[k, 1]
+        out[k, 5] = -V[k, 2]
+        out[k, 6] = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * r2d
+        out[k, 7] = np.arcsin(s) * r2d
+        out[k, 8] = -np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) * r2d
+        out[k, 9] = W[k, 0] * r2d
+        out[k, 10] = -W[k, 1] * r2d
+        out[k, 11] = -W[k, 2] * r2d
+        out[k, 12] = A[k, 0] / g
+        out[k, 13] = -A[k, 1] / g
+        out[k, 14] = -A[k, 2] / g
+
+
+try:  # numba fast path for the simulator's per-tick conversion (same formulas as above)
+    import numba as _nb
+
+    ned_state_to_fw_rows = _nb.njit(cache=True)(_ned_state_to_fw_rows_py)
+except ImportError:  # pragma: no cover
+    ned_state_to_fw_rows = _ned_state_to_fw_rows_py

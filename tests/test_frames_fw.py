@@ -40,3 +40,13 @@ def test_position_setpoint_to_fw() -> None:
     pos, yaw = F.ned_position_setpoint_to_fw(np.array([1.0, 2.0, -1.5]), np.radians(45.0))
     np.testing.assert_allclose(pos, [1.0, -2.0, 1.5])
     assert yaw == -45.0 or np.isclose(yaw, -45.0)
+
+
+def test_row_kernel_equals_numpy_path() -> None:
+    rng = np.random.default_rng(5)
+    n = 9
+    q = Rotation.random(n, random_state=3).as_quat()
+    p, v, w, f = (rng.normal(size=(n, 3)) for _ in range(4))
+    out = np.empty((n, 16))
+    F.ned_state_to_fw_rows(p, v, q, w, f, 9.81, out)
+    np.testing.assert_allclose(out[:, :15], F.ned_state_to_fw(p, v, q, w, f), atol=1e-11)

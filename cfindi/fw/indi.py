@@ -76,13 +76,13 @@ def setpoint_from_reference(ref: np.ndarray) -> np.ndarray:
 
 def fw_inputs_from_meas(meas: np.ndarray) -> np.ndarray:
     """Firmware inputs (..., N_FI) from a science-core measurement (..., N_MEAS) via frames."""
-    m = np.asarray(meas, dtype=float)
-    fi = np.empty(m.shape[:-1] + (N_FI,))
-    fi[..., :15] = frames.ned_state_to_fw(m[..., M_POS], m[..., M_VEL], m[..., M_QUAT],
-                                          m[..., M_GYRO], m[..., M_ACC], N.GRAVITY_FW)
-    vb = m[..., M_VBAT]
-    fi[..., FI_VBAT] = np.where(np.isfinite(vb), vb, N.VBAT_INIT)
-    return fi
+    m = flat2(meas, N_MEAS)
+    fi = np.empty((m.shape[0], N_FI))
+    frames.ned_state_to_fw_rows(m[:, M_POS], m[:, M_VEL], m[:, M_QUAT], m[:, M_GYRO],
+                                m[:, M_ACC], N.GRAVITY_FW, fi)
+    vb = m[:, M_VBAT]
+    fi[:, FI_VBAT] = np.where(np.isfinite(vb), vb, N.VBAT_INIT)
+    return fi.reshape(np.shape(meas)[:-1] + (N_FI,))
 
 
 class FirmwareINDI:
@@ -98,6 +98,7 @@ class FirmwareINDI:
         missing = [n for n in PARAM_ORDER if n not in self.params]
         if missing:
             raise ConfigError(f"parameter store lacks {missing[:3]}...")
+        self._ref_cache: tuple[np.ndarray, np.ndarray] | None = None
 
     # ---------------------------------------------------------------- state ---------------
     def _prm(self) -> np.ndarray:
@@ -172,9 +173,10 @@ class FirmwareINDI:
     def step_inplace(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray,
                      u_out: np.ndarray) -> None:
         """In-place step: converts with cfindi.frames, ticks, writes motor.m1..m4 into u_out."""
-        m = flat2(meas, N_MEAS)
         r = flat2(ref, N_REF)
-        self.tick(state, fw_inputs_from_meas(m), setpoint_from_reference(r))
+        if self._ref_cache is None or not np.array_equal(self._ref_cache[0], r):
+            self._ref_cache = (r.copy(), setpoint_from_reference(r))
+        self.tick(state, fw_inputs_from_meas(meas), self._ref_cache[1])
         u_out[...] = np.asarray(state)[..., FS_PWM:FS_PWM + 4].reshape(u_out.shape)
 
     def log(self, state: np.ndarray) -> dict[str, np.ndarray]:

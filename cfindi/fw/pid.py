@@ -16,8 +16,9 @@ import numba as nb
 import numpy as np
 
 from cfindi.fw import names as N
+from cfindi.fw import power
 from cfindi.fw.indi_layout import (
-    FI_ATT, FI_GYRO, FI_POS, FI_VEL, FSP_ATT, FSP_MODE, FSP_POS, FSP_RATE, FSP_THRUST, FSP_VEL,
+    FI_ATT, FI_GYRO, FI_POS, FI_VBAT, FI_VEL, FSP_ATT, FSP_MODE, FSP_POS, FSP_RATE, FSP_THRUST, FSP_VEL,
     FSP_VEL_BODY,
 )
 
@@ -169,3 +170,122 @@ PS_VBATF = PS_PREVMODE + 6
 PS_MREQ = PS_VBATF + 1  # 4
 PS_PWM = PS_MREQ + 4  # 4
 N_PS = PS_PWM + 4
+
+
+@nb.njit(**_J, inline="always")
+def _sat_i16(x: float) -> float:
+    """saturateSignedInt16: clamp to ±32767, then truncate toward zero."""
+    if x > 32767.0:
+        return 32767.0
+    if x < -32767.0:
+        return -32767.0
+    return float(math.trunc(x))
+
+
+@nb.njit(**_J)
+def _cap(a: float) -> float:
+    while a > 180.0:
+        a -= 360.0
+    while a < -180.0:
+        a += 360.0
+    return a
+
+
+@nb.njit(**_J)
+def _att_run(st: np.ndarray, k: int, pa: np.ndarray, ilim: float, desired: float,
+             measured: float, yaw: bool) -> float:
+    s = st[PS_ATT + k * NPS:PS_ATT + (k + 1) * NPS]
+    s[P_DES] = desired
+    g = 4 * k
+    return pid_update(s, pa[g], pa[g + 1], pa[g + 2], pa[g + 3], ilim, 0.0, _DT_ATT, False,
+                      measured, yaw)
+
+
+@nb.njit(**_J)
+def _reset_all(st: np.ndarray, inp: np.ndarray) -> None:
+    """controllerResetAllPids: position PIDs (+ D filters) and attitude/rate PIDs."""
+    ps = st[PS_POS:PS_POS + N_POSPID_STATE]
+    pos_pid_reset_kernel(ps, inp[FI_POS], inp[FI_POS + 1], inp[FI_POS + 2], False)
+    for k in range(6):
+        ps[k * NPS + P_D1] = 0.0
+        ps[k * NPS + P_D2] = 0.0
+    for k in range(3):
+        pid_reset(st[PS_ATT + k * NPS:PS_ATT + (k + 1) * NPS], inp[FI_ATT + k])
+        pid_reset(st[PS_ATT + (k + 3) * NPS:PS_ATT + (k + 4) * NPS], 0.0)
+    st[PS_ATTDES] = inp[FI_ATT]
+    st[PS_ATTDES + 1] = inp[FI_ATT + 1]
+
+
+@nb.njit(**_J)
+def pid_init_kernel(st: np.ndarray, vbat: float) -> None:
+    """controllerPidInit(): everything zero, supply-voltage filter at ``vbat``."""
+    st[:] = 0.0
+    st[PS_VBATF] = vbat
+    st[PS_PREVMODE:PS_PREVMODE + 6] = -1.0  # the first tick always resets (zero-initialised prev)
+
+
+@nb.njit(**_J)
+def pid_tick_kernel(st: np.ndarray, prm: np.ndarray, inp: np.ndarray, sp: np.ndarray) -> None:
+    """One 1 kHz tick of controllerPid + power distribution (prm: names.PID_PARAMS order)."""
+    step = st[PS_STEP] + 1.0
+    st[PS_STEP] = step
+    att = step % 2.0 == 0.0
+    m = sp[FSP_MODE:FSP_MODE + 6]
+    changed = False
+    for i in range(6):
+        if m[i] != st[PS_PREVMODE + i]:
+            changed = True
+        st[PS_PREVMODE + i] = m[i]
+    if changed:
+        _reset_all(st, inp)
+    pa = prm[N_PIDP:N_PIDP + N_PIDA]
+    if att:
+        if m[5] == N.MODE_VELOCITY:
+            st[PS_ATTDES + 2] = _cap(st[PS_ATTDES + 2] + sp[FSP_RATE + 2] * _DT_ATT)
+            ymd = pa[24]
+            if ymd != 0.0:
+                d = _cap(st[PS_ATTDES + 2] - inp[FI_ATT + 2])
+                if d > ymd:
+                    st[PS_ATTDES + 2] = inp[FI_ATT + 2] + ymd
+                elif d < -ymd:
+                    st[PS_ATTDES + 2] = inp[FI_ATT + 2] - ymd
+        elif m[5] == N.MODE_ABS:
+            st[PS_ATTDES + 2] = sp[FSP_ATT + 2]
+        st[PS_ATTDES + 2] = _cap(st[PS_ATTDES + 2])
+    if step % 10.0 == 0.0:
+        out3 = np.empty(3)
+        pos_pid_step_kernel(st[PS_POS:PS_POS + N_POSPID_STATE], prm[0:N_PIDP], inp, sp, out3)
+        st[PS_ACTTHRUST] = out3[0]
+        st[PS_ATTDES] = out3[1]
+        st[PS_ATTDES + 1] = out3[2]
+    if att:
+        if m[2] == N.MODE_DISABLE:
+            st[PS_ACTTHRUST] = sp[FSP_THRUST]
+        if m[0] == N.MODE_DISABLE or m[1] == N.MODE_DISABLE:
+            st[PS_ATTDES] = sp[FSP_ATT]
+            st[PS_ATTDES + 1] = sp[FSP_ATT + 1]
+        for k in range(3):
+            st[PS_RATEDES + k] = _att_run(st, k, pa, N.PID_ATT_ILIMIT[k], st[PS_ATTDES + k],
+                                          inp[FI_ATT + k], k == 2)
+        if m[3] == N.MODE_VELOCITY:
+            st[PS_RATEDES] = sp[FSP_RATE]
+        if m[4] == N.MODE_VELOCITY:
+            st[PS_RATEDES + 1] = sp[FSP_RATE + 1]
+        gy = (inp[FI_GYRO], -inp[FI_GYRO + 1], inp[FI_GYRO + 2])
+        for k in range(3):
+            o = _att_run(st, k + 3, pa, N.PID_RATE_ILIMIT[k], st[PS_RATEDES + k], gy[k], False)
+            st[PS_CTRL + 1 + k] = _sat_i16(o)
+        st[PS_CTRL + 3] = -st[PS_CTRL + 3]
+    st[PS_CTRL] = st[PS_ACTTHRUST]
+    if st[PS_CTRL] == 0.0:
+        st[PS_CTRL + 1:PS_CTRL + 4] = 0.0
+        _reset_all(st, inp)
+        st[PS_ATTDES + 2] = inp[FI_ATT + 2]
+    _power_out(st, inp)
+
+
+@nb.njit(**_J)
+def _power_out(st: np.ndarray, inp: np.ndarray) -> None:
+    st[PS_VBATF] = power.vbat_filter(st[PS_VBATF], inp[FI_VBAT])
+    power.power_step_kernel(st[PS_CTRL], st[PS_CTRL + 1], st[PS_CTRL + 2], st[PS_CTRL + 3],
+                      st[PS_VBATF], st[PS_MREQ:PS_MREQ + 4], st[PS_PWM:PS_PWM + 4])
