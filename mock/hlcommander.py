@@ -119,8 +119,6 @@ class HighLevelCommander:
 
     def go_to(self, x: float, y: float, z: float, yaw: float, duration: float, relative: bool,
               now: float) -> int:
-        if self.state == IDLE:
-            return 1  # EPERM: fw refuses go_to while not flying
         goal = np.array([x, y, z, yaw], dtype=float)
         if relative:
             goal += self._last[:, 0]
@@ -134,8 +132,8 @@ class HighLevelCommander:
 
     def start_trajectory(self, traj_id: int, timescale: float, relative: bool, reverse: bool,
                          memory: bytes, now: float) -> int:
-        if self.state == IDLE or traj_id not in self.trajectories:
-            return 1 if self.state == IDLE else 2
+        if traj_id not in self.trajectories:
+            return 2  # ENOENT
         _, offset, n = self.trajectories[traj_id]
         pieces = []
         for k in range(n):

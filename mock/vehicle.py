@@ -32,6 +32,7 @@ from mock.supervisor import WDT_SHUTDOWN_MS, Supervisor
 from mock.vehicle_io import VehicleIO
 
 RPYT_THRUST_MIN, RPYT_THRUST_MAX = 1000, 60000  # fw crtp_commander_rpyt.c
+SUPERVISOR_DIV = 40  # 1 kHz / 25 Hz (fw supervisor rate)
 
 
 @dataclass
@@ -123,6 +124,7 @@ class Vehicle:
         self.commander.reset()
         self.hl.stop()
         self.supervisor.reset()
+        self.sup_mode = "off"
         self.rpyt_locked = True
         self.extpos: tuple | None = None
         self.gust_until = -1.0
@@ -243,9 +245,11 @@ class Vehicle:
             self._hl_tick(now)
         sup = self.supervisor
         sp = self.commander.setpoint
-        above_idle = max(self.pwm) > int(self.params.get("powerDist.idleThrust"))
-        mode = sup.update(1.0, self.io.acc_z_g(), above_idle, self.commander.age_ms(now),
-                          sp.is_null, now)
+        if self.k % SUPERVISOR_DIV == 0:  # fw supervisor: 25 Hz
+            above_idle = max(self.pwm) > int(self.params.get("powerDist.idleThrust"))
+            self.sup_mode = sup.update(float(SUPERVISOR_DIV), self.io.acc_z_g(), above_idle,
+                                       self.commander.age_ms(now), sp.is_null, now)
+        mode = self.sup_mode
         if mode == "off":
             sp = _NULL
         elif mode == "level":

@@ -1,0 +1,128 @@
+"""High-level commander, supervisor, watchdog, emergency stop, swarm (cflib, real UDP)."""
+from __future__ import annotations
+
+import pytest
+from cflib.crazyflie.swarm import CachedCfFactory, Swarm
+
+from mock import start_many
+from tests.mock.conftest import wait_until
+from tests.mock.test_setpoints import _stream, _truth
+
+
+def test_takeoff_goto_land(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=21, controller=3)
+    cf = cflib_connect(m.uri)
+    hl = cf.high_level_commander
+    hl.takeoff(0.6, 2.0)
+    m.advance(4.0)
+    t = _truth(m)
+    assert t["z"] == pytest.approx(0.6, abs=0.03) and t["flying"]
+    assert abs(t["x"]) < 0.03 and abs(t["y"]) < 0.03
+    hl.go_to(0.8, -0.5, 0.9, 0.0, 3.0)
+    m.advance(6.0)
+    t = _truth(m)
+    assert t["x"] == pytest.approx(0.8, abs=0.03) and t["y"] == pytest.approx(-0.5, abs=0.03)
+    assert t["z"] == pytest.approx(0.9, abs=0.03)
+    hl.go_to(-0.2, 0.2, 0.0, 0.0, 2.0, relative=True)  # relative move
+    m.advance(5.0)
+    t = _truth(m)
+    assert t["x"] == pytest.approx(0.6, abs=0.03) and t["y"] == pytest.approx(-0.3, abs=0.03)
+    hl.land(0.0, 3.0)
+    m.advance(5.0)
+    t = _truth(m)
+    assert t["z"] < 0.02 and t["x"] == pytest.approx(0.6, abs=0.05)
+    assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]  # landing finished: motors stopped
+    assert not m.read(lambda v: v.hl.active)
+
+
+def test_hl_stop_cuts_motors(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=22, controller=3)
+    cf = cflib_connect(m.uri)
+    cf.high_level_commander.takeoff(0.5, 1.0)
+    m.advance(2.0)
+    cf.high_level_commander.stop()
+    m.advance(0.05)
+    assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]
+
+
+def test_watchdog_level_out_then_lock(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=23, controller=3)
+    cf = cflib_connect(m.uri)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 3.0)
+    _stream(m, lambda: cf.commander.send_zdistance_setpoint(6.0, 0, 0, 0.5), 0.6)
+    t = _truth(m)
+    assert t["roll"] > 3.0  # commanded roll
+    m.advance(1.2)  # > 500 ms without a setpoint: level out, altitude kept
+    t = _truth(m)
+    assert t["state"] == "WARNING_LEVEL_OUT"
+    assert abs(t["roll"]) < 1.0 and t["z"] == pytest.approx(0.5, abs=0.1)
+    m.advance(1.0)  # > 2 s: motors off, locked
+    t = _truth(m)
+    assert t["state"] == "LOCKED" and m.read(lambda v: v.pwm) == [0, 0, 0, 0]
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 1.0)
+    assert _truth(m)["z"] < 0.02  # stays locked until reboot
+    cf.param.set_value("sim.reboot", 1)
+    m.advance(0.2)
+    assert _truth(m)["state"] != "LOCKED"
+
+
+def test_supervisor_bitfield_arming_and_emergency_stop(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=24, controller=3)
+    cf = cflib_connect(m.uri)
+    m.advance(0.2)
+    sup = cf.supervisor
+    assert sup.can_fly and sup.is_armed and not sup.is_locked
+    cf.supervisor.send_arming_request(False)
+    m.advance(0.1)
+    assert wait_until(lambda: not m.read(lambda v: v.supervisor.is_armed))
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 0.5)
+    assert _truth(m)["z"] < 0.01  # disarmed: no thrust
+    cf.supervisor.send_arming_request(True)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 2.0)
+    assert _truth(m)["z"] > 0.3
+    assert m.read(lambda v: v.supervisor_bitfield()) & (1 << 4)  # is flying
+    cf.supervisor.send_emergency_stop()
+    m.advance(0.1)
+    assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]
+    m.advance(0.1)
+    assert wait_until(lambda: cf.supervisor.is_locked, timeout=2)
+
+
+def test_stabilizer_stop_param_is_emergency_stop(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=25, controller=3)
+    cf = cflib_connect(m.uri)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.4, 0), 2.0)
+    cf.param.set_value("stabilizer.stop", 1)
+    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("stabilizer.stop")) == 1)
+    m.advance(0.1)
+    assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]
+
+
+def test_mass_disturbance_is_rejected(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=26, controller=3)
+    cf = cflib_connect(m.uri)
+    send = lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0)  # noqa: E731
+    _stream(m, send, 3.0)
+    cf.param.set_value("sim.addMass", 0.005)
+    assert wait_until(lambda: m.read(lambda v: v.io.added_mass) == pytest.approx(0.005))
+    t = _stream(m, send, 0.4)
+    assert t["z"] < 0.49  # sagged under the extra 5 g
+    t = _stream(m, send, 5.0)
+    assert t["z"] == pytest.approx(0.5, abs=0.03)  # INDI recovers the altitude
+    assert m.read(lambda v: v.vp.mass + v.io.added_mass) == pytest.approx(0.034)
+
+
+def test_swarm_of_three():
+    mocks = start_many(3, base_port=0, seed=30, controller=3)
+    try:
+        uris = [m.uri for m in mocks]
+        with Swarm(uris, factory=CachedCfFactory(rw_cache=None)) as swarm:
+            swarm.parallel_safe(lambda scf: scf.cf.high_level_commander.takeoff(0.4, 1.5))
+            assert all(wait_until(lambda m=m: m.read(lambda v: -v.x[0, 2]) > 0.35, timeout=6)
+                       for m in mocks)
+            xs = [m.read(lambda v: v.x[0, 0]) for m in mocks]
+            assert xs == pytest.approx([0.0, 0.5, 1.0], abs=0.05)  # own start positions
+        assert all(not m.errors for m in mocks)
+    finally:
+        for m in mocks:
+            m.stop()
