@@ -19,6 +19,10 @@ _INT_RANGE = {"uint8_t": (0, 255), "int8_t": (-128, 127), "uint16_t": (0, 65535)
               "int16_t": (-32768, 32767), "uint32_t": (0, 2**32 - 1), "int32_t": (-2**31, 2**31 - 1)}
 
 
+def _stored(spec: FwParam, value: float | int) -> float | int:
+    return float(np.float32(value)) if spec.ctype in ("float", "double", "FP16") else int(value)
+
+
 class FwParams:
     """Mutable name -> value store over a fixed list of :class:`FwParam` (defaults at creation).
 
@@ -30,7 +34,7 @@ class FwParams:
         self._spec: dict[str, FwParam] = {}
         for s in specs:
             self._spec.setdefault(s.name, s)
-        self._val: dict[str, float | int] = {n: s.default for n, s in self._spec.items()}
+        self._val: dict[str, float | int] = {n: _stored(s, s.default) for n, s in self._spec.items()}
         self._cache: dict[tuple[str, ...], np.ndarray] = {}
         self.version = 0
 
@@ -83,18 +87,18 @@ class FwParams:
 
     def update(self, values: dict[str, float | int]) -> None:
         """Set several parameters (all validated before any is written)."""
-        backup = dict(self._val)
+        backup, version = dict(self._val), self.version
         try:
             for k, v in values.items():
                 self.set(k, v)
         except ParamError:
-            self._val = backup
+            self._val, self.version = backup, version
             self._cache.clear()
             raise
 
     def reset_defaults(self) -> None:
         """Reboot: every parameter back to its default (nothing is persistent for INDI)."""
-        self._val = {n: s.default for n, s in self._spec.items()}
+        self._val = {n: _stored(s, s.default) for n, s in self._spec.items()}
         self._cache.clear()
         self.version += 1
 
