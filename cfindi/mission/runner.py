@@ -251,6 +251,11 @@ class MissionRunner:
                                            rec.event(self.clock(), "failsafe", mode=mode.value,
                                                      reason=ctrl.safety.reason), self._wake.set()))
         ctrl.start()
+        deadline = self.clock() + 2.0
+        while ctrl.state is None and self.clock() < deadline:
+            self._wake.wait(0.01)
+        if ctrl.state is None:
+            raise LinkError("the flight controller received no state within 2 s")
         for step in m.steps:
             if f.stopping:
                 break

@@ -197,6 +197,12 @@ def parse_step(index: int, raw: Any, safety: SafetyConfig, src: str) -> Step:
         if any(abs(w) > 5 for w in args["wind_ned"]):
             raise ConfigError(f"{where}.wind_ned: components must be within +-5 m/s")
     criteria = parse_criteria(crit_raw, where)
+    window = {"takeoff": lambda a: a["duration"] + a["hold"], "steps": lambda a: a["hold"]}.get(
+        typ, lambda a: a.get("duration") or 0.0)(args)
+    for c in criteria:
+        if c.within >= window > 0:
+            raise ConfigError(f"{where}.criteria.{c.kind}: 'within/after' = {c.within:g} s is not "
+                              f"shorter than the step's {window:g} s window (cannot be evaluated)")
     return Step(index=index, type=typ, args=args, criteria=criteria, label=label)
 
 

@@ -41,7 +41,8 @@ class SafetyConfig:
     fence_min: tuple[float, float, float] = (-2.0, -2.0, -2.0)
     fence_max: tuple[float, float, float] = (2.0, 2.0, 0.5)
     fence_margin: float = 0.1  #: the hold point is pulled this far inside the fence [m]
-    stale_s: float = 0.1  #: telemetry older than this is stale [s] (10 missed 100 Hz samples)
+    stale_s: float = 0.25  #: telemetry older than this is stale [s] (25 missed 100 Hz samples;
+    #: well below the firmware's 500 ms level-out; loaded hosts show 100+ ms delivery gaps)
     hover_s: float = 1.0  #: time in HOVER before LAND [s]
     land_speed: float = 0.3  #: descent rate in LAND [m/s]
     stop_height: float = 0.05  #: altitude below which LAND ends in STOPPED [m]

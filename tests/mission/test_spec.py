@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def base(**over):
     d = {"mission": {"name": "t", "mode": "offboard"},
          "steps": [{"type": "arm"}, {"type": "takeoff", "height": 0.5},
-                   {"type": "goto", "pos_ned": [0.5, 0, -0.5], "duration": 3,
+                   {"type": "goto", "pos_ned": [0.5, 0, -0.5], "duration": 4,
                     "criteria": {"settle": {"tol": 0.05, "within": 3.0}}},
                    {"type": "land"}]}
     d.update(over)
@@ -44,6 +44,7 @@ def test_valid_mission_parses_with_defaults():
     (lambda d: d["steps"].pop(3), "ends airborne"),
     (lambda d: d["steps"][2].update(criteria={"settle": {"tol": 0.05}}), "within"),
     (lambda d: d["steps"][2].update(criteria={"fast": 1}), "unknown criterion"),
+    (lambda d: d["steps"][2].update(duration=3.0), "cannot be evaluated"),
     (lambda d: d["mission"].update(mode="warp"), "mode"),
     (lambda d: d["mission"].update(params="does-not-exist.toml"), "not found"),
     (lambda d: d["mission"].update(safety={"fence_min": [1, 1, 1], "fence_max": [0, 0, 0]}), "geofence"),
@@ -103,3 +104,12 @@ def test_missing_telemetry_fails_the_criterion():
     t = np.arange(0, 1, 0.1)
     r = evaluate(Criterion("max_error", 0.1), t, np.full((10, 3), np.nan), np.zeros((10, 3)))
     assert not r.passed and "no telemetry" in r.detail
+
+
+def test_packaged_demo_mission_is_the_shipped_file():
+    pkg = ROOT / "cfindi" / "mission" / "data" / "demo.toml"
+    assert pkg.read_text() == (ROOT / "missions" / "demo.toml").read_text()
+    from cfindi.cli.cmd_demo import load_demo_mission
+
+    m = load_demo_mission()
+    assert [s.type for s in m.steps][:3] == ["arm", "takeoff", "hover"] and m.needs_sim
