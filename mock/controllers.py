@@ -32,10 +32,12 @@ def make_controller(value: int, vehicle):
         value = CONTROLLER_PID if _pid_available() else CONTROLLER_INDI
     if value == CONTROLLER_PID and _pid_available():
         from mock.ctrl_adapters import PidAdapter
-        return PidAdapter(vehicle), CONTROLLER_PID
-    # INDI, or an unknown/unavailable controller (the firmware falls back to its default)
+        return PidAdapter(vehicle, vehicle.pid_prm.vec), CONTROLLER_PID
+    if value != CONTROLLER_INDI and _pid_available():  # unknown: the firmware's default (PID)
+        from mock.ctrl_adapters import PidAdapter
+        return PidAdapter(vehicle, vehicle.pid_prm.vec), CONTROLLER_PID
     from mock.ctrl_adapters import IndiAdapter
-    return IndiAdapter(vehicle), CONTROLLER_INDI
+    return IndiAdapter(vehicle, vehicle.indi_prm.vec), CONTROLLER_INDI
 
 
 def indi_params() -> list[tuple[str, str, float | int, bool]]:

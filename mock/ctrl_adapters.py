@@ -1,10 +1,11 @@
 """Drive the control engineer's firmware-form kernels from the mock's setpoint and estimate.
 
 ``IndiAdapter``: ``cfindi.fw.indi_kernel`` (controllerINDI + positionControllerINDI + the output
-chain of ``cfindi.fw.power``) called once per 1 kHz tick with the firmware-unit inputs
-(:mod:`cfindi.fw.indi_layout`). Its parameter vector is the live ``vehicle.ctrl_prm``
-(updated by param writes), so gains act at the next tick while ``filt_cutoff`` only acts in
-``fw_init_kernel`` (a controller switch), exactly as on board.
+chain of ``cfindi.fw.power``); ``PidAdapter``: ``cfindi.fw.pid.pid_tick_kernel`` (controllerPid
+with the position/velocity/attitude/rate PIDs and the same output chain). Both are called once
+per 1 kHz tick with the firmware-unit inputs (:mod:`cfindi.fw.indi_layout`). Their parameter
+vectors are live (:class:`LiveParams`, updated by every param write), so gains act at the next
+tick while ``filt_cutoff`` only acts in ``fw_init_kernel`` (a controller switch), as on board.
 """
 from __future__ import annotations
 
@@ -14,22 +15,31 @@ from cfindi import frames
 from cfindi.dynamics.rotations import quat_to_euler
 from cfindi.fw import indi_layout as L
 from cfindi.fw import names as N
+from cfindi.fw import pid as P
 from cfindi.fw.indi_kernel import N_PRM, fw_init_kernel, fw_tick_kernel
 
-#: Names of the kernel's parameter vector, in order (INDI params, then PID position params).
+#: Names of the INDI kernel's parameter vector (INDI params, then PID position params).
 PRM_NAMES: tuple[str, ...] = N.INDI_PARAM_NAMES + tuple(p.name for p in N.PID_POS_PARAMS)
+#: Names of the PID kernel's parameter vector.
+PID_PRM_NAMES: tuple[str, ...] = tuple(p.name for p in N.PID_PARAMS)
 assert len(PRM_NAMES) == N_PRM
 
 
+class LiveParams:
+    """A float64 vector of params (in ``names`` order) kept equal to the store's values."""
+
+    def __init__(self, store, names: tuple[str, ...]) -> None:
+        self.vec = np.array([float(store.get(n)) for n in names])
+        for i, n in enumerate(names):
+            store.on_change(n, lambda e, i=i: self.vec.__setitem__(i, float(e.value)))
+
+
 def fw_inputs(sensed, out: np.ndarray) -> np.ndarray:
-    """Firmware state/sensor inputs (ENU, FLU, deg, legacy pitch, g) from the NED/FRD estimate."""
-    out[L.FI_POS:L.FI_POS + 3] = frames.ned_to_enu(sensed.pos)
-    out[L.FI_VEL:L.FI_VEL + 3] = frames.ned_to_enu(sensed.vel)
-    r, p, y = frames.ned_to_fw_attitude(quat_to_euler(sensed.quat))
-    out[L.FI_ATT], out[L.FI_ATT + 1], out[L.FI_ATT + 2] = r, p, y
-    out[L.FI_GYRO:L.FI_GYRO + 3] = frames.frd_to_gyro_fw(sensed.gyro)
-    out[L.FI_ACC:L.FI_ACC + 3] = frames.frd_to_acc_fw(sensed.acc)
-    out[L.FI_VBAT] = sensed.vbat
+    """Firmware state/sensor inputs (ENU, FLU, deg, legacy pitch, g) from the NED/FRD estimate,
+    through ``cfindi.frames.ned_state_to_fw_rows`` (numba); ``out`` is (1, N_FI)."""
+    frames.ned_state_to_fw_rows(sensed.pos2, sensed.vel2, sensed.quat2, sensed.gyro2,
+                                sensed.acc2, N.GRAVITY_FW, out)
+    out[0, L.FI_VBAT] = sensed.vbat
     return out
 
 
@@ -46,41 +56,77 @@ def fw_setpoint(sp, out: np.ndarray) -> np.ndarray:
     return out
 
 
-class IndiAdapter:
-    """stabilizer.controller = 3."""
+class _Adapter:
+    """Common tick: setpoint vector cached per setpoint object, inputs, kernel, outputs."""
 
-    def __init__(self, vehicle) -> None:
+    N_STATE = L.N_FS
+    PWM, MREQ, CTRL = L.FS_PWM, L.FS_MREQ, L.FS_CTRL
+
+    def __init__(self, vehicle, prm: np.ndarray) -> None:
         self.v = vehicle
-        self.st = np.zeros(L.N_FS)
-        self.inp = np.zeros(L.N_FI)
+        self.prm = prm
+        self.st = np.zeros(self.N_STATE)
+        self.inp2 = np.zeros((1, L.N_FI))
+        self.inp = self.inp2[0]
         self.sp = np.zeros(L.N_FSP)
         self._sp_obj = None
         self.reset()
 
-    def reset(self) -> None:
-        """controllerINDIInit (the supply-voltage filter restarts at 4.2 V as at boot)."""
-        self.st[:] = 0.0
-        fw_init_kernel(self.st, self.v.ctrl_prm, N.VBAT_INIT)
-        self._sp_obj = None
+    def reset(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _tick(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
 
     def step(self, sp, sensed) -> tuple[list[int], list[int]]:
         if sp is not self._sp_obj:
             fw_setpoint(sp, self.sp)
             self._sp_obj = sp
-        fw_inputs(sensed, self.inp)
-        fw_tick_kernel(self.st, self.v.ctrl_prm, self.inp, self.sp)
-        pwm = self.st[L.FS_PWM:L.FS_PWM + 4]
-        req = self.st[L.FS_MREQ:L.FS_MREQ + 4]
-        return [int(x) for x in pwm], [int(x) for x in req]
+        fw_inputs(sensed, self.inp2)
+        self._tick()
+        st = self.st
+        p, r = self.PWM, self.MREQ
+        return ([int(st[p]), int(st[p + 1]), int(st[p + 2]), int(st[p + 3])],
+                [int(st[r]), int(st[r + 1]), int(st[r + 2]), int(st[r + 3])])
+
+
+class IndiAdapter(_Adapter):
+    """stabilizer.controller = 3."""
+
+    def reset(self) -> None:
+        """controllerINDIInit (the supply-voltage filter restarts at 4.2 V as at boot)."""
+        self.st[:] = 0.0
+        fw_init_kernel(self.st, self.prm, N.VBAT_INIT)
+        self._sp_obj = None
+
+    def _tick(self) -> None:
+        fw_tick_kernel(self.st, self.prm, self.inp, self.sp)
 
     @property
     def thrust(self) -> float:
-        return float(self.st[L.FS_CTRL])
+        return float(self.st[self.CTRL])
 
     def output(self, name: str) -> float:
         i = ("cmd_thrust", "cmd_roll", "cmd_pitch", "cmd_yaw").index(name)
-        return float(self.st[L.FS_CTRL + i])
+        return float(self.st[self.CTRL + i])
 
     def log_value(self, name: str) -> float:
         slot = L.LOG_SLOT.get(name)
         return 0.0 if slot is None else float(self.st[slot])
+
+
+class PidAdapter(_Adapter):
+    """stabilizer.controller = 1 (the firmware's default controller)."""
+
+    N_STATE = P.N_PS
+    PWM, MREQ, CTRL = P.PS_PWM, P.PS_MREQ, P.PS_CTRL
+
+    def reset(self) -> None:
+        P.pid_init_kernel(self.st, N.VBAT_INIT)
+        self._sp_obj = None
+
+    def _tick(self) -> None:
+        P.pid_tick_kernel(self.st, self.prm, self.inp, self.sp)
+
+    def log_value(self, name: str) -> float:
+        return 0.0  # the INDI groups are not updated while PID flies (as in the firmware)

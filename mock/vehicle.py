@@ -49,16 +49,20 @@ class VehicleOptions:
     name: str = field(default="cf")
 
 
-@dataclass
 class Sensed:
-    """What the firmware's state estimator and IMU give the controller (NED/FRD, SI)."""
+    """What the firmware's state estimator and IMU give the controller (NED/FRD, SI).
 
-    pos: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    vel: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    quat: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
-    gyro: np.ndarray = field(default_factory=lambda: np.zeros(3))  #: filtered, rad/s FRD
-    acc: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))  #: m/s^2 FRD
-    vbat: float = 4.2
+    ``pos/vel/quat/gyro/acc`` are 1-D views of the (1, n) arrays ``pos2``... (kernel inputs).
+    gyro: filtered body rates [rad/s FRD]; acc: filtered specific force [m/s^2 FRD].
+    """
+
+    def __init__(self, g: float = 9.81) -> None:
+        self.pos2, self.vel2, self.gyro2 = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3))
+        self.quat2 = np.array([[0.0, 0.0, 0.0, 1.0]])
+        self.acc2 = np.array([[0.0, 0.0, -g]])
+        self.pos, self.vel, self.quat = self.pos2[0], self.vel2[0], self.quat2[0]
+        self.gyro, self.acc = self.gyro2[0], self.acc2[0]
+        self.vbat = 4.2
 
 
 class Vehicle:
@@ -118,7 +122,7 @@ class Vehicle:
         self.acc_lpf = Lpf2p(1000.0, 30.0)
         self.gyro_lpf.reset((0.0, 0.0, 0.0))
         self.acc_lpf.reset((0.0, 0.0, -self.vp.gravity))
-        self.sensed = Sensed()
+        self.sensed = Sensed(self.vp.gravity)
         self.acc_ned = np.zeros(3)
         self.battery = Battery(self.opt.battery_soc)
         self.commander.reset()
@@ -137,10 +141,9 @@ class Vehicle:
         """Hook firmware params (controller select, stop, ...) and the sim.* group."""
         self.params = store
         self.io.bind(store)
-        from mock.ctrl_adapters import PRM_NAMES
-        self.ctrl_prm = np.array([float(store.get(n)) for n in PRM_NAMES])
-        for i, n in enumerate(PRM_NAMES):
-            store.on_change(n, lambda e, i=i: self.ctrl_prm.__setitem__(i, float(e.value)))
+        from mock.ctrl_adapters import PID_PRM_NAMES, PRM_NAMES, LiveParams
+        self.indi_prm = LiveParams(store, PRM_NAMES)
+        self.pid_prm = LiveParams(store, PID_PRM_NAMES)
         if self._want_controller:
             store.set("stabilizer.controller", self._want_controller)
         self._select_controller(int(store.get("stabilizer.controller")))

@@ -125,3 +125,12 @@ def test_crtp_setpoint_overrides_high_level(mock_factory, cflib_connect):
     t = _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.3, 0), 2.0)
     assert not m.read(lambda v: v.hl.active)  # the planner was stopped by priority CRTP
     assert t["z"] == pytest.approx(0.3, abs=0.05)
+
+
+def test_pid_controller_flies_too(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=15)  # boot default: auto -> PID, as the firmware
+    cf = cflib_connect(m.uri)
+    assert cf.param.get_value("stabilizer.controller") == "1"
+    t = _stream(m, lambda: cf.commander.send_position_setpoint(0.3, 0.2, 0.5, 0), 4.0)
+    assert t["z"] == pytest.approx(0.5, abs=0.05)
+    assert t["x"] == pytest.approx(0.3, abs=0.07) and t["y"] == pytest.approx(0.2, abs=0.07)
