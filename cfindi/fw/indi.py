@@ -25,7 +25,7 @@ from cfindi.control.base import (
 )
 from cfindi.errors import ConfigError
 from cfindi.fw import names as N
-from cfindi.fw.indi_kernel import N_IP, fw_init_kernel, fw_tick_batch
+from cfindi.fw.indi_kernel import N_IP, fw_init_kernel, fw_preload_in_flight_kernel, fw_tick_batch
 from cfindi.fw.indi_layout import (
     FI_VBAT, FS_CTRL, FS_MREQ, FS_PWM, FS_VBATF, FSP_ATT, FSP_MODE, FSP_POS, FSP_THRUST, FSP_VEL,
     LOG_SLOT, N_FI, N_FS, N_FSP,
@@ -106,9 +106,18 @@ class FirmwareINDI:
 
     def init(self, batch_shape: tuple[int, ...] = (), meas: np.ndarray | None = None,
              vbat: float = N.VBAT_INIT) -> np.ndarray:
-        """State after boot + controllerINDIInit() (filters at 0, as the firmware)."""
+        """State after boot + controllerINDIInit() (filters at 0, as the firmware).
+
+        With ``meas`` (a NED measurement, what ``simulate()`` passes for a vehicle that starts in
+        the air) the filters and the outer thrust chain are pre-loaded to hover instead
+        (:func:`fw_preload_in_flight_kernel`, not firmware behaviour; the mock must not pass it).
+        """
         S = np.zeros(tuple(batch_shape) + (N_FS,))
         self.reinit(S, vbat)
+        if meas is not None:
+            fi = np.broadcast_to(fw_inputs_from_meas(meas), S.shape[:-1] + (N_FI,)).reshape(-1, N_FI)
+            for row, f in zip(S.reshape(-1, N_FS), fi):
+                fw_preload_in_flight_kernel(row, f)
         return S
 
     def reinit(self, state: np.ndarray, vbat: float = N.VBAT_INIT) -> None:

@@ -90,6 +90,33 @@ def fw_init_kernel(st: np.ndarray, prm: np.ndarray, vbat: float) -> None:
 
 
 @nb.njit(**_J)
+def fw_preload_in_flight_kernel(st: np.ndarray, inp: np.ndarray) -> None:
+    """NOT firmware behaviour: start as if already hovering (simulations that begin in the air).
+
+    Filter histories at steady state on the current inputs, and the outer thrust chain
+    (T_inner, T_inner_f, T_incremented, actuatorThrust) at the hover command g/K_thr.
+    """
+    sgn = (1.0, -1.0, -1.0)
+    th = _G / N.K_THR
+    for i in range(3):
+        body = sgn[i] * inp[FI_GYRO + i] * _DEG
+        for j in range(4):
+            st[FS_RATE_H + N_HIST * i + j] = body
+            st[FS_DDXI_H + N_HIST * i + j] = sgn[i] * inp[FI_ACC + i] * _G
+        ang = inp[FI_ATT + i] * _DEG * (-1.0 if i == 2 else 1.0)
+        for j in range(4):
+            st[FS_ANG_H + N_HIST * i + j] = ang
+    for j in range(4):
+        st[FS_THR_H + j] = th
+    st[FS_TINNER] = th
+    st[FS_TINNERF] = th
+    st[FS_TINC] = th
+    st[FS_REFOUT + 2] = th
+    st[FS_ACTTHRUST] = th
+    st[FS_ATTDES + 2] = -inp[FI_ATT + 2] * _DEG
+
+
+@nb.njit(**_J)
 def _outer(st: np.ndarray, prm: np.ndarray, inp: np.ndarray, sp: np.ndarray) -> None:
     """positionControllerINDI (firmware-indi.md 2.1), NED-ish = (x, -y, -z) of ENU."""
     sgn = (1.0, -1.0, -1.0)
