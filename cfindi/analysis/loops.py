@@ -121,6 +121,16 @@ class AxisModel:
         """The controller's actuator model A'(z)."""
         return first_order(self.alpha_model, self.dt)
 
+    def filter_measurement(self, x: np.ndarray) -> np.ndarray:
+        """H·M applied to a sampled signal (started at steady state at x[0])."""
+        from cfindi.control.filters import lowpass2_filter
+
+        x = np.asarray(x, dtype=float)
+        c = (butterworth2_fw_coeffs(float(self.filt_hz), self.dt) if self.wn is None else
+             lowpass2_coeffs(self.wn, self.zeta, self.dt))
+        xd = np.concatenate([np.full(self.meas_delay, x[0]), x])[: x.size]
+        return lowpass2_filter(c, xd - x[0]) + x[0]
+
     def loop(self) -> LoopTfs:
         """Closed loop of this axis as implemented."""
         dt = self.dt
@@ -155,3 +165,39 @@ def recovery_time(t: np.ndarray, err: np.ndarray, t0: float, band: float) -> flo
     if out[-1] == ea.size - 1:
         return float("nan")
     return float(ta[out[-1] + 1] - t0)
+
+
+def simulate_axis(model: AxisModel, nu: np.ndarray, d: np.ndarray,
+                  K: np.ndarray | float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Run the axis' difference equations sample by sample (same loop as :meth:`AxisModel.loop`,
+    but ``K`` may vary with time, e.g. while a mass is attached). Returns (y, y_f): the output
+    and the controller's filtered measurement H·M·y. Inputs are deviations from the initial
+    equilibrium (zero state)."""
+    from cfindi.control.filters import biquad_step
+
+    nu = np.asarray(nu, dtype=float)
+    d = np.asarray(d, dtype=float)
+    n = nu.size
+    Kt = np.broadcast_to(np.asarray(model.K if K is None else K, dtype=float), (n,))
+    c = (butterworth2_fw_coeffs(float(model.filt_hz), model.dt) if model.wn is None else
+         lowpass2_coeffs(model.wn, model.zeta, model.dt))
+    a_true = actuator_alpha(model.tau_true, model.dt)
+    a_m = model.alpha_model
+    hist = np.zeros(8)
+    ybuf = np.zeros(model.meas_delay + 1)
+    mbuf = np.zeros(model.model_delay + 1)
+    act = act_m = 0.0
+    y = np.empty(n)
+    yf = np.empty(n)
+    for k in range(n):
+        y[k] = Kt[k] * act + d[k]
+        ybuf = np.roll(ybuf, 1)
+        ybuf[0] = y[k]
+        mbuf = np.roll(mbuf, 1)
+        mbuf[0] = act_m
+        yf[k] = biquad_step(c, hist, 0, ybuf[-1])
+        uf = biquad_step(c, hist, 4, mbuf[-1])
+        u = uf + nu[k] - yf[k]
+        act += a_true * (u - act)
+        act_m += a_m * (u - act_m)
+    return y, yf

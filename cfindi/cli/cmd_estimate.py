@@ -112,7 +112,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--response", default="acc.z", help="actuator: response column (acc.z)")
     p.add_argument("--min-step", type=float, default=1000.0,
                    help="actuator: smallest command step to use (1000 units)")
-    p.add_argument("--hold", type=float, default=0.3, help="actuator: hold after a step [s]")
+    p.add_argument("--hold", type=float, default=0.38, help="actuator: hold after a step [s]")
     p.add_argument("--delay", type=float, default=0.0, help="actuator: known sensor delay [s]")
     p.add_argument("--fit-delay", action="store_true", help="actuator: fit a dead time too")
     p.set_defaults(func=_run)

@@ -10,7 +10,7 @@ step at t_s with size Δu the response is fitted with
 
 (k = Δy/Δu free, t_d = ``delay_s`` or fitted with ``fit_delay``). The 63.2 % rule reads the time
 the (5-sample centred average of the) response first crosses y0 + 0.632·(y_end − y0), y_end the
-mean of the last 30 % of the hold. Results: mean over steps with a t-based 95 % interval, and the
+mean of the last 15 % of the hold (5-6 T after the step). Results: mean over steps with a t-based 95 % interval, and the
 firmware's ``act_dyn_*`` α = 1 − exp(−2 ms/T).
 """
 from __future__ import annotations
@@ -21,8 +21,8 @@ import numpy as np
 from scipy import optimize, stats
 
 from cfindi.errors import EstimationError
-from cfindi.ident.signals import (CMD_THRUST, FW_RATE_HZ, alpha_from_tau, check_duration,
-                                  check_finite, pick_one)
+from cfindi.ident.signals import (CMD_THRUST, FW_RATE_HZ, GRAVITY, alpha_from_tau,
+                                  check_duration, check_finite, pick_one)
 from cfindi.logs import FlightLog
 
 
@@ -53,6 +53,7 @@ class ActuatorResult:
     steps: list[StepFit]
     command: str
     response: str
+    drag_column: str | None = None
 
     @property
     def act_dyn(self) -> float:
@@ -72,6 +73,7 @@ class ActuatorResult:
     def to_dict(self) -> dict:
         return {"estimator": "actuator", "method": "NLLS of eq 3.11 per step; 63.2 % rule",
                 "command": self.command, "response": self.response,
+                "drag_regressor": self.drag_column,
                 "tau_fit_s": self.tau_fit, "tau_fit_ci95_s": self.tau_fit_ci95,
                 "tau_63_s": self.tau_63, "tau_63_ci95_s": self.tau_63_ci95,
                 "n_steps": len(self.steps), "act_dyn_500Hz": self.act_dyn,
@@ -108,23 +110,34 @@ def detect_steps(t: np.ndarray, c: np.ndarray, min_step: float, hold_s: float,
     return out
 
 
-def _model(p: np.ndarray, tt: np.ndarray, fit_delay: bool, delay: float) -> np.ndarray:
+def _model(p: np.ndarray, tt: np.ndarray, fit_delay: bool, delay: float,
+           dv: np.ndarray | None = None) -> np.ndarray:
     tau, y0, dy = p[0], p[1], p[2]
     td = p[3] if fit_delay else delay
     s = np.clip(tt - td, 0.0, None)
-    return y0 + dy * (1.0 - np.exp(-s / tau))
+    out = y0 + dy * (1.0 - np.exp(-s / tau))
+    if dv is not None:
+        out = out + p[-1] * dv
+    return out
 
 
 def fit_step(tt: np.ndarray, y: np.ndarray, *, delay: float = 0.0, fit_delay: bool = False,
-             tau0: float = 0.06) -> tuple[np.ndarray, float]:
-    """NLLS fit of eq 3.11 to one step (``tt`` time since the step [s]); returns (params, rms)."""
+             tau0: float = 0.06, dv: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """NLLS fit of eq 3.11 to one step (``tt`` time since the step [s]); returns (params, rms).
+
+    With ``dv`` (the vertical-velocity change since the step, same samples) a drag term β·dv is
+    fitted too (last parameter): the accelerometer measures (thrust − drag)/m, and the body
+    drag of eq 3.2 grows with the climb speed a thrust step produces.
+    """
     pre = tt < 0
     y0 = float(y[pre].mean()) if pre.any() else float(y[0])
     dy = float(y[-max(3, y.size // 5):].mean() - y0)
-    p0 = [tau0, y0, dy] + ([max(delay, 1e-3)] if fit_delay else [])
-    lo = [1e-3, -np.inf, -np.inf] + ([0.0] if fit_delay else [])
-    hi = [2.0, np.inf, np.inf] + ([0.1] if fit_delay else [])
-    sol = optimize.least_squares(lambda p: _model(p, tt, fit_delay, delay) - y, p0,
+    p0 = [tau0, y0, dy] + ([max(delay, 1e-3)] if fit_delay else []) + \
+        ([0.0] if dv is not None else [])
+    lo = [1e-3, -np.inf, -np.inf] + ([0.0] if fit_delay else []) + \
+        ([-np.inf] if dv is not None else [])
+    hi = [2.0, np.inf, np.inf] + ([0.1] if fit_delay else []) + ([np.inf] if dv is not None else [])
+    sol = optimize.least_squares(lambda p: _model(p, tt, fit_delay, delay, dv) - y, p0,
                                  bounds=(lo, hi), x_scale="jac")
     rms = float(np.sqrt(np.mean(sol.fun ** 2)))
     return sol.x, rms
@@ -136,7 +149,7 @@ def tau_63(tt: np.ndarray, y: np.ndarray, delay: float = 0.0) -> float:
     ys[:2], ys[-2:] = y[:2], y[-2:]
     pre = tt < 0
     y0 = float(y[pre].mean()) if pre.any() else float(y[0])
-    y_end = float(y[int(0.7 * y.size):].mean())
+    y_end = float(y[int(0.85 * y.size):].mean())
     level = y0 + 0.632 * (y_end - y0)
     sgn = np.sign(y_end - y0)
     post = np.flatnonzero((tt >= 0) & (sgn * (ys - level) >= 0))
@@ -152,18 +165,28 @@ def tau_63(tt: np.ndarray, y: np.ndarray, delay: float = 0.0) -> float:
 
 def estimate_actuator(log: FlightLog, *, command: str | None = None, response: str = "acc.z",
                       rate_hz: float | None = None, min_step: float = 1000.0,
-                      hold_s: float = 0.3, pre_s: float = 0.05, delay_s: float = 0.0,
+                      hold_s: float = 0.38, pre_s: float = 0.05, delay_s: float = 0.0,
                       fit_delay: bool = False, min_steps: int = 2,
-                      t_span: tuple[float, float] | None = None) -> ActuatorResult:
+                      t_span: tuple[float, float] | None = None,
+                      drag_column: str | None = "auto") -> ActuatorResult:
     """Estimate the actuator time constant from the steps of ``command`` seen in ``response``.
+
+    For an accelerometer response the climb-speed drag is fitted as well: ``drag_column`` is a
+    vertical-velocity column, ``"auto"`` integrates the accelerometer itself (climb speed since
+    the step; far less noisy than a velocity estimate), None = no drag term. The 63.2 % rule is
+    then applied to the response with the fitted drag term removed.
 
     Raises LogFormatError for missing columns/NaNs and EstimationError when fewer than
     ``min_steps`` clean steps (≥ ``min_step`` command units, flat for ``hold_s``) are found.
     """
     cmd = command or pick_one(log, CMD_THRUST, "thrust command")
     log.require([cmd, response], purpose="actuator estimation")
-    t, X = log.uniform([cmd, response], rate_hz, t_span)
-    check_finite(X, [cmd, response], str(log.path or "log"))
+    integrate = drag_column == "auto" and response.startswith("acc.")
+    if drag_column == "auto":
+        drag_column = None
+    cols = [cmd, response] + ([drag_column] if drag_column else [])
+    t, X = log.uniform(cols, rate_hz, t_span)
+    check_finite(X, cols, str(log.path or "log"))
     check_duration(t, hold_s + pre_s, "actuator estimation")
     c, y = X[:, 0], X[:, 1]
     ks = detect_steps(t, c, min_step, hold_s, pre_s)
@@ -178,15 +201,28 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None, response: s
     for k in ks:
         sl = slice(k - npre, k + nhold)
         tt = t[sl] - t[k]
-        p, rms = fit_step(tt, y[sl], delay=delay_s, fit_delay=fit_delay)
+        dv = None
+        if drag_column:
+            vz = X[sl, 2]
+            dv = np.where(tt >= 0, vz - vz[npre], 0.0)
+        elif integrate:   # climb speed since the step: ∫ (f − f_before) dt, f = acc·g
+            yy = (y[sl] - y[sl][:npre].mean()) * GRAVITY
+            dv = np.where(tt >= 0, np.concatenate([[0.0], np.cumsum(
+                0.5 * (yy[1:] + yy[:-1]) * np.diff(tt))]), 0.0)
+            dv = dv - dv[npre]
+            dv[:npre] = 0.0
+        p, rms = fit_step(tt, y[sl], delay=delay_s, fit_delay=fit_delay, dv=dv)
         td = float(p[3]) if fit_delay else delay_s
+        yc = y[sl] - (p[-1] * dv if dv is not None else 0.0)   # drag-corrected response
         fits.append(StepFit(float(t[k]), float(c[k] - c[k - 1]), float(p[2]), float(p[0]),
-                            tau_63(tt, y[sl], td), td, rms, tt, y[sl],
-                            _model(p, tt, fit_delay, delay_s)))
+                            tau_63(tt, yc, td), td, rms, tt, yc,
+                            _model(p, tt, fit_delay, delay_s, dv) -
+                            (p[-1] * dv if dv is not None else 0.0)))
     tf, tfci = _mean_ci(np.array([f.tau_fit for f in fits]))
     t63 = np.array([f.tau_63 for f in fits])
     t63 = t63[np.isfinite(t63)]
     if t63.size == 0:
         raise EstimationError("63.2 % level never reached in any step")
     tm, tmci = _mean_ci(t63)
-    return ActuatorResult(tf, tfci, tm, tmci, fits, cmd, response)
+    return ActuatorResult(tf, tfci, tm, tmci, fits, cmd, response,
+                          drag_column or ("integrated " + response if integrate else None))

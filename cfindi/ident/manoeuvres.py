@@ -7,8 +7,9 @@ A manoeuvre is a sequence of segments in the inner-loop attitude mode of
 * ``hover``: level, thrust = hover thrust;
 * ``doublet`` on roll/pitch/yaw: +A, −A, 0 with ``hold`` each (symmetric: no net velocity);
 * ``chirp`` on roll/pitch/yaw: A·sin of a linear sweep f0 -> f1 [Hz];
-* ``thrust_steps``: hover·(1 + s), hover·(1 − s), hover, each held ``hold`` s (net vertical
-  velocity ≈ 0), clean steps for eq 3.11 and excitation for eq 3.17.
+* ``thrust_steps``: hover·(1 + s), (1 − s), 1, (1 − s), (1 + s), 1, each held ``hold`` s (no net
+  vertical velocity or displacement per period), clean steps for eq 3.11 and excitation for
+  eq 3.17.
 
 Safe limits are checked when the manoeuvre is built (ConfigError): tilt ≤ ``max_tilt_deg``
 (default 10°, the firmware's pq_clamping), thrust within [0.6, 1.4]·hover and below
@@ -100,9 +101,10 @@ class Manoeuvre:
                 ref[sel, _AXIS_COL[s.axis]] = s.amplitude * ramp * np.sin(
                     2 * np.pi * (s.f0 * tau + 0.5 * k * tau ** 2))
             elif s.kind == "thrust_steps":
-                ph = np.floor(tau / s.hold).astype(int) % 3
+                # +s, -s, 0, -s, +s, 0: zero net velocity *and* displacement per period
+                ph = np.floor(tau / s.hold).astype(int) % 6
                 ref[sel, R_THRUST] = self.hover_thrust * (1 + np.choose(
-                    ph, [s.amplitude, -s.amplitude, 0.0]))
+                    ph, [s.amplitude, -s.amplitude, 0.0, -s.amplitude, s.amplitude, 0.0]))
         return ref
 
     __call__ = reference
@@ -114,8 +116,8 @@ class Manoeuvre:
                 for s, t0 in zip(self.segments, self.starts)]
 
 
-def identification_manoeuvre(hover_thrust: float, *, tilt_deg: float = 6.0, yaw_deg: float = 15.0,
-                             thrust_step: float = 0.12, hold: float = 0.25,
+def identification_manoeuvre(hover_thrust: float, *, tilt_deg: float = 6.0, yaw_deg: float = 10.0,
+                             thrust_step: float = 0.10, hold: float = 0.25,
                              max_thrust: float = float("inf"), chirps: bool = True,
                              repeats: int = 3) -> Manoeuvre:
     """The default sequence: settle, doublets on each axis, chirps, thrust steps (≈ 30 s)."""
@@ -128,6 +130,6 @@ def identification_manoeuvre(hover_thrust: float, *, tilt_deg: float = 6.0, yaw_
         for ax, amp, f1 in (("roll", 0.5 * a, 5.0), ("pitch", 0.5 * a, 5.0), ("yaw", 0.5 * ay, 3.0)):
             seg.append(Segment("chirp", 4.0, ax, amp, f0=0.5, f1=f1))
             seg.append(Segment("hover", 0.5))
-    seg.append(Segment("thrust_steps", 3 * 0.4 * 2 * repeats, amplitude=thrust_step, hold=0.4))
+    seg.append(Segment("thrust_steps", 6 * 0.4 * repeats, amplitude=thrust_step, hold=0.4))
     seg.append(Segment("hover", 1.0))
     return Manoeuvre(hover_thrust, seg, max_tilt_deg=10.0, max_thrust=max_thrust)
