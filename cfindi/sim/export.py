@@ -57,6 +57,8 @@ def flight_log_columns(res: SimResult, vehicle: VehicleParams) -> tuple[dict[str
     for name, v in res.ctrl.items():
         if "." in name:
             cols[name] = np.asarray(v, float)
+        elif np.ndim(v) == 1:   # thesis-form internals (e.g. acc_ref_z) for cfindi.analysis
+            cols[f"sim.ctrl.{name}"] = np.asarray(v, float)
     for k, ax in enumerate(("x_n", "y_e", "z_d")):
         cols[f"sim.{ax}"] = res.pos[:, k]
         units[f"sim.{ax}"] = "m NED (true)"
