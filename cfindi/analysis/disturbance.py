@@ -13,11 +13,13 @@ when logged, else H is applied here.
 
 Figures of merit per event (attach/detach): NRMSE = RMS(measured_f − predicted_f)/|d| over
 [t_e − 0.2 s, t_e + 1.5 s] (also for the unfiltered signals), and the recovery time: time after
-t_e until |measured_f − v̇_ref| stays below 10 % of |d|.
+t_e until |measured_f − H·v̇_ref| stays below 10 % of |d| (the logged reference is filtered with
+the same H so that its sensor noise, amplified by the velocity gain, does not count).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -77,7 +79,7 @@ class DisturbanceResult:
                 "nrmse_max": self.nrmse,
                 "events": [e.__dict__ for e in self.events],
                 "definitions": {"nrmse": "RMS(meas_f - pred_f)/|d| over [t-0.2, t+1.5] s",
-                                "recovery_s": "time until |meas_f - acc_ref| < 0.1|d| for good"}}
+                                "recovery_s": "time until |meas_f - H acc_ref| < 0.1|d| for good"}}
 
 
 def vertical_acceleration(log: FlightLog, t: np.ndarray) -> np.ndarray:
@@ -95,7 +97,7 @@ def vertical_acceleration(log: FlightLog, t: np.ndarray) -> np.ndarray:
 
 def model_from_log(log: FlightLog, *, tau: float | None = None) -> tuple[AxisModel, float, float]:
     """(AxisModel, K0, vehicle mass) from the sidecar (simulated or annotated flights)."""
-    veh = log.meta.vehicle
+    veh = {**(log.meta.truth.get("vehicle") or {}), **log.meta.vehicle}
     ctrl = log.meta.controller
     mass = veh.get("mass")
     if mass is None:
@@ -103,6 +105,12 @@ def model_from_log(log: FlightLog, *, tau: float | None = None) -> tuple[AxisMod
                              f"pass --vehicle-mass")
     tau_true = tau if tau is not None else log.meta.truth.get("tau", veh.get("motor_tau"))
     gains = ctrl.get("gains")
+    if not gains and str(ctrl.get("name", "")).startswith("thesis"):
+        import dataclasses
+
+        from cfindi.control.gains import load_gains
+
+        gains = dataclasses.asdict(load_gains("thesis"))
     if gains:   # thesis-form controller with its own model
         rate = float(gains.get("outer_rate_hz", 500.0))
         model_tau = float(ctrl.get("model", {}).get("motor_tau", tau_true or 0.0617))
@@ -131,14 +139,16 @@ def _mass_schedule(log: FlightLog, t: np.ndarray, mass_kg: float | None,
         if t_off is not None:
             m[t >= t_off] = 0.0
         return m
-    ev = [e for e in log.events() if e.get("kind") in ("mass_attach", "mass_detach")]
+    ev = [e for e in log.events() if e.get("kind") in ("mass_attach", "mass_detach",
+                                                       "mass_remove")]
     if not ev:
-        raise EstimationError(f"{log.path or 'log'}: no mass_attach/mass_detach events in the "
+        raise EstimationError(f"{log.path or 'log'}: no mass_attach/mass_remove events in the "
                               f"sidecar; give --mass and --t-on [--t-off]")
     m = np.zeros_like(t)
+    total = 0.0
     for e in ev:
-        m[t >= float(e["t"])] = float(e.get("total_extra_kg", e.get("mass_kg", 0.0)
-                                          if e["kind"] == "mass_attach" else 0.0))
+        total += float(e.get("mass_kg", 0.0)) * (1.0 if e["kind"] == "mass_attach" else -1.0)
+        m[t >= float(e["t"])] = max(total, 0.0)
     return m
 
 
@@ -182,6 +192,7 @@ def analyze_disturbance(log: FlightLog, *, model: AxisModel | None = None, K0: f
     else:
         af = model.filter_measurement(a[sl])
     tt, aa, nn = t[sl], a[sl], nu[sl]
+    nf = model.filter_measurement(nn)   # reference at the same bandwidth as the measurement
     events = []
     for k in changes:
         te = float(t[k])
@@ -191,9 +202,28 @@ def analyze_disturbance(log: FlightLog, *, model: AxisModel | None = None, K0: f
         nr = float(np.sqrt(np.mean((af[w] - yf[w]) ** 2)) / scale)
         nr_raw = float(np.sqrt(np.mean((aa[w] - y[w]) ** 2)) / scale)
         wr = (tt >= te) & (tt <= te + window_s)
-        rec = recovery_time(tt[wr], af[wr] - nn[wr], te, band * scale)
-        rec_p = recovery_time(tt[wr], yf[wr] - nn[wr], te, band * scale)
-        peak = float(np.max(np.abs(af[wr] - nn[wr])))
+        rec = recovery_time(tt[wr], af[wr] - nf[wr], te, band * scale)
+        rec_p = recovery_time(tt[wr], yf[wr] - nf[wr], te, band * scale)
+        peak = float(np.max(np.abs(af[wr] - nf[wr])))
         events.append(EventFit(te, "attach" if dstep > 0 else "detach", dstep, nr, nr_raw, rec,
                                rec_p, peak))
     return DisturbanceResult(events, model, K0, mass, tt, aa, af, y, yf, nn)
+
+
+def plot_disturbance(res: DisturbanceResult, path: str | Path, *, margin_s: float = 0.5) -> Path:
+    """Fig 4-2: measured (filtered and raw), predicted and reference vertical acceleration."""
+    from cfindi.plotting import Curve, Panel, save_figure
+
+    t0 = res.events[0].t - margin_s
+    t1 = res.events[-1].t + 2.0
+    w = (res.t >= t0) & (res.t <= t1)
+    t = res.t[w]
+    panels = [Panel([Curve(t, res.measured[w], "measured (raw)", color="#BBBBBB", width=1.0),
+                     Curve(t, res.measured_f[w], "measured, filtered H"),
+                     Curve(t, res.predicted_f[w], "predicted (derived loop)", dashed=True),
+                     Curve(t, res.reference[w], "reference v̇_ref")],
+                    ylabel="v̇_z NED [m/s²]",
+                    title="Vertical acceleration with a mass disturbance (cf. thesis Fig 4-2); "
+                          + ", ".join(f"{e.kind} t={e.t:.2f} s NRMSE {100 * e.nrmse:.1f} %"
+                                      for e in res.events))]
+    return save_figure(path, panels)
