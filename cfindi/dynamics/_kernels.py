@@ -48,7 +48,7 @@ def _prop_fm(pr, qr, w0, w1, w2, w3, wd0, wd1, wd2, wd3, p):
     return -(t0 + t1 + t2 + t3), mx, my, mz
 
 
-@njit(**_JIT)
+@njit(**_JIT, forceinline=True)
 def _deriv1(x, u, d, p, dx, sf):
     """Time derivative dx of one state x under input u, disturbance d; sf <- specific force (body)."""
     qx, qy, qz, qw = x[6], x[7], x[8], x[9]
@@ -86,29 +86,20 @@ def _deriv1(x, u, d, p, dx, sf):
     ax = (r00 * fb0 + r01 * fb1 + r02 * fb2 + d[0]) * im
     ay = (r10 * fb0 + r11 * fb1 + r12 * fb2 + d[1]) * im
     az = (r20 * fb0 + r21 * fb1 + r22 * fb2 + d[2]) * im + g
-    dx[13] = wd0
-    dx[14] = wd1
-    dx[15] = wd2
-    dx[16] = wd3
     if x[2] >= 0.0 and az >= 0.0:
         # resting on the floor (z_NED >= 0) and not lifting off: the ground reaction cancels
         # all motion (no bouncing); the step function projects the state onto the floor.
-        ax = 0.0
-        ay = 0.0
-        az = 0.0
-        for k in range(3):
-            dx[k] = 0.0
-        for k in range(6, 13):
-            dx[k] = 0.0
+        ax = ay = az = 0.0
+        v0 = v1 = v2 = 0.0
+        dq0 = dq1 = dq2 = dq3 = 0.0
+        dp = dq = dr = 0.0
     else:
-        dx[0] = x[3]
-        dx[1] = x[4]
-        dx[2] = x[5]
+        v0, v1, v2 = x[3], x[4], x[5]
         # quaternion kinematics q_dot = 1/2 q (x) [omega, 0]
-        dx[6] = 0.5 * (qw * pr + qy * rr - qz * qr)
-        dx[7] = 0.5 * (qw * qr + qz * pr - qx * rr)
-        dx[8] = 0.5 * (qw * rr + qx * qr - qy * pr)
-        dx[9] = -0.5 * (qx * pr + qy * qr + qz * rr)
+        dq0 = 0.5 * (qw * pr + qy * rr - qz * qr)
+        dq1 = 0.5 * (qw * qr + qz * pr - qx * rr)
+        dq2 = 0.5 * (qw * rr + qx * qr - qy * pr)
+        dq3 = -0.5 * (qx * pr + qy * qr + qz * rr)
         # Euler's equation: I w_dot = M - w x I w
         h0 = p[P_I] * pr + p[P_I + 1] * qr + p[P_I + 2] * rr
         h1 = p[P_I + 3] * pr + p[P_I + 4] * qr + p[P_I + 5] * rr
@@ -116,20 +107,35 @@ def _deriv1(x, u, d, p, dx, sf):
         m0 = mxp + d[3] - (qr * h2 - rr * h1)
         m1 = myp + d[4] - (rr * h0 - pr * h2)
         m2 = mzp + d[5] - (pr * h1 - qr * h0)
-        dx[10] = p[P_IINV] * m0 + p[P_IINV + 1] * m1 + p[P_IINV + 2] * m2
-        dx[11] = p[P_IINV + 3] * m0 + p[P_IINV + 4] * m1 + p[P_IINV + 5] * m2
-        dx[12] = p[P_IINV + 6] * m0 + p[P_IINV + 7] * m1 + p[P_IINV + 8] * m2
+        dp = p[P_IINV] * m0 + p[P_IINV + 1] * m1 + p[P_IINV + 2] * m2
+        dq = p[P_IINV + 3] * m0 + p[P_IINV + 4] * m1 + p[P_IINV + 5] * m2
+        dr = p[P_IINV + 6] * m0 + p[P_IINV + 7] * m1 + p[P_IINV + 8] * m2
+    s2 = az - g
+    # all loads are done: store (outputs may alias nothing we still read)
+    dx[0] = v0
+    dx[1] = v1
+    dx[2] = v2
     dx[3] = ax
     dx[4] = ay
     dx[5] = az
+    dx[6] = dq0
+    dx[7] = dq1
+    dx[8] = dq2
+    dx[9] = dq3
+    dx[10] = dp
+    dx[11] = dq
+    dx[12] = dr
+    dx[13] = wd0
+    dx[14] = wd1
+    dx[15] = wd2
+    dx[16] = wd3
     # specific force in body frame: R^T (a - g e_z)
-    s2 = az - g
     sf[0] = r00 * ax + r10 * ay + r20 * s2
     sf[1] = r01 * ax + r11 * ay + r21 * s2
     sf[2] = r02 * ax + r12 * ay + r22 * s2
 
 
-@njit(**_JIT)
+@njit(**_JIT, forceinline=True)
 def _floor_project(x, p):
     """Keep the vehicle on or above z_NED = 0; when resting, zero motion and level the attitude."""
     if x[2] < 0.0:

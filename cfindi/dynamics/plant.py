@@ -19,7 +19,11 @@ from cfindi.params.vehicle import VehicleParams
 
 ParamsLike = "VehicleParams | Sequence[VehicleParams] | np.ndarray"
 
-#: Batches at least this large use the parallel (prange) kernel.
+#: Batches at least this large use the parallel (prange) kernel. Measured (docs/core-plant-sim.md):
+#: on an idle machine the parfor kernel is ~2x faster per core even on one thread (numba marks
+#: gufunc arguments noalias) and wins from N ~ 32; but with the default OpenMP threading layer and
+#: the 2 cores shared by other processes it can collapse for N < ~2000 (spinning threads get
+#: descheduled), so the threshold stays conservative.
 PARALLEL_THRESHOLD = 2048
 
 _ZERO_DIST = np.zeros((1, NDIST))
@@ -132,9 +136,15 @@ class PlantStepper:
         self.sf = np.zeros((n, 3))
         self.parallel = n >= PARALLEL_THRESHOLD
         self._kern = K.step_kernel_par if self.parallel else K.step_kernel
+        # the parallel kernel's arguments are noalias: give it a separate output buffer
+        self._xo = np.empty((n, NX)) if self.parallel else None
 
     def advance(self, x: np.ndarray, u: np.ndarray, d: np.ndarray, want_sf: bool = True
                 ) -> np.ndarray:
         """Advance ``x`` (n, 17) in place by dt; returns the specific force array (n, 3)."""
-        self._kern(x, u, d, self.p, self.dt, self.substeps, x, self.sf, want_sf)
+        if self._xo is None:
+            self._kern(x, u, d, self.p, self.dt, self.substeps, x, self.sf, want_sf)
+        else:
+            self._kern(x, u, d, self.p, self.dt, self.substeps, self._xo, self.sf, want_sf)
+            x[...] = self._xo
         return self.sf

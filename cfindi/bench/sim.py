@@ -1,0 +1,161 @@
+"""`cfindi bench sim`: simulator speed and accuracy, each figure next to its target (issue 2).
+
+* ``realtime_factor_single``: one vehicle closed loop (thesis INDI at 500 Hz, plant RK4 at 1 kHz,
+  ideal sensors, no logging), simulated time / wall time over ``--sim-duration`` seconds of a
+  1 m x step; best of ``--sim-repeats`` runs (first compile excluded). Target >= 100.
+  Also reported: the same with full logging and with Crazyflie sensor noise.
+* ``vehicle_steps_per_s``: plant-only batched RK4 steps (1 kHz step, one kernel call advances
+  all N vehicles by 1 ms) for N = 100, 1000, 10000, and closed loop (controller + plant, counted
+  in 1 kHz plant steps). Target >= 3e6 at N = 10000.
+* ``accuracy``: max position error over a 1 m x step (controller at 500 Hz, identical command
+  sequence) of the 1 kHz RK4 plant vs a reference plant at 64 kHz (RK4, 64 substeps per ms).
+All timings are wall-clock (time.perf_counter) on this machine; other processes share the 2 cores,
+so the figures are noisy (the machine load average is reported).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from cfindi.control.base import OUTPUT_ROTOR_SPEED
+from cfindi.dynamics.plant import PlantStepper
+from cfindi.dynamics.sensors import SensorConfig
+from cfindi.dynamics.state import NDIST, hover_state
+from cfindi.params import load_vehicle
+from cfindi.sim import simulate
+from cfindi.sim.scenarios import make_controller, step_reference
+
+TARGET_RTF = 100.0
+TARGET_VSPS = 3e6
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of this benchmark (prefixed ``--sim-``)."""
+    p.add_argument("--sim-duration", type=float, default=20.0, help="simulated seconds per run")
+    p.add_argument("--sim-repeats", type=int, default=3, help="runs per figure (best is kept)")
+    p.add_argument("--sim-vehicle", default="cf21", help="vehicle of the benchmark")
+
+
+class _Replay:
+    """Replays a recorded rotor-speed command sequence (accuracy reference run)."""
+
+    name = "replay"
+    output = OUTPUT_ROTOR_SPEED
+    rate_hz = 500.0
+    n_state = 1
+
+    def __init__(self, u: np.ndarray) -> None:
+        self.u = u
+        self.k = 0
+
+    def init(self, batch_shape=()):
+        self.k = 0
+        return np.zeros((*batch_shape, 1))
+
+    def step_inplace(self, state, meas, ref, u_out):
+        u_out[...] = self.u[min(self.k, len(self.u) - 1)]
+        self.k += 1
+
+    def log(self, state):
+        return {}
+
+
+def _rtf(vehicle, duration, repeats, **kw) -> float:
+    best = 0.0
+    ref = step_reference(((1.0, 1.0),))
+    for _ in range(repeats):
+        ctrl = make_controller("thesis", vehicle)
+        r = simulate(ctrl, vehicle, duration=duration, reference=ref,
+                     x0=hover_state(vehicle, (0, 0, -1.0)), **kw)
+        best = max(best, r.info["realtime_factor"])
+    return best
+
+
+def _plant_vsps(vehicle, n: int, seconds: float, windows: int = 5) -> dict:
+    """Best and median vehicle-steps/s over ``windows`` timing windows of ``seconds``/windows."""
+    x = hover_state(vehicle, (0, 0, -1.0), batch=n)
+    u = np.ascontiguousarray(x[:, 13:17] * 1.001)
+    d = np.zeros((1, NDIST))
+    st = PlantStepper(vehicle, n, 1e-3, 1)
+    st.advance(x, u, d, False)  # compile / warm up
+    rates = []
+    for _ in range(windows):
+        steps = 0
+        t0 = time.perf_counter()
+        while True:
+            for _ in range(5):
+                st.advance(x, u, d, False)
+            steps += 5
+            el = time.perf_counter() - t0
+            if el > seconds / windows:
+                break
+        rates.append(steps * n / el)
+    if not np.all(np.isfinite(x)):
+        raise RuntimeError("benchmark state became non-finite")
+    return {"best": float(max(rates)), "median": float(np.median(rates)),
+            "parallel_kernel": st.parallel}
+
+
+def _closed_loop_vsps(vehicle, n: int, duration: float) -> float:
+    ctrl = make_controller("thesis", vehicle)
+    x0 = hover_state(vehicle, (0, 0, -1.0))
+    r = simulate(ctrl, vehicle, duration=duration, reference=step_reference(((1.0, 1.0),)),
+                 x0=x0, batch=n, log_every=0, record_ctrl=False)
+    wall = r.info["wall_s"]
+    return r.info["simulated_s"] * r.info["plant_rate_hz"] * n / wall
+
+
+def _accuracy(vehicle, duration: float) -> dict:
+    ctrl = make_controller("thesis", vehicle)
+    ref = step_reference(((1.0, 1.0),))
+    x0 = hover_state(vehicle, (0, 0, -1.0))
+    base = simulate(ctrl, vehicle, duration=duration, reference=ref, x0=x0)
+    fine = simulate(_Replay(base.u), vehicle, duration=duration, reference=ref, x0=x0,
+                    rk4_substeps=64)
+    coarse = simulate(_Replay(base.u), vehicle, duration=duration, reference=ref, x0=x0)
+    err = np.linalg.norm(coarse.pos - fine.pos, axis=-1)
+    return {"max_position_error_m": float(err.max()),
+            "final_position_error_m": float(err[-1]),
+            "replay_matches_closed_loop_m": float(np.max(np.abs(coarse.pos - base.pos))),
+            "reference": "same command sequence, RK4 at 64 kHz (64 substeps per 1 ms step)",
+            "duration_s": duration, "target": "1 kHz RK4 (this is its accuracy)"}
+
+
+def run(args: argparse.Namespace) -> dict:
+    """Run the simulator benchmark and return JSON-ready figures."""
+    quick = bool(getattr(args, "quick", False))
+    duration = 5.0 if quick else float(getattr(args, "sim_duration", 20.0))
+    repeats = 1 if quick else int(getattr(args, "sim_repeats", 3))
+    vehicle = load_vehicle(getattr(args, "sim_vehicle", "cf21"))
+    _rtf(vehicle, 0.2, 1)  # compile everything once
+    out: dict = {"vehicle": vehicle.name, "controller": "thesis-indi 500 Hz",
+                 "plant": "RK4 1 kHz", "load_average_before": os.getloadavg()[0]}
+    rtf = _rtf(vehicle, duration, repeats, log_every=0, record_ctrl=False)
+    out["realtime_factor_single"] = {"value": rtf, "target": TARGET_RTF, "meets": rtf >= TARGET_RTF,
+                                     "duration_s": duration}
+    out["realtime_factor_single_logged"] = _rtf(vehicle, duration, repeats)
+    out["realtime_factor_single_noisy_logged"] = _rtf(vehicle, duration, repeats,
+                                                      sensors=SensorConfig.crazyflie())
+    plant_s = 0.5 if quick else 2.0
+    vs = {}
+    for n in (100, 1000, 10000):
+        v = _plant_vsps(vehicle, n, plant_s)
+        vs[str(n)] = {"plant_only": v,
+                      "closed_loop": _closed_loop_vsps(vehicle, n, 0.2 if quick else 1.0)}
+    vs["10000"]["target"] = TARGET_VSPS
+    vs["10000"]["meets_best"] = vs["10000"]["plant_only"]["best"] >= TARGET_VSPS
+    vs["10000"]["meets_median"] = vs["10000"]["plant_only"]["median"] >= TARGET_VSPS
+    out["vehicle_steps_per_s"] = vs
+    out["accuracy"] = _accuracy(vehicle, 3.0 if quick else 10.0)
+    out["load_average_after"] = os.getloadavg()[0]
+    try:
+        import numba
+
+        out["numba_threading_layer"] = numba.threading_layer()
+        out["numba_threads"] = numba.get_num_threads()
+    except ValueError:
+        out["numba_threading_layer"] = None
+    return out
