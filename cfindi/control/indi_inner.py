@@ -60,6 +60,7 @@ SI_TF = 49  # T_f [N]
 SI_OMF = 50  # 4 Ω_f [rad/s]
 SI_WF = 54  # 3 ω_f [rad/s]
 N_SI = 57
+N_WK_INNER = 44  #: scratch floats needed by inner_step1
 
 
 def inner_params(vehicle: VehicleParams, gains: ThesisGains) -> np.ndarray:
@@ -88,7 +89,7 @@ def inner_params(vehicle: VehicleParams, gains: ThesisGains) -> np.ndarray:
     return p
 
 
-@nb.njit(**_J)
+@nb.njit(**_J, inline="always")
 def g1g2_kernel(p: np.ndarray, omega: np.ndarray, rates: np.ndarray, G1: np.ndarray,
                 G2: np.ndarray) -> None:
     """G1 (4x4, eq 2.21) at rotor speeds ``omega`` and body rates ``rates``; G2 (4x4, eq 2.22)."""
@@ -131,7 +132,7 @@ def _clamp(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
 
 
-@nb.njit(**_J)
+@nb.njit(**_J, inline="always")
 def model_thrust(p: np.ndarray, w: np.ndarray) -> float:
     """Collective thrust [N] of the controller's rotor model at rotor speeds w."""
     t = 0.0
@@ -155,11 +156,14 @@ def inner_init1(si: np.ndarray, p: np.ndarray, rates: np.ndarray, omega: np.ndar
     si[SI_TF] = model_thrust(p, omega)
 
 
-@nb.njit(**_J)
+@nb.njit(**_J, inline="always")
 def inner_step1(si: np.ndarray, p: np.ndarray, gyro: np.ndarray, phi: float, theta: float,
                 psi: float, rotor: np.ndarray, phic: float, thetac: float, psiref: float,
-                tc: float, u: np.ndarray) -> None:
-    """One inner-loop step of one vehicle: updates ``si``, writes Ω_c [rad/s] into ``u`` (4,)."""
+                tc: float, u: np.ndarray, wk: np.ndarray, G1: np.ndarray, G2: np.ndarray) -> None:
+    """One inner-loop step of one vehicle: updates ``si``, writes Ω_c [rad/s] into ``u`` (4,).
+
+    ``wk``: scratch of at least N_WK_INNER floats, G1/G2: (4, 4) scratch (no allocation in the
+    hot loop)."""
     c = p[PI_HC:PI_HC + 5]
     ts = p[PI_TS]
     e0 = phic - phi
@@ -167,7 +171,7 @@ def inner_step1(si: np.ndarray, p: np.ndarray, gyro: np.ndarray, phi: float, the
     e2 = wrap_pi(psiref - psi)
     mr = p[PI_MAXRATE]
     ma = p[PI_MAXANGACC]
-    rhs = np.empty(4)
+    rhs = wk[0:4]
     for i in range(3):
         e = e0 if i == 0 else (e1 if i == 1 else e2)
         wr = _clamp(p[PI_KETA + i] * e, -mr, mr)
@@ -178,7 +182,7 @@ def inner_step1(si: np.ndarray, p: np.ndarray, gyro: np.ndarray, phi: float, the
         si[SI_WF + i] = biquad_step(c, si, j, gyro[i])
         si[SI_WDOT + i] = (si[j + 2] - si[j + 3]) / ts
     omf = si[SI_OMF:SI_OMF + 4]
-    wlin = np.empty(4)
+    wlin = wk[4:8]
     for j in range(4):
         src = si[SI_OMA + j]
         if p[PI_ROTMEAS] != 0.0 and math.isfinite(rotor[j]):
@@ -187,8 +191,6 @@ def inner_step1(si: np.ndarray, p: np.ndarray, gyro: np.ndarray, phi: float, the
         wlin[j] = max(omf[j], p[PI_WFLOOR])
     tf = model_thrust(p, omf)
     si[SI_TF] = tf
-    G1 = np.empty((4, 4))
-    G2 = np.empty((4, 4))
     g1g2_kernel(p, wlin, si[SI_WF:SI_WF + 3], G1, G2)
     for i in range(4):
         g2d = 0.0
@@ -199,7 +201,8 @@ def inner_step1(si: np.ndarray, p: np.ndarray, gyro: np.ndarray, phi: float, the
             rhs[i] = si[SI_NU + i] - si[SI_WDOT + i] + g2d
         else:
             rhs[i] = tc - tf + g2d
-    dom = np.zeros(4)
+    dom = wk[40:44]
+    dom[:] = 0.0
     ok = solve4(G1, rhs, dom)
     alpha = p[PI_ALPHA]
     for j in range(4):

@@ -72,6 +72,7 @@ SO_T0 = 45
 SO_ANGF = 46  # 3: Φ_f, Θ_f, Ψ_f
 SO_YAWREF = 49
 N_SO = 50
+N_WK_OUTER = 42  #: scratch floats needed by outer_step1
 
 
 def outer_params(gains: ThesisGains, mass: float, gravity: float, thrust_max: float) -> np.ndarray:
@@ -117,7 +118,7 @@ def outer_G(phi: np.ndarray, theta: np.ndarray, psi: np.ndarray, thrust: np.ndar
     return G
 
 
-@nb.njit(**_J)
+@nb.njit(**_J, inline="always")
 def _outer_G1(phi: float, theta: float, psi: float, T0: float, m: float, G: np.ndarray) -> None:
     cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
     cp, sp = math.cos(psi), math.sin(psi)
@@ -158,10 +159,13 @@ def outer_init1(so: np.ndarray, phi: float, theta: float, psi: float, thrust: fl
     so[SO_YAWREF] = psi
 
 
-@nb.njit(**_J)
+@nb.njit(**_J, inline="always")
 def outer_step1(so: np.ndarray, po: np.ndarray, pos: np.ndarray, vel: np.ndarray, acc: np.ndarray,
-                phi: float, theta: float, psi: float, ref: np.ndarray, t0_ext: float) -> None:
-    """One outer-loop step of one vehicle; updates ``so`` (commands in so[SO_CMD:SO_CMD+3])."""
+                phi: float, theta: float, psi: float, ref: np.ndarray, t0_ext: float,
+                wk: np.ndarray, G: np.ndarray, Gp: np.ndarray) -> None:
+    """One outer-loop step of one vehicle; updates ``so`` (commands in so[SO_CMD:SO_CMD+3]).
+
+    ``wk``: scratch of at least N_WK_OUTER floats; G, Gp: (3, 3) scratch."""
     c = po[PO_HC:PO_HC + 5]
     vel_mode = ref[R_MODE] == MODE_VELOCITY
     for i in range(3):
@@ -190,10 +194,8 @@ def outer_step1(so: np.ndarray, po: np.ndarray, pos: np.ndarray, vel: np.ndarray
     so[SO_TA] = so[SO_TA] + po[PO_ALPHA] * (tf - so[SO_TA])
     t0 = so[SO_TA] if po[PO_TFB] == 0.0 else t0_ext
     so[SO_T0] = t0
-    G = np.empty((3, 3))
-    Gp = np.empty((3, 3))
     _outer_G1(phf, thf, psf, t0, po[PO_MASS], G)
-    pinv3(G, Gp, 1e-7)
+    pinv3(G, Gp, 1e-7, wk[18:42])
     e0 = so[SO_AREF] - so[SO_AF]
     e1 = so[SO_AREF + 1] - so[SO_AF + 1]
     e2 = so[SO_AREF + 2] - so[SO_AF + 2]
@@ -211,12 +213,15 @@ def _outer_batch(S: np.ndarray, po: np.ndarray, M: np.ndarray, R: np.ndarray,
                  t0: np.ndarray, out: np.ndarray) -> None:
     n = S.shape[0]
     nr = R.shape[0]
+    wk = np.empty(N_WK_OUTER)
+    G = np.empty((3, 3))
+    Gp = np.empty((3, 3))
     for k in range(n):
         s = S[k]
         m = M[k]
         r = R[k if nr > 1 else 0]
         outer_step1(s, po, m[0:3], m[3:6], m[6:9], m[9], m[10], m[11], r,
-                    t0[k if t0.shape[0] > 1 else 0])
+                    t0[k if t0.shape[0] > 1 else 0], wk, G, Gp)
         o = out[k]
         o[OUT_ROLL] = s[SO_CMD]
         o[OUT_PITCH] = s[SO_CMD + 1]

@@ -20,7 +20,7 @@ def wrap_pi(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-@nb.njit(**_J)
+@nb.njit(**_J, inline="always")
 def quat_to_euler(qx: float, qy: float, qz: float, qw: float) -> tuple[float, float, float]:
     """(φ, θ, ψ) [rad] of a body->NED quaternion (ZYX sequence, θ clipped at ±90°)."""
     phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
@@ -48,7 +48,7 @@ def euler_rotmat(phi: float, theta: float, psi: float, R: np.ndarray) -> None:
     R[2, 2] = ct * cf
 
 
-@nb.njit(**_J)
+@nb.njit(**_J, inline="always")
 def quat_rotate(qx: float, qy: float, qz: float, qw: float, v: np.ndarray, out: np.ndarray) -> None:
     """out = R(q) v (body -> world) for a unit quaternion."""
     r00 = 1.0 - 2.0 * (qy * qy + qz * qz)
@@ -66,19 +66,42 @@ def quat_rotate(qx: float, qy: float, qz: float, qw: float, v: np.ndarray, out: 
     out[2] = r20 * a + r21 * b + r22 * c
 
 
-@nb.njit(**_J)
-def pinv3(G: np.ndarray, out: np.ndarray, rcond: float = 1e-7) -> int:
+@nb.njit(**_J, inline="always")
+def pinv3(G: np.ndarray, out: np.ndarray, rcond: float, wk: np.ndarray) -> int:
     """Moore-Penrose pseudo-inverse of a 3x3 matrix into ``out``; returns the numerical rank.
 
     One-sided (Hestenes) Jacobi SVD: right rotations V orthogonalise the columns of G V = U Σ,
     then G⁺ = Σ_i v_i u_iᵀ / σ_i over σ_i > rcond·σ_max (rank-deficient G, e.g. zero thrust, is
-    handled; accuracy ~ cond(G)·eps, no squaring of the condition number).
+    handled; accuracy ~ cond(G)·eps, no squaring of the condition number). ``wk``: scratch
+    of at least 24 floats (no allocation in the hot loop). Fast path: for a well-conditioned G
+    (|det G| > 1e-9·‖G‖_F³) the pseudo-inverse is the inverse, computed from the adjugate.
     """
-    A = np.empty((3, 3))
+    c00 = G[1, 1] * G[2, 2] - G[1, 2] * G[2, 1]
+    c01 = G[1, 2] * G[2, 0] - G[1, 0] * G[2, 2]
+    c02 = G[1, 0] * G[2, 1] - G[1, 1] * G[2, 0]
+    det = G[0, 0] * c00 + G[0, 1] * c01 + G[0, 2] * c02
+    fro2 = 0.0
+    for i in range(3):
+        for j in range(3):
+            fro2 += G[i, j] * G[i, j]
+    if abs(det) > 1e-9 * fro2 * math.sqrt(fro2):
+        inv = 1.0 / det
+        out[0, 0] = c00 * inv
+        out[1, 0] = c01 * inv
+        out[2, 0] = c02 * inv
+        out[0, 1] = (G[0, 2] * G[2, 1] - G[0, 1] * G[2, 2]) * inv
+        out[1, 1] = (G[0, 0] * G[2, 2] - G[0, 2] * G[2, 0]) * inv
+        out[2, 1] = (G[0, 1] * G[2, 0] - G[0, 0] * G[2, 1]) * inv
+        out[0, 2] = (G[0, 1] * G[1, 2] - G[0, 2] * G[1, 1]) * inv
+        out[1, 2] = (G[0, 2] * G[1, 0] - G[0, 0] * G[1, 2]) * inv
+        out[2, 2] = (G[0, 0] * G[1, 1] - G[0, 1] * G[1, 0]) * inv
+        return 3
+    A = wk[0:9].reshape((3, 3))
+    V = wk[9:18].reshape((3, 3))
     for i in range(3):
         for j in range(3):
             A[i, j] = G[i, j]
-    V = np.eye(3)
+            V[i, j] = 1.0 if i == j else 0.0
     for _ in range(40):
         rotated = False
         for p, q in ((0, 1), (0, 2), (1, 2)):
@@ -101,11 +124,12 @@ def pinv3(G: np.ndarray, out: np.ndarray, rcond: float = 1e-7) -> int:
                 V[k, q] = s * vkp + c * vkq
         if not rotated:
             break
-    sig = np.empty(3)
+    sig = wk[18:21]
     for i in range(3):
         sig[i] = math.sqrt(A[0, i] * A[0, i] + A[1, i] * A[1, i] + A[2, i] * A[2, i])
     smax = max(sig[0], sig[1], sig[2])
-    inv2 = np.zeros(3)
+    inv2 = wk[21:24]
+    inv2[:] = 0.0
     rank = 0
     for i in range(3):
         if smax > 0.0 and sig[i] > rcond * smax:
@@ -118,7 +142,7 @@ def pinv3(G: np.ndarray, out: np.ndarray, rcond: float = 1e-7) -> int:
     return rank
 
 
-@nb.njit(**_J)
+@nb.njit(**_J, inline="always")
 def solve4(M: np.ndarray, b: np.ndarray, x: np.ndarray) -> bool:
     """Solve M x = b (4x4) by Gaussian elimination with partial pivoting; False if singular.
 

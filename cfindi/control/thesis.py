@@ -31,7 +31,8 @@ N_STATE = S_CNT + 1
 
 @nb.njit(**_J)
 def _step1(s: np.ndarray, pi: np.ndarray, po: np.ndarray, m: np.ndarray, r: np.ndarray,
-           dec: int, u: np.ndarray, acc_ned: np.ndarray) -> None:
+           dec: int, u: np.ndarray, wk: np.ndarray, g4: np.ndarray, g3: np.ndarray) -> None:
+    acc_ned = wk[0:3]
     si = s[S_INNER:S_INNER + I.N_SI]
     so = s[S_OUTER:S_OUTER + O.N_SO]
     qx, qy, qz, qw = m[6], m[7], m[8], m[9]
@@ -41,7 +42,8 @@ def _step1(s: np.ndarray, pi: np.ndarray, po: np.ndarray, m: np.ndarray, r: np.n
     if cnt == 0:
         quat_rotate(qx, qy, qz, qw, m[13:16], acc_ned)
         acc_ned[2] += po[O.PO_G]
-        O.outer_step1(so, po, m[0:3], m[3:6], acc_ned, phi, theta, psi, r, si[I.SI_TF])
+        O.outer_step1(so, po, m[0:3], m[3:6], acc_ned, phi, theta, psi, r, si[I.SI_TF],
+                      wk[3:3 + O.N_WK_OUTER], g3[0], g3[1])
     s[S_CNT] = float((cnt + 1) % dec)
     if attitude_mode:
         phic, thetac, tc = r[R_ROLL], r[R_PITCH], r[R_THRUST]
@@ -50,16 +52,39 @@ def _step1(s: np.ndarray, pi: np.ndarray, po: np.ndarray, m: np.ndarray, r: np.n
         so[O.SO_CMD + 2] = tc
     else:
         phic, thetac, tc = so[O.SO_CMD], so[O.SO_CMD + 1], so[O.SO_CMD + 2]
-    I.inner_step1(si, pi, m[10:13], phi, theta, psi, m[16:20], phic, thetac, r[R_YAW], tc, u)
+    I.inner_step1(si, pi, m[10:13], phi, theta, psi, m[16:20], phic, thetac, r[R_YAW], tc, u,
+                  wk[3:3 + I.N_WK_INNER], g4[0], g4[1])
+
+
+N_WK = 3 + max(O.N_WK_OUTER, I.N_WK_INNER)
+PARALLEL_THRESHOLD = 2048  #: batches at least this large use the prange kernel
 
 
 @nb.njit(**_J)
 def _batch(S: np.ndarray, pi: np.ndarray, po: np.ndarray, M: np.ndarray, R: np.ndarray,
            dec: int, U: np.ndarray) -> None:
-    acc = np.empty(3)
+    wk = np.empty(N_WK)
+    g4 = np.empty((2, 4, 4))
+    g3 = np.empty((2, 3, 3))
     nm, nr = M.shape[0], R.shape[0]
     for k in range(S.shape[0]):
-        _step1(S[k], pi, po, M[k if nm > 1 else 0], R[k if nr > 1 else 0], dec, U[k], acc)
+        _step1(S[k], pi, po, M[k if nm > 1 else 0], R[k if nr > 1 else 0], dec, U[k], wk, g4, g3)
+
+
+@nb.njit(cache=True, fastmath=False, parallel=True)
+def _batch_par(S: np.ndarray, pi: np.ndarray, po: np.ndarray, M: np.ndarray, R: np.ndarray,
+               dec: int, U: np.ndarray) -> None:
+    n = S.shape[0]
+    nm, nr = M.shape[0], R.shape[0]
+    nchunk = 64
+    size = (n + nchunk - 1) // nchunk
+    for c in nb.prange(nchunk):
+        wk = np.empty(N_WK)
+        g4 = np.empty((2, 4, 4))
+        g3 = np.empty((2, 3, 3))
+        for k in range(c * size, min(n, (c + 1) * size)):
+            _step1(S[k], pi, po, M[k if nm > 1 else 0], R[k if nr > 1 else 0], dec, U[k], wk, g4,
+                   g3)
 
 
 @nb.njit(**_J)
@@ -122,8 +147,10 @@ class ThesisINDI:
     def step_inplace(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray,
                      u_out: np.ndarray) -> None:
         """In-place step (state, u_out C-contiguous float64; meas/ref broadcast from 1 row)."""
-        _batch(state.reshape(-1, N_STATE), self.p_inner, self.p_outer, flat2(meas, N_MEAS),
-               flat2(ref, N_REF), self.decimation, u_out.reshape(-1, 4))
+        S = state.reshape(-1, N_STATE)
+        kern = _batch_par if S.shape[0] >= PARALLEL_THRESHOLD else _batch
+        kern(S, self.p_inner, self.p_outer, flat2(meas, N_MEAS), flat2(ref, N_REF),
+             self.decimation, u_out.reshape(-1, 4))
 
     def log(self, state: np.ndarray) -> dict[str, np.ndarray]:
         """Internal signals: inner ν, ω_ref, ω̇_f, Ω_f, Ω_c, T_f; outer commands and increments."""
