@@ -18,8 +18,18 @@ from cfindi.sim.result import SimResult
 
 
 def _c(res: SimResult, name: str) -> np.ndarray | None:
+    return controller_signal(res, name)
+
+
+def controller_signal(res: SimResult, name: str) -> np.ndarray | None:
+    """A controller signal by its thesis-form name, or the firmware-form equivalent
+    (cfindi.fw.sim_names); None when the controller does not provide it."""
+    from cfindi.fw.sim_names import SIGNAL_ALIASES
+
     v = res.ctrl.get(name)
-    return None if v is None else np.asarray(v)
+    if v is None and name in SIGNAL_ALIASES:
+        v = res.ctrl.get(SIGNAL_ALIASES[name])
+    return None if v is None else np.asarray(v, dtype=float)
 
 
 def fig_outer(res: SimResult, path: Path) -> Path:

@@ -9,8 +9,8 @@ Definitions (literature-and-parameters.md 4.1):
 * steady-state error: |mean(y) - y_ref| over the last ``tail`` seconds of the segment [units of y];
 * RMS tracking error: sqrt(mean ||p - p_ref||^2) over the run [m];
 * max tilt: largest angle between body z and world z [deg];
-* disturbance recovery: time after a disturbance event until |a - a_ref| stays below ``tol``
-  until the next event [s].
+* disturbance recovery: time after a disturbance event until |a - a_ref| (50 ms centred moving
+  average) stays below ``tol`` until the next event [s].
 """
 from __future__ import annotations
 
@@ -82,12 +82,31 @@ def rms(e: np.ndarray, axis: int | None = None) -> np.ndarray | float:
     return np.sqrt(np.mean(e * e, axis=axis))
 
 
+def moving_average(y: np.ndarray, n: int) -> np.ndarray:
+    """Centred moving average over ``n`` samples (zero phase; edges use the available samples)."""
+    y = np.asarray(y, dtype=float)
+    if n <= 1:
+        return y.copy()
+    c = np.concatenate([[0.0], np.cumsum(y)])
+    i = np.arange(y.size)
+    lo = np.clip(i - n // 2, 0, y.size)
+    hi = np.clip(i - n // 2 + n, 0, y.size)
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
 def recovery_time(t: np.ndarray, err: np.ndarray, t_event: float, tol: float,
-                  t_next: float | None = None) -> float:
-    """Time after ``t_event`` until |err| stays below ``tol`` until ``t_next`` (NaN if never)."""
+                  t_next: float | None = None, smooth_s: float = 0.0) -> float:
+    """Time after ``t_event`` until |err| stays below ``tol`` until ``t_next`` (NaN if never).
+
+    ``smooth_s`` > 0 first applies a centred moving average of that length [s] to ``err`` (so
+    that sensor noise on a reference does not count as "not recovered").
+    """
     t = np.asarray(t, dtype=float)
-    e = np.abs(np.asarray(err, dtype=float))
-    t_next = t[-1] if t_next is None else t_next
+    e = np.asarray(err, dtype=float)
+    if smooth_s > 0.0 and t.size > 1:
+        e = moving_average(e, int(round(smooth_s / np.median(np.diff(t)))))
+    e = np.abs(e)
+    t_next = t[-1] if t_next is None else t_next - 0.5 * smooth_s  # window must not see the next event
     sel = (t >= t_event) & (t <= t_next)
     ts, es = t[sel], e[sel]
     if ts.size == 0:

@@ -7,7 +7,8 @@ Summary fields (all SI; angles in degrees where the key says ``_deg``):
 * ``steps``: one entry per reference step and axis: ``rise_time_s`` (10-90 %),
   ``settling_time_2pct_s``, ``overshoot_pct``, ``steady_state_error`` [m], ``peak`` [m];
 * ``disturbance`` (disturbance scenario): ``acc_recovery_attach_s`` / ``acc_recovery_remove_s``
-  (time until |a_z - a_z,ref| stays below 10 % of the disturbance acceleration m_r g / m),
+  (time until the 50 ms moving average of a_z - a_z,ref stays below 10 % of the disturbance
+  acceleration m_r g / m; a_z is the true kinematic acceleration, a_z,ref the controller's),
   ``max_altitude_deviation_m``, ``peak_acc_error_mps2``;
 * ``gyro`` (gyro scenario): the no-gyro run's summary and the maximum differences;
 * ``montecarlo``: per-metric ``mean/std/min/p5/p50/p95/max`` over the vehicles and status counts;
@@ -42,13 +43,14 @@ def _spread(v: np.ndarray) -> dict[str, float | None]:
 def disturbance_metrics(run: ScenarioRun) -> dict[str, Any]:
     """Acceleration recovery after attaching / removing the mass (see module docstring)."""
     res, f = run.result, run.facts
-    aref = res.ctrl.get("acc_ref_z")
+    aref = figures.controller_signal(res, "acc_ref_z")
     out: dict[str, Any] = {}
     tol = 0.1 * f["disturbance_acc_mps2"]
     if aref is not None:
         err = res.acc[:, 2] - np.asarray(aref)
-        out["acc_recovery_attach_s"] = recovery_time(res.t, err, f["t_attach_s"], tol, f["t_remove_s"])
-        out["acc_recovery_remove_s"] = recovery_time(res.t, err, f["t_remove_s"], tol)
+        out["acc_recovery_attach_s"] = recovery_time(res.t, err, f["t_attach_s"], tol,
+                                                     f["t_remove_s"], smooth_s=0.05)
+        out["acc_recovery_remove_s"] = recovery_time(res.t, err, f["t_remove_s"], tol, smooth_s=0.05)
         out["peak_acc_error_mps2"] = float(np.max(np.abs(err[res.t >= f["t_attach_s"]])))
         out["tolerance_mps2"] = tol
     out["max_altitude_deviation_m"] = float(np.max(np.abs(res.pos[:, 2] - res.ref[:, 2])))

@@ -69,7 +69,7 @@ def make_controller(kind: str, vehicle: VehicleParams, outer_rate_hz: float | No
                               f"not {vehicle.name!r}")
         if outer_rate_hz not in (None, 500.0):
             raise ConfigError("the firmware INDI runs both loops at 500 Hz (no outer-rate option)")
-        return fw_indi.FirmwareINDI(vehicle)
+        return fw_indi.FirmwareINDI()
     raise ConfigError(f"unknown controller {kind!r} (thesis | firmware)")
 
 

@@ -43,3 +43,17 @@ def test_find_steps_rms_recovery():
     err = np.where((t > 3) & (t < 3.4), 1.0, 0.01)
     assert recovery_time(t, err, 3.0, 0.1) == pytest.approx(0.4, abs=0.011)
     assert np.isnan(recovery_time(t, np.ones_like(t), 3.0, 0.1))
+
+
+def test_moving_average_and_smoothed_recovery():
+    from cfindi.sim.metrics import moving_average
+
+    y = np.arange(10.0)
+    assert moving_average(y, 3)[1:-1] == pytest.approx(y[1:-1])
+    assert moving_average(np.ones(7), 4) == pytest.approx(np.ones(7))
+    t = np.arange(0, 4, 0.002)
+    rng = np.random.default_rng(0)
+    err = np.where(t < 1.3, 1.0, 0.0) + 0.1 * rng.standard_normal(t.size)
+    raw = recovery_time(t, err, 1.0, 0.1)  # raw noise keeps leaving the band until the end
+    assert np.isnan(raw) or raw > 2.5
+    assert recovery_time(t, err, 1.0, 0.1, smooth_s=0.05) == pytest.approx(0.33, abs=0.04)
