@@ -18,6 +18,7 @@ All functions are elementwise (any shape).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from cfindi.errors import ConfigError
 from cfindi.params.vehicle import MotorMap, VehicleParams
@@ -116,9 +117,37 @@ def thrust_to_pwm(thrust, params: VehicleParams, vbat=None) -> np.ndarray:
     return np.clip(thrust_to_vmotor(thrust, params) / v * CMD_MAX, 0.0, CMD_MAX)
 
 
+@njit(cache=True, fastmath=False, nogil=True)
+def pwm_to_rotor_speed_kernel(pwm, vbat, c, kf, out):
+    """pwm (n, m) PWM ratios -> out (n, m) steady-state rotor speeds [rad/s] (the simulator's
+    per-tick conversion of firmware-form controller outputs; row i uses kf row i or 0).
+
+    vbat [V]; c (4,) VMOTOR2THRUST0..3; kf (1|n, 2) = (thrust_lin, thrust_quad) per vehicle.
+    Same maps as :func:`pwm_to_thrust` followed by :func:`thrust_to_rotor_speed`.
+    """
+    nk = 1 if kf.shape[0] > 1 else 0
+    for i in range(pwm.shape[0]):
+        b = kf[i * nk, 0]
+        a = kf[i * nk, 1]
+        for j in range(pwm.shape[1]):
+            v = min(max(pwm[i, j], 0.0), CMD_MAX) / CMD_MAX * vbat
+            t = max(c[0] + v * (c[1] + v * (c[2] + v * c[3])), 0.0)
+            if a == 0.0:
+                out[i, j] = t / b
+            else:
+                out[i, j] = (-b + np.sqrt(b * b + 4.0 * a * t)) / (2.0 * a)
+
+
 def pwm_to_rotor_speed(pwm, params: VehicleParams, vbat=None) -> np.ndarray:
-    """Steady-state rotor speed [rad/s] at PWM ratio ``pwm`` and battery voltage ``vbat``."""
-    return thrust_to_rotor_speed(pwm_to_thrust(pwm, params, vbat), params)
+    """Steady-state rotor speed [rad/s] at PWM ratio ``pwm`` (any shape) and battery voltage ``vbat``."""
+    v = float(_vbat(vbat, params))
+    p = np.asarray(pwm, dtype=float)
+    shape = p.shape
+    flat = np.ascontiguousarray(p.reshape(-1, 1))
+    out = np.empty_like(flat)
+    pwm_to_rotor_speed_kernel(flat, v, np.asarray(_mm(params).vmotor2thrust, dtype=float),
+                              np.array([[params.thrust_lin, params.thrust_quad]]), out)
+    return out.reshape(shape)
 
 
 def rotor_speed_to_pwm(omega, params: VehicleParams, vbat=None) -> np.ndarray:

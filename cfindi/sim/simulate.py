@@ -63,14 +63,6 @@ def _init_controller(controller, batch: tuple[int, ...], meas0: np.ndarray) -> n
     return np.ascontiguousarray(controller.init(batch), dtype=np.float64)
 
 
-def _pwm_to_rotor_cmd(u: np.ndarray, p0: VehicleParams, kf1: np.ndarray, kf2: np.ndarray,
-                      vbat: float, out: np.ndarray) -> None:
-    t = actuators.pwm_to_thrust(u, p0, vbat)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        quad = (-kf1 + np.sqrt(kf1 * kf1 + 4.0 * kf2 * t)) / (2.0 * np.where(kf2 > 0, kf2, 1.0))
-        out[...] = np.where(kf2 > 0, quad, t / np.where(kf1 > 0, kf1, 1.0))
-
-
 def simulate(controller, params: VehicleParams | Sequence[VehicleParams], *, duration: float,
              reference=None, x0: np.ndarray | None = None,
              disturbance: Disturbance | None = None, sensors: SensorConfig | None = None,
@@ -154,8 +146,8 @@ def simulate(controller, params: VehicleParams | Sequence[VehicleParams], *, dur
     cs2 = cs.reshape(n, -1)
     u = np.zeros((n, 4))
     w_cmd = u if controller.output == OUTPUT_ROTOR_SPEED else np.zeros((n, 4))
-    kf1 = packed[:, P_KF1].reshape(-1, 1)
-    kf2 = packed[:, P_KF2].reshape(-1, 1)
+    kf = np.ascontiguousarray(packed[:, [P_KF1, P_KF2]])
+    vmotor2thrust = np.asarray(p0.motor_map.vmotor2thrust if p0.motor_map else (0, 0, 0, 1.0), float)
     lim = limits.vector()
     status = np.zeros(n, dtype=np.int64)
     status_time = np.full(n, np.nan)
@@ -177,7 +169,7 @@ def simulate(controller, params: VehicleParams | Sequence[VehicleParams], *, dur
         r_k = ref_rows[k]
         controller.step_inplace(cs, meas, r_k, u)
         if controller.output == OUTPUT_PWM:
-            _pwm_to_rotor_cmd(u, p0, kf1, kf2, vbat, w_cmd)
+            actuators.pwm_to_rotor_speed_kernel(u, vbat, vmotor2thrust, kf, w_cmd)
         if log_every and k % log_every == 0:
             Lidx[j] = k
             Lx[j] = x

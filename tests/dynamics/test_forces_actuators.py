@@ -99,3 +99,10 @@ def test_thesis_model_has_no_motor_map():
     with pytest.raises(ConfigError, match="no motor_map"):
         A.cmd_to_thrust(1000, th)
     assert A.thrust_to_rotor_speed(th.mass * th.gravity / 4, th) == pytest.approx(th.hover_rotor_speed())
+
+
+def test_pwm_to_rotor_speed_kernel_equals_composition(cf):
+    pwm = np.array([[0.0, 10000.0, 30000.0, 65535.0], [70000.0, -5.0, 42000.0, 1.0]])
+    for vbat in (3.5, 4.1):
+        expect = A.thrust_to_rotor_speed(A.pwm_to_thrust(pwm, cf, vbat), cf)
+        assert A.pwm_to_rotor_speed(pwm, cf, vbat) == pytest.approx(expect, rel=1e-12)

@@ -55,3 +55,16 @@ def test_disturbance_schedule():
         Disturbance(force=(Step(0.0, value=1.0),))
     m = Disturbance.mass_step(0.005, 1.0, 3.0)
     assert m.at(2.0)[6] == 0.005
+
+
+def test_measurement_layout_matches_controller_protocol():
+    from cfindi.control import base
+    from cfindi.dynamics import sensors as S
+
+    assert (S.MEAS_POS, S.MEAS_VEL, S.MEAS_QUAT, S.MEAS_GYRO, S.MEAS_ACC, S.MEAS_ROTOR,
+            S.MEAS_VBAT, S.N_MEAS) == (base.M_POS, base.M_VEL, base.M_QUAT, base.M_GYRO,
+                                       base.M_ACC, base.M_ROTOR, base.M_VBAT, base.N_MEAS)
+    p = load_vehicle("cf21")
+    x = hover_state(p)
+    m = S.measure_flat(x, [0, 0, -9.81], SensorConfig(rotor_measured=False), vbat=3.9)
+    assert np.all(np.isnan(m[base.M_ROTOR])) and m[base.M_VBAT] == 3.9
