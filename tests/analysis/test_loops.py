@@ -93,3 +93,15 @@ def test_recovery_time():
     e = np.exp(-t / 0.1)
     assert recovery_time(t, e, 0.0, 0.05) == pytest.approx(0.30, abs=0.011)
     assert np.isnan(recovery_time(t, np.ones(100), 0.0, 0.5))
+
+
+@pytest.mark.parametrize("meas_delay, model_delay", [(0, 0), (1, 1)])
+def test_time_domain_axis_equals_transfer_function_for_constant_K(meas_delay, model_delay):
+    from cfindi.analysis.loops import simulate_axis
+
+    m = AxisModel(K=0.88, tau_true=0.045, meas_delay=meas_delay, model_delay=model_delay)
+    rng = np.random.default_rng(5)
+    nu = rng.normal(size=700)
+    d = np.where(np.arange(700) > 50, 1.4, 0.0)
+    y, _ = simulate_axis(m, nu, d)
+    np.testing.assert_allclose(y, m.loop().response(nu, d), atol=1e-9)

@@ -10,7 +10,7 @@ from cfindi.control.mathutil import euler_rotmat, pinv3, quat_rotate, quat_to_eu
 
 def _pinv(G: np.ndarray) -> tuple[np.ndarray, int]:
     out = np.empty((3, 3))
-    rank = pinv3(np.ascontiguousarray(G), out, 1e-7)
+    rank = pinv3(np.ascontiguousarray(G), out, 1e-7, np.empty(24))
     return out, rank
 
 

@@ -223,3 +223,33 @@ def test_gains_file_and_validation() -> None:
         gains_from_table("x", {"k_eta": {"value": [1, 2, 3]}})  # no source
     with pytest.raises(ConfigError):
         gains_from_table("x", {"bogus": {"value": 1, "source": "s"}})
+
+
+@pytest.mark.parametrize("vname", ["thesis", "cf21"])
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_positive_command_accelerates_the_plant_positively(vname: str, axis: int) -> None:
+    """+roll command -> the plant's ṗ > 0 (right wing down), +pitch -> q̇ > 0, +yaw -> ṙ > 0.
+
+    Rotor inertia off (G2 = 0), so that holding the rotors at the command reproduces exactly
+    what the inversion assumed; the products of inertia must then be fully decoupled by I⁻¹.
+    """
+    from cfindi.dynamics import plant
+    from cfindi.dynamics.state import hover_state
+
+    veh = load_vehicle(vname).with_(rotor_gyro=False)
+    c = ThesisINDI(veh)
+    s = c.init()
+    ang = [0.0, 0.0, 0.0]
+    ang[axis] = 0.2
+    s, u = c.step(s, _hover_meas(veh), _att_ref(*ang, veh=veh))
+    x = hover_state(veh, (0.0, 0.0, -1.0))
+    x[13:17] = u  # as if the rotors had reached the command
+    dx = plant.derivatives(x, u, params=veh)
+    rate_dot = dx[10:13]
+    assert rate_dot[axis] > 0
+    others = [i for i in range(3) if i != axis]
+    assert np.all(np.abs(rate_dot[others]) < 0.02 * abs(rate_dot[axis]))
+    # INDI inverts the model: the achieved angular acceleration equals the virtual input ν
+    nu = c.log(s)[f"nu_{'pqr'[axis]}"]
+    rel = 1e-9 if veh.thrust_quad == 0.0 else 0.02  # quadratic rotors: 2nd-order error only
+    assert rate_dot[axis] == pytest.approx(nu, rel=rel)

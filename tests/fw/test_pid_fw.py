@@ -97,3 +97,19 @@ def test_closed_loop_hover_and_step(ctrl_cls) -> None:
     assert abs(xs[-1, 0] - 0.3) < 0.02 and abs(xs[-1, 2] + 1.0) < 0.03
     assert xs[:, 0].max() < 0.3 * 1.10  # ≤ 10 % overshoot
     assert np.abs(xs[:, 1]).max() < 0.01
+
+
+def test_pid_batch_equals_loop() -> None:
+    c = FirmwarePID()
+    rng = np.random.default_rng(2)
+    fi = np.stack([_inputs(att=rng.normal(size=3) * 5, gyro=rng.normal(size=3) * 20,
+                           pos=rng.normal(size=3)) for _ in range(4)])
+    sp = np.stack([_rpyt(*(rng.normal(size=3) * 5)) for _ in range(4)])
+    S = c.init((4,))
+    for _ in range(12):
+        c.tick(S, fi, sp)
+    for k in range(4):
+        s = c.init()
+        for _ in range(12):
+            c.tick(s, fi[k], sp[k])
+        np.testing.assert_array_equal(S[k], s)

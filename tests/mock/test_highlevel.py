@@ -67,25 +67,34 @@ def test_watchdog_level_out_then_lock(mock_factory, cflib_connect):
 
 
 def test_supervisor_bitfield_arming_and_emergency_stop(mock_factory, cflib_connect):
-    m = mock_factory(speed="stepped", seed=24, controller=3)
+    # CONFIG_MOTORS_REQUIRE_ARMING=y: nothing flies before the arming request
+    m = mock_factory(speed="stepped", seed=24, controller=3, require_arming=True)
     cf = cflib_connect(m.uri)
     m.advance(0.2)
     sup = cf.supervisor
-    assert sup.can_fly and sup.is_armed and not sup.is_locked
-    cf.supervisor.send_arming_request(False)
-    m.advance(0.1)
-    assert wait_until(lambda: not m.read(lambda v: v.supervisor.is_armed))
+    assert sup.can_be_armed and not sup.is_armed and not sup.can_fly
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 0.5)
-    assert _truth(m)["z"] < 0.01  # disarmed: no thrust
+    assert _truth(m)["z"] < 0.01  # not armed: no thrust
     cf.supervisor.send_arming_request(True)
-    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 2.0)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 2.5)
     assert _truth(m)["z"] > 0.3
-    assert m.read(lambda v: v.supervisor_bitfield()) & (1 << 4)  # is flying
+    bits = m.read(lambda v: v.supervisor_bitfield())
+    assert bits & (1 << 1) and bits & (1 << 3) and bits & (1 << 4)  # armed, can fly, flying
     cf.supervisor.send_emergency_stop()
     m.advance(0.1)
     assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]
-    m.advance(0.1)
     assert wait_until(lambda: cf.supervisor.is_locked, timeout=2)
+
+
+def test_auto_arming_disarm_in_flight_locks(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=27, controller=3)  # CF2.1 default: auto-arming
+    cf = cflib_connect(m.uri)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 2.0)
+    assert m.read(lambda v: v.supervisor.is_armed)
+    cf.supervisor.send_arming_request(False)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 0.2)
+    assert m.read(lambda v: v.supervisor.state.name) == "LOCKED"
+    assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]
 
 
 def test_stabilizer_stop_param_is_emergency_stop(mock_factory, cflib_connect):

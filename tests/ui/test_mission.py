@@ -1,0 +1,72 @@
+"""Mission box: a short mission flown through the GUI on the mock, progress and pass/fail shown."""
+from __future__ import annotations
+
+from PySide6 import QtCore
+
+from tests.ui.conftest import connect
+from tests.ui.pixels import grab
+
+LEFT = QtCore.Qt.MouseButton.LeftButton
+
+SHORT = """
+[mission]
+name = "gui_short"
+mode = "onboard"
+
+[[steps]]
+type = "arm"
+
+[[steps]]
+type = "takeoff"
+height = 0.4
+duration = 1.5
+criteria = { settle = { tol = 0.10, within = 2.0 } }
+
+[[steps]]
+type = "hover"
+duration = 1.0
+criteria = { max_error = 0.10 }
+
+[[steps]]
+type = "land"
+duration = 1.5
+"""
+
+
+def test_mission_runs_with_progress_and_report(qtbot, window, mock_cf, tmp_path):
+    win = window
+    connect(qtbot, win, mock_cf.uri)
+    fp = win.panels["FlightPanel"]
+    box = fp.mission_box
+    win.show_dock("Flight")
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT)
+    box.path.setText(str(path))
+    events = []
+    box.progress_event.connect(events.append)
+    qtbot.mouseClick(box.run_btn, LEFT)
+    assert not box.run_btn.isEnabled()
+    with qtbot.waitSignal(box.finished, timeout=25000) as blocker:
+        pass
+    report = blocker.args[0]
+    assert any(e.kind == "start" for e in events) and any(e.kind == "done" for e in events)
+    assert box.run_btn.isEnabled()
+    assert box.result_lbl.text().startswith(("PASS", "FAIL"))
+    assert report.status == "completed", (report.status, report.reason)
+    assert box.report_view.topLevelItemCount() == len(report.steps) >= 3
+    grab(fp, "flight_panel_mission")
+    assert report.passed, [(s.title, [r.to_dict() for r in s.results]) for s in report.steps]
+    assert box.bar.value() == 100
+
+
+def test_bad_mission_file_refused_before_sending(qtbot, window, mock_cf, tmp_path):
+    win = window
+    connect(qtbot, win, mock_cf.uri)
+    box = win.panels["FlightPanel"].mission_box
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[mission]\nname = "x"\n[[steps]]\ntype = "takeoff"\nheight = -3\n')
+    box.path.setText(str(bad))
+    qtbot.mouseClick(box.run_btn, LEFT)
+    assert box.result_lbl.text().startswith("refused")
+    assert win.test_errors and win.test_errors[0].startswith("mission")
+    assert box.run_btn.isEnabled()
