@@ -81,6 +81,15 @@ class SimClock:
         t_next = self._wall0 + (self.steps + 1 - self._step0) * SIM_DT / self.factor
         return max(0.0, t_next - now)
 
+    def wall_until_ms(self, sim_ms: float, now: float) -> float:
+        """Wall seconds until sim time ``sim_ms`` is reached (inf if never / stepped)."""
+        if math.isinf(sim_ms) or self.stepped:
+            return math.inf
+        if math.isinf(self.factor):
+            return 0.0
+        t = self._wall0 + (sim_ms * 1e-3 / SIM_DT - self._step0) * SIM_DT / self.factor
+        return max(0.0, t - now)
+
     def lag(self, now: float) -> float:
         """Sim-time drift behind the wall clock [s] (realtime modes), for the pacing bench."""
         if self.stepped or math.isinf(self.factor):

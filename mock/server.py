@@ -25,7 +25,7 @@ from mock.clock import SimClock
 from mock.faults import Faults
 
 CLIENT_TIMEOUT_S = 1.0  #: fw RADIO_ACTIVITY_TIMEOUT_MS: client gone after 1 s of silence
-TICK_S = 0.002  #: max wall time between loop wake-ups
+TICK_S = 0.005  #: wall time between loop wake-ups when nothing else is due (chunk size)
 POLL_EVERY = 8  #: steps between socket polls while catching up
 
 
@@ -134,8 +134,12 @@ class MockServer:
             if self.client is not None and now - self.last_rx > CLIENT_TIMEOUT_S:
                 self.client = None
                 self._guard(self.core.client_lost)
-            timeout = min(TICK_S, clock.wall_until_next(now),
+            # sleep a whole tick (the simulation catches up in one chunk), but wake for the
+            # next log sample, a delayed datagram, or at once in max/stepped-busy modes
+            timeout = min(TICK_S, clock.wall_until_ms(self.core.logs.next_due_ms, now),
                           max(0.0, self.faults.next_release() - now))
+            if clock.wall_until_next(now) == 0.0 and clock.pending(now):
+                timeout = 0.0
             if timeout > 0:
                 try:
                     select.select([self.sock, self._wake_r], [], [], timeout)

@@ -1,11 +1,12 @@
 """Supervisor state machine (fw ``supervisor.c``, ``supervisor_state_machine.c``, CF2.x defaults).
 
-Auto-arming (``CONFIG_MOTORS_REQUIRE_ARMING=n``) unless ``require_arming``; states and timeouts
-as firmware-indi.md §3.4/3.5: setpoint watchdog 500 ms -> level-out, 2000 ms -> free fall ->
-locked (reboot needed); tumble (acc.z < 0.5 g for 1 s or < -0.2 g for 0.1 s) -> crashed
-(recover command needed); emergency stop (command, ``stabilizer.stop``, or an emergency-stop
-watchdog that expired 1 s after its last kick) -> locked. Evaluated every step (1 kHz); timers in
-sim milliseconds.
+Auto-arming (``CONFIG_MOTORS_REQUIRE_ARMING=n``) unless ``require_arming``. The transition table
+follows fw supervisor_state_machine.c (read at bitcraze/crazyflie-firmware 0cac4a31 / 0714e40f):
+setpoint watchdog 500 ms -> WarningLevelOut, 2000 ms -> ExceptFreeFall -> Locked (reboot
+needed); disarming or an emergency stop (command, ``stabilizer.stop``, or an emergency-stop
+watchdog not kicked for 1 s) while flying -> Locked; tumble (acc.z < 0.5 g for 1 s or < -0.2 g
+for 0.1 s, reset by free fall) -> Crashed (recover command needed); leaving the flying states
+disarms. Evaluated at 25 Hz (fw RATE_SUPERVISOR); timers in sim milliseconds.
 """
 from __future__ import annotations
 
@@ -54,25 +55,31 @@ class Supervisor:
         self.estop = False
         self.estop_wdt_kicked_ms: float | None = None
         self.tumbled = False
-        self._low_g_ms = 0.0
-        self._neg_g_ms = 0.0
+        self._tilt_ms = 0.0
         self._no_thrust_ms = 0.0
+        self._ever_thrust = False
         self._landed_ms = 0.0
+        self._ready_ms = 0.0
         self.is_flying = False
         self.tumble_check = True
         self.landed_timeout_ms = 3000.0
+        self.preflight_timeout_ms = 30000.0
 
     # -- commands ---------------------------------------------------------------------------
     def request_arm(self, arm: bool) -> bool:
-        if self.state in (State.LOCKED, State.CRASHED, State.EXCEPT_FREE_FALL):
-            return False
+        """fw supervisorRequestArming: arming needs state PreFlChecksPassed."""
+        if arm == self.armed:
+            return True
         if arm and not self.can_be_armed:
             return False
         self.armed = arm
         return True
 
     def request_recover(self) -> bool:
-        if self.state != State.CRASHED or self.tumbled:
+        """fw supervisorRequestCrashRecovery(true)."""
+        if self.state != State.CRASHED:
+            return True
+        if self.tumbled:
             return False
         self._goto(State.PRE_FLIGHT_NOT_PASSED)
         return True
@@ -98,95 +105,118 @@ class Supervisor:
 
     @property
     def can_be_armed(self) -> bool:
-        return self.state in (State.PRE_FLIGHT_PASSED, State.READY_TO_FLY) or (
-            self.state == State.PRE_FLIGHT_NOT_PASSED and not self.tumbled)
+        return self.state == State.PRE_FLIGHT_PASSED
 
     @property
     def can_fly(self) -> bool:
-        return self.state in _MOTORS_ALLOWED and self.armed
+        """fw supervisorAreMotorsAllowedToRun."""
+        return self.state in _MOTORS_ALLOWED
+
+    @property
+    def flying_state(self) -> bool:
+        """fw isFlying log/bit: state Flying or WarningLevelOut."""
+        return self.state in (State.FLYING, State.WARNING_LEVEL_OUT)
 
     def bitfield(self, hl_active: bool, hl_finished: bool, hl_disabled: bool) -> int:
-        bits = (self.can_be_armed, self.is_armed, self.armed and not self.require_arming,
-                self.can_fly, self.is_flying, self.tumbled, self.is_locked, self.is_crashed,
-                hl_active, hl_finished, hl_disabled)
+        bits = (self.can_be_armed, self.is_armed, not self.require_arming, self.can_fly,
+                self.flying_state, self.tumbled and self.tumble_check, self.is_locked,
+                self.is_crashed, hl_active, hl_finished, hl_disabled)
         return sum(1 << i for i, b in enumerate(bits) if b)
 
-    def _goto(self, s: State) -> None:
-        if s != self.state:
-            self.state = s
-            if self.console is not None:
-                self.console(f"SUPERVISOR: {s.name}\n")
-
-    # -- per-step update --------------------------------------------------------------------
-    def update(self, dt_ms: float, acc_z_g: float, motors_above_idle: bool,
+    # -- update (25 Hz) ---------------------------------------------------------------------
+    def update(self, dt_ms: float, acc_g: tuple[float, float, float], motors_above_idle: bool,
                setpoint_age_ms: float, setpoint_is_null: bool, now_ms: float) -> str:
-        """Advance the state machine; returns 'run', 'level' (level-out), or 'off' (null setpoint)."""
-        self._tumble(dt_ms, acc_z_g)
+        """Conditions -> transition table of fw supervisor_state_machine.c (+ Crashed, landed
+        and preflight timeouts); returns 'run', 'level' (level-out) or 'off' (null setpoint)."""
+        self._tumble(dt_ms, acc_g)
         if self.estop_wdt_kicked_ms is not None and now_ms - self.estop_wdt_kicked_ms > ESTOP_WDT_MS:
             self.estop = True
         self._flying(dt_ms, motors_above_idle)
+        tumbled = self.tumbled and self.tumble_check
+        warn, timeout = setpoint_age_ms > WDT_STABILIZE_MS, setpoint_age_ms > WDT_SHUTDOWN_MS
         s = self.state
-        if self.estop and s != State.LOCKED:
-            self._goto(State.EXCEPT_FREE_FALL)
-            self._goto(State.LOCKED)
-            return "off"
-        if s == State.LOCKED:
-            return "off"
-        if self.tumbled and self.tumble_check and s != State.CRASHED:
-            self._goto(State.CRASHED)
-            return "off"
-        if s == State.CRASHED:
-            return "off"
-        if s == State.PRE_FLIGHT_NOT_PASSED:
-            if not self.tumbled:
-                self._goto(State.PRE_FLIGHT_PASSED)
-        if self.state == State.PRE_FLIGHT_PASSED:
-            if self.armed:
-                self._goto(State.READY_TO_FLY)
-            else:
-                return "off"
-        s = self.state
-        if not self.armed:
-            self._goto(State.PRE_FLIGHT_PASSED)
-            return "off"
-        if s == State.READY_TO_FLY:
-            if self.is_flying:
-                self._goto(State.FLYING)
-        elif s in (State.FLYING, State.WARNING_LEVEL_OUT):
-            if setpoint_age_ms > WDT_SHUTDOWN_MS:
-                self._goto(State.EXCEPT_FREE_FALL)
-                self._goto(State.LOCKED)
-                return "off"
-            if not self.is_flying:
-                self._goto(State.LANDED)
-                self._landed_ms = 0.0
-            elif setpoint_age_ms > WDT_STABILIZE_MS:
-                self._goto(State.WARNING_LEVEL_OUT)
-                return "level"
-            else:
-                self._goto(State.FLYING)
-        elif s == State.LANDED:
-            if self.is_flying:
-                self._goto(State.FLYING)
-            else:
-                self._landed_ms += dt_ms
-                if self._landed_ms > self.landed_timeout_ms:
-                    self._goto(State.RESET)
-                    self._goto(State.PRE_FLIGHT_NOT_PASSED)
-                    self.armed = not self.require_arming
+        S = State
+        if s == S.PRE_FLIGHT_NOT_PASSED:
+            if self.estop:
+                self._goto(S.EXCEPT_FREE_FALL)
+            elif not tumbled:
+                self._goto(S.PRE_FLIGHT_PASSED)
+        elif s == S.PRE_FLIGHT_PASSED:
+            if self.estop:
+                self._goto(S.EXCEPT_FREE_FALL)
+            elif tumbled:
+                self._goto(S.PRE_FLIGHT_NOT_PASSED)
+            elif self.armed:
+                self._goto(S.READY_TO_FLY)
+        elif s == S.READY_TO_FLY:
+            self._ready_ms += dt_ms
+            if self.estop:
+                self._goto(S.EXCEPT_FREE_FALL)
+            elif tumbled or not self.armed or self._ready_ms > self.preflight_timeout_ms:
+                self._goto(S.PRE_FLIGHT_NOT_PASSED)
+            elif self.is_flying:
+                self._goto(S.FLYING)
+        elif s in (S.FLYING, S.WARNING_LEVEL_OUT):
+            if tumbled:
+                self._goto(S.CRASHED)
+            elif timeout or self.estop or not self.armed:
+                self._goto(S.EXCEPT_FREE_FALL)
+            elif s == S.FLYING and warn:
+                self._goto(S.WARNING_LEVEL_OUT)
+            elif s == S.WARNING_LEVEL_OUT and not warn:
+                self._goto(S.FLYING)
+            elif s == S.FLYING and not self.is_flying:
+                self._goto(S.LANDED)
+        elif s == S.LANDED:
+            self._landed_ms += dt_ms
+            if self.estop:
+                self._goto(S.EXCEPT_FREE_FALL)
+            elif self.is_flying:
+                self._goto(S.FLYING)
+            elif self._landed_ms > self.landed_timeout_ms:
+                self._goto(S.RESET)
+        elif s == S.RESET:
+            self._goto(S.PRE_FLIGHT_NOT_PASSED)
+        if self.state == S.EXCEPT_FREE_FALL:
+            self._goto(S.LOCKED)
+        if self.state == S.WARNING_LEVEL_OUT:
+            return "level"
         return "run" if self.can_fly else "off"
 
-    def _tumble(self, dt_ms: float, acc_z_g: float) -> None:
-        self._low_g_ms = self._low_g_ms + dt_ms if acc_z_g < TUMBLE_LOW_G else 0.0
-        self._neg_g_ms = self._neg_g_ms + dt_ms if acc_z_g < TUMBLE_NEG_G else 0.0
-        self.tumbled = self.tumble_check and (self._low_g_ms > TUMBLE_LOW_MS
-                                              or self._neg_g_ms > TUMBLE_NEG_MS)
+    def _goto(self, s: State) -> None:
+        if s == self.state:
+            return
+        self.state = s
+        if s == State.READY_TO_FLY:
+            self._ready_ms = 0.0
+        if s == State.LANDED:
+            self._landed_ms = 0.0
+        if s not in _MOTORS_ALLOWED:
+            self.armed = False  # fw postTransitionActions: disarm outside the flying states
+        if s == State.PRE_FLIGHT_PASSED and not self.require_arming:
+            self.armed = True  # auto-arming
+        if self.console is not None:
+            self.console(f"SUP: {s.name}\n")
+
+    def _tumble(self, dt_ms: float, acc: tuple[float, float, float]) -> None:
+        """fw isTumbledCheck: tilted (acc.z < 0.5 g) > 1 s or upside down (< -0.2 g) > 0.1 s;
+        free fall (|acc| < 0.1 g on every axis) is a valid flight mode and resets the clock."""
+        ax, ay, az = acc
+        if abs(ax) < 0.1 and abs(ay) < 0.1 and abs(az) < 0.1:
+            self._tilt_ms = 0.0
+        if az < TUMBLE_LOW_G:
+            self._tilt_ms += dt_ms
+            self.tumbled = (az < TUMBLE_NEG_G and self._tilt_ms > TUMBLE_NEG_MS) or (
+                self._tilt_ms > TUMBLE_LOW_MS)
+        else:
+            self._tilt_ms = 0.0
+            self.tumbled = False
 
     def _flying(self, dt_ms: float, motors_above_idle: bool) -> None:
+        """fw isFlyingCheck: a motor above idle within the last 2 s."""
         if motors_above_idle:
             self._no_thrust_ms = 0.0
-            self.is_flying = True
+            self._ever_thrust = True
         else:
             self._no_thrust_ms += dt_ms
-            if self._no_thrust_ms > LANDED_NO_THRUST_MS:
-                self.is_flying = False
+        self.is_flying = self._ever_thrust and self._no_thrust_ms < LANDED_NO_THRUST_MS

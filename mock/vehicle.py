@@ -250,7 +250,7 @@ class Vehicle:
         sp = self.commander.setpoint
         if self.k % SUPERVISOR_DIV == 0:  # fw supervisor: 25 Hz
             above_idle = max(self.pwm) > int(self.params.get("powerDist.idleThrust"))
-            self.sup_mode = sup.update(float(SUPERVISOR_DIV), self.io.acc_z_g(), above_idle,
+            self.sup_mode = sup.update(float(SUPERVISOR_DIV), self.io.acc_g(), above_idle,
                                        self.commander.age_ms(now), sp.is_null, now)
         mode = self.sup_mode
         if mode == "off":

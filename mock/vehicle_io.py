@@ -100,9 +100,10 @@ class VehicleIO:
     def yaw_enu_rad(self) -> float:
         return math.radians(self._fw()["stateEstimate.yaw"])
 
-    def acc_z_g(self) -> float:
-        """Body z accelerometer [g, FLU: +1 at rest] for the tumble check."""
-        return -self.v.sensed.acc[2] / 9.81
+    def acc_g(self) -> tuple[float, float, float]:
+        """Accelerometer [g, body FLU: +1 on z at rest] for the tumble check."""
+        a = self.v.sensed.acc
+        return a[0] / 9.81, -a[1] / 9.81, -a[2] / 9.81
 
     def getter(self, name: str):
         """Getter for a general-TOC log name (see cfindi.fw.toc.LOG_VARS)."""
@@ -114,8 +115,8 @@ class VehicleIO:
             "pm.state": self._pm_state,
             "pm.batteryLevel": v.battery.level_percent,
             "sys.canfly": lambda: int(v.supervisor.can_fly),
-            "sys.isFlying": lambda: int(v.supervisor.is_flying),
-            "sys.isTumbled": lambda: int(v.supervisor.tumbled),
+            "sys.isFlying": lambda: int(v.supervisor.flying_state),
+            "sys.isTumbled": lambda: int(v.supervisor.tumbled and v.supervisor.tumble_check),
             "supervisor.info": v.supervisor_bitfield,
             "kalman.varPX": lambda: (v.opt.noise * 5e-3) ** 2 + 1e-7,
             "kalman.varPY": lambda: (v.opt.noise * 5e-3) ** 2 + 1e-7,
@@ -203,6 +204,8 @@ class VehicleIO:
                         lambda e: setattr(v.supervisor, "tumble_check", bool(e.value)))
         store.on_change("supervisor.landedTimeout",
                         lambda e: setattr(v.supervisor, "landed_timeout_ms", float(e.value)))
+        store.on_change("supervisor.prefltTimeout",
+                        lambda e: setattr(v.supervisor, "preflight_timeout_ms", float(e.value)))
         store.on_change("kalman.resetEstimation", self._reset_estimation)
 
     def _reboot(self) -> None:

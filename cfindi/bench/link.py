@@ -22,6 +22,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--link-echoes", type=int, default=2000, help="echo round trips to time")
 
 
+#: first byte of our echo payloads: 9 bytes like cflib's own pings (its latency callback
+#: unpacks every 15:0 packet as '<Bd' and ignores headers other than its PING_HEADER 0)
+_TAG = 0xBE
+
+
 def _pct(xs: list[float], q: float) -> float:
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(q * len(xs)))]
@@ -48,8 +53,8 @@ def _echo(cf, n: int) -> tuple[list[float], float]:
     cond = threading.Condition()
 
     def cb(pk):
-        if pk.channel == 0 and len(pk.data) == 12 and pk.data[:3] == b"BEN":
-            seq = struct.unpack_from("<I", pk.data, 3)[0]
+        if pk.channel == 0 and len(pk.data) == 9 and pk.data[0] == _TAG:
+            seq = struct.unpack_from("<I", pk.data, 1)[0]
             with cond:
                 got[seq] = time.perf_counter()
                 cond.notify_all()
@@ -60,7 +65,7 @@ def _echo(cf, n: int) -> tuple[list[float], float]:
         for i in range(n):  # one at a time: round-trip latency
             pk = CRTPPacket()
             pk.set_header(15, 0)
-            pk.data = b"BEN" + struct.pack("<I", i) + bytes(5)
+            pk.data = struct.pack("<BIxxxx", _TAG, i)
             t = time.perf_counter()
             cf.send_packet(pk)
             with cond:
@@ -75,7 +80,7 @@ def _echo(cf, n: int) -> tuple[list[float], float]:
                 cond.wait_for(lambda: len(got) > i - window, timeout=1.0)
             pk = CRTPPacket()
             pk.set_header(15, 0)
-            pk.data = b"BEN" + struct.pack("<I", base + i) + bytes(5)
+            pk.data = struct.pack("<BIxxxx", _TAG, base + i)
             cf.send_packet(pk)
         with cond:
             cond.wait_for(lambda: len(got) >= total, timeout=2.0)
@@ -102,12 +107,19 @@ def _logs_and_pacing(m, cf, duration: float) -> dict:
         confs.append(c)
     # fly: take off and hover so that the pacing is measured with the controller running
     cf.param.set_value("stabilizer.controller", 3)
+    # as on the real Crazyflie: the zero setpoint of the previous close_link() holds priority
+    # CRTP; notify-setpoint-stop hands the commander back to the high-level planner
+    cf.commander.send_notify_setpoint_stop()
     cf.high_level_commander.takeoff(0.5, 1.5)
+    deadline = time.perf_counter() + 6
+    while time.perf_counter() < deadline and not m.read(lambda v: -v.x[0, 2] > 0.4):
+        time.sleep(0.02)
     for c in confs:
         c.start()
     deadline = time.perf_counter() + 5
     while not all(c.started for c in confs) and time.perf_counter() < deadline:
         time.sleep(0.01)
+    time.sleep(0.2)
     for s in stamps:
         s.clear()
     srv = m.server
@@ -115,7 +127,7 @@ def _logs_and_pacing(m, cf, duration: float) -> dict:
     sim0 = m.sim_time
     time.sleep(duration)
     sim1, wall1, cpu1 = m.sim_time, time.perf_counter(), srv.cpu_time
-    flying = m.read(lambda v: v.supervisor.is_flying and -v.x[0, 2] > 0.3)
+    flying = m.read(lambda v: bool(v.supervisor.is_flying and -v.x[0, 2] > 0.3))
     for c in confs:
         c.stop()
     received = sum(len(s) for s in stamps)
