@@ -19,7 +19,7 @@ from cfindi.fw.indi_layout import (
     FI_ACC, FI_ATT, FI_GYRO, FI_POS, FI_VBAT, FI_VEL, FS_ACCERR, FS_ACCF, FS_ACCFT, FS_ACCREF,
     FS_ACCS, FS_ACTTHRUST, FS_ANG_H, FS_ANGF, FS_ANGS, FS_ATTDES, FS_BODY, FS_CMDPHI, FS_CMDTHETA,
     FS_COEF_OUT, FS_COEF_PQ, FS_COEF_R, FS_CTRL, FS_DDXI_H, FS_DU, FS_MREQ, FS_NU, FS_PHIT,
-    FS_PID, FS_POSREF, FS_POSS, FS_PWM, FS_RATE_H, FS_RATED, FS_RATEDES, FS_REFOUT, FS_STEP,
+    FS_PID, FS_POSREF, FS_WK, FS_POSS, FS_PWM, FS_RATE_H, FS_RATED, FS_RATEDES, FS_REFOUT, FS_STEP,
     FS_THETAT, FS_THR_H, FS_THRUST, FS_TINC, FS_TINNER, FS_TINNERF, FS_TT, FS_U_H, FS_UACT,
     FS_UIN, FS_VBATF, FS_VELREF, FS_VELS, FSP_ATT, FSP_MODE, FSP_POS, FSP_RATE, FSP_THRUST,
     FSP_VEL,
@@ -139,48 +139,57 @@ def _outer(st: np.ndarray, prm: np.ndarray, inp: np.ndarray, sp: np.ndarray) -> 
     ph, th, ps = st[FS_ANGF], st[FS_ANGF + 1], st[FS_ANGF + 2]
     cf, sf, ct, s_t, cp, sp_ = (math.cos(ph), math.sin(ph), math.cos(th), math.sin(th),
                                 math.cos(ps), math.sin(ps))
-    R = np.empty((3, 3))  # 7: M_OB from the filtered angles
-    R[0, 0] = ct * cp
-    R[0, 1] = sf * s_t * cp - cf * sp_
-    R[0, 2] = cf * s_t * cp + sf * sp_
-    R[1, 0] = ct * sp_
-    R[1, 1] = sf * s_t * sp_ + cf * cp
-    R[1, 2] = cf * s_t * sp_ - sf * cp
-    R[2, 0] = -s_t
-    R[2, 1] = sf * ct
-    R[2, 2] = cf * ct
+    R = st[FS_WK:FS_WK + 9]  # 7: M_OB from the filtered angles (row-major, scratch in state)
+    R[0] = ct * cp
+    R[1] = sf * s_t * cp - cf * sp_
+    R[2] = cf * s_t * cp + sf * sp_
+    R[3] = ct * sp_
+    R[4] = sf * s_t * sp_ + cf * cp
+    R[5] = cf * s_t * sp_ - sf * cp
+    R[6] = -s_t
+    R[7] = sf * ct
+    R[8] = cf * ct
     for i in range(3):
-        a = R[i, 0] * st[FS_ACCF] + R[i, 1] * st[FS_ACCF + 1] + R[i, 2] * st[FS_ACCF + 2]
+        a = R[3 * i] * st[FS_ACCF] + R[3 * i + 1] * st[FS_ACCF + 1] + R[3 * i + 2] * st[FS_ACCF + 2]
         st[FS_ACCFT + i] = a + (_G if i == 2 else 0.0)
         st[FS_ACCERR + i] = st[FS_ACCREF + i] - st[FS_ACCFT + i]  # 8
-    G = np.empty((3, 3))  # 9: T/m replaced by g; thrust column R e_z (input −T/m)
-    G[0, 0] = (cf * sp_ - sf * s_t * cp) * (-_G)
-    G[0, 1] = (cf * ct * cp) * (-_G)
-    G[0, 2] = sf * sp_ + cf * s_t * cp
-    G[1, 0] = (-cf * cp - sf * s_t * sp_) * (-_G)
-    G[1, 1] = (cf * ct * sp_) * (-_G)
-    G[1, 2] = -sf * cp + cf * s_t * sp_
-    G[2, 0] = (-sf * ct) * (-_G)
-    G[2, 1] = (-cf * s_t) * (-_G)
-    G[2, 2] = cf * ct
-    A = G.T @ G  # 10: (GᵀG)⁻¹Gᵀ by cofactors (no regularisation)
-    det = (A[0, 0] * A[1, 1] * A[2, 2] + A[0, 1] * A[1, 2] * A[2, 0] + A[1, 0] * A[2, 1] * A[0, 2]
-           - (A[0, 2] * A[1, 1] * A[2, 0] + A[0, 0] * A[2, 1] * A[1, 2] + A[0, 1] * A[1, 0] * A[2, 2]))
-    Ai = np.empty((3, 3))
-    Ai[0, 0] = (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1]) / det
-    Ai[0, 1] = (A[0, 2] * A[2, 1] - A[0, 1] * A[2, 2]) / det
-    Ai[0, 2] = (A[0, 1] * A[1, 2] - A[0, 2] * A[1, 1]) / det
-    Ai[1, 0] = (A[1, 2] * A[2, 0] - A[1, 0] * A[2, 2]) / det
-    Ai[1, 1] = (A[0, 0] * A[2, 2] - A[0, 2] * A[2, 0]) / det
-    Ai[1, 2] = (A[0, 2] * A[1, 0] - A[0, 0] * A[1, 2]) / det
-    Ai[2, 0] = (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0]) / det
-    Ai[2, 1] = (A[0, 1] * A[2, 0] - A[0, 0] * A[2, 1]) / det
-    Ai[2, 2] = (A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]) / det
-    Gi = Ai @ G.T
-    e = st[FS_ACCERR:FS_ACCERR + 3]
-    st[FS_PHIT] = Gi[0, 0] * e[0] + Gi[0, 1] * e[1] + Gi[0, 2] * e[2]  # 11
-    st[FS_THETAT] = Gi[1, 0] * e[0] + Gi[1, 1] * e[1] + Gi[1, 2] * e[2]
-    st[FS_TT] = -(Gi[2, 0] * e[0] + Gi[2, 1] * e[1] + Gi[2, 2] * e[2]) / N.K_THR
+    G = st[FS_WK + 9:FS_WK + 18]  # 9: T/m replaced by g; thrust column R e_z (input −T/m)
+    G[0] = (cf * sp_ - sf * s_t * cp) * (-_G)
+    G[1] = (cf * ct * cp) * (-_G)
+    G[2] = sf * sp_ + cf * s_t * cp
+    G[3] = (-cf * cp - sf * s_t * sp_) * (-_G)
+    G[4] = (cf * ct * sp_) * (-_G)
+    G[5] = -sf * cp + cf * s_t * sp_
+    G[6] = (-sf * ct) * (-_G)
+    G[7] = (-cf * s_t) * (-_G)
+    G[8] = cf * ct
+    A = st[FS_WK + 18:FS_WK + 27]  # 10: (GᵀG)⁻¹Gᵀ by cofactors (no regularisation)
+    for i in range(3):
+        for j in range(3):
+            A[3 * i + j] = G[i] * G[j] + G[3 + i] * G[3 + j] + G[6 + i] * G[6 + j]
+    a11, a12, a13, a21, a22, a23 = A[0], A[1], A[2], A[3], A[4], A[5]
+    a31, a32, a33 = A[6], A[7], A[8]
+    det = ((a11 * a22 * a33 + a12 * a23 * a31 + a21 * a32 * a13)
+           - (a13 * a22 * a31 + a11 * a32 * a23 + a12 * a21 * a33))
+    Ai = st[FS_WK + 27:FS_WK + 36]
+    Ai[0] = (a22 * a33 - a23 * a32) / det
+    Ai[1] = (a13 * a32 - a12 * a33) / det
+    Ai[2] = (a12 * a23 - a13 * a22) / det
+    Ai[3] = (a23 * a31 - a21 * a33) / det
+    Ai[4] = (a11 * a33 - a13 * a31) / det
+    Ai[5] = (a13 * a21 - a11 * a23) / det
+    Ai[6] = (a21 * a32 - a22 * a31) / det
+    Ai[7] = (a12 * a31 - a11 * a32) / det
+    Ai[8] = (a11 * a22 - a12 * a21) / det
+    Gi = st[FS_WK + 36:FS_WK + 45]  # (GᵀG)⁻¹ Gᵀ
+    for i in range(3):
+        for j in range(3):
+            Gi[3 * i + j] = (Ai[3 * i] * G[3 * j] + Ai[3 * i + 1] * G[3 * j + 1]
+                             + Ai[3 * i + 2] * G[3 * j + 2])
+    e0, e1, e2 = st[FS_ACCERR], st[FS_ACCERR + 1], st[FS_ACCERR + 2]
+    st[FS_PHIT] = Gi[0] * e0 + Gi[1] * e1 + Gi[2] * e2  # 11
+    st[FS_THETAT] = Gi[3] * e0 + Gi[4] * e1 + Gi[5] * e2
+    st[FS_TT] = -(Gi[6] * e0 + Gi[7] * e1 + Gi[8] * e2) / N.K_THR
     st[FS_TINNERF] = biquad_step(c, st, FS_THR_H, st[FS_TINC])  # 12: H then A
     st[FS_TINNER] = st[FS_TINNER] + N.ALPHA_POS * (st[FS_TINNERF] - st[FS_TINNER])
     st[FS_TINC] = st[FS_TT] + st[FS_TINNER]  # 13
@@ -214,7 +223,7 @@ def fw_tick_kernel(st: np.ndarray, prm: np.ndarray, inp: np.ndarray, sp: np.ndar
         else:
             st[FS_ATTDES + 2] = -_cap_angle(sp[FSP_ATT + 2]) * _DEG
     if step % 10.0 == 0.0 and not outer_on:  # 2: legacy PID position loop (degrees!)
-        out3 = np.empty(3)
+        out3 = st[FS_WK + 45:FS_WK + 48]
         pos_pid_step_kernel(st[FS_PID:FS_PID + N_POSPID_STATE], prm[N_IP:N_IP + N_PIDP], inp, sp,
                             out3)
         st[FS_ACTTHRUST] = out3[0]

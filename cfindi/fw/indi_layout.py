@@ -81,6 +81,7 @@ FS_VBATF = _alloc("vbat_filtered")
 FS_MREQ = _alloc("motor_req", 4)  # motor.m1req..m4req (int32)
 FS_PWM = _alloc("motor_pwm", 4)  # motor.m1..m4 (uint16)
 FS_PID = _alloc("pid_pos", 66)  # legacy PID position-controller state (outerLoopActive = 0)
+FS_WK = _alloc("scratch", 48)  # kernel scratch (3x3 matrices), no meaning between ticks
 N_FS = _off
 STATE_SLOTS: dict[str, int] = dict(_names)
 
