@@ -54,6 +54,7 @@ class ActuatorResult:
     command: str
     response: str
     drag_column: str | None = None
+    rejected: int = 0                #: steps dropped as outliers (bad fit)
 
     @property
     def act_dyn(self) -> float:
@@ -76,7 +77,8 @@ class ActuatorResult:
                 "drag_regressor": self.drag_column,
                 "tau_fit_s": self.tau_fit, "tau_fit_ci95_s": self.tau_fit_ci95,
                 "tau_63_s": self.tau_63, "tau_63_ci95_s": self.tau_63_ci95,
-                "n_steps": len(self.steps), "act_dyn_500Hz": self.act_dyn,
+                "n_steps": len(self.steps), "n_rejected": self.rejected,
+                "act_dyn_500Hz": self.act_dyn,
                 "firmware": self.fw_params(),
                 "steps": [{"t": s.t_step, "du": s.du, "tau_fit_s": s.tau_fit,
                            "tau_63_s": s.tau_63, "delay_s": s.delay, "rms": s.rms}
@@ -218,6 +220,16 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None, response: s
                             tau_63(tt, yc, td), td, rms, tt, yc,
                             _model(p, tt, fit_delay, delay_s, dv) -
                             (p[-1] * dv if dv is not None else 0.0)))
+    # robustness: drop steps whose fit failed (floor contact, a collision, a saturated motor):
+    # residual RMS above 3x the median, or T outside [0.5, 2] x the median T
+    rms_med = float(np.median([f.rms for f in fits]))
+    tau_med = float(np.median([f.tau_fit for f in fits]))
+    good = [f for f in fits if f.rms <= 3.0 * rms_med and 0.5 * tau_med <= f.tau_fit <= 2 * tau_med]
+    rejected = len(fits) - len(good)
+    if len(good) < min_steps:
+        raise EstimationError(f"{log.path or 'log'}: only {len(good)} of {len(fits)} steps fit "
+                              f"the first-order model; need {min_steps}")
+    fits = good
     tf, tfci = _mean_ci(np.array([f.tau_fit for f in fits]))
     t63 = np.array([f.tau_63 for f in fits])
     t63 = t63[np.isfinite(t63)]
@@ -225,4 +237,5 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None, response: s
         raise EstimationError("63.2 % level never reached in any step")
     tm, tmci = _mean_ci(t63)
     return ActuatorResult(tf, tfci, tm, tmci, fits, cmd, response,
-                          drag_column or ("integrated " + response if integrate else None))
+                          drag_column or ("integrated " + response if integrate else None),
+                          rejected)

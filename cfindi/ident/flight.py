@@ -21,10 +21,11 @@ from cfindi.params.vehicle import VehicleParams
 class IdentificationPilot:
     """Wraps the onboard controller for an attitude-mode identification flight.
 
-    * Altitude assist: outside thrust-step segments the reference thrust gets a slow PD
-      correction on the measured altitude and vertical speed, m·(k_p·Δz + k_d·v_z) (like a
-      ground-station althold), so doublets and chirps do not drift into the floor; it is frozen
-      during ``thrust_steps`` so those steps stay clean (eq 3.11).
+    * Altitude assist: the reference thrust gets a slow PD correction on the (0.1 s low-passed)
+      measured altitude and vertical speed, m·(k_p·Δz + k_d·v_z) (like a ground-station
+      althold), so the attitude-mode flight does not drift into the floor. During
+      ``thrust_steps`` the correction is only updated at the step boundaries (every ``hold``),
+      so the command stays piecewise constant and the steps stay clean (eq 3.11).
     * Warm battery filter: the firmware starts its battery-voltage filter at 4.2 V at boot; on a
       real vehicle it has converged long before take-off, so it starts at the measured voltage.
     """
@@ -36,27 +37,35 @@ class IdentificationPilot:
         self.n_state = inner.n_state
         self._k = 0
         self._corr = 0.0
+        self._zf = self._vf = None
 
     def init(self, batch_shape: tuple[int, ...] = (), meas: np.ndarray | None = None):
-        self._k, self._corr = 0, 0.0
+        self._k, self._corr, self._zf, self._vf = 0, 0.0, None, None
         vbat = float(np.asarray(meas)[..., M_VBAT].reshape(-1)[0]) if meas is not None else 4.2
         kw = {"vbat": vbat} if math.isfinite(vbat) and "vbat" in \
             self.inner.init.__code__.co_varnames else {}
         return self.inner.init(batch_shape, meas=meas, **kw)
 
-    def _segment(self, t: float) -> str:
+    def _segment(self, t: float) -> tuple[str, float, float]:
         for seg, t0 in zip(self.man.segments, self.man.starts):
             if t0 <= t < t0 + seg.duration:
-                return seg.kind
-        return "hover"
+                return seg.kind, t0, seg.hold
+        return "hover", 0.0, 0.0
 
     def step_inplace(self, state, meas, ref, u_out) -> None:
         t = self._k / self.rate_hz
         self._k += 1
         m = np.asarray(meas).reshape(-1, N_MEAS)[0]
-        if self._segment(t) != "thrust_steps":
-            dz = m[M_POS.start + 2] - self.man.position[2]
-            corr = self.mass * (self.kp * dz + self.kd * m[M_VEL.start + 2])
+        z, vz = float(m[M_POS.start + 2]), float(m[M_VEL.start + 2])
+        a = 1.0 / (0.1 * self.rate_hz)        # 0.1 s first-order low-pass of the estimates
+        self._zf = z if self._zf is None else self._zf + a * (z - self._zf)
+        self._vf = vz if self._vf is None else self._vf + a * (vz - self._vf)
+        kind, t0, hold = self._segment(t)
+        n_hold = int(round(hold * self.rate_hz)) if kind == "thrust_steps" else 1
+        k_in = int(round((t - t0) * self.rate_hz))
+        if kind != "thrust_steps" or k_in % max(n_hold, 1) == 0:
+            dz = self._zf - self.man.position[2]
+            corr = self.mass * (self.kp * dz + self.kd * self._vf)
             self._corr = float(np.clip(corr, -0.25 * self.man.hover_thrust,
                                        0.25 * self.man.hover_thrust))
         r = np.array(ref, dtype=float, copy=True)

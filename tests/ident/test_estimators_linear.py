@@ -94,3 +94,14 @@ def test_param_file_round_trip_and_merge(tmp_path):
     assert read_params(p) == {"ctrlINDI.act_dyn_p": 0.044, "ctrlINDI.g1_p": 0.0071}
     text = p.read_text()
     assert "K_thr" in text and "[not_uploadable]" in text and '"ctrlINDI.g1_p" = 0.0071' in text
+
+
+def test_actuator_rejects_a_corrupted_step(log45):
+    cols = dict(log45.columns)
+    acc = cols["acc.z"].copy()
+    k = int(np.searchsorted(log45.time, 5.0))
+    acc[k:k + 200] = acc[k - 1]           # e.g. the vehicle touched something: response frozen
+    cols["acc.z"] = acc
+    r = estimate_actuator(FlightLog(log45.time, cols, log45.meta))
+    assert r.rejected >= 1
+    assert r.tau_fit == pytest.approx(0.045, rel=0.03)
