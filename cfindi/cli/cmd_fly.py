@@ -44,6 +44,8 @@ def fly(mission, *, uri: str, mode: str | None, out: str | None, gains: str = "t
     finally:
         if main_thread:
             signal.signal(signal.SIGINT, old)
+    if main_thread:
+        runner.save_plots()
     return runner.report
 
 
@@ -64,7 +66,7 @@ def _cmd(args: argparse.Namespace) -> int:
         print(f"cfindi fly: refused: {report.reason}", file=sys.stderr)
     if report.log:
         print(f"flight log: {report.log}")
-    print(f"report: {Path(out) / (mission.name + '_' + report.mode + '.json')}")
+    print(f"report: {Path(out) / (mission.name + '_' + report.mode + '_report.json')}")
     return exit_code(report)
 
 

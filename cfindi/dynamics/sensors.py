@@ -49,7 +49,8 @@ class SensorConfig:
     250 Hz band = 3.9e-3 rad/s; accelerometer 175 ug/sqrt(Hz) (BMI088 datasheet) over 250 Hz
     = 0.027 m/s^2; attitude estimate 2 mrad; flow-deck position 5 mm and velocity 20 mm/s
     (PMW3901 + VL53L1x Kalman estimate at ~1 m height; order of magnitude, not a measured figure);
-    rotor speed 5 rad/s. Biases default to zero.
+    no rotor-speed sensor (the Crazyflie 2.1 has none: rotor entries NaN). Biases default to zero.
+    A rotor-speed sensor is modelled with ``rotor_measured=True`` and ``rotor_std`` [rad/s].
     """
 
     gyro_std: float = 0.0
@@ -80,7 +81,7 @@ class SensorConfig:
     def crazyflie(cls) -> "SensorConfig":
         """Crazyflie 2.1 + flow-deck-like noise levels (see class docstring)."""
         return cls(gyro_std=3.9e-3, accel_std=0.027, att_std=2e-3, pos_std=5e-3, vel_std=0.02,
-                   rotor_std=5.0)
+                   rotor_std=0.0, rotor_measured=False)
 
     def scaled(self, factor: float) -> "SensorConfig":
         """All noise standard deviations multiplied by ``factor`` (biases unchanged)."""

@@ -337,12 +337,6 @@ class MissionRunner:
             path = f.recorder.close()
             rep.log = "" if path is None else str(path)
             rep.summary = summarise(rep)
-            if self.out_dir is not None:
-                try:
-                    rep.plots = save_plots(self.out_dir, f"{self.mission.name}_{self.mission.mode}",
-                                           f.recorder.arrays(), rep.steps)
-                except Exception as exc:  # noqa: BLE001 - a plot failure must not lose the report
-                    _log.warning("plots failed: %s", exc)
         if self._vehicle is not None:
             try:
                 rep.link = self._vehicle.stats().to_dict()
@@ -351,7 +345,23 @@ class MissionRunner:
             if self._owns_vehicle:
                 self._vehicle.close()
         if self.out_dir is not None:
-            rep.write_json(self.out_dir / f"{self.mission.name}_{self.mission.mode}.json")
+            rep.write_json(self.out_dir / f"{self.mission.name}_{self.mission.mode}_report.json")
+        if threading.current_thread() is threading.main_thread():
+            self.save_plots()
+
+    def save_plots(self) -> list[str]:
+        """PNG plots into ``out_dir`` (Qt offscreen: call on the MAIN thread; ``run()`` does it
+        itself when it runs there) and update the JSON report with their paths."""
+        rep, f = self.report, self.flight
+        if self.out_dir is None or f is None or rep.plots:
+            return rep.plots
+        try:
+            rep.plots = save_plots(self.out_dir, f"{self.mission.name}_{self.mission.mode}",
+                                   f.recorder.arrays(), rep.steps)
+        except Exception as exc:  # noqa: BLE001 - a plot failure must not lose the report
+            _log.warning("plots failed: %s", exc)
+        rep.write_json(self.out_dir / f"{self.mission.name}_{self.mission.mode}_report.json")
+        return rep.plots
 
 
 def summarise(rep: MissionReport) -> dict:
