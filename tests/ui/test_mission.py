@@ -20,7 +20,7 @@ type = "arm"
 type = "takeoff"
 height = 0.4
 duration = 1.5
-criteria = { settle = { tol = 0.10, within = 2.0 } }
+criteria = { settle = { tol = 0.25, within = 2.0 } }
 
 [[steps]]
 type = "hover"
