@@ -68,3 +68,15 @@ def test_measurement_layout_matches_controller_protocol():
     x = hover_state(p)
     m = S.measure_flat(x, [0, 0, -9.81], SensorConfig(rotor_measured=False), vbat=3.9)
     assert np.all(np.isnan(m[base.M_ROTOR])) and m[base.M_VBAT] == 3.9
+
+
+def test_rotor_speed_sensor_optional():
+    from cfindi.dynamics import sensors as S
+
+    p = load_vehicle("cf21")
+    x = hover_state(p, batch=5000)
+    assert np.all(np.isnan(S.measure_flat(x, [0, 0, -9.81], SensorConfig.crazyflie(),
+                                          np.random.default_rng(0))[..., S.MEAS_ROTOR]))
+    cfg = SensorConfig(rotor_std=5.0, rotor_measured=True)
+    m = S.measure_flat(x, [0, 0, -9.81], cfg, np.random.default_rng(0))[..., S.MEAS_ROTOR]
+    assert (m - x[..., ROTORS]).std() == pytest.approx(5.0, rel=0.03)
