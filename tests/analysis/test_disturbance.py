@@ -1,0 +1,78 @@
+"""Disturbance rejection on simulated flights: measured vs the derived loop, INDI vs PID."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from cfindi.analysis.disturbance import analyze_disturbance, model_from_log
+from cfindi.cli.main import main
+from cfindi.dynamics.disturbances import Disturbance, Step
+from cfindi.dynamics.sensors import SensorConfig
+from cfindi.dynamics.state import hover_state
+from cfindi.logs import read_log
+from cfindi.params import load_vehicle
+from cfindi.sim.export import write_flight_log
+from cfindi.sim.simulate import hold_reference, simulate
+
+
+def _fly(kind: str, vehicle_name: str, path, seed: int = 2):
+    from cfindi.analysis.compare import make
+
+    v = load_vehicle(vehicle_name)
+    sens = SensorConfig.crazyflie()
+    if kind != "thesis-indi":
+        sens = dataclasses.replace(sens, rotor_measured=False)
+    res = simulate(make(kind, v), v, duration=6.0, reference=hold_reference((0, 0, -1)),
+                   x0=hover_state(v, (0, 0, -1)), sensors=sens, seed=seed,
+                   disturbance=Disturbance(mass=(Step(2.0, 4.0, 0.005),)))
+    return write_flight_log(res, v, path, "disturbance")
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("dist")
+    return {"thesis": _fly("thesis-indi", "thesis", d / "thesis.csv"),
+            "firmware": _fly("indi", "cf21", d / "fw.csv")}
+
+
+@pytest.mark.parametrize("case", ["thesis", "firmware"])
+def test_measured_follows_the_derived_loop(logs, case):
+    res = analyze_disturbance(read_log(logs[case]))
+    assert [e.kind for e in res.events] == ["attach", "detach"]
+    for e in res.events:
+        assert e.nrmse < 0.05                       # filtered, as the controller sees it
+        assert e.nrmse_raw < 0.06                   # raw accelerometer (noise 0.027 m/s^2)
+        assert 0.1 < e.recovery_s < 0.6             # thesis: "after approx. half a second"
+        assert abs(e.recovery_s - e.recovery_pred_s) < 0.05
+    assert res.events[0].d == pytest.approx(9.81 * 0.005 / (res.vehicle_mass + 0.005))
+
+
+def test_a_wrong_loop_model_is_detected(logs):
+    """The comparison can fail: a loop with the wrong actuator lag misses the measurement."""
+    log = read_log(logs["firmware"])
+    good, k0, _ = model_from_log(log)
+    wrong = dataclasses.replace(good, tau_true=0.5 * good.tau_true)
+    assert analyze_disturbance(log, model=wrong, K0=k0).nrmse > 2 * analyze_disturbance(log).nrmse
+    assert analyze_disturbance(log, model=wrong, K0=k0).nrmse > 0.05
+
+
+def test_cli_analyze_disturbance(logs, tmp_path, capsys):
+    assert main(["analyze", "disturbance", str(logs["thesis"]), "--json", "--out",
+                 str(tmp_path)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["nrmse_max"] < 0.05 and (tmp_path / "disturbance.png").stat().st_size > 1000
+
+
+def test_indi_beats_pid_under_the_same_disturbances(tmp_path):
+    from cfindi.analysis.compare import compare_pid
+
+    rep = compare_pid(load_vehicle("cf21"), t_dist=3.0, duration=9.0, out_dir=tmp_path)
+    m, g = rep["cases"]["mass"], rep["cases"]["gust"]
+    assert m["indi"]["peak_m"] < 0.5 * m["pid"]["peak_m"]
+    assert g["indi"]["peak_m"] < g["pid"]["peak_m"]
+    assert np.isfinite(m["indi"]["recovery_s"])
+    assert not np.isfinite(m["pid"]["recovery_s"]) or m["indi"]["recovery_s"] < m["pid"]["recovery_s"]
+    assert (tmp_path / "compare_mass.png").exists() and (tmp_path / "gust_pid.csv").exists()
