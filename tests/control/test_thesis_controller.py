@@ -253,3 +253,16 @@ def test_positive_command_accelerates_the_plant_positively(vname: str, axis: int
     nu = c.log(s)[f"nu_{'pqr'[axis]}"]
     rel = 1e-9 if veh.thrust_quad == 0.0 else 0.02  # quadratic rotors: 2nd-order error only
     assert rate_dot[axis] == pytest.approx(nu, rel=rel)
+
+
+def test_outer_loop_velocity_mode_and_rotor_thrust_feedback(veh) -> None:
+    g = load_gains("thesis").with_(outer_thrust_feedback="rotor")
+    outer = ThesisOuterLoop(g, veh.mass, veh.max_thrust(), veh.motor_tau)
+    m = np.zeros(N_OMEAS)
+    ref = pack_reference(pos=np.array([50.0, 0.0, 0.0]), vel=np.array([0.4, 0.0, 0.0]),
+                         mode=MODE_VELOCITY)
+    so, out = outer.step(outer.init(), m, ref, thrust0=0.25)
+    lg_vref = so[..., 33]  # SO_VREF: velocity mode ignores the position reference
+    assert lg_vref == pytest.approx(0.4)
+    assert out[7] == pytest.approx(0.25)  # T0 is the supplied (rotor-speed based) thrust
+    assert out[OUT_THRUST] == pytest.approx(0.25 + out[6])
