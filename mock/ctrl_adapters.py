@@ -89,6 +89,14 @@ class _Adapter:
         return ([int(st[p]), int(st[p + 1]), int(st[p + 2]), int(st[p + 3])],
                 [int(st[r]), int(st[r + 1]), int(st[r + 2]), int(st[r + 3])])
 
+    @property
+    def thrust(self) -> float:
+        return float(self.st[self.CTRL])
+
+    def output(self, name: str) -> float:
+        i = ("cmd_thrust", "cmd_roll", "cmd_pitch", "cmd_yaw").index(name)
+        return float(self.st[self.CTRL + i])
+
 
 class IndiAdapter(_Adapter):
     """stabilizer.controller = 3."""
@@ -101,14 +109,6 @@ class IndiAdapter(_Adapter):
 
     def _tick(self) -> None:
         fw_tick_kernel(self.st, self.prm, self.inp, self.sp)
-
-    @property
-    def thrust(self) -> float:
-        return float(self.st[self.CTRL])
-
-    def output(self, name: str) -> float:
-        i = ("cmd_thrust", "cmd_roll", "cmd_pitch", "cmd_yaw").index(name)
-        return float(self.st[self.CTRL + i])
 
     def log_value(self, name: str) -> float:
         slot = L.LOG_SLOT.get(name)

@@ -1,0 +1,126 @@
+"""What cfclient and cflib helpers use right after connecting, the CLI, and run-time disturbances."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+
+import pytest
+from cflib.crazyflie.log import LogConfig
+from cflib.crazyflie.mem import MemoryElement, Poly4D
+from cflib.utils.reset_estimator import reset_estimator
+
+from tests.mock.conftest import wait_until
+from tests.mock.test_setpoints import _stream, _truth
+
+
+def _first_sample(cf, conf: LogConfig, m=None) -> dict:
+    got: list[dict] = []
+    ev = threading.Event()
+    conf.data_received_cb.add_callback(lambda ts, d, c: (got.append(dict(d)), ev.set()))
+    cf.log.add_config(conf)
+    conf.start()
+    if m is not None:
+        assert wait_until(lambda: conf.started)
+        m.advance(0.2)
+    assert ev.wait(3)
+    conf.stop()
+    return got[0]
+
+
+def test_cfclient_blocks_and_params(mock_factory, cflib_connect):
+    m = mock_factory()
+    cf = cflib_connect(m.uri)
+    bat = LogConfig("Battery", 1000)
+    bat.add_variable("pm.vbat", "float")
+    bat.add_variable("pm.state", "int8_t")
+    pose = LogConfig("Pose", 40)
+    for n in ("x", "y", "z", "roll", "pitch", "yaw"):
+        pose.add_variable(f"stateEstimate.{n}", "float")
+    motors = LogConfig("Motors", 100)
+    motors.add_variable("stabilizer.thrust", "uint16_t")
+    for i in range(1, 5):
+        motors.add_variable(f"motor.m{i}")
+    motors.add_variable("sys.canfly")
+    motors.add_variable("supervisor.info")
+    b = _first_sample(cf, bat)
+    assert 3.9 < b["pm.vbat"] <= 4.2 and b["pm.state"] == 0
+    p = _first_sample(cf, pose)
+    assert abs(p["stateEstimate.z"]) < 0.03
+    mo = _first_sample(cf, motors)
+    assert mo["sys.canfly"] == 1 and mo["supervisor.info"] & (1 << 3)
+    for name in ("deck.bcZRanger", "deck.bcZRanger2", "deck.bcFlow", "deck.bcLighthouse4",
+                 "deck.bcLoco", "deck.bcDWM1000", "firmware.modified", "commander.enHighLevel"):
+        assert cf.param.get_value(name) in ("0", "1")
+    assert cf.param.get_value("deck.bcFlow2") == "1"  # a positioning deck: take-off enabled
+    cf.param.set_value("commander.enHighLevel", 1)  # what cfclient's take-off button writes
+
+
+def test_reset_estimator_helper(mock_factory, cflib_connect):
+    from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
+
+    m = mock_factory()
+    cf = cflib_connect(m.uri)
+    scf = SyncCrazyflie(m.uri, cf=cf)
+    reset_estimator(scf)  # waits until kalman.varPX/PY/PZ are stable
+    assert m.server.call(lambda: m.core.params.get("kalman.resetEstimation")) == 0
+
+
+def test_trajectory_upload_and_run(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=41, controller=3)
+    cf = cflib_connect(m.uri)
+    mems = cf.mem.get_mems(MemoryElement.TYPE_TRAJ)
+    assert len(mems) == 1
+    # one 2 s piece: x(t) = 0.05 t^2 (0.2 m at the end), y = 0, z = 0.5 m, yaw 0
+    poly = Poly4D.Poly
+    piece = Poly4D(2.0, poly([0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 0.0, 0.0]),
+                   poly([0.0] * 8), poly([0.5] + [0.0] * 7), poly([0.0] * 8))
+    mems[0].trajectory = [piece]
+    done = threading.Event()
+    mems[0].write_data(lambda *a: done.set(), write_failed_cb=lambda *a: done.set())
+    assert done.wait(5)
+    cf.high_level_commander.define_trajectory(1, 0, 1)
+    cf.high_level_commander.takeoff(0.5, 1.5)
+    m.advance(2.5)
+    cf.high_level_commander.start_trajectory(1, 1.0, relative_position=False)
+    m.advance(2.0)
+    assert _truth(m)["x"] > 0.05  # moving along the uploaded polynomial
+    m.advance(4.0)  # the fw INDI ignores velocity feed-forward: it converges after the end
+    t = _truth(m)
+    assert t["x"] == pytest.approx(0.2, abs=0.03) and t["z"] == pytest.approx(0.5, abs=0.05)
+
+
+def test_wind_and_gust_push_the_vehicle(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=42, controller=3)
+    cf = cflib_connect(m.uri)
+    send = lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0)  # noqa: E731
+    _stream(m, send, 3.0)
+    cf.param.set_value("sim.gustY", 4.0)
+    cf.param.set_value("sim.gustDur", 1.0)
+    cf.param.set_value("sim.gustGo", 1)
+    t = _stream(m, send, 0.5)
+    assert t["vy"] > 0.05  # pushed toward +y (firmware world) by the gust
+    t = _stream(m, send, 4.0)
+    assert abs(t["y"]) < 0.05  # and back
+    assert m.server.call(lambda: m.core.params.get("sim.gustGo")) == 0
+
+
+def test_console_text_is_ascii(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=43)
+    cf = cflib_connect(m.uri)
+    text: list[str] = []
+    cf.console.receivedChar.add_callback(text.append)
+    cf.param.set_value("stabilizer.stop", 1)
+    m.advance(0.2)
+    assert wait_until(lambda: "LOCKED" in "".join(text))
+
+
+def test_cli_mock_runs_and_exits():
+    out = subprocess.run([sys.executable, "-m", "mock", "--port", "0", "--count", "2",
+                          "--duration", "0.3"], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    uris = out.stdout.split()
+    assert len(uris) == 2 and all(u.startswith("udp://127.0.0.1:") for u in uris)
+    bad = subprocess.run([sys.executable, "-m", "mock", "--loss-in", "2"], capture_output=True,
+                         text=True, timeout=60)
+    assert bad.returncode == 2 and "probability" in bad.stderr
