@@ -117,3 +117,19 @@ def test_bad_filter_parameters_raise(bad: float) -> None:
 def test_cutoff_above_nyquist_raises() -> None:
     with pytest.raises(ConfigError):
         F.lowpass2_coeffs(2 * math.pi * 300, 0.7, TS)
+
+
+def test_frequency_response_against_analog_and_scipy() -> None:
+    wn, zeta = 50.0, 0.55
+    b, a = F.lowpass2_tf(F.lowpass2_coeffs(wn, zeta, TS))
+    w = np.array([0.5, 2.0, 10.0, 30.0, 50.0, 100.0, 400.0])  # rad/s
+    _, hz = signal.freqz(b, a, worN=w, fs=2 * math.pi / TS)
+    # bilinear map: H(e^{jωTs}) = H_a(j ωn tan(ωTs/2)/tan(ωnTs/2)) exactly
+    wa = wn * np.tan(w * TS / 2) / np.tan(wn * TS / 2)
+    _, ha = signal.freqs([wn**2], [1.0, 2 * zeta * wn, wn**2], worN=wa)
+    np.testing.assert_allclose(hz, ha, rtol=1e-9, atol=1e-12)
+    # well below Nyquist the warping is negligible: |H| within 0.5 % of the analog filter
+    _, ha_same = signal.freqs([wn**2], [1.0, 2 * zeta * wn, wn**2], worN=w[:4])
+    np.testing.assert_allclose(np.abs(hz[:4]), np.abs(ha_same), rtol=5e-3)
+    # low-pass: −40 dB/decade far above ωn
+    assert abs(hz[-1]) < (wn / w[-1]) ** 2 * 1.2
