@@ -90,6 +90,7 @@ class FlightPanel(QtWidgets.QWidget):
             self.mission_box = None
         else:
             self.mission_box = MissionBox(ctx, self.mode)
+            ctx.extras["mission_box"] = self.mission_box
             lay.addWidget(self.mission_box)
         lay.addWidget(self.status)
         lay.addStretch(1)

@@ -84,6 +84,7 @@ class IndiPanel(QtWidgets.QWidget):
         self.validate_btn.clicked.connect(lambda: self.validate_clicked())
         self.upload_btn.clicked.connect(self.upload_clicked)
         self.last_report: Any = None
+        ctx.extras["indi_panel"] = self
         self.show_gains(self.gain_set.currentText())
 
     # ---- table helpers ------------------------------------------------------------------------
