@@ -21,11 +21,42 @@ def _span(args: argparse.Namespace) -> tuple[float, float] | None:
             float("inf") if args.t1 is None else args.t1)
 
 
+def _simulate(args: argparse.Namespace) -> int:
+    from cfindi.ident.flight import simulate_identification, truth_values
+    from cfindi.params import load_vehicle
+
+    v = load_vehicle(args.vehicle)
+    if args.tau is not None:
+        v = v.with_(motor_tau=args.tau)
+    res, path = simulate_identification(v, args.log, seed=args.seed)
+    out = {"log": str(path), "status": res.overall_status.name, "truth": truth_values(v)}
+    if args.json:
+        sys.stdout.write(json.dumps(out, indent=2, default=float) + "\n")
+    else:
+        print(f"cfindi estimate simulate: identification flight of {v.name} "
+              f"({res.t[-1]:.1f} s, {res.overall_status.name}) written to {path}")
+        for k, val in out["truth"].items():
+            print(f"  truth {k} = {val:.6g}")
+    return 0
+
+
 def _run(args: argparse.Namespace) -> int:
     from cfindi.ident import paramfile
 
+    if args.verb == "simulate":
+        return _simulate(args)
     log = read_log(args.log)
     verb = args.verb
+    tau_note = ""
+    if args.tau is None and verb != "actuator" and args.params_out and \
+            Path(args.params_out).exists():
+        from cfindi.ident.signals import tau_from_alpha
+
+        alpha = paramfile.load(args.params_out).get("params", {}).get("ctrlINDI.act_dyn_p")
+        if alpha is not None:   # an earlier `estimate actuator` into the same file
+            args.tau = tau_from_alpha(float(alpha))
+            tau_note = (f"actuator model T = {args.tau * 1e3:.2f} ms from ctrlINDI.act_dyn_p "
+                        f"in {args.params_out}")
     out_dir = Path(args.out) if args.out else Path(args.log).with_name(
         f"{Path(args.log).stem}-{verb}")
     if verb == "effectiveness":
@@ -75,6 +106,8 @@ def _run(args: argparse.Namespace) -> int:
     figures = [] if args.no_plots else [str(p) for p in plot(res, out_dir)]
     summary["figures"] = figures
     summary["log"] = str(args.log)
+    if tau_note:
+        summary["tau_note"] = tau_note
     if args.params_out:
         p = paramfile.write_params(args.params_out, params, ci95=ci, not_uploadable=extra,
                                    source=str(args.log), estimator=verb)
@@ -83,6 +116,8 @@ def _run(args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps(summary, indent=2, default=float) + "\n")
     else:
         print(f"cfindi estimate {verb}: {args.log}")
+        if tau_note:
+            print("  " + tau_note)
         for ln in lines:
             print("  " + ln)
         for f in figures:
@@ -96,14 +131,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     """Add the `estimate` sub-command."""
     p = sub.add_parser("estimate", help="estimate INDI parameters from a flight log",
                        description=__doc__.splitlines()[0])
-    p.add_argument("verb", choices=["effectiveness", "actuator", "thrust-map"])
-    p.add_argument("log", help="flight log: cfindi CSV (+ .json sidecar), cfclient CSV or usdlog")
+    p.add_argument("verb", choices=["effectiveness", "actuator", "thrust-map", "simulate"],
+                   help="an estimator, or 'simulate': fly the identification manoeuvre in the "
+                        "simulator and write LOG")
+    p.add_argument("log", help="flight log: cfindi CSV (+ .json sidecar), cfclient CSV or usdlog "
+                               "(for 'simulate': the log to write)")
+    p.add_argument("--vehicle", default="cf21", help="simulate: vehicle (cf21)")
+    p.add_argument("--seed", type=int, default=0, help="simulate: sensor-noise seed")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", help="directory for the PNG figures")
     p.add_argument("--no-plots", action="store_true", help="do not write figures")
     p.add_argument("--params-out", help="merge the results into this parameter TOML")
     p.add_argument("--tau", type=float, help="actuator time constant [s] for the model A' "
-                   "(default: the log's ctrlINDI.act_dyn_*)")
+                   "(default: ctrlINDI.act_dyn_p of an existing --params-out file, else the "
+                   "log's ctrlINDI.act_dyn_*); simulate: the plant's motor_tau")
     p.add_argument("--cutoff", type=float, default=8.0, help="filter H cutoff [Hz] (8)")
     p.add_argument("--rate", type=float, help="resampling rate [Hz] (default: the log's)")
     p.add_argument("--t0", type=float, help="analyse from this time [s]")
