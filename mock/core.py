@@ -84,10 +84,17 @@ class Core:
         svc = self.services.get(pkt.port)
         if svc is None:
             return
-        if hasattr(svc, "handle_port"):
-            svc.handle_port(pkt.port, pkt.channel, pkt.data, out)
-        else:
-            svc.handle(pkt.channel, pkt.data, out)
+        try:
+            if hasattr(svc, "handle_port"):
+                svc.handle_port(pkt.port, pkt.channel, pkt.data, out)
+            else:
+                svc.handle(pkt.channel, pkt.data, out)
+        finally:
+            v = self.vehicle
+            if v.link_actions:  # e.g. sim.silentMs: start only after the write was echoed
+                todo, v.link_actions = v.link_actions, []
+                for fn in todo:
+                    fn()
 
     def step(self) -> None:
         self.vehicle.step()

@@ -27,7 +27,10 @@ from mock.faults import Faults
 from mock.controllers import indi_log_vars, indi_params, make_controller
 from mock.hlcommander import HighLevelCommander
 from mock.imu import EstimateNoise, Lpf2p, WhiteNoise
-from mock.setpoint import ABS, DISABLE, PRIORITY_CRTP, PRIORITY_HIGHLEVEL, VELOCITY, Commander, Setpoint
+from mock.setpoint import (
+    ABS, DISABLE, PRIORITY_CRTP, PRIORITY_DISABLE, PRIORITY_HIGHLEVEL, VELOCITY, Commander,
+    Setpoint,
+)
 from mock.supervisor import WDT_SHUTDOWN_MS, Supervisor
 from mock.vehicle_io import VehicleIO
 
@@ -87,7 +90,8 @@ class Vehicle:
         self.controller = None
         self.controller_kind = 0
         self._want_controller = options.controller
-        self.pending: list[Callable[[], None]] = []
+        self.pending: list[Callable[[], None]] = []  # run at the next step (fw: next iteration)
+        self.link_actions: list[Callable[[], None]] = []  # run after the reply has been sent
         self.active_setpoint = Setpoint()
         self.server = None
         self.reboot()
@@ -162,11 +166,11 @@ class Vehicle:
     # -- commands from the services ---------------------------------------------------------
     def crtp_setpoint(self, sp: Setpoint) -> None:
         self.commander.set(sp, PRIORITY_CRTP, self.now_ms())
-        self.rpyt_locked = True  # any non-RPYT source re-arms the RPYT lock (fw: priority change)
 
     def rpyt(self, roll: float, pitch: float, yawrate: float, thrust: int) -> None:
-        """Legacy RPYT: thrust locked at 0 until a packet with thrust exactly 0 arrives."""
-        if self.commander.priority < PRIORITY_CRTP or self.commander.setpoint.source != "rpyt":
+        """Legacy RPYT (fw crtp_commander_rpyt.c): while the commander priority is DISABLE
+        (boot, notify-stop) the thrust is locked at 0 until a packet with thrust exactly 0."""
+        if self.commander.priority == PRIORITY_DISABLE:
             self.rpyt_locked = True
         if thrust == 0:
             self.rpyt_locked = False
@@ -187,9 +191,7 @@ class Vehicle:
             sp.mode_pitch = VELOCITY
             sp.attitude_rate[1] = pitch
         sp.thrust = float(t)
-        locked = self.rpyt_locked
         self.commander.set(sp, PRIORITY_CRTP, self.now_ms())
-        self.rpyt_locked = locked
 
     def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
         """fw commanderNotifySetpointsStop: age the setpoint, relax priority, tell the HL state."""

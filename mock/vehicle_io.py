@@ -192,10 +192,10 @@ class VehicleIO:
         store.on_change("sim.gustGo", lambda e: e.value and v.start_gust(
             store.get("sim.gustDur")))
         for pname, fname in _FAULT_MAP.items():
-            store.on_change("sim." + pname, lambda e, f=fname: v.pending.append(
+            store.on_change("sim." + pname, lambda e, f=fname: v.link_actions.append(
                 lambda: v.faults.update(**{f: min(1.0, max(0.0, e.value)) if f[:4] in (
                     "loss", "dup_") else max(0.0, e.value)})))
-        store.on_change("sim.silentMs", lambda e: v.pending.append(
+        store.on_change("sim.silentMs", lambda e: v.link_actions.append(
             lambda: v.faults.go_silent(e.value / 1e3)))
         store.on_change("sim.reboot", lambda e: e.value and v.pending.append(self._reboot))
         store.on_change("stabilizer.controller", lambda e: v.request_controller(int(e.value)))

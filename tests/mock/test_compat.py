@@ -124,3 +124,22 @@ def test_cli_mock_runs_and_exits():
     bad = subprocess.run([sys.executable, "-m", "mock", "--loss-in", "2"], capture_output=True,
                          text=True, timeout=60)
     assert bad.returncode == 2 and "probability" in bad.stderr
+
+
+def test_position_hl_commander_like_cfclient_takeoff(mock_factory, cflib_connect):
+    """cfclient's take-off button: kalman.resetEstimation = 1, then PositionHlCommander."""
+    from cflib.positioning.position_hl_commander import PositionHlCommander
+
+    m = mock_factory(speed=2.0, seed=44)  # 2x real time: cflib's wall-clock sleeps are shorter
+    cf = cflib_connect(m.uri)
+    cf.param.set_value("kalman.resetEstimation", "1")
+    pc = PositionHlCommander(cf, default_velocity=1.0, default_height=0.5,
+                             controller=PositionHlCommander.CONTROLLER_PID)
+    pc.take_off()
+    assert wait_until(lambda: _truth(m)["z"] > 0.4, timeout=5)
+    pc.go_to(0.5, 0.0)
+    assert wait_until(lambda: abs(_truth(m)["x"] - 0.5) < 0.05, timeout=5)
+    pc.land()
+    assert wait_until(lambda: _truth(m)["z"] < 0.03 and m.read(lambda v: v.pwm) == [0] * 4,
+                      timeout=6)
+    assert cf.param.get_value("stabilizer.controller") == "1"
