@@ -74,7 +74,7 @@ class MainWindow(QtWidgets.QMainWindow):
         ctx.bridge.telemetry_rate.connect(lambda r: self.status_rate.setText(f"{r:.0f} frames/s"))
         ctx.bridge.error.connect(self._show_error)
         ctx.tasks.failed.connect(lambda name, msg, tb: ctx.bridge.report_error(name, msg))
-        ctx.tasks.failed.connect(lambda name, msg, tb: ctx.bridge.log(tb.rstrip()))
+        ctx.tasks.failed.connect(lambda name, msg, tb: tb and ctx.bridge.log(tb.rstrip()))
         ctx.tasks.progress.connect(self._show_progress)
         ctx.refresher.start()
 

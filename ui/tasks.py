@@ -64,8 +64,10 @@ class TaskRunner(QtCore.QObject):
     def run(self, name: str, fn: Callable[..., Any], *args: Any,
             on_done: Callable[[Any], None] | None = None,
             on_error: Callable[[str], None] | None = None) -> bool:
-        """Start ``fn(progress, *args)``; returns False (and starts nothing) if ``name`` is running."""
+        """Start ``fn(progress, *args)``; returns False (and starts nothing, telling the user
+        through ``failed``) if a task called ``name`` is still running."""
         if name in self._callbacks:
+            self.failed.emit(name, f"{name} is still running; wait for it to finish", "")
             return False
         self._callbacks[name] = (on_done, on_error)
         self.started.emit(name)
