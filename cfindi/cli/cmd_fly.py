@@ -15,7 +15,7 @@ import threading
 from pathlib import Path
 
 
-def fly(mission, *, uri: str, mode: str | None, out: str | None, gains: str = "thesis",
+def fly(mission, *, uri: str, mode: str | None, out: str | None, gains: str | None = None,
         quiet: bool = False):
     """Run ``mission`` with progress printing and Ctrl-C handling; returns the report."""
     from cfindi.mission.runner import MissionRunner
@@ -78,6 +78,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=("onboard", "offboard"),
                    help="override the mission's mode")
     p.add_argument("--out", help="output directory (default out/<mission name>)")
-    p.add_argument("--gains", default="thesis", help="offboard outer-loop gain set "
-                                                     "(cfindi/control/data/gains.toml)")
+    p.add_argument("--gains", help="offboard outer-loop gain set (cfindi/control/data/gains.toml;"
+                                   " default: the mission's, else 'thesis')")
     p.set_defaults(func=_cmd)

@@ -68,6 +68,8 @@ class SetpointStreamer:
         self.period = 1.0 / rate_hz
         self._clock = clock
         self._lock = threading.Lock()
+        self._send_lock = threading.Lock()  # serialises transmits of push() and the thread
+        self._last_send = clock()
         self._wake = threading.Event()
         self._closed = threading.Event()
         self._held: Setpoint | None = None
@@ -76,7 +78,7 @@ class SetpointStreamer:
         self._last_kind: type | None = None
         self._producer: Producer | None = None
         self._estop = False
-        self._unlock_pending = False
+        self._unlock_override: bool | None = None
         self._send_times: deque[float] = deque(maxlen=2000)
         self._sent = 0
         self._resends = 0
@@ -110,10 +112,8 @@ class SetpointStreamer:
         if self._estop:
             return
         with self._lock:
-            if isinstance(setpoint, AttitudeSetpoint) and self._last_kind is not AttitudeSetpoint:
-                if unlock is None:
-                    unlock = self._last_kind in (None, StopSetpoint)
-                self._unlock_pending = bool(unlock)
+            if isinstance(setpoint, AttitudeSetpoint) and unlock is not None:
+                self._unlock_override = bool(unlock)
             self._held = setpoint
             self._held_t = self._clock()
             self._streaming = True
@@ -190,14 +190,39 @@ class SetpointStreamer:
         if threading.current_thread() is not self._thread:
             self._thread.join(timeout=1.0)
 
+    def push(self, setpoint: Setpoint) -> bool:
+        """Send ``setpoint`` NOW from the calling thread and hold it (lowest latency: the
+        offboard loop calls this from the telemetry callback). The thread then only re-sends it
+        if no newer one arrives within 1.5 periods. Returns False if not sent (estop/no link)."""
+        if self._estop:
+            return False
+        with self._send_lock:
+            with self._lock:
+                unlock = self._take_unlock(setpoint)
+                self._held = setpoint
+                self._held_t = self._clock()
+                self._streaming = True
+            sent = self._transmit(setpoint, unlock)
+            self._last_send = self._clock()
+        return sent
+
+    def _take_unlock(self, sp: Setpoint) -> bool:
+        """(lock held) whether a zero-thrust RPYT must precede ``sp``."""
+        if not isinstance(sp, AttitudeSetpoint) or self._last_kind is AttitudeSetpoint:
+            return False
+        if self._unlock_override is not None:
+            unlock, self._unlock_override = self._unlock_override, None
+            return unlock
+        return self._last_kind in (None, StopSetpoint)
+
     # -- streamer thread ----------------------------------------------------------------------
     def _run(self) -> None:
-        last_send = self._clock()
+        self._last_send = self._clock()
         while not self._closed.is_set():
             with self._lock:
                 producer = self._producer
             slack = self.period * (1.5 if producer is not None else 1.0)
-            self._wake.wait(max(0.0, last_send + slack - self._clock()))
+            self._wake.wait(max(0.0, self._last_send + slack - self._clock()))
             self._wake.clear()
             if self._closed.is_set():
                 break
@@ -209,32 +234,30 @@ class SetpointStreamer:
                 except Exception:  # noqa: BLE001 - keep streaming the held setpoint
                     self._producer_errors += 1
                     _log.exception("setpoint producer raised")
-            with self._lock:
-                if fresh is not None and not self._estop:
-                    self._held = fresh
-                    self._held_t = now
-                    if isinstance(fresh, AttitudeSetpoint) and self._last_kind is not AttitudeSetpoint \
-                            and self._last_kind in (None, StopSetpoint):
-                        self._unlock_pending = True
-                sp, streaming = self._held, self._streaming
-                unlock = self._unlock_pending
-                self._unlock_pending = False
-            due = now - last_send >= slack - 1e-4
-            if not streaming or sp is None or (fresh is None and not due):
-                if not streaming:
-                    last_send = now
-                continue
-            if fresh is None:
-                self._resends += 1
-            self._transmit(sp, unlock)
-            last_send = now
+            with self._send_lock:
+                now = self._clock()
+                with self._lock:
+                    if fresh is not None and not self._estop:
+                        self._held = fresh
+                        self._held_t = now
+                    sp, streaming = self._held, self._streaming
+                    unlock = self._take_unlock(sp) if sp is not None else False
+                due = now - self._last_send >= slack - 1e-4
+                if not streaming or sp is None or (fresh is None and not due):
+                    if not streaming:
+                        self._last_send = now
+                    continue
+                if fresh is None:
+                    self._resends += 1
+                self._transmit(sp, unlock)
+                self._last_send = now
 
-    def _transmit(self, sp: Setpoint, unlock: bool) -> None:
+    def _transmit(self, sp: Setpoint, unlock: bool) -> bool:
         from cfindi import frames
 
         cf = self._vehicle.cf
         if cf is None or cf.link is None:
-            return
+            return False
         try:
             if isinstance(sp, AttitudeSetpoint):
                 if unlock:
@@ -249,8 +272,9 @@ class SetpointStreamer:
                 cf.commander.send_stop_setpoint()
         except Exception as exc:  # noqa: BLE001 - link down mid-send: the monitor reports it
             _log.debug("setpoint send failed: %s", exc)
-            return
+            return False
         self._last_kind = type(sp)
         self._sent += 1
         self._send_times.append(self._clock())
         self.on_sent.emit(sp)
+        return True

@@ -94,7 +94,7 @@ class MissionRunner:
 
     def __init__(self, mission: Mission, *, uri: str | None = None, vehicle=None,
                  mode: str | None = None, out_dir: str | Path | None = None,
-                 gains: str = "thesis", connect_timeout: float = 10.0,
+                 gains: str | None = None, connect_timeout: float = 10.0,
                  clock: Callable[[], float] = time.monotonic) -> None:
         if (uri is None) == (vehicle is None):
             raise ValueError("give exactly one of uri= or vehicle=")
@@ -103,7 +103,8 @@ class MissionRunner:
         self._vehicle = vehicle
         self._owns_vehicle = vehicle is None
         self.out_dir = None if out_dir is None else Path(out_dir)
-        self.gains_name = gains
+        #: offboard gain set: the explicit argument, else the mission's, else "thesis"
+        self.gains_name = gains or self.mission.gains or "thesis"
         self.connect_timeout = connect_timeout
         self.clock = clock
         self.progress: Signal[Progress] = Signal("mission.progress")

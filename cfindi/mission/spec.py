@@ -8,6 +8,7 @@ Format (every position in the world NED frame [m]: altitude is ``-z``; heights a
     params = "indi.toml"           # optional INDI parameter set uploaded before flight (onboard)
     vehicle = "cf21"               # vehicle parameters for the default thrust mapping (offboard)
     thrust_map = "ident.toml"      # optional identification output with K_cmd (offboard)
+    gains = "firmware_like"        # offboard outer-loop gain set (cfindi/control/data/gains.toml)
     telemetry_rate_hz = 100
     [mission.safety]               # optional cfindi.offboard.safety.SafetyConfig fields
     fence_min = [-2.0, -2.0, -2.0]
@@ -98,6 +99,7 @@ class Mission:
     vehicle: str = "cf21"
     telemetry_rate_hz: float = 100.0
     source: str = "<python>"
+    gains: str | None = None  #: offboard outer-loop gain set name (None: the runner's default)
 
     @property
     def needs_sim(self) -> bool:
@@ -232,7 +234,8 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
     if unknown:
         raise ConfigError(f"{source}: unknown top-level key(s) {unknown}")
     head = dict(data.get("mission", {}))
-    allowed = {"name", "mode", "params", "thrust_map", "vehicle", "telemetry_rate_hz", "safety"}
+    allowed = {"name", "mode", "params", "thrust_map", "vehicle", "telemetry_rate_hz", "safety",
+               "gains"}
     bad = sorted(set(head) - allowed)
     if bad:
         raise ConfigError(f"{source}: [mission] unknown key(s) {bad}; allowed {sorted(allowed)}")
@@ -270,7 +273,8 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
 
     return Mission(name=str(head.get("name", Path(source).stem)), mode=mode, steps=steps,
                    safety=safety, params=path("params"), thrust_map=path("thrust_map"),
-                   vehicle=str(head.get("vehicle", "cf21")), telemetry_rate_hz=rate, source=source)
+                   vehicle=str(head.get("vehicle", "cf21")), telemetry_rate_hz=rate, source=source,
+                   gains=None if head.get("gains") is None else str(head["gains"]))
 
 
 def load_mission(path: str | Path) -> Mission:

@@ -1,11 +1,12 @@
 """Flight controller on the host: the thesis INDI outer loop at 100 Hz (offboard) or position
 setpoints for the firmware's onboard INDI outer loop (onboard), behind the same failsafes.
 
-Runs as the *producer* of the vehicle's :class:`~cfindi.link.streamer.SetpointStreamer` (the one
-fixed-rate thread per vehicle): each telemetry sample wakes the streamer, which calls
-:meth:`FlightController.produce`; the setpoint is sent right after (sample-to-setpoint latency =
-decode + outer loop + cflib send). Without a new sample the streamer re-sends the held setpoint
-after 1.5 periods (watchdog fed) and the stale-telemetry failsafe counts the age.
+Each telemetry sample runs one step on the cflib callback thread and pushes the setpoint through
+the vehicle's :class:`~cfindi.link.streamer.SetpointStreamer` at once (sample-to-setpoint latency
+= decode + outer loop + cflib send, ~0.1 ms compute, no thread hop). The controller is also the
+streamer's *producer*: when samples stop, the streamer's fixed-rate thread calls
+:meth:`FlightController.produce` every 1.5 periods, which re-sends / runs the stale-telemetry
+failsafe (the watchdog stays fed).
 
 * offboard NOMINAL: ``stateEstimate.*`` -> NED (cfindi.frames) -> ThesisOuterLoop (cfindi.control)
   -> tilt/thrust limits -> K_cmd thrust map -> RPYT :class:`AttitudeSetpoint`.
@@ -121,6 +122,7 @@ class FlightController:
         self.safety = SafetyState()
         self.on_mode: Signal[Mode] = Signal("flight.on_mode")
         self._estop_req = threading.Event()
+        self._step_lock = threading.Lock()
         self._last_seq = -1
         self._state = None if outer is None else outer.init()
         self._out = np.zeros(8)
@@ -173,19 +175,26 @@ class FlightController:
         return self._last
 
     # -- callbacks ------------------------------------------------------------------------------
-    def _on_sample(self, _sample) -> None:  # cflib thread: just wake the streamer
+    def _on_sample(self, sample) -> None:
+        """cflib thread: one control step and the send, right here (no thread hop; ~0.1 ms of
+        numba + one non-blocking UDP send). The streamer thread only covers missing samples."""
         streamer = self.vehicle.streamer
-        if streamer is not None:
-            streamer.wake()
+        if streamer is None or not self._running:
+            return
+        sp = self.produce(self._clock())
+        if sp is not None and streamer.push(sp):
+            self._lat.append(self._clock() - sample.t_host)
 
-    def _on_sent(self, sp: Setpoint) -> None:  # streamer thread, right after the send
-        pend = self._pending
-        if pend is not None and pend[0] is sp:
-            self._lat.append(self._clock() - pend[1])
-            self._pending = None
+    def _on_sent(self, sp: Setpoint) -> None:
+        pass
 
-    # -- the producer (streamer thread) ----------------------------------------------------
+    # -- the producer (cflib thread per sample; streamer thread when samples are missing) --
     def produce(self, now: float) -> Setpoint | None:
+        """Next setpoint at host time ``now`` [s], or None to keep the held one (thread-safe)."""
+        with self._step_lock:
+            return self._produce(now)
+
+    def _produce(self, now: float) -> Setpoint | None:
         sample = self.stream.latest()
         seq = self.stream.sequence
         new = sample is not None and seq != self._last_seq
@@ -245,7 +254,6 @@ class FlightController:
 
     def _record(self, now: float, t_sample: float, sp: Setpoint) -> None:
         self._t_steps.append(now)
-        self._pending = (sp, t_sample)
 
     # -- metrics ----------------------------------------------------------------------------
     def metrics(self) -> LoopMetrics:
