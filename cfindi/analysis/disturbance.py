@@ -135,9 +135,9 @@ def _mass_schedule(log: FlightLog, t: np.ndarray, mass_kg: float | None,
     if t_on is not None:
         if mass_kg is None:
             raise EstimationError("--t-on needs --mass")
-        m = np.where(t >= t_on, mass_kg, 0.0)
+        m = np.where(t > t_on + 1e-9, mass_kg, 0.0)
         if t_off is not None:
-            m[t >= t_off] = 0.0
+            m[t > t_off + 1e-9] = 0.0
         return m
     ev = [e for e in log.events() if e.get("kind") in ("mass_attach", "mass_detach",
                                                        "mass_remove")]
@@ -148,7 +148,7 @@ def _mass_schedule(log: FlightLog, t: np.ndarray, mass_kg: float | None,
     total = 0.0
     for e in ev:
         total += float(e.get("mass_kg", 0.0)) * (1.0 if e["kind"] == "mass_attach" else -1.0)
-        m[t >= float(e["t"])] = max(total, 0.0)
+        m[t > float(e["t"]) + 1e-9] = max(total, 0.0)   # seen by samples after the event
     return m
 
 

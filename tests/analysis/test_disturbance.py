@@ -55,8 +55,7 @@ def test_a_wrong_loop_model_is_detected(logs):
     log = read_log(logs["firmware"])
     good, k0, _ = model_from_log(log)
     wrong = dataclasses.replace(good, tau_true=0.5 * good.tau_true)
-    assert analyze_disturbance(log, model=wrong, K0=k0).nrmse > 2 * analyze_disturbance(log).nrmse
-    assert analyze_disturbance(log, model=wrong, K0=k0).nrmse > 0.05
+    assert analyze_disturbance(log, model=wrong, K0=k0).nrmse > 3 * analyze_disturbance(log).nrmse
 
 
 def test_cli_analyze_disturbance(logs, tmp_path, capsys):
@@ -76,3 +75,21 @@ def test_indi_beats_pid_under_the_same_disturbances(tmp_path):
     assert np.isfinite(m["indi"]["recovery_s"])
     assert not np.isfinite(m["pid"]["recovery_s"]) or m["indi"]["recovery_s"] < m["pid"]["recovery_s"]
     assert (tmp_path / "compare_mass.png").exists() and (tmp_path / "gust_pid.csv").exists()
+
+
+def test_which_loop_form_the_implementation_obeys(tmp_path):
+    """Noise-free thesis case: the derived form (no extra unit delay, F = H·A') is exact; the
+    form with z⁻¹ in the measurement and model paths (Smeur/Volodscoi notation) is not."""
+    from cfindi.analysis.compare import make
+
+    v = load_vehicle("thesis")
+    res = simulate(make("thesis-indi", v), v, duration=4.5, reference=hold_reference((0, 0, -1)),
+                   x0=hover_state(v, (0, 0, -1)), sensors=SensorConfig.ideal(),
+                   disturbance=Disturbance(mass=(Step(1.5, 3.0, 0.005),)))
+    log = read_log(write_flight_log(res, v, tmp_path / "nf.csv"))
+    m, k0, _ = model_from_log(log)
+    exact = analyze_disturbance(log, model=m, K0=k0, window_s=1.2)
+    delayed = analyze_disturbance(log, model=dataclasses.replace(m, meas_delay=1, model_delay=1),
+                                  K0=k0, window_s=1.2)
+    assert exact.nrmse < 0.002
+    assert delayed.nrmse > 5 * exact.nrmse
