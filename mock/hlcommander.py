@@ -4,9 +4,11 @@ Each manoeuvre is one 7th-order polynomial per axis (x, y, z, yaw) from the curr
 state (position, velocity, acceleration; jerk 0) to rest at the goal, as the firmware's
 ``plan_go_to_from`` / ``plan_takeoff`` / ``plan_land``. Takeoff/land with a velocity derive
 the duration from the height difference. Uploaded poly4d trajectories (memory 0x12, 132 bytes a
-piece) can be started. The planner publishes position/velocity/acceleration/yaw setpoints at
-100 Hz (priority HIGHLEVEL). A landing that finishes disables the planner and stops the motors.
-World ENU [m], yaw [rad].
+piece) can be started. States as fw ``planner.h``: DISABLED (boot, or overridden by a CRTP
+setpoint: publishes nothing), STOPPED (STOP command or a finished landing: publishes null
+setpoints, i.e. motors off), FLYING/LANDING (publishes position/velocity/acceleration/yaw at
+100 Hz, priority HIGHLEVEL). While disabled or stopped the planner follows the state estimate,
+so the next manoeuvre starts from where the vehicle is. World ENU [m], yaw [rad].
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-IDLE, FLYING, LANDING = 0, 1, 2
+DISABLED, STOPPED, FLYING, LANDING = 0, 1, 2, 3
 POLY4D_SIZE = 132  # 8 coefficients x 4 axes (float32) + duration
 
 
@@ -49,7 +51,7 @@ class HighLevelCommander:
     """Planner state and commands; times in sim seconds."""
 
     def __init__(self) -> None:
-        self.state = IDLE
+        self.state = DISABLED
         self.pieces: list[Piece] = []
         self.t0 = 0.0
         self.timescale = 1.0
@@ -58,7 +60,7 @@ class HighLevelCommander:
         self.trajectories: dict[int, tuple[int, int, int]] = {}  # id -> (type, offset, n)
         self._last = np.zeros((4, 3))  # [axis][p, v, a] of the latest evaluation
         self.finished = True
-        self.disabled = True
+        self.v_takeoff = self.v_land = 0.5  # hlCommander.vtoff / vland [m/s]
 
     # -- state ------------------------------------------------------------------------------
     def tell_state(self, pos: list[float], vel: list[float], yaw: float) -> None:
@@ -69,20 +71,34 @@ class HighLevelCommander:
         self._last[3] = (yaw, 0.0, 0.0)
 
     def stop(self) -> None:
-        self.state = IDLE
+        """STOP command / finished landing: motors off (null setpoints) until the next plan."""
+        self.state = STOPPED
         self.pieces = []
-        self.disabled = True
+
+    def disable(self) -> None:
+        """A CRTP setpoint took over (fw crtpCommanderHighLevelStop): publish nothing."""
+        self.state = DISABLED
+        self.pieces = []
 
     @property
     def active(self) -> bool:
-        return self.state != IDLE
+        """Following a plan (supervisor bit 8: includes landing)."""
+        return self.state in (FLYING, LANDING)
+
+    @property
+    def disabled(self) -> bool:
+        return self.state == DISABLED
+
+    @property
+    def stopped(self) -> bool:
+        return self.state == STOPPED
 
     # -- planning ---------------------------------------------------------------------------
     def _plan_to(self, goal: np.ndarray, duration: float, now: float, state: int) -> int:
         if not (duration > 0 and math.isfinite(duration)) or not np.all(np.isfinite(goal)):
             return 22  # EINVAL
-        if self.state == IDLE:
-            self._last[:, 1:] = 0.0
+        if not self.active:
+            self._last[:, 2] = 0.0  # from the estimate: position and velocity, no acceleration
         yaw0 = self._last[3, 0]
         goal = goal.copy()
         goal[3] = yaw0 + math.remainder(goal[3] - yaw0, 2 * math.pi)  # shortest turn
@@ -92,28 +108,29 @@ class HighLevelCommander:
         self.origin = np.zeros(4)
         self.state = state
         self.finished = False
-        self.disabled = False
         return 0
 
     def takeoff(self, height: float, yaw: float | None, duration: float, now: float,
                 velocity: float | None = None, relative: bool = False) -> int:
+        """fw plan_takeoff: refused (1) while following a plan."""
+        if self.active:
+            return 1
         pos = self._last[:3, 0]
         z = pos[2] + height if relative else height
         if velocity is not None:
-            if not velocity > 0:
-                return 22
-            duration = abs(z - pos[2]) / velocity
+            duration = abs(z - pos[2]) / (velocity if velocity > 0 else self.v_takeoff)
         y = self._last[3, 0] if yaw is None else yaw
         return self._plan_to(np.array([pos[0], pos[1], z, y]), duration, now, FLYING)
 
     def land(self, height: float, yaw: float | None, duration: float, now: float,
              velocity: float | None = None, relative: bool = False) -> int:
+        """fw plan_land: refused (1) unless following a plan."""
+        if not self.active:
+            return 1
         pos = self._last[:3, 0]
         z = pos[2] - height if relative else height
         if velocity is not None:
-            if not velocity > 0:
-                return 22
-            duration = abs(pos[2] - z) / velocity
+            duration = abs(pos[2] - z) / (velocity if velocity > 0 else self.v_land)
         y = self._last[3, 0] if yaw is None else yaw
         return self._plan_to(np.array([pos[0], pos[1], z, y]), duration, now, LANDING)
 
@@ -148,7 +165,7 @@ class HighLevelCommander:
         self.origin = self._last[:, 0].copy() if relative else np.zeros(4)
         if relative:
             self.origin -= self._eval_pieces(0.0)[:, 0]
-        self.state, self.finished, self.disabled = FLYING, False, False
+        self.state, self.finished = FLYING, False
         return 0
 
     # -- evaluation (100 Hz) ----------------------------------------------------------------
@@ -167,8 +184,8 @@ class HighLevelCommander:
         return self._last.copy()
 
     def evaluate(self, now: float) -> tuple[np.ndarray, bool] | None:
-        """(state [axis][p,v,a], landing finished) at ``now``, or None when idle."""
-        if self.state == IDLE or not self.pieces:
+        """(state [axis][p,v,a], landing finished) at ``now``, or None when not following a plan."""
+        if not self.active or not self.pieces:
             return None
         total = sum(p.duration for p in self.pieces) / self.timescale
         t = (now - self.t0)

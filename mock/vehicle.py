@@ -83,7 +83,7 @@ class Vehicle:
         self.stepper = PlantStepper(self.vp, 1, SIM_DT)
         self.commander = Commander()
         self.hl = HighLevelCommander()
-        self.commander.on_crtp = self.hl.stop
+        self.commander.on_crtp = self.hl.disable
         self.supervisor = Supervisor(options.require_arming)
         self.supervisor.console = self.console
         self.io = VehicleIO(self)
@@ -130,7 +130,7 @@ class Vehicle:
         self.acc_ned = np.zeros(3)
         self.battery = Battery(self.opt.battery_soc)
         self.commander.reset()
-        self.hl.stop()
+        self.hl.disable()
         self.supervisor.reset()
         self.sup_mode = "off"
         self.rpyt_locked = True
@@ -209,9 +209,6 @@ class Vehicle:
 
     def hl_takeoff_land(self, takeoff: bool, height: float, yaw: float | None, duration: float,
                         velocity: float | None, relative: bool) -> int:
-        if self.commander.priority > PRIORITY_HIGHLEVEL:
-            # fw: a CRTP stream has priority; HL commands still plan from the current state
-            pass
         if not self.hl.active:
             self._tell_hl()
         t = self.now_ms() / 1e3
@@ -227,9 +224,8 @@ class Vehicle:
                                         self.now_ms() / 1e3)
 
     def hl_stop(self) -> int:
-        """fw STOP: the planner stops and a null setpoint cuts the motors."""
+        """fw STOP: the planner stops; its next tick publishes a null setpoint (motors off)."""
         self.hl.stop()
-        self.commander.set(Setpoint(source="hl-stop"), PRIORITY_HIGHLEVEL, self.now_ms())
         return 0
 
     def external_position(self, xyz, quat) -> None:
@@ -246,7 +242,7 @@ class Vehicle:
                 fn()
         self.k += 1
         now = self.now_ms()
-        if self.k % 10 == 0 and self.hl.active:
+        if self.k % 10 == 0:  # fw RATE_HL_COMMANDER = 100 Hz
             self._hl_tick(now)
         sup = self.supervisor
         sp = self.commander.setpoint
@@ -277,12 +273,20 @@ class Vehicle:
         self._sense(sf[0])
 
     def _hl_tick(self, now: float) -> None:
-        res = self.hl.evaluate(now / 1e3)
+        """fw crtpCommanderHighLevelGetSetpoint: follow the estimate while disabled/stopped
+        (null setpoints while stopped), else publish the plan's setpoint."""
+        hl = self.hl
+        if not hl.active:
+            self._tell_hl()
+            if hl.stopped:
+                self.commander.set(Setpoint(source="hl-stopped"), PRIORITY_HIGHLEVEL, now)
+            return
+        res = hl.evaluate(now / 1e3)
         if res is None:
             return
         ev, landed = res
-        if landed:
-            self.commander.set(Setpoint(source="hl-landed"), PRIORITY_HIGHLEVEL, now)
+        if landed:  # the landing finished: the planner stopped (motors off)
+            self.commander.set(Setpoint(source="hl-stopped"), PRIORITY_HIGHLEVEL, now)
             return
         sp = Setpoint(source="hl")
         sp.mode_x = sp.mode_y = sp.mode_z = ABS

@@ -207,6 +207,16 @@ class VehicleIO:
         store.on_change("supervisor.prefltTimeout",
                         lambda e: setattr(v.supervisor, "preflight_timeout_ms", float(e.value)))
         store.on_change("kalman.resetEstimation", self._reset_estimation)
+        store.on_change("hlCommander.vtoff", lambda e: setattr(v.hl, "v_takeoff", float(e.value)))
+        store.on_change("hlCommander.vland", lambda e: setattr(v.hl, "v_land", float(e.value)))
+        store.on_change("supervisor.infdmp", self._infodump)
+
+    def _infodump(self, e) -> None:
+        if e.value:
+            e.value = 0
+            sup = self.v.supervisor
+            self.v.console(f"SUP: state {sup.state.name} armed {int(sup.armed)} "
+                           f"tumbled {int(sup.tumbled)}\n")
 
     def _reboot(self) -> None:
         self.store.toc.by_name["sim.reboot"].value = 0

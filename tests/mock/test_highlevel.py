@@ -33,6 +33,13 @@ def test_takeoff_goto_land(mock_factory, cflib_connect):
     assert t["z"] < 0.02 and t["x"] == pytest.approx(0.6, abs=0.05)
     assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]  # landing finished: motors stopped
     assert not m.read(lambda v: v.hl.active)
+    m.advance(3.0)  # the stopped planner keeps publishing null setpoints: no watchdog lock
+    assert m.read(lambda v: v.supervisor.state.name) in ("LANDED", "PRE_FLIGHT_NOT_PASSED",
+                                                          "PRE_FLIGHT_PASSED", "READY_TO_FLY")
+    hl.takeoff(0.4, 1.5)  # and it can take off again from where it landed
+    m.advance(3.0)
+    t = _truth(m)
+    assert t["z"] == pytest.approx(0.4, abs=0.03) and t["x"] == pytest.approx(0.6, abs=0.05)
 
 
 def test_hl_stop_cuts_motors(mock_factory, cflib_connect):
