@@ -17,6 +17,7 @@ BENCHMARKS: dict[str, str] = {
     "link": "cfindi.bench.link",
     "offboard": "cfindi.bench.offboard",
     "gui": "cfindi.bench.gui",
+    "ident": "cfindi.bench.ident",
 }
 
 

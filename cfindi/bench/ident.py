@@ -1,0 +1,71 @@
+"""`cfindi bench ident`: accuracy of the estimators on simulated identification flights.
+
+For the default cf21 and a modified vehicle (τ = 45 ms, mass 33 g, inertia ×1.15, rotor inertia
+×1.5) and ``--ident-seeds`` noise seeds: fly :func:`cfindi.ident.flight.simulate_identification`,
+run the three estimators, report the error of each estimate against the plant's truth
+(mean and worst, percent) next to the acceptance limits, and the wall time.
+"""
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+LIMITS = {"tau_fit": 3.0, "tau_63": 10.0, "g1_p": 5.0, "g1_q": 5.0, "g1_r": 5.0, "G2": 20.0,
+          "K_cmd": 3.0}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--ident-seeds", type=int, default=5, help="ident: noise seeds per vehicle")
+
+
+def _vehicles():
+    from cfindi.params import load_vehicle
+
+    v = load_vehicle("cf21")
+    inertia = tuple(tuple(1.15 * x for x in row) for row in v.inertia)
+    return {"cf21": v, "modified": v.with_(motor_tau=0.045, mass=0.033, inertia=inertia,
+                                           rotor_inertia=1.5 * v.rotor_inertia)}
+
+
+def run(args: argparse.Namespace) -> dict:
+    from cfindi.ident.actuator import estimate_actuator
+    from cfindi.ident.effectiveness import estimate_effectiveness
+    from cfindi.ident.flight import simulate_identification, truth_values
+    from cfindi.ident.thrust_map import estimate_thrust_map
+    from cfindi.logs import read_log
+
+    n = 2 if getattr(args, "quick", False) else int(getattr(args, "ident_seeds", 5))
+    out: dict = {"seeds": n, "limits_percent": LIMITS, "vehicles": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, v in _vehicles().items():
+            tr = truth_values(v)
+            errs = {k: [] for k in LIMITS}
+            t_sim = t_est = 0.0
+            for seed in range(100, 100 + n):
+                t0 = time.perf_counter()
+                _, p = simulate_identification(v, Path(tmp) / f"{name}{seed}.csv", seed=seed)
+                t1 = time.perf_counter()
+                log = read_log(p)
+                a = estimate_actuator(log)
+                e = estimate_effectiveness(log, tau=a.tau_fit)
+                k = estimate_thrust_map(log, tau=a.tau_fit)
+                t_est += time.perf_counter() - t1
+                t_sim += t1 - t0
+                errs["tau_fit"].append(a.tau_fit / tr["tau"] - 1)
+                errs["tau_63"].append(a.tau_63 / tr["tau"] - 1)
+                for ax in "pqr":
+                    errs[f"g1_{ax}"].append(e.axis(ax).g1 / tr[f"ctrlINDI.g1_{ax}"] - 1)
+                errs["G2"].append(e.axis("r").g2_si / tr["G2_si"] - 1)
+                errs["K_cmd"].append(k.k_cmd / tr["K_cmd"] - 1)
+            out["vehicles"][name] = {
+                "truth": tr,
+                "mean_error_percent": {k: 100 * float(np.mean(v_)) for k, v_ in errs.items()},
+                "worst_abs_error_percent": {k: 100 * float(np.max(np.abs(v_)))
+                                            for k, v_ in errs.items()},
+                "within_limits": all(100 * np.max(np.abs(errs[k])) <= LIMITS[k] for k in LIMITS),
+                "wall_s_per_flight": {"simulate": t_sim / n, "estimate": t_est / n}}
+    return out
