@@ -59,3 +59,41 @@ def test_connect_timeout_is_shown(qtbot, window):
     qtbot.waitUntil(lambda: bool(win.test_errors), timeout=9000)
     assert win.ctx.session is None and bar.connect_btn.isEnabled()
     assert "connect" in win.test_errors[0]
+
+
+def test_scan_lists_the_mock_and_embedded_mock_button_connects(qtbot, window):
+    from mock.instance import MockCrazyflie
+
+    win = window
+    bar = win.connect_bar
+    # a port of cflib's UDP scan range (19850-19859) that nobody else uses right now
+    port = next(p for p in range(19859, 19849, -1) if _free(p))
+    m = MockCrazyflie(port=port)
+    try:
+        qtbot.mouseClick(bar.scan_btn, QtCore.Qt.MouseButton.LeftButton)
+        qtbot.waitUntil(lambda: bar.scan_btn.isEnabled(), timeout=8000)
+        found = [bar.uri.itemText(i) for i in range(bar.uri.count())]
+        assert f"udp://127.0.0.1:{port}" in found
+    finally:
+        m.stop()
+    # "Start embedded mock": ephemeral port, then connect to it
+    qtbot.mouseClick(bar.mock_btn, QtCore.Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: win.ctx.session is not None, timeout=8000)
+    assert win.ctx.mock is not None and win.ctx.session.uri == win.ctx.mock.uri
+    qtbot.waitUntil(lambda: win.ctx.store.latest("pm.vbat") is not None, timeout=3000)
+    qtbot.mouseClick(bar.mock_btn, QtCore.Qt.MouseButton.LeftButton)  # stop: disconnects first
+    assert win.ctx.mock is None and win.ctx.session is None
+    assert not win.test_errors, win.test_errors
+
+
+def _free(port: int) -> bool:
+    import socket
+
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        s.bind(("127.0.0.1", port))
+        return True
+    except OSError:
+        return False
+    finally:
+        s.close()
