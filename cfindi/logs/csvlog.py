@@ -18,7 +18,6 @@ from cfindi.logs.flightlog import FlightLog, check_time
 from cfindi.logs.meta import TIME_COLUMN, LogBlock, LogMeta, read_sidecar, sidecar_path
 
 CFCLIENT_TIME = "Timestamp"
-_EMPTY = re.compile(r"(?<=,)(?=,|\n)|^(?=,)", re.MULTILINE)
 
 
 def _parse_rows(text: str, ncol: int, where: str) -> tuple[np.ndarray, bool]:
@@ -45,8 +44,12 @@ def _parse_rows(text: str, ncol: int, where: str) -> tuple[np.ndarray, bool]:
     if not lines:
         return np.zeros((0, ncol)), truncated
     body = "\n".join(lines) + "\n"
-    body = _EMPTY.sub("nan", body)
-    body = re.sub(r",(?=\n)", ",nan", body)
+    if body.startswith(","):
+        body = "nan" + body
+    # empty cell = not sampled -> NaN (str.replace is ~10x faster than a regex on 40 MB);
+    # two passes handle runs of empty cells, then empty last cells and empty first cells
+    body = body.replace(",,", ",nan,").replace(",,", ",nan,").replace(",\n", ",nan\n")
+    body = body.replace("\n,", "\nnan,")
     try:
         arr = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, dtype=float)
     except ValueError as exc:
