@@ -45,6 +45,36 @@ def read_log(path: str | Path, *, event: str | None = None) -> FlightLog:
     return read_csv_log(path)
 
 
-__all__ = ["FORMAT_VERSION", "TIME_COLUMN", "FlightLog", "LogBlock", "LogMeta", "LogWriter",
+def merge_logs(logs: "list[FlightLog]") -> FlightLog:
+    """Merge logs of different blocks (e.g. one cfclient CSV per log block) on the union of
+    their time stamps; a column is NaN (not sampled) in rows of the other logs. The first log's
+    metadata is kept, with all blocks and units. Duplicate column names are an error."""
+    import numpy as np
+
+    if not logs:
+        raise LogFormatError("no logs to merge")
+    names: list[str] = []
+    for lg in logs:
+        dup = [n for n in lg.names if n in names]
+        if dup:
+            raise LogFormatError(f"{lg.path}: columns already in another log: {dup}")
+        names += lg.names
+    t = np.unique(np.concatenate([lg.time for lg in logs]))
+    cols = {}
+    for lg in logs:
+        idx = np.searchsorted(t, lg.time)
+        for n in lg.names:
+            v = np.full(t.shape, np.nan)
+            v[idx] = lg.columns[n]
+            cols[n] = v
+    meta = logs[0].meta
+    meta.blocks = [b for lg in logs for b in lg.meta.blocks]
+    for lg in logs[1:]:
+        meta.units.update(lg.meta.units)
+    meta.rate_hz = None
+    return FlightLog(t, cols, meta, logs[0].path, logs[0].kind, any(lg.truncated for lg in logs))
+
+
+__all__ = ["merge_logs", "FORMAT_VERSION", "TIME_COLUMN", "FlightLog", "LogBlock", "LogMeta", "LogWriter",
            "read_csv_log", "read_log", "read_sidecar", "read_usdlog", "read_usdlog_events",
            "sidecar_path", "write_log", "write_usdlog"]

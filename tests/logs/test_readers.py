@@ -76,3 +76,19 @@ def test_usdlog_bad_files(tmp_path, blob, match):
     p.write_bytes(blob)
     with pytest.raises(LogFormatError, match=match):
         read_log(p)
+
+
+def test_merge_cfclient_blocks(tmp_path):
+    from cfindi.logs import merge_logs
+
+    a = tmp_path / "Gyro-20260812T10-11-12.csv"
+    b = tmp_path / "Cmd-20260812T10-11-12.csv"
+    a.write_text("Timestamp,gyro.x\n" + "".join(f"{1000 + 10 * k},{k}\n" for k in range(20)))
+    b.write_text("Timestamp,controller.cmd_roll\n" + "".join(f"{1005 + 10 * k},{-k}\n"
+                                                            for k in range(20)))
+    m = merge_logs([read_log(a), read_log(b)])
+    assert len(m) == 40 and [x.name for x in m.meta.blocks] == ["Gyro", "Cmd"]
+    t, X = m.uniform(["gyro.x", "controller.cmd_roll"], 100.0)
+    np.testing.assert_allclose(X[:, 0], (t - 1.0) * 100.0, atol=1e-9)
+    with pytest.raises(LogFormatError, match="already in another log"):
+        merge_logs([read_log(a), read_log(a)])
