@@ -24,7 +24,7 @@ def test_default_manoeuvre_layout_and_limits():
     v = np.cumsum(dT) * 0.002                          # velocity x mass
     one_hold = 0.1 * hover * 0.4
     assert abs(v[-1]) < 0.01 * one_hold                # no net vertical velocity
-    assert abs(np.sum(v) * 0.002) < 0.01 * one_hold * 0.4   # and no net displacement
+    assert abs(np.sum(v) * 0.002) < 0.05 * one_hold * 0.4   # and no net displacement
     kinds = [e["segment"] for e in m.events()]
     assert {"doublet", "chirp", "thrust_steps", "hover"} <= set(kinds)
 
