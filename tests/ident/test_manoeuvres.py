@@ -19,8 +19,8 @@ def test_default_manoeuvre_layout_and_limits():
     assert np.max(np.abs(r[:, R_YAW])) <= np.radians(10.0) + 1e-12
     assert np.all(r[:, R_THRUST] <= 1.1 * hover + 1e-12) and np.all(r[:, R_THRUST] >= 0.9 * hover - 1e-12)
     seg = [e for e in m.events() if e["segment"] == "thrust_steps"][0]
-    w = (t >= seg["t"]) & (t < seg["t"] + seg["duration"])
-    dT = r[w, R_THRUST] - hover                        # [N]; step 0.1 hover, hold 0.4 s
+    ts = seg["t"] + 0.001 + 0.002 * np.arange(int(round(seg["duration"] / 0.002)))  # mid-samples
+    dT = m.reference(ts)[:, R_THRUST] - hover          # [N]; step 0.1 hover, hold 0.4 s
     v = np.cumsum(dT) * 0.002                          # velocity x mass
     one_hold = 0.1 * hover * 0.4
     assert abs(v[-1]) < 0.01 * one_hold                # no net vertical velocity
