@@ -166,6 +166,7 @@ def run(args: argparse.Namespace) -> dict:
     beats.clear()
 
     warmup = 0.5
+    load_before = os.getloadavg()[0]
     probe = _start_probe(duration + warmup + 0.5)
     t_start = time.monotonic()
     feeder.t0 = t_start
@@ -231,6 +232,7 @@ def run(args: argparse.Namespace) -> dict:
         "data_age_at_paint_ms_p50": round(1e3 * _pct(ages, 50), 2),
         "data_age_at_paint_ms_p99": round(1e3 * _pct(ages, 99), 2),
         "qpa_platform": app.platformName(),
+        "load_avg_1min_before_after": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "pass": bool(fps_min >= 30.0 and not own),
         "note": "2 vCPUs shared with other work; offscreen platform renders into a raster "
                 "backing store (no GPU, no compositor). Machine stalls are identified with a "
