@@ -28,7 +28,7 @@ def _simulate(args: argparse.Namespace) -> int:
     v = load_vehicle(args.vehicle)
     if args.tau is not None:
         v = v.with_(motor_tau=args.tau)
-    res, path = simulate_identification(v, args.log, seed=args.seed)
+    res, path = simulate_identification(v, args.log, seed=args.seed, controller=args.controller)
     out = {"log": str(path), "status": res.overall_status.name, "truth": truth_values(v)}
     if args.json:
         sys.stdout.write(json.dumps(out, indent=2, default=float) + "\n")
@@ -138,6 +138,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                "(for 'simulate': the log to write)")
     p.add_argument("--vehicle", default="cf21", help="simulate: vehicle (cf21)")
     p.add_argument("--seed", type=int, default=0, help="simulate: sensor-noise seed")
+    p.add_argument("--controller", choices=["indi", "pid"], default="indi",
+                   help="simulate: onboard controller flying the manoeuvre")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", help="directory for the PNG figures")
     p.add_argument("--no-plots", action="store_true", help="do not write figures")

@@ -107,9 +107,11 @@ def truth_values(vehicle: VehicleParams) -> dict[str, float]:
 
 def simulate_identification(vehicle: VehicleParams, path: str | Path, *,
                             manoeuvre: Manoeuvre | None = None, sensors: Any = None,
-                            seed: int = 0, duration: float | None = None) -> tuple[Any, Path]:
-    """Fly ``manoeuvre`` (default :func:`identification_manoeuvre`) with the firmware INDI on
-    ``vehicle``; write the log to ``path``. Returns (SimResult, log path)."""
+                            seed: int = 0, duration: float | None = None,
+                            controller: str = "indi") -> tuple[Any, Path]:
+    """Fly ``manoeuvre`` (default :func:`identification_manoeuvre`) with the firmware INDI
+    (``controller="indi"``) or the firmware PID (``"pid"``, as the thesis' first estimates were
+    made) on ``vehicle``; write the log to ``path``. Returns (SimResult, log path)."""
     from cfindi.dynamics.sensors import SensorConfig
     from cfindi.dynamics.state import hover_state
     from cfindi.fw.indi import FirmwareINDI
@@ -124,7 +126,17 @@ def simulate_identification(vehicle: VehicleParams, path: str | Path, *,
         import dataclasses
 
         sensors = dataclasses.replace(sensors, rotor_measured=False)
-    ctrl = IdentificationPilot(FirmwareINDI(), man, vehicle.mass)
+    if controller == "indi":
+        onboard = FirmwareINDI()
+    elif controller == "pid":
+        from cfindi.fw.pid_controller import FirmwarePID
+
+        onboard = FirmwarePID()
+    else:
+        from cfindi.errors import ConfigError
+
+        raise ConfigError(f"unknown onboard controller {controller!r} (indi | pid)")
+    ctrl = IdentificationPilot(onboard, man, vehicle.mass)
     res = simulate(ctrl, vehicle, duration=duration or man.duration, reference=man.reference,
                    x0=hover_state(vehicle, man.position), sensors=sensors, seed=seed)
     p = write_flight_log(res, vehicle, path, "identification")

@@ -64,6 +64,25 @@ def test_thrust_map(flight):
     assert thr.k_cmd == pytest.approx(truth["K_cmd"], rel=0.03)
 
 
+def test_pid_flown_log_gives_the_same_parameters(tmp_path):
+    """The thesis' first estimates came from PID flights: the mixer is shared, so the
+    effectiveness per motor unit must come out the same from a firmware-PID-flown log."""
+    v = load_vehicle("cf21")
+    res, path = simulate_identification(v, tmp_path / "pid.csv", seed=5, controller="pid")
+    assert res.overall_status.name == "COMPLETE" and np.max(res.pos[:, 2]) < -0.3
+    log = read_log(path)
+    assert "controller.cmd_roll" in log and "ctrlINDI.cmd_roll" not in log
+    truth = truth_values(v)
+    act = estimate_actuator(log)
+    eff = estimate_effectiveness(log, tau=act.tau_fit)
+    assert act.tau_fit == pytest.approx(truth["tau"], rel=0.03)
+    for ax in "pqr":
+        assert eff.axis(ax).g1 == pytest.approx(truth[f"ctrlINDI.g1_{ax}"], rel=0.05), ax
+    assert eff.axis("r").g2_si == pytest.approx(truth["G2_si"], rel=0.20)
+    assert estimate_thrust_map(log, tau=act.tau_fit).k_cmd == pytest.approx(truth["K_cmd"],
+                                                                            rel=0.03)
+
+
 def test_truth_values_match_plant_finite_differences():
     """g1/G2/K from truth_values() agree with the plant's own force/moment model."""
     v = _modified()
