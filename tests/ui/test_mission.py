@@ -1,6 +1,7 @@
 """Mission box: a short mission flown through the GUI on the mock, progress and pass/fail shown."""
 from __future__ import annotations
 
+import pytest
 from PySide6 import QtCore
 
 from tests.ui.conftest import connect
@@ -19,25 +20,27 @@ type = "arm"
 [[steps]]
 type = "takeoff"
 height = 0.4
-duration = 1.5
-criteria = { settle = { tol = 0.25, within = 2.0 } }
+duration = 1.0
+criteria = { settle = { tol = 0.25, within = 1.5 } }
 
 [[steps]]
 type = "hover"
-duration = 1.0
-criteria = { max_error = 0.10 }
+duration = 0.5
+criteria = { max_error = 0.30 }
 
 [[steps]]
 type = "land"
-duration = 1.5
+duration = 1.0
 """
 
 
-def test_mission_runs_with_progress_and_report(qtbot, window, mock_cf, tmp_path):
+@pytest.mark.parametrize("mode", ["onboard", "offboard"])
+def test_mission_runs_with_progress_and_report(qtbot, window, mock_cf, tmp_path, mode):
     win = window
     connect(qtbot, win, mock_cf.uri)
     fp = win.panels["FlightPanel"]
     box = fp.mission_box
+    fp.mode.setCurrentIndex(fp.mode.findData(mode))
     win.show_dock("Flight")
     path = tmp_path / "short.toml"
     path.write_text(SHORT)
@@ -53,8 +56,11 @@ def test_mission_runs_with_progress_and_report(qtbot, window, mock_cf, tmp_path)
     assert box.run_btn.isEnabled()
     assert box.result_lbl.text().startswith(("PASS", "FAIL"))
     assert report.status == "completed", (report.status, report.reason)
+    assert report.mode == mode and (mode == "onboard" or report.loop["rate_hz"] > 90)
     assert box.report_view.topLevelItemCount() == len(report.steps) >= 3
-    grab(fp, "flight_panel_mission")
+    grab(fp, f"flight_panel_mission_{mode}")
+    # the verdict shown is the report's (flight accuracy itself is tested by the mission suite)
+    assert box.result_lbl.text().startswith("PASS" if report.passed else "FAIL")
     assert report.passed, [(s.title, [r.to_dict() for r in s.results]) for s in report.steps]
     assert box.bar.value() == 100
 

@@ -79,6 +79,10 @@ class FlightPanel(QtWidgets.QWidget):
         mode = QtWidgets.QGroupBox("INDI mode")
         m = QtWidgets.QVBoxLayout(mode)
         m.addWidget(self.mode)
+        note = QtWidgets.QLabel("The mode applies to missions. The buttons above fly the firmware "
+                                "INDI through the high-level commander (onboard).")
+        note.setWordWrap(True)
+        m.addWidget(note)
         m.addWidget(self.select_indi_btn)
         lay = QtWidgets.QVBoxLayout(self)
         lay.addWidget(basic)
