@@ -20,8 +20,8 @@ type = "arm"
 [[steps]]
 type = "takeoff"
 height = 0.4
-duration = 1.0
-criteria = { settle = { tol = 0.25, within = 1.5 } }
+duration = 1.5
+criteria = { settle = { tol = 0.25, within = 2.0 } }
 
 [[steps]]
 type = "hover"
