@@ -55,6 +55,7 @@ def test_takeoff_step_land_then_estop(qtbot, window, mock_cf):
     qtbot.waitUntil(lambda: win.ctx.store.t_last > t_stop + 0.3, timeout=2000)
     assert max(win.ctx.store.window("motor.m1", seconds=0.3)[1]) == 0.0
     assert "EMERGENCY STOP" in win.console.plain_text()
+    assert "SUP: " in win.console.plain_text()  # the vehicle's console text (supervisor lines)
     assert not win.test_errors, win.test_errors
 
 
