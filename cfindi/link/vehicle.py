@@ -161,6 +161,7 @@ class Vehicle(VehicleCommands):
         def _close() -> None:
             try:
                 if cf is not None:
+                    cf.link_statistics.stop()  # else cflib's ping thread joins itself on the error
                     cf.close_link()
             except Exception as exc:  # noqa: BLE001
                 _log.debug("close after failed connect: %s", exc)

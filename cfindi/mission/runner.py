@@ -252,6 +252,7 @@ class MissionRunner:
                                            rec.event(self.clock(), "failsafe", mode=mode.value,
                                                      reason=ctrl.safety.reason), self._wake.set()))
         ctrl.start()
+        v.link_lost.connect(self._on_link_lost)
         deadline = self.clock() + 2.0
         while ctrl.state is None and self.clock() < deadline:
             self._wake.wait(0.01)
@@ -266,6 +267,21 @@ class MissionRunner:
         elif f.airborne:
             self._emit(-1, "", "info", "cancelled: landing")
             self._run_step(f, None)
+
+    def _on_link_lost(self, reason: str) -> None:
+        """Link thread: reconnect in the background so the failsafe landing can be commanded
+        before the firmware's 2 s setpoint watchdog stops the motors."""
+        self._emit(-1, "", "failsafe", f"link lost ({reason}): reconnecting")
+        self._wake.set()
+
+        def _again() -> None:
+            try:
+                self._vehicle.reconnect(timeout=5.0, attempt_timeout=0.5)
+                self._emit(-1, "", "info", "link re-established: continuing the failsafe landing")
+            except CfindiError as exc:
+                self._emit(-1, "", "failsafe", f"reconnect failed: {exc}")
+
+        threading.Thread(target=_again, name="cfindi-reconnect", daemon=True).start()
 
     def _run_step(self, f: Flight, step) -> None:
         idx = -1 if step is None else step.index
@@ -330,6 +346,8 @@ class MissionRunner:
             if ctrl.safety.mode == Mode.ESTOP and rep.status == "completed":
                 rep.status, rep.reason = "aborted", ctrl.safety.reason
             rep.failsafe_events = list(ctrl.safety.events)
+            if rep.status == "aborted":
+                rep.reason = ctrl.safety.reason
             if ctrl.mode == "offboard":
                 rep.loop = ctrl.metrics().to_dict()
             ctrl.stop()

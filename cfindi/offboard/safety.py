@@ -41,8 +41,8 @@ class SafetyConfig:
     fence_min: tuple[float, float, float] = (-2.0, -2.0, -2.0)
     fence_max: tuple[float, float, float] = (2.0, 2.0, 0.5)
     fence_margin: float = 0.1  #: the hold point is pulled this far inside the fence [m]
-    stale_s: float = 0.25  #: telemetry older than this is stale [s] (25 missed 100 Hz samples;
-    #: well below the firmware's 500 ms level-out; loaded hosts show 100+ ms delivery gaps)
+    stale_s: float = 0.3  #: telemetry older than this is stale [s] (30 missed 100 Hz samples;
+    #: below the firmware's 500 ms level-out; loaded hosts show 100-250 ms delivery gaps)
     hover_s: float = 1.0  #: time in HOVER before LAND [s]
     land_speed: float = 0.3  #: descent rate in LAND [m/s]
     stop_height: float = 0.05  #: altitude below which LAND ends in STOPPED [m]
@@ -125,6 +125,9 @@ def safety_step(state: SafetyState, inp: SafetyInputs, cfg: SafetyConfig) -> Saf
             hold = clamp_to_fence(pos, cfg)
             return state._to(Mode.HOVER, now, reason, hold_pos=tuple(float(v) for v in hold))
         return state
+    if not inp.link_ok and "link lost" not in state.reason:  # record it during a failsafe too
+        state = replace(state, reason=f"{state.reason}; link lost",
+                        events=state.events + ((now, state.mode.value, "link lost"),))
     if state.mode == Mode.HOVER:
         if now - state.since >= cfg.hover_s:
             return state._to(Mode.LAND, now, state.reason)

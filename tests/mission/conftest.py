@@ -1,0 +1,57 @@
+"""Fixtures for flights against the in-process mock (real cflib, real UDP, ephemeral ports)."""
+from __future__ import annotations
+
+import logging
+
+import pytest
+
+from mock import MockCrazyflie
+
+logging.getLogger("cflib").setLevel(logging.CRITICAL)
+
+
+@pytest.fixture
+def mocks():
+    made: list[MockCrazyflie] = []
+
+    def make(seed: int = 1, **kw) -> MockCrazyflie:
+        m = MockCrazyflie(port=0, speed="realtime", seed=seed, **kw)
+        made.append(m)
+        return m
+
+    yield make
+    for m in made:
+        errs = m.errors
+        m.stop()
+        assert not errs, errs[0]
+
+
+#: The in-process mocks share the interpreter (GIL) with the ground station, and CI shares 2 cores
+#: with other suites: telemetry delivery gaps of 250+ ms were measured under load (load avg 5).
+#: Tests therefore allow 0.45 s before the stale-telemetry failsafe (still < the firmware's 0.5 s
+#: level-out); the default is 0.3 s.
+TEST_STALE_S = 0.45
+
+
+def short_demo(mode: str, **safety) -> dict:
+    """The demo mission, shortened for tests: takeoff, hover, one x step, 5 g drop, land."""
+    head = {"name": "short", "mode": mode, "gains": "firmware_like",
+            "safety": {"stale_s": TEST_STALE_S, **safety}}
+    return {"mission": head, "steps": [
+        {"type": "arm"},
+        {"type": "takeoff", "height": 0.5, "duration": 1.5, "hold": 2.0,
+         "criteria": {"settle": {"tol": 0.05, "within": 3.0}}},
+        {"type": "hover", "duration": 1.5, "criteria": {"max_error": 0.05}},
+        {"type": "steps", "targets": [[0.5, 0.0, -0.5]], "hold": 4.0,
+         "criteria": {"settle": {"tol": 0.05, "within": 3.5}, "overshoot": 0.25}},
+        {"type": "disturb", "action": "attach_mass", "mass": 0.005, "duration": 3.0,
+         "criteria": {"max_deviation": 0.1}},
+        {"type": "land", "duration": 1.5}]}
+
+
+def hover_only(mode: str, hover_s: float = 6.0, **safety) -> dict:
+    head = {"name": "hover", "mode": mode, "gains": "firmware_like",
+            "safety": {"stale_s": TEST_STALE_S, **safety}}
+    return {"mission": head, "steps": [
+        {"type": "arm"}, {"type": "takeoff", "height": 0.5, "duration": 1.5, "hold": 1.0},
+        {"type": "hover", "duration": hover_s}, {"type": "land", "duration": 1.5}]}
