@@ -65,6 +65,19 @@ class Session:
         self.subscribe([n for n in STATUS_VARS if n in toc], STATUS_RATE_HZ, name="status")
         return self
 
+    def reconnect(self, timeout: float = 5.0) -> Session:
+        """After a link loss: reconnect (bounded attempts), streams restart (blocking)."""
+        self.vehicle.reconnect(timeout)
+        cf = self.vehicle.cf
+        if cf is not None:
+            self.bridge.forward(cf.console.receivedChar, self.bridge.console_text.emit)
+        return self
+
+    @property
+    def lost(self) -> bool:
+        """True when the link was lost (reconnect possible)."""
+        return self.vehicle.state == LinkState.LOST
+
     def subscribe(self, names: Sequence[str], rate_hz: float = 100.0, *, name: str | None = None) -> Any:
         """Stream ``names`` into the telemetry store (blocking; raises ConfigError/LinkTimeout)."""
         new = [n for n in dict.fromkeys(names) if n not in self.subscribed]

@@ -97,3 +97,19 @@ def _free(port: int) -> bool:
         return False
     finally:
         s.close()
+
+
+def test_link_loss_is_shown_and_reconnect_resumes_telemetry(qtbot, window, mock_cf):
+    win = window
+    connect(qtbot, win, mock_cf.uri)
+    store = win.ctx.store
+    qtbot.waitUntil(lambda: store.latest("pm.vbat") is not None, timeout=3000)
+    mock_cf.go_silent(1.5)
+    qtbot.waitUntil(lambda: any("link lost" in e for e in win.test_errors), timeout=3000)
+    bar = win.connect_bar
+    assert bar.state_lbl.text().startswith("lost") and bar.connect_btn.text() == "Reconnect"
+    n_before = store.version("pm.vbat")
+    qtbot.mouseClick(bar.connect_btn, QtCore.Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: bar.connect_btn.text() == "Disconnect", timeout=9000)
+    qtbot.waitUntil(lambda: store.version("pm.vbat") > n_before + 5, timeout=4000)
+    assert win.ctx.session.vehicle.connected

@@ -128,9 +128,13 @@ class ConnectBar(QtWidgets.QWidget):
     def connect_clicked(self) -> None:
         """Connect to the URI field, or disconnect when connected."""
         if self.ctx.session is not None:
-            self.disconnect_session()
+            if self.ctx.session.lost:
+                self.reconnect_session()
+            else:
+                self.disconnect_session()
             return
         uri = self.uri.currentText().strip()
+        self.ctx.store.clear()  # a new time axis starts with the new connection
         self._set_busy(True, f"connecting to {uri} ...")
 
         def work(progress: Any) -> Session:
@@ -150,6 +154,16 @@ class ConnectBar(QtWidgets.QWidget):
         if self.ctx.mock is not None and opts.added_mass.value() > 0:
             self.ctx.tasks.run("mock-mass", lambda p: session.vehicle.params.set(
                 "sim.addMass", opts.added_mass.value() / 1000.0))
+
+    def reconnect_session(self) -> None:
+        """Reconnect a lost link in a worker (the vehicle's bounded reconnect)."""
+        session = self.ctx.session
+        self._set_busy(True, f"reconnecting {session.uri} ...")
+        self.ctx.tasks.run("reconnect", lambda p: session.reconnect(5.0),
+                           on_done=lambda s: (self._set_busy(False, f"connected {s.uri}"),
+                                              self.connect_btn.setText("Disconnect"),
+                                              self.ctx.bridge.log(f"reconnected to {s.uri}")),
+                           on_error=lambda m: self._set_busy(False, "lost"))
 
     def disconnect_session(self) -> None:
         """Close the session in a worker (cflib joins its threads)."""
@@ -219,6 +233,7 @@ class ConnectBar(QtWidgets.QWidget):
     def _state_changed(self, state: str, detail: str) -> None:
         self.state_lbl.setText(state + (f": {detail}" if detail else ""))
         if state == "lost":
+            self.connect_btn.setText("Reconnect")
             self.ctx.bridge.report_error("link", f"link lost{': ' + detail if detail else ''}")
 
     def _tick(self) -> None:

@@ -39,6 +39,13 @@ class VehiclePanel(QtWidgets.QWidget):
         self._last_t = float("-inf")
         self._setpoint = None
         ctx.refresher.add_callback(self.update_view)
+        ctx.bridge.state_changed.connect(self._state_changed)
+
+    def _state_changed(self, state: str, detail: str) -> None:
+        if state == "connecting":  # a new connection: new time axis, no old trail or setpoint
+            self.position.clear_trail()
+            self.ctx.extras.pop("setpoint_fw", None)
+            self._last_t = float("-inf")
 
     def update_view(self) -> None:
         """Pull the newest state from the store (called by the plot timer)."""
