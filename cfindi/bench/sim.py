@@ -74,12 +74,13 @@ def _rtf(vehicle, duration, repeats, **kw) -> float:
     return best
 
 
-def _plant_vsps(vehicle, n: int, seconds: float, windows: int = 5) -> dict:
+def _plant_vsps(vehicle, n: int, seconds: float, windows: int = 5,
+                parallel: bool | None = None) -> dict:
     """Best and median vehicle-steps/s over ``windows`` timing windows of ``seconds``/windows."""
     x = hover_state(vehicle, (0, 0, -1.0), batch=n)
     u = np.ascontiguousarray(x[:, 13:17] * 1.001)
     d = np.zeros((1, NDIST))
-    st = PlantStepper(vehicle, n, 1e-3, 1)
+    st = PlantStepper(vehicle, n, 1e-3, 1, parallel=parallel)
     st.advance(x, u, d, False)  # compile / warm up
     rates = []
     for _ in range(windows):
@@ -145,6 +146,7 @@ def run(args: argparse.Namespace) -> dict:
         v = _plant_vsps(vehicle, n, plant_s)
         vs[str(n)] = {"plant_only": v,
                       "closed_loop": _closed_loop_vsps(vehicle, n, 0.2 if quick else 1.0)}
+    vs["10000"]["plant_only_parallel_kernel"] = _plant_vsps(vehicle, 10000, plant_s, parallel=True)
     vs["10000"]["target"] = TARGET_VSPS
     vs["10000"]["meets_best"] = vs["10000"]["plant_only"]["best"] >= TARGET_VSPS
     vs["10000"]["meets_median"] = vs["10000"]["plant_only"]["median"] >= TARGET_VSPS

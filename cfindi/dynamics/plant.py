@@ -19,12 +19,12 @@ from cfindi.params.vehicle import VehicleParams
 
 ParamsLike = "VehicleParams | Sequence[VehicleParams] | np.ndarray"
 
-#: Batches at least this large use the parallel (prange) kernel. Measured (docs/core-plant-sim.md):
-#: on an idle machine the parfor kernel is ~2x faster per core even on one thread (numba marks
-#: gufunc arguments noalias) and wins from N ~ 32; but with the default OpenMP threading layer and
-#: the 2 cores shared by other processes it can collapse for N < ~2000 (spinning threads get
-#: descheduled), so the threshold stays conservative.
-PARALLEL_THRESHOLD = 2048
+#: Batches at least this large use the parallel (prange) kernel by default. Measured on this
+#: shared 2-core machine (docs/core-plant-sim.md): the serial block kernel does ~5e6 vehicle-steps/s
+#: at N = 10 000 even with both cores loaded by other processes, the parallel one 1.3e6 - 6e6
+#: (worker threads get descheduled), so parallel stepping is opt-in below this size
+#: (``PlantStepper(..., parallel=True)``, ``step(..., parallel=True)``).
+PARALLEL_THRESHOLD = 50_000
 
 _ZERO_DIST = np.zeros((1, NDIST))
 
@@ -76,7 +76,8 @@ def specific_force(x: np.ndarray, u: np.ndarray, *, params, dist: np.ndarray | N
 
 
 def step(x: np.ndarray, u: np.ndarray, dt: float, *, params, dist: np.ndarray | None = None,
-         substeps: int = 1, out: np.ndarray | None = None) -> np.ndarray:
+         substeps: int = 1, out: np.ndarray | None = None, parallel: bool | None = None
+         ) -> np.ndarray:
     """Advance ``x`` by ``dt`` [s] with ``substeps`` classical RK4 steps (input held constant).
 
     After each RK4 step the quaternion is renormalised and the floor constraint applied
@@ -87,7 +88,8 @@ def step(x: np.ndarray, u: np.ndarray, dt: float, *, params, dist: np.ndarray | 
     batch, n, x2, u2, d2, p2 = _prep(x, u, dist, params)
     xo = np.empty((n, NX)) if out is None else out.reshape(n, NX)
     sf = np.empty((n, 3))
-    kern = K.step_kernel_par if n >= PARALLEL_THRESHOLD else K.step_kernel
+    par = n >= PARALLEL_THRESHOLD if parallel is None else bool(parallel)
+    kern = K.step_kernel_par if par else K.step_kernel
     kern(x2, u2, d2, p2, float(dt), int(substeps), xo, sf, False)
     return xo.reshape(*batch, NX)
 
@@ -125,7 +127,8 @@ class PlantStepper:
     the new state; arrays must already be contiguous float64 of shape (n, 17), (n, 4), (1|n, 10).
     """
 
-    def __init__(self, params, n: int, dt: float, substeps: int = 1) -> None:
+    def __init__(self, params, n: int, dt: float, substeps: int = 1,
+                 parallel: bool | None = None) -> None:
         if not (dt > 0.0) or substeps < 1:
             raise ConfigError(f"PlantStepper needs dt > 0, substeps >= 1 (got {dt}, {substeps})")
         p = pack_params(params)
@@ -134,7 +137,7 @@ class PlantStepper:
             raise ConfigError(f"{self.p.shape[0]} parameter rows for a batch of {n}")
         self.n, self.dt, self.substeps = n, float(dt), int(substeps)
         self.sf = np.zeros((n, 3))
-        self.parallel = n >= PARALLEL_THRESHOLD
+        self.parallel = n >= PARALLEL_THRESHOLD if parallel is None else bool(parallel)
         self._kern = K.step_kernel_par if self.parallel else K.step_kernel
         # the parallel kernel's arguments are noalias: give it a separate output buffer
         self._xo = np.empty((n, NX)) if self.parallel else None

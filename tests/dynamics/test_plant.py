@@ -134,10 +134,10 @@ def test_batch_equals_loop(p):
 
 
 def test_parallel_kernel_matches_serial(p):
-    n = plant.PARALLEL_THRESHOLD
+    n = 2048
     x = hover_state(p, batch=n)
     x[:, RATES] = np.linspace(-1, 1, n)[:, None]
     u = np.full((n, 4), 1.05 * p.hover_rotor_speed())
-    par = plant.step(x, u, 0.002, params=p, substeps=2)
+    par = plant.step(x, u, 0.002, params=p, substeps=2, parallel=True)
     ser = np.stack([plant.step(x[i], u[i], 0.002, params=p, substeps=2) for i in (0, n // 2, n - 1)])
     np.testing.assert_array_equal(par[[0, n // 2, n - 1]], ser)
