@@ -5,8 +5,10 @@
   1 m x step; best of ``--sim-repeats`` runs (first compile excluded). Target >= 100.
   Also reported: the same with full logging and with Crazyflie sensor noise.
 * ``vehicle_steps_per_s``: plant-only batched RK4 steps (1 kHz step, one kernel call advances
-  all N vehicles by 1 ms) for N = 100, 1000, 10000, and closed loop (controller + plant, counted
-  in 1 kHz plant steps). Target >= 3e6 at N = 10000.
+  all N vehicles by 1 ms) for N = 100, 1000, 10000 (wall clock best/median over 5 windows, and
+  per CPU-second of this process, which does not depend on what else runs), the parallel kernel at
+  N = 10000, and closed loop (controller + plant, counted in 1 kHz plant steps). Target >= 3e6 at
+  N = 10000.
 * ``accuracy``: max position error over a 1 m x step (controller at 500 Hz, identical command
   sequence) of the 1 kHz RK4 plant vs a reference plant at 64 kHz (RK4, 64 substeps per ms).
 All timings are wall-clock (time.perf_counter) on this machine; other processes share the 2 cores,
@@ -83,9 +85,11 @@ def _plant_vsps(vehicle, n: int, seconds: float, windows: int = 5,
     st = PlantStepper(vehicle, n, 1e-3, 1, parallel=parallel)
     st.advance(x, u, d, False)  # compile / warm up
     rates = []
+    cpu_rates = []
     for _ in range(windows):
         steps = 0
         t0 = time.perf_counter()
+        c0 = time.process_time()
         while True:
             for _ in range(5):
                 st.advance(x, u, d, False)
@@ -94,10 +98,11 @@ def _plant_vsps(vehicle, n: int, seconds: float, windows: int = 5,
             if el > seconds / windows:
                 break
         rates.append(steps * n / el)
+        cpu_rates.append(steps * n / max(time.process_time() - c0, 1e-9))
     if not np.all(np.isfinite(x)):
         raise RuntimeError("benchmark state became non-finite")
     return {"best": float(max(rates)), "median": float(np.median(rates)),
-            "parallel_kernel": st.parallel}
+            "per_cpu_second_best": float(max(cpu_rates)), "parallel_kernel": st.parallel}
 
 
 def _closed_loop_vsps(vehicle, n: int, duration: float) -> float:
