@@ -1,0 +1,69 @@
+"""`cfindi fly` end to end: refusals before anything is sent, exit codes, and a SIGKILL mid-flight
+leaves a readable flight log."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cfindi.cli.main import main
+from cfindi.logs import read_log
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_mission_with_an_error_is_refused_before_anything_is_sent(mocks, tmp_path, capsys):
+    m = mocks()
+    bad = tmp_path / "bad.toml"
+    bad.write_text((ROOT / "missions" / "hover.toml").read_text().replace("height = 0.5", "height = -0.5"))
+    assert main(["fly", str(bad), "--uri", m.uri, "--out", str(tmp_path)]) == 2
+    assert "height" in capsys.readouterr().err
+    assert m.server.rx_count == 0  # not even a connection attempt
+
+
+def test_unsafe_parameter_file_is_refused_after_connect_before_any_write(mocks, tmp_path, capsys):
+    m = mocks()
+    params = tmp_path / "unsafe.toml"
+    params.write_text('"ctrlINDI.g1_p" = -0.006\n"ctrlINDI.g1_q" = 0.005\n')
+    mission = tmp_path / "m.toml"
+    mission.write_text(f'[mission]\nname = "m"\nmode = "onboard"\nparams = "{params.name}"\n\n'
+                       '[[steps]]\ntype = "arm"\n[[steps]]\ntype = "takeoff"\nheight = 0.5\n'
+                       '[[steps]]\ntype = "land"\n')
+    g1q = m.server.call(lambda: m.core.params.get("ctrlINDI.g1_q"))
+    assert main(["fly", str(mission), "--uri", m.uri, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "ctrlINDI.g1_p" in err and "unsafe" in err
+    assert m.server.rx_count > 0  # it did connect (TOC needed for the check) ...
+    assert m.server.call(lambda: m.core.params.get("ctrlINDI.g1_q")) == g1q  # ... wrote nothing
+    assert m.read(lambda v: max(v.pwm)) == 0
+
+
+def test_sigkill_mid_flight_leaves_a_readable_log(mocks, tmp_path):
+    m = mocks()
+    out = tmp_path / "out"
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    proc = subprocess.Popen([sys.executable, "-m", "cfindi.cli.main", "fly",
+                             str(ROOT / "missions" / "hover.toml"), "--uri", m.uri,
+                             "--mode", "offboard", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
+    csv = out / "hover_offboard.csv"
+    try:
+        deadline = time.monotonic() + 60.0
+        rows = 0
+        while time.monotonic() < deadline and rows < 300:  # ~3 s of 100 Hz flight on disk
+            if csv.exists():
+                rows = csv.read_text().count("\n")
+            proc.wait(timeout=0.2) if proc.poll() is not None else time.sleep(0.2)
+        assert rows >= 300, proc.stdout.read().decode()[-2000:] if proc.poll() is not None else rows
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+    log = read_log(csv)
+    assert len(log) >= 200
+    assert log.truncated  # the sidecar was never finalised: the reader says so
+    assert "stateEstimate.z" in log and "host.ref_d" in log
