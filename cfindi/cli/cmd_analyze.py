@@ -4,6 +4,8 @@
   acceleration around mass steps (thesis Fig 4-2): NRMSE and recovery time per event, PNG.
   Mass steps come from the log's events or ``--mass/--t-on/--t-off``; the loop model from the
   sidecar (vehicle mass, controller) or the options.
+* ``inner LOG``: closed-loop check of the uploaded g1 (roll, pitch): fits K = g1_true/g1_model
+  of the derived inner loop to the logged ν and Ω̇ (cfindi.analysis.conformance).
 * ``compare-pid``: simulate the firmware INDI and the firmware PID (and optionally the thesis
   INDI) under the same 5 g mass step and the same wind gust; peak deviation and recovery time.
 """
@@ -58,6 +60,23 @@ def _disturbance(args: argparse.Namespace) -> int:
     return 0
 
 
+def _inner(args: argparse.Namespace) -> int:
+    from cfindi.analysis.conformance import inner_conformance
+
+    res = inner_conformance(read_log(args.log), tau=args.tau)
+    rows = [r.__dict__ for r in res]
+    if args.json:
+        sys.stdout.write(json.dumps({"analysis": "inner-conformance", "log": str(args.log),
+                                     "axes": rows}, indent=2, default=float) + "\n")
+    else:
+        print(f"cfindi analyze inner: {args.log}")
+        for r in res:
+            print(f"  {r.axis}: K̂ = g1_true/g1_model = {r.k_hat:.3f} -> g1 ≈ {r.g1_suggested:.5g} "
+                  f"(in force {r.g1_model:.5g}); conformance NRMSE {100 * r.nrmse_designed:.1f} % "
+                  f"designed, {100 * r.nrmse_fitted:.1f} % at K̂")
+    return 0
+
+
 def _compare(args: argparse.Namespace) -> int:
     from cfindi.analysis.compare import compare_pid
     from cfindi.params import load_vehicle
@@ -103,6 +122,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     d.add_argument("--ref-column", help="reference acceleration column (NED z)")
     d.add_argument("--band", type=float, default=0.1, help="recovery band, fraction of |d|")
     d.set_defaults(func=_disturbance)
+    i = sp.add_parser("inner", help="inner-loop conformance: is g1 right? (K̂ = true/model)")
+    i.add_argument("log", help="firmware-INDI log with ctrlINDI.ang_accel_ref_* and rate_d[*]")
+    i.add_argument("--tau", type=float, help="true actuator time constant [s]")
+    i.add_argument("--json", action="store_true")
+    i.set_defaults(func=_inner)
     c = sp.add_parser("compare-pid", help="INDI vs cascaded PID under a mass step and a gust")
     c.add_argument("--vehicle", default="cf21")
     c.add_argument("--mass", type=float, default=0.005, help="mass step [kg] (5 g)")

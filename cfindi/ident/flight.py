@@ -108,10 +108,13 @@ def truth_values(vehicle: VehicleParams) -> dict[str, float]:
 def simulate_identification(vehicle: VehicleParams, path: str | Path, *,
                             manoeuvre: Manoeuvre | None = None, sensors: Any = None,
                             seed: int = 0, duration: float | None = None,
-                            controller: str = "indi") -> tuple[Any, Path]:
+                            controller: str = "indi",
+                            params: dict[str, float] | None = None) -> tuple[Any, Path]:
     """Fly ``manoeuvre`` (default :func:`identification_manoeuvre`) with the firmware INDI
     (``controller="indi"``) or the firmware PID (``"pid"``, as the thesis' first estimates were
-    made) on ``vehicle``; write the log to ``path``. Returns (SimResult, log path)."""
+    made) on ``vehicle``; write the log to ``path``. ``params`` are firmware parameter values
+    set on the onboard controller before take-off (as an upload would), e.g. identified ones.
+    Returns (SimResult, log path)."""
     from cfindi.dynamics.sensors import SensorConfig
     from cfindi.dynamics.state import hover_state
     from cfindi.fw.indi import FirmwareINDI
@@ -136,6 +139,8 @@ def simulate_identification(vehicle: VehicleParams, path: str | Path, *,
         from cfindi.errors import ConfigError
 
         raise ConfigError(f"unknown onboard controller {controller!r} (indi | pid)")
+    for name, value in (params or {}).items():
+        onboard.params.set(name, value)
     ctrl = IdentificationPilot(onboard, man, vehicle.mass)
     res = simulate(ctrl, vehicle, duration=duration or man.duration, reference=man.reference,
                    x0=hover_state(vehicle, man.position), sensors=sensors, seed=seed)
