@@ -40,7 +40,7 @@ class MockServer:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self.sock.bind((host, port))
-        except OSError as exc:
+        except (OSError, OverflowError) as exc:  # OverflowError: port outside 0..65535
             self.sock.close()
             raise LinkError(f"cannot bind udp://{host}:{port}: {exc}") from exc
         self.sock.setblocking(False)

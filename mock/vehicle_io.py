@@ -92,8 +92,9 @@ class VehicleIO:
         c["sim.rateRoll"], c["sim.ratePitch"], c["sim.rateYaw"] = (float(g) for g in tg)
         for i in range(4):
             c[f"sim.w{i + 1}"] = float(x[13 + i])
-        c["range.zrange"] = max(0.0, 1000.0 * -s.pos[2] / max(0.3, abs(math.cos(r * math.pi / 180))
-                                                           * math.cos(p * math.pi / 180)))
+        # ToF range along the body z axis to a flat floor [mm] (flow deck VL53L1x)
+        tilt = math.cos(math.radians(float(r))) * math.cos(math.radians(float(p)))
+        c["range.zrange"] = max(0.0, 1000.0 * float(-s.pos[2]) / max(0.3, tilt))
         self._c = c
         return c
 
