@@ -1,0 +1,55 @@
+"""Link faults against both flight modes on the mock (its fault injection), measured.
+
+Each flight runs against a fresh mock in its own process (cfindi.reliability.mockhost); the
+vehicle's truth is sampled there at 100 Hz, so the numbers do not depend on the faulty link.
+Numbers land in test-artifacts/reliability/faults_<mode>_*.json and docs/reliability.md.
+"""
+from __future__ import annotations
+
+import pytest
+
+from cfindi.reliability.faults import HOVER_LIMIT_M, run_abort, run_degraded
+
+MODES = ("onboard", "offboard")
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_hover_under_loss_and_latency(mode, numbers):
+    r = run_degraded(mode, window_s=2.5)
+    numbers(f"faults_{mode}_degraded", r)
+    assert r["status"] == "completed", r["reason"]
+    assert r["failsafe_events"] == []  # degraded, not lost: no failsafe may fire
+    assert r["mock_handler_errors"] == 0
+    assert r["mock_dropped_in"] > 50 and r["mock_dropped_out"] > 50  # the loss was injected
+    w = r["windows"]
+    assert set(w) == {"clean", "loss20", "latency20", "loss20+latency20"}
+    for name, win in w.items():
+        assert win["truth_samples"] > 100, name
+        assert not win["level_out_seen"], f"{name}: the vehicle's 500 ms watchdog fired"
+        assert win["max_setpoint_age_ms"] < 250, name
+    # the requirement: hover within 10 cm under loss + latency (both modes are held to it)
+    assert w["loss20+latency20"]["max_dev_m"] < HOVER_LIMIT_M
+    assert w["loss20"]["max_dev_m"] < HOVER_LIMIT_M and w["latency20"]["max_dev_m"] < HOVER_LIMIT_M
+    # telemetry really was degraded: two 100 Hz blocks aligned -> ~(0.8)^2 of the samples
+    assert 40 < w["loss20"]["telemetry_samples_per_s"] < 80
+    assert w["clean"]["telemetry_samples_per_s"] > 90
+
+
+@pytest.mark.parametrize("case", ("silence1s", "permanent"))
+@pytest.mark.parametrize("mode", MODES)
+def test_link_loss_ends_in_a_stop_with_nothing_left_running(mode, case, numbers):
+    r = run_abort(mode, case)
+    numbers(f"faults_{mode}_{case}", r)
+    assert r["status"] == "aborted"
+    assert r["detect_s"] is not None and r["detect_s"] < 0.5  # failsafe within 0.5 s
+    kinds = [e[1] for e in r["failsafe_events"]]
+    assert kinds[0] == "hover" and kinds[-1] == "stopped"
+    # the vehicle's own watchdog (fw supervisor): level-out at 500 ms, motors off + lock at 2 s
+    assert 0.45 < r["level_out_after_last_setpoint_s"] < 0.65
+    assert 1.95 < r["motors_off_after_last_setpoint_s"] < 2.15
+    assert 1.95 < r["locked_after_last_setpoint_s"] < 2.15
+    assert r["final"]["pwm"] == [0, 0, 0, 0] and r["final"]["locked"] is True
+    assert r["final"]["pos"][2] > -0.02  # on the ground
+    # the ground station: every thread it started is joined, every socket closed
+    assert r["threads_left"] == []
+    assert r["sockets_left"] == 0
