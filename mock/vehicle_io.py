@@ -255,6 +255,8 @@ def _kin_acc(quat: np.ndarray, f_frd: np.ndarray, g: float) -> np.ndarray:
 
 
 def _target(sp, var: str) -> float:
+    """fw stabilizer.c ctrltarget.*: position, velocity, acceleration, attitude.roll/pitch and
+    attitudeRate.yaw of the setpoint the controller sees."""
     if sp is None:
         return 0.0
     idx = {"x": 0, "y": 1, "z": 2}
@@ -262,9 +264,9 @@ def _target(sp, var: str) -> float:
         return sp.position[idx[var]]
     if var[0] == "v":
         return sp.velocity[idx[var[1]]]
-    i = ("roll", "pitch", "yaw").index(var)
-    return sp.attitude[i] if (sp.mode_roll, sp.mode_pitch, sp.mode_yaw)[i] != 2 else \
-        sp.attitude_rate[i]
+    if var[0] == "a":
+        return sp.acceleration[idx[var[1]]]
+    return {"roll": sp.attitude[0], "pitch": sp.attitude[1], "yaw": sp.attitude_rate[2]}[var]
 
 
 __all__ = ["VehicleIO", "CONTROLLER_INDI"]

@@ -80,7 +80,9 @@ LOG_VARS: tuple[LogVarSpec, ...] = tuple(
     + _f("controller", "cmd_thrust cmd_roll cmd_pitch cmd_yaw", "motor units", "controller output")
     + _f("ctrltarget", "x y z", "m", "setpoint position")
     + _f("ctrltarget", "vx vy vz", "m/s", "setpoint velocity")
-    + _f("ctrltarget", "roll pitch yaw", "deg", "setpoint attitude (rates in rate modes)")
+    + _f("ctrltarget", "ax ay az", "m/s^2", "setpoint acceleration")
+    + _f("ctrltarget", "roll pitch", "deg", "setpoint.attitude.roll/pitch")
+    + _f("ctrltarget", "yaw", "deg/s", "setpoint.attitudeRate.yaw (as the firmware logs it)")
     + [LogVarSpec("pm.vbat", "float", "V", "battery voltage"),
        LogVarSpec("pm.vbatMV", "uint16_t", "mV", "battery voltage"),
        LogVarSpec("pm.state", "int8_t", "", "0 battery, 1 charging, 2 charged, 3 low power, 4 shutdown"),
