@@ -76,6 +76,7 @@ class MainWindow(QtWidgets.QMainWindow):
         ctx.tasks.failed.connect(lambda name, msg, tb: ctx.bridge.report_error(name, msg))
         ctx.tasks.failed.connect(lambda name, msg, tb: tb and ctx.bridge.log(tb.rstrip()))
         ctx.tasks.progress.connect(self._show_progress)
+        ctx.refresher.on_error = ctx.bridge.report_error
         ctx.refresher.start()
 
     # ---- layout -----------------------------------------------------------------------------

@@ -78,7 +78,10 @@ class TaskRunner(QtCore.QObject):
         cb, _ = self._callbacks.pop(name, (None, None))
         self.finished.emit(name, result)
         if cb is not None:
-            cb(result)
+            try:
+                cb(result)
+            except Exception as exc:  # noqa: BLE001 - a failing result handler is shown too
+                self.failed.emit(name, f"{type(exc).__name__}: {exc}", traceback.format_exc())
 
     def _on_failed(self, name: str, message: str, tb: str) -> None:
         _, eb = self._callbacks.pop(name, (None, None))

@@ -115,3 +115,38 @@ def test_position_view_trail_and_setpoint(qtbot):
     assert pv.position == pytest.approx((0.5, -0.0314, 0.8), abs=2e-3)
     pv.set_state(2.0, float("nan"), 0, 0)  # ignored, no crash
     assert pv.position[2] == 0.8
+
+
+def test_refresher_reports_a_failing_view_once_and_keeps_the_others(qtbot, store):
+    w = ScrollingPlot(store, window_s=5.0)
+    qtbot.addWidget(w)
+    w.add_channel("a")
+    r = PlotRefresher()
+    errors = []
+    r.on_error = lambda where, msg: errors.append((where, msg))
+    r.add_callback(lambda: 1 / 0)
+    r.add(w)
+    r.tick()
+    r.tick()
+    assert errors == [("display", "ZeroDivisionError: division by zero")]
+    assert w.redraws == 1  # the plot after the failing callback was still refreshed
+
+
+def test_task_errors_and_failing_handlers_are_reported(qtbot):
+    from ui.tasks import TaskRunner
+
+    tr = TaskRunner()
+    failed = []
+    tr.failed.connect(lambda name, msg, tb: failed.append((name, msg)))
+
+    def boom(progress):
+        progress(0.5, "half")
+        raise ValueError("bad input")
+
+    with qtbot.waitSignal(tr.failed, timeout=3000):
+        assert tr.run("boom", boom)
+    with qtbot.waitSignal(tr.failed, timeout=3000):
+        tr.run("handler", lambda p: 1, on_done=lambda r: {}["missing"])
+    assert failed[0] == ("boom", "ValueError: bad input")
+    assert failed[1][0] == "handler" and "KeyError" in failed[1][1]
+    tr.wait()

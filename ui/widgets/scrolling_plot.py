@@ -230,6 +230,9 @@ class PlotRefresher(QtCore.QObject):
         super().__init__(parent)
         self._plots: list[ScrollingPlot] = []
         self._extra: list[Callable[[], object]] = []
+        #: called with (where, message) when a plot or callback raises (once per distinct error)
+        self.on_error: Callable[[str, str], object] | None = None
+        self._reported: set[str] = set()
         self.timer = QtCore.QTimer(self)
         self.timer.setTimerType(QtCore.Qt.TimerType.PreciseTimer)
         self.timer.setInterval(max(int(1000.0 / fps), 1))
@@ -257,8 +260,15 @@ class PlotRefresher(QtCore.QObject):
         self.timer.stop()
 
     def tick(self) -> None:
-        """Refresh every registered plot and callback once."""
-        for p in self._plots:
-            p.refresh()
-        for fn in self._extra:
-            fn()
+        """Refresh every registered plot and callback once; one failing does not stop the others."""
+        for fn in [p.refresh for p in self._plots] + self._extra:
+            try:
+                fn()
+            except Exception as exc:  # noqa: BLE001 - reported to the user (once), never hidden
+                msg = f"{type(exc).__name__}: {exc}"
+                if msg not in self._reported:
+                    self._reported.add(msg)
+                    if self.on_error is not None:
+                        self.on_error("display", msg)
+                    else:
+                        raise
