@@ -108,8 +108,10 @@ def _plant_vsps(vehicle, n: int, seconds: float, windows: int = 5,
 def _closed_loop_vsps(vehicle, n: int, duration: float) -> float:
     ctrl = make_controller("thesis", vehicle)
     x0 = hover_state(vehicle, (0, 0, -1.0))
-    r = simulate(ctrl, vehicle, duration=duration, reference=step_reference(((1.0, 1.0),)),
-                 x0=x0, batch=n, log_every=0, record_ctrl=False)
+    kw = dict(reference=step_reference(((1.0, 1.0),)), x0=x0, batch=n, log_every=0,
+              record_ctrl=False)
+    simulate(ctrl, vehicle, duration=0.02, **kw)  # warm-up (loads every specialisation)
+    r = simulate(ctrl, vehicle, duration=duration, **kw)
     wall = r.info["wall_s"]
     return r.info["simulated_s"] * r.info["plant_rate_hz"] * n / wall
 
@@ -150,7 +152,7 @@ def run(args: argparse.Namespace) -> dict:
     for n in (100, 1000, 10000):
         v = _plant_vsps(vehicle, n, plant_s)
         vs[str(n)] = {"plant_only": v,
-                      "closed_loop": _closed_loop_vsps(vehicle, n, 0.2 if quick else 1.0)}
+                      "closed_loop": _closed_loop_vsps(vehicle, n, 0.5 if quick else 2.0)}
     vs["10000"]["plant_only_parallel_kernel"] = _plant_vsps(vehicle, 10000, plant_s, parallel=True)
     vs["10000"]["target"] = TARGET_VSPS
     vs["10000"]["meets_best"] = vs["10000"]["plant_only"]["best"] >= TARGET_VSPS
