@@ -33,6 +33,13 @@ def test_edit_upload_readback_and_file_roundtrip(qtbot, window, mock_cf, tmp_pat
     names = [w[0] for w in ip.last_report.written]
     assert names[-1] == "stabilizer.controller" and names[0] == "ctrlINDI.g1_p"
     grab(win, "indi_panel_uploaded")
+    # persist: the firmware INDI parameters are volatile -> reported, not silently "stored"
+    ip.persist.setChecked(True)
+    ip.set_new_value("posCtrlIndi.K_xi_z", 1.3)
+    qtbot.mouseClick(ip.upload_btn, LEFT)
+    qtbot.waitUntil(lambda: "not persistent" in ip.message.toPlainText(), timeout=6000)
+    assert ip.last_report.not_persistent and not ip.last_report.persisted
+    ip.persist.setChecked(False)
     # save -> load round trip through a parameter file
     path = tmp_path / "indi.toml"
     ip.save_file(str(path))
