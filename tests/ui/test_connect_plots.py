@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from PySide6 import QtCore
 
 from tests.ui.conftest import connect
@@ -76,10 +77,18 @@ def test_scan_lists_the_mock_and_embedded_mock_button_connects(qtbot, window):
         assert f"udp://127.0.0.1:{port}" in found
     finally:
         m.stop()
-    # "Start embedded mock": ephemeral port, then connect to it
+    # "Start embedded mock" with a fault and a disturbance: ephemeral port, then connect to it
+    bar.mock_options.latency.setValue(2.0)
+    bar.mock_options.added_mass.setValue(5.0)
+    bar.mock_options.wind_x.setValue(0.5)
     qtbot.mouseClick(bar.mock_btn, QtCore.Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: win.ctx.session is not None, timeout=8000)
     assert win.ctx.mock is not None and win.ctx.session.uri == win.ctx.mock.uri
+    qtbot.waitUntil(lambda: "mock disturbance at start" in win.console.plain_text(), timeout=4000)
+    mock = win.ctx.mock
+    assert mock.server.call(lambda: mock.core.params.get("sim.addMass")) == pytest.approx(0.005)
+    assert mock.server.call(lambda: mock.core.params.get("sim.windX")) == pytest.approx(0.5)
+    assert mock.server.call(lambda: mock.server.faults.config.latency_ms) == pytest.approx(2.0)
     qtbot.waitUntil(lambda: win.ctx.store.latest("pm.vbat") is not None, timeout=3000)
     qtbot.mouseClick(bar.mock_btn, QtCore.Qt.MouseButton.LeftButton)  # stop: disconnects first
     assert win.ctx.mock is None and win.ctx.session is None

@@ -41,6 +41,7 @@ class MockOptions(QtWidgets.QWidget):
         self.latency = _spin(0, 1000, 0, " ms")
         self.jitter = _spin(0, 1000, 0, " ms")
         self.added_mass = _spin(0, 50, 0, " g")
+        self.wind_x = _spin(-5, 5, 0, " m/s")
         form = QtWidgets.QFormLayout(self)
         form.addRow("controller", self.controller)
         form.addRow("seed", self.seed)
@@ -49,6 +50,7 @@ class MockOptions(QtWidgets.QWidget):
         form.addRow("latency", self.latency)
         form.addRow("jitter", self.jitter)
         form.addRow("attached mass at start", self.added_mass)
+        form.addRow("wind x at start (world)", self.wind_x)
 
     def fault_kwargs(self) -> dict[str, float]:
         """Keyword arguments of ``mock.faults.FaultConfig`` (probabilities 0..1, ms)."""
@@ -151,9 +153,17 @@ class ConnectBar(QtWidgets.QWidget):
         self.ctx.bridge.log(f"connected to {session.uri} in {session.vehicle.stats().connect_time_s:.2f} s")
         self.connected.emit(session)
         opts = self.mock_options
-        if self.ctx.mock is not None and opts.added_mass.value() > 0:
-            self.ctx.tasks.run("mock-mass", lambda p: session.vehicle.params.set(
-                "sim.addMass", opts.added_mass.value() / 1000.0))
+        start = {}
+        if opts.added_mass.value() > 0:
+            start[N.SIM_ADD_MASS] = opts.added_mass.value() / 1000.0
+        if opts.wind_x.value() != 0:
+            start[N.SIM_WIND[0]] = opts.wind_x.value()
+        if self.ctx.mock is not None and session.uri == self.ctx.mock.uri and start:
+            self.ctx.tasks.run("mock-disturbance", lambda p: [session.vehicle.params.set(k, v)
+                                                              for k, v in start.items()],
+                               on_done=lambda r: self.ctx.bridge.log(
+                                   "mock disturbance at start: " + ", ".join(
+                                       f"{k} = {v:g}" for k, v in start.items())))
 
     def reconnect_session(self) -> None:
         """Reconnect a lost link in a worker (the vehicle's bounded reconnect)."""
