@@ -6,7 +6,8 @@ is ``ctrlINDI.rate_d[i]`` = H·M·Ω̇ (backward difference of the filtered gyro
 mean angular acceleration over the last step). Driving this loop with the logged virtual input
 ``ctrlINDI.ang_accel_ref_*`` and fitting K (1-D, bounded Brent) to the logged ``rate_d`` gives an
 independent closed-loop check of the uploaded effectiveness: K̂ ≈ 1 means g1 is right, otherwise
-g1_true ≈ K̂·g1_model. Also reported: the conformance NRMSE = RMS(measured − predicted)/RMS(measured)
+g1_true ≈ K̂·g1_model. Also reported: the conformance NRMSE
+= RMS(measured − predicted)/RMS(measured)
 at K = 1 (the designed loop) and at K̂. The floor (≈ 7 % for the cf21 plant even without sensor
 noise) comes from what the linear loop leaves out: PWM quantisation, int16 truncation, the
 quadratic rotor map, inertia cross-coupling.

@@ -125,7 +125,8 @@ def model_from_log(log: FlightLog, *, tau: float | None = None) -> tuple[AxisMod
     mm = veh.get("motor_map") or {}
     k_true = 4.0 * float(mm.get("cmd_thrust_max", fwn.THRUST_MAX_N)) / 65535.0 / float(mass)
     m = AxisModel(rate_hz=float(fwn.ATTITUDE_RATE),
-                  tau_true=float(tau_true if tau_true else 1.0 / (500 * -np.log(1 - fwn.ALPHA_POS))),
+                  tau_true=float(tau_true if tau_true else
+                                 1.0 / (500 * -np.log(1 - fwn.ALPHA_POS))),
                   alpha_model=float(fwn.ALPHA_POS), filt_hz=float(fwn.POSITION_INDI_FILT_CUTOFF))
     return m, k_true / float(fwn.K_THR), float(mass)
 

@@ -65,7 +65,8 @@ def indi_loop(P: Tf, H: Tf, F: Tf, K: float = 1.0, M: Tf | None = None) -> LoopT
     M = M if M is not None else Tf.const(1.0, P.dt)
     # realised as feedback loops: (1 − F)⁻¹ is the INDI integrator, closed through H·M.
     forward = K * P * (1.0 - F).inv()
-    return LoopTfs(ref=feedback(forward, H * M), dist=feedback(Tf.const(1.0, P.dt), forward * H * M))
+    return LoopTfs(ref=feedback(forward, H * M),
+                   dist=feedback(Tf.const(1.0, P.dt), forward * H * M))
 
 
 def seed_eq41(A: Tf, H: Tf, K: float = 1.0) -> LoopTfs:

@@ -10,7 +10,8 @@ step at t_s with size Δu the response is fitted with
 
 (k = Δy/Δu free, t_d = ``delay_s`` or fitted with ``fit_delay``). The 63.2 % rule reads the time
 the (5-sample centred average of the) response first crosses y0 + 0.632·(y_end − y0), y_end the
-mean of the last 15 % of the hold (5-6 T after the step). Results: mean over steps with a t-based 95 % interval, and the
+mean of the last 15 % of the hold (5-6 T after the step). Results: mean over steps with a
+t-based 95 % interval, and the
 firmware's ``act_dyn_*`` α = 1 − exp(−2 ms/T).
 """
 from __future__ import annotations

@@ -127,7 +127,8 @@ def identification_manoeuvre(hover_thrust: float, *, tilt_deg: float = 6.0, yaw_
         seg.append(Segment("doublet", 3 * hold * repeats, ax, amp, hold=hold))
         seg.append(Segment("hover", 0.5))
     if chirps:
-        for ax, amp, f1 in (("roll", 0.5 * a, 5.0), ("pitch", 0.5 * a, 5.0), ("yaw", 0.5 * ay, 3.0)):
+        for ax, amp, f1 in (("roll", 0.5 * a, 5.0), ("pitch", 0.5 * a, 5.0),
+                            ("yaw", 0.5 * ay, 3.0)):
             seg.append(Segment("chirp", 4.0, ax, amp, f0=0.5, f1=f1))
             seg.append(Segment("hover", 0.5))
     seg.append(Segment("thrust_steps", 6 * 0.4 * repeats, amplitude=thrust_step, hold=0.4))

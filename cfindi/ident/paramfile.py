@@ -70,7 +70,8 @@ def read_params(path: str | Path) -> dict[str, float]:
     return {k: v for k, v in p.items()}
 
 
-def write_params(path: str | Path, params: dict[str, float], *, ci95: dict[str, float] | None = None,
+def write_params(path: str | Path, params: dict[str, float], *,
+                 ci95: dict[str, float] | None = None,
                  not_uploadable: dict[str, float] | None = None, source: str = "",
                  estimator: str = "", merge: bool = True) -> Path:
     """Write (merging with an existing file) identified parameters; atomic replace."""

@@ -48,7 +48,8 @@ def pick_one(log: FlightLog, names: tuple[str, ...], what: str) -> str:
     """The first of ``names`` present in ``log``."""
     c = log.first_present(*names)
     if c is None:
-        raise LogFormatError(f"{log.path or 'log'}: no {what} column; need one of {', '.join(names)}")
+        raise LogFormatError(f"{log.path or 'log'}: no {what} column; need one of "
+                             f"{', '.join(names)}")
     return c
 
 

@@ -75,6 +75,7 @@ def merge_logs(logs: "list[FlightLog]") -> FlightLog:
     return FlightLog(t, cols, meta, logs[0].path, logs[0].kind, any(lg.truncated for lg in logs))
 
 
-__all__ = ["merge_logs", "FORMAT_VERSION", "TIME_COLUMN", "FlightLog", "LogBlock", "LogMeta", "LogWriter",
+__all__ = ["merge_logs", "FORMAT_VERSION", "TIME_COLUMN", "FlightLog", "LogBlock", "LogMeta",
+           "LogWriter",
            "read_csv_log", "read_log", "read_sidecar", "read_usdlog", "read_usdlog_events",
            "sidecar_path", "write_log", "write_usdlog"]

@@ -122,7 +122,8 @@ class FlightLog:
         for n, (tt, vv) in zip(names, ser):
             if not np.all(np.isfinite(vv)):
                 k = int(np.flatnonzero(~np.isfinite(vv))[0])
-                raise LogFormatError(f"{self._where()}: column {n!r} holds inf at t = {tt[k]:.3f} s")
+                raise LogFormatError(f"{self._where()}: column {n!r} holds inf at "
+                                     f"t = {tt[k]:.3f} s")
             gaps = np.diff(tt)
             med = float(np.median(gaps))
             inside = (tt[1:] > t0) & (tt[:-1] < t1)
@@ -133,7 +134,8 @@ class FlightLog:
                     f"{self._where()}: column {n!r} has no values (NaN) from t = {tt[k]:.3f} s "
                     f"to {tt[k + 1]:.3f} s ({gaps[k] / med:.0f} sample periods)")
         if t1 <= t0:
-            raise LogFormatError(f"{self._where()}: the columns {list(names)} do not overlap in time")
+            raise LogFormatError(f"{self._where()}: the columns {list(names)} do not overlap "
+                                 f"in time")
         n = int(np.floor((t1 - t0) * rate + 1e-9)) + 1
         t = t0 + np.arange(n) / rate
         X = np.column_stack([np.interp(t, tt, vv) for tt, vv in ser])

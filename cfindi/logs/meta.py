@@ -3,12 +3,14 @@
 A log ``NAME.csv`` has a sidecar ``NAME.json`` (same stem) with:
 
 * ``format`` = ``"cfindi-log"`` and ``format_version`` (:data:`FORMAT_VERSION`);
-* ``source`` (``sim`` | ``mock`` | ``crazyflie`` | ``cfclient`` | ``usdlog``), ``firmware`` (version string),
+* ``source`` (``sim`` | ``mock`` | ``crazyflie`` | ``cfclient`` | ``usdlog``), ``firmware``
+  (version string),
   ``cfindi_version``, ``created_utc``;
 * ``vehicle`` (name and, for simulated flights, the physical parameters in force), ``controller``
   (name/form), ``params`` (every firmware parameter value in force, keys are firmware names);
 * ``blocks`` (log block layout: name, period [ms], variables), ``rate_hz`` (nominal row rate);
-* ``columns`` (CSV header order) and ``units`` (column -> unit string; firmware units, e.g. deg/s for
+* ``columns`` (CSV header order) and ``units`` (column -> unit string; firmware units, e.g.
+  deg/s for
   ``gyro.x``);
 * ``events`` (time-stamped happenings: disturbance steps, manoeuvre segments, ...);
 * ``truth`` (simulated flights only: true values the estimators should recover);

@@ -65,7 +65,8 @@ def read_usdlog_events(path: str | Path, *, strict: bool = False) -> UsdEvents:
     version, n_types = struct.unpack_from("<HH", buf, 1)
     if version not in (1, 2):
         raise LogFormatError(f"{where}: unsupported micro-SD log version {version}")
-    crc_ok = len(buf) >= 9 and zlib.crc32(buf[:-4]) == struct.unpack_from("<I", buf, len(buf) - 4)[0]
+    crc_ok = len(buf) >= 9 and \
+        zlib.crc32(buf[:-4]) == struct.unpack_from("<I", buf, len(buf) - 4)[0]
     if strict and not crc_ok:
         raise LogFormatError(f"{where}: CRC-32 mismatch (file truncated or corrupted)")
     i = 5

@@ -73,7 +73,8 @@ def test_indi_beats_pid_under_the_same_disturbances(tmp_path):
     assert m["indi"]["peak_m"] < 0.5 * m["pid"]["peak_m"]
     assert g["indi"]["peak_m"] < g["pid"]["peak_m"]
     assert np.isfinite(m["indi"]["recovery_s"])
-    assert not np.isfinite(m["pid"]["recovery_s"]) or m["indi"]["recovery_s"] < m["pid"]["recovery_s"]
+    pid_rec = m["pid"]["recovery_s"]
+    assert not np.isfinite(pid_rec) or m["indi"]["recovery_s"] < pid_rec
     assert (tmp_path / "compare_mass.png").exists() and (tmp_path / "gust_pid.csv").exists()
 
 

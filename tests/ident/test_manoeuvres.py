@@ -17,7 +17,8 @@ def test_default_manoeuvre_layout_and_limits():
     assert r.shape == (t.size, N_REF) and np.all(r[:, R_MODE] == MODE_ATTITUDE)
     assert np.max(np.abs(r[:, [R_ROLL, R_PITCH]])) <= np.radians(6.0) + 1e-12
     assert np.max(np.abs(r[:, R_YAW])) <= np.radians(10.0) + 1e-12
-    assert np.all(r[:, R_THRUST] <= 1.1 * hover + 1e-12) and np.all(r[:, R_THRUST] >= 0.9 * hover - 1e-12)
+    assert np.all(r[:, R_THRUST] <= 1.1 * hover + 1e-12)
+    assert np.all(r[:, R_THRUST] >= 0.9 * hover - 1e-12)
     seg = [e for e in m.events() if e["segment"] == "thrust_steps"][0]
     ts = seg["t"] + 0.001 + 0.002 * np.arange(int(round(seg["duration"] / 0.002)))  # mid-samples
     dT = m.reference(ts)[:, R_THRUST] - hover          # [N]; step 0.1 hover, hold 0.4 s

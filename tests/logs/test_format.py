@@ -60,7 +60,8 @@ def test_sparse_rows_and_uniform_resampling(tmp_path):
 def test_missing_and_empty_columns_are_named(tmp_path):
     write_log(tmp_path / "m.csv", np.arange(5) * 0.1, {"a": np.ones(5), "b": np.full(5, np.nan)})
     log = read_log(tmp_path / "m.csv")
-    with pytest.raises(LogFormatError, match=r"missing columns: gyro\.z.*without a single finite value: b"):
+    with pytest.raises(LogFormatError,
+                       match=r"missing columns: gyro\.z.*without a single finite value: b"):
         log.require(["a", "gyro.z", "b"], purpose="effectiveness")
 
 
