@@ -122,3 +122,22 @@ def test_link_loss_is_shown_and_reconnect_resumes_telemetry(qtbot, window, mock_
     qtbot.waitUntil(lambda: bar.connect_btn.text() == "Disconnect", timeout=9000)
     qtbot.waitUntil(lambda: store.version("pm.vbat") > n_before + 5, timeout=4000)
     assert win.ctx.session.vehicle.connected
+
+
+def test_parameters_tab_edits_any_parameter_and_lists_log_blocks(qtbot, window, mock_cf):
+    win = window
+    session = connect(qtbot, win, mock_cf.uri)
+    pp = win.panels["ParamsPanel"]
+    win.show_dock("Parameters & log blocks")
+    pp.refresh()
+    assert "supervisor.landedTimeout" in pp._items and pp.blocks.topLevelItemCount() >= 1
+    assert "link budget OK" in pp.budget.text()
+    pp.set_value("supervisor.landedTimeout", "2500")
+    qtbot.waitUntil(lambda: pp._items["supervisor.landedTimeout"].text(3) == "2500", timeout=4000)
+    assert mock_cf.server.call(lambda: mock_cf.core.params.get("supervisor.landedTimeout")) == 2500
+    pp.set_value("supervisor.landedTimeout", "abc")
+    assert any("not a number" in e for e in win.test_errors)
+    pp.filter.setText("landedtimeout")
+    assert not pp._items["supervisor.landedTimeout"].isHidden()
+    assert pp._items["ctrlINDI.g1_p"].isHidden()
+    assert session.vehicle.connected
