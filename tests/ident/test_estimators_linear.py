@@ -105,3 +105,29 @@ def test_actuator_rejects_a_corrupted_step(log45):
     r = estimate_actuator(FlightLog(log45.time, cols, log45.meta))
     assert r.rejected >= 1
     assert r.tau_fit == pytest.approx(0.045, rel=0.03)
+
+
+def test_estimators_read_usdlog_and_cfclient_files(tmp_path):
+    """The same flight through the µSD binary and cfclient CSV readers gives the same result."""
+    from cfindi.logs import read_log, write_usdlog
+
+    log = linear_log(tau=0.045, duration=8.0, seed=9)
+    names = log.names
+    X = np.column_stack([log[n] for n in names])
+    p = write_usdlog(tmp_path / "log00", {"fixedFrequency": ([(n, "f") for n in names],
+                                                             log.time + 12.0, X)})
+    usd = read_log(p)
+    assert usd.kind == "usdlog"
+    csv = tmp_path / "ident-20260812T10-11-12.csv"
+    with open(csv, "w") as fh:
+        fh.write("Timestamp," + ",".join(names) + "\n")
+        for t, row in zip(log.time, X):
+            fh.write(f"{int(round(t * 1000)) + 5000}," + ",".join(str(v) for v in row) + "\n")
+    cfc = read_log(csv)
+    assert cfc.kind == "cfclient"
+    ref = estimate_effectiveness(log, tau=0.045)
+    for other in (usd, cfc):
+        r = estimate_effectiveness(other, tau=0.045)
+        for a, b in zip(r.axes, ref.axes):
+            assert a.g1 == pytest.approx(b.g1, rel=2e-3)
+        assert estimate_actuator(other).tau_fit == pytest.approx(0.045, rel=0.03)
