@@ -39,6 +39,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-duration", type=float, default=20.0, help="simulated seconds per run")
     p.add_argument("--sim-repeats", type=int, default=3, help="runs per figure (best is kept)")
     p.add_argument("--sim-vehicle", default="cf21", help="vehicle of the benchmark")
+    p.add_argument("--sim-sizes", default="100,1000,10000",
+                   help="comma-separated batch sizes for vehicle-steps/s")
 
 
 class _Replay:
@@ -149,14 +151,17 @@ def run(args: argparse.Namespace) -> dict:
                                                       sensors=SensorConfig.crazyflie())
     plant_s = 0.5 if quick else 2.0
     vs = {}
-    for n in (100, 1000, 10000):
+    sizes = [int(v) for v in str(getattr(args, "sim_sizes", "100,1000,10000")).split(",") if v]
+    for n in sizes:
         v = _plant_vsps(vehicle, n, plant_s)
         vs[str(n)] = {"plant_only": v,
                       "closed_loop": _closed_loop_vsps(vehicle, n, 0.5 if quick else 2.0)}
-    vs["10000"]["plant_only_parallel_kernel"] = _plant_vsps(vehicle, 10000, plant_s, parallel=True)
-    vs["10000"]["target"] = TARGET_VSPS
-    vs["10000"]["meets_best"] = vs["10000"]["plant_only"]["best"] >= TARGET_VSPS
-    vs["10000"]["meets_median"] = vs["10000"]["plant_only"]["median"] >= TARGET_VSPS
+    big = str(max(sizes))
+    vs[big]["plant_only_parallel_kernel"] = _plant_vsps(vehicle, max(sizes), plant_s, parallel=True)
+    if big == "10000":
+        vs[big]["target"] = TARGET_VSPS
+        vs[big]["meets_best"] = vs[big]["plant_only"]["best"] >= TARGET_VSPS
+        vs[big]["meets_median"] = vs[big]["plant_only"]["median"] >= TARGET_VSPS
     out["vehicle_steps_per_s"] = vs
     out["accuracy"] = _accuracy(vehicle, 3.0 if quick else 10.0)
     out["load_average_after"] = os.getloadavg()[0]

@@ -1,0 +1,23 @@
+"""Smoke test of `cfindi bench sim` (structure and sanity only; numbers are never asserted as
+speed targets in tests)."""
+from __future__ import annotations
+
+import json
+
+from cfindi.cli.main import main
+
+
+def test_bench_sim_quick_smoke(tmp_path, capsys):
+    out = tmp_path / "b.json"
+    rc = main(["bench", "sim", "--quick", "--sim-sizes", "8,40", "--json", "--out", str(out)])
+    assert rc == 0
+    rep = json.loads(out.read_text())
+    assert rep["realtime_factor_single"]["target"] == 100.0
+    assert rep["realtime_factor_single"]["value"] > 0
+    vs = rep["vehicle_steps_per_s"]
+    assert set(vs) == {"8", "40"} and vs["40"]["plant_only"]["best"] > 0
+    assert "plant_only_parallel_kernel" in vs["40"]
+    # RK4 at 1 kHz against the 64 kHz reference: the same trajectory to far below a millimetre
+    assert rep["accuracy"]["max_position_error_m"] < 1e-6
+    assert rep["accuracy"]["replay_matches_closed_loop_m"] == 0.0
+    assert json.loads(capsys.readouterr().out)["vehicle"] == "cf21"
