@@ -76,3 +76,21 @@ def test_bad_mission_file_refused_before_sending(qtbot, window, mock_cf, tmp_pat
     assert box.result_lbl.text().startswith("refused")
     assert win.test_errors and win.test_errors[0].startswith("mission")
     assert box.run_btn.isEnabled()
+
+
+def test_emergency_stop_during_a_mission_aborts_it(qtbot, window, mock_cf, tmp_path):
+    win = window
+    connect(qtbot, win, mock_cf.uri)
+    box = win.panels["FlightPanel"].mission_box
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT)
+    box.path.setText(str(path))
+    qtbot.mouseClick(box.run_btn, LEFT)
+    qtbot.waitUntil(lambda: (win.ctx.store.latest("stateEstimate.z") or 0.0) > 0.15, timeout=8000)
+    qtbot.mouseClick(win.connect_bar.connect_btn, LEFT)  # disconnect refused while flying
+    assert any("mission is running" in e for e in win.test_errors)
+    with qtbot.waitSignal(box.finished, timeout=15000) as blocker:
+        qtbot.keyClick(box.path, QtCore.Qt.Key.Key_Escape)
+    report = blocker.args[0]
+    assert report.status == "aborted" and not report.passed
+    assert box.result_lbl.text().startswith("FAIL")

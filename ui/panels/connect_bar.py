@@ -176,7 +176,11 @@ class ConnectBar(QtWidgets.QWidget):
                            on_error=lambda m: self._set_busy(False, "lost"))
 
     def disconnect_session(self) -> None:
-        """Close the session in a worker (cflib joins its threads)."""
+        """Close the session in a worker (cflib joins its threads); refused while a mission flies."""
+        if self.ctx.session is not None and self.ctx.session.mission is not None:
+            self.ctx.bridge.report_error("disconnect", "a mission is running: cancel it (it lands) "
+                                         "or use the emergency stop first")
+            return
         session, self.ctx.session = self.ctx.session, None
         self.connect_btn.setText("Connect")
         self.disconnected.emit()
@@ -233,6 +237,8 @@ class ConnectBar(QtWidgets.QWidget):
         if session is None:
             self.ctx.bridge.report_error("emergency stop", "not connected: nothing to stop")
             return
+        if session.mission is not None:
+            session.mission.emergency_stop()  # the runner's controller latches ESTOP too
         if session.offboard is not None:
             session.offboard.request_estop()
         session.vehicle.emergency_stop()
@@ -267,7 +273,11 @@ class ConnectBar(QtWidgets.QWidget):
         self.latency_lbl.setText("latency –" if not math.isfinite(lat) else f"latency {lat:.1f} ms")
 
     def shutdown(self) -> None:
-        """Close the session and the mock synchronously (window close)."""
+        """Close the session and the mock synchronously (window close); a running mission is
+        cancelled first (the runner lands the vehicle) and given up to 15 s."""
+        if self.ctx.session is not None and self.ctx.session.mission is not None:
+            self.ctx.session.mission.cancel()
+            self.ctx.tasks.wait(15000)
         session, self.ctx.session = self.ctx.session, None
         if session is not None:
             session.close()
