@@ -169,28 +169,47 @@ class Vehicle:
 
     def rpyt(self, roll: float, pitch: float, yawrate: float, thrust: int) -> None:
         """Legacy RPYT (fw crtp_commander_rpyt.c): while the commander priority is DISABLE
-        (boot, notify-stop) the thrust is locked at 0 until a packet with thrust exactly 0."""
+        (boot, notify-stop) the thrust is locked at 0 until a packet with thrust exactly 0;
+        thrust < 1000 -> 0, cap 60000; flightmode.althold/poshold/posSet/yawMode/stabMode*."""
         if self.commander.priority == PRIORITY_DISABLE:
             self.rpyt_locked = True
         if thrust == 0:
             self.rpyt_locked = False
-        t = 0 if self.rpyt_locked or thrust < RPYT_THRUST_MIN else min(thrust, RPYT_THRUST_MAX)
+        p = self.params.get
         sp = Setpoint(source="rpyt")
-        sp.mode_roll = sp.mode_pitch = ABS
-        sp.attitude[0], sp.attitude[1] = roll, pitch
-        if self.params is not None and self.params.get("flightmode.stabModeYaw"):
+        sp.thrust = 0.0 if self.rpyt_locked or thrust < RPYT_THRUST_MIN else float(
+            min(thrust, RPYT_THRUST_MAX))
+        pos_set = bool(p("flightmode.posSet")) and thrust != 0
+        if p("flightmode.althold"):
+            sp.thrust = 0.0
+            sp.mode_z = VELOCITY
+            sp.velocity[2] = (thrust - 32767.0) / 32767.0
+        if p("flightmode.poshold"):
+            sp.mode_x = sp.mode_y = VELOCITY
+            sp.velocity[0], sp.velocity[1] = pitch / 30.0, roll / 30.0
+        elif pos_set:
+            sp.mode_x = sp.mode_y = sp.mode_z = ABS
+            sp.position = [-pitch, roll, thrust / 1000.0]
             sp.mode_yaw = ABS
             sp.attitude[2] = yawrate
+            sp.thrust = 0.0
         else:
-            sp.mode_yaw = VELOCITY
+            if p("flightmode.stabModeRoll"):
+                sp.mode_roll, sp.attitude[0] = ABS, roll
+            else:
+                sp.mode_roll, sp.attitude_rate[0] = VELOCITY, roll
+            if p("flightmode.stabModePitch"):
+                sp.mode_pitch, sp.attitude[1] = ABS, pitch
+            else:
+                sp.mode_pitch, sp.attitude_rate[1] = VELOCITY, pitch
+        if not pos_set:
+            # yaw rate: sign flipped into the ENU rate setpoint (crtp-protocol.md / fw 2026.08)
             sp.attitude_rate[2] = -yawrate
-        if self.params is not None and not self.params.get("flightmode.stabModeRoll"):
-            sp.mode_roll = VELOCITY
-            sp.attitude_rate[0] = roll
-        if self.params is not None and not self.params.get("flightmode.stabModePitch"):
-            sp.mode_pitch = VELOCITY
-            sp.attitude_rate[1] = pitch
-        sp.thrust = float(t)
+            sp.mode_yaw = VELOCITY
+            if p("flightmode.yawMode") == 1:  # PLUSMODE: rotate roll/pitch by 45 deg
+                c, s_ = math.cos(math.pi / 4), math.sin(math.pi / 4)
+                r0, p0 = sp.attitude[0], sp.attitude[1]
+                sp.attitude[0], sp.attitude[1] = r0 * c - p0 * s_, p0 * c + r0 * s_
         self.commander.set(sp, PRIORITY_CRTP, self.now_ms())
 
     def notify_setpoint_stop(self, remain_valid_ms: int) -> None:

@@ -103,9 +103,35 @@ def decode_generic(data: bytes) -> Setpoint | None:
             sp.attitude[0], sp.attitude[1] = roll, pitch
         sp.mode_yaw = VELOCITY
         sp.attitude_rate[2] = yawrate
-        sp.thrust = float(min(thrust, 60000))
+        sp.thrust = float(thrust)  # fw manualDecoder: no cap here
         return sp
-    return None  # cppm emulation (3) is not sent by cflib; unknown types are ignored
+    return None  # cppm emulation (3) needs the cppm.* params: see decode_cppm
+
+
+def decode_cppm(data: bytes, scale: dict[str, float]) -> Setpoint | None:
+    """Generic type 3 (fw cppmEmuDecoder): header (low nibble = number of aux channels), then
+    roll, pitch, yaw, thrust and aux channels, u16 1000..2000 each. ``scale``: the cppm.*
+    params (angRoll, angPitch [deg], rateRoll, ratePitch, rateYaw [deg/s])."""
+    if len(data) < 10:
+        return None
+    n_aux = data[1] & 0x0F
+    if n_aux > 10 or len(data) - 1 != 9 + 2 * n_aux:
+        return None
+    ch = struct.unpack_from(f"<{4 + n_aux}H", data, 2)
+    level = not (n_aux >= 1 and ch[4] < 1500)  # aux 0 low: self-levelling off
+    unit = lambda v, mid, rng: (v - mid) / rng  # noqa: E731
+    sp = Setpoint(source="generic3")
+    sp.mode_yaw = VELOCITY
+    sp.mode_roll = sp.mode_pitch = ABS if level else VELOCITY
+    if level:
+        sp.attitude[0] = -unit(ch[0], 1500, 500) * scale["angRoll"]
+        sp.attitude[1] = -unit(ch[1], 1500, 500) * scale["angPitch"]
+    else:
+        sp.attitude_rate[0] = -unit(ch[0], 1500, 500) * scale["rateRoll"]
+        sp.attitude_rate[1] = -unit(ch[1], 1500, 500) * scale["ratePitch"]
+    sp.attitude_rate[2] = -unit(ch[2], 1500, 500) * scale["rateYaw"]
+    sp.thrust = max(0.0, unit(ch[3], 1000, 1000) * 65535.0)
+    return sp
 
 
 class CommanderService:
@@ -125,7 +151,12 @@ class CommanderService:
                     self.vehicle.rpyt(roll, pitch, yawrate, thrust)
             return
         if ch == 0:
-            sp = decode_generic(data)
+            if data[:1] == bytes((CPPM_EMU,)):
+                p = self.vehicle.params
+                sp = decode_cppm(data, {k: p.get("cppm." + k) for k in (
+                    "angRoll", "angPitch", "rateRoll", "ratePitch", "rateYaw")})
+            else:
+                sp = decode_generic(data)
             if sp is not None:
                 self.vehicle.crtp_setpoint(sp)
         elif ch == 1 and len(data) == 5 and data[0] == META_NOTIFY_SETPOINT_STOP:

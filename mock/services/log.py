@@ -22,6 +22,7 @@ class LogService:
         self.blocks = blocks
         self.toc = blocks.toc
         self._now_ms = now_ms
+        self.toc_item_requests = 0  #: TOC item requests served (0 on a TOC-cache hit)
 
     def handle(self, ch: int, data: bytes, out: Reply) -> None:
         if not data:
@@ -32,6 +33,7 @@ class LogService:
                 out(Port.LOG, CH_TOC, struct.pack("<BHIBB", TOC_INFO_V2, len(self.toc.entries),
                                                   self.toc.crc, LOG_MAX_BLOCKS, LOG_MAX_OPS))
             elif cmd == TOC_ITEM_V2 and len(data) >= 3:
+                self.toc_item_requests += 1
                 ident = data[1] | data[2] << 8
                 if ident < len(self.toc.entries):
                     out(Port.LOG, CH_TOC, data[:3] + self.toc.item_bytes(ident))

@@ -22,6 +22,7 @@ class ParamService:
     def __init__(self, store: ParamStore) -> None:
         self.store = store
         self.toc = store.toc
+        self.toc_item_requests = 0  #: TOC item requests served (0 on a TOC-cache hit)
 
     def _entry(self, data: bytes, offset: int) -> ParamEntry | None:
         if len(data) < offset + 2:
@@ -38,6 +39,7 @@ class ParamService:
                 out(Port.PARAM, CH_TOC, struct.pack("<BHI", TOC_INFO_V2, len(self.toc.entries),
                                                     self.toc.crc))
             elif cmd == TOC_ITEM_V2 and len(data) >= 3:
+                self.toc_item_requests += 1
                 e = self._entry(data, 1)
                 out(Port.PARAM, CH_TOC, data[:3] + self.toc.item_bytes(e.ident) if e
                     else bytes((TOC_ITEM_V2,)))

@@ -1,9 +1,11 @@
-"""Unmodified cflib connects over real UDP: handshake, TOC (cold + cached), scan, reconnect."""
+"""Unmodified cflib connects over real UDP: handshake, TOC (cold + cached), scan, reconnect.
+
+Connect *times* are benchmark figures (`cfindi bench link`), not asserted here; the cache is
+checked functionally (no TOC item is fetched on a hit)."""
 from __future__ import annotations
 
 import socket
 import threading
-import time
 
 import cflib.crtp
 import pytest
@@ -15,19 +17,19 @@ from mock import MockCrazyflie
 from tests.mock.conftest import connect
 
 
-def _timed_connect(uri: str, cache: str | None) -> tuple[Crazyflie, float]:
-    t0 = time.perf_counter()
-    cf = connect(uri, cache)
-    return cf, time.perf_counter() - t0
+def _item_requests(m) -> tuple[int, int]:
+    s = m.core.services
+    return m.server.call(lambda: (s[5].toc_item_requests, s[2].toc_item_requests))
 
 
 def test_connect_cold_then_cached(mock_factory, tmp_path):
     m = mock_factory()
-    cf, cold = _timed_connect(m.uri, str(tmp_path))
+    cf = connect(m.uri, str(tmp_path))
     log_names = {f"{g}.{n}" for g, v in cf.log.toc.toc.items() for n in v}
     param_names = {f"{g}.{n}" for g, v in cf.param.toc.toc.items() for n in v}
     cf.close_link()
-    assert cold < 0.5, f"cold connect {cold:.3f} s"
+    n_log, n_param = _item_requests(m)
+    assert (n_log, n_param) == (len(m.core.log_toc.entries), len(m.core.param_toc.entries))
     # every general firmware name is in the TOC with its type
     for spec in fwtoc.LOG_VARS:
         assert spec.name in log_names
@@ -37,9 +39,9 @@ def test_connect_cold_then_cached(mock_factory, tmp_path):
     # both TOCs were cached under different keys (Pitfall 1)
     files = sorted(p.name for p in tmp_path.glob("*.json"))
     assert len(files) == 2
-    cf2, cached = _timed_connect(m.uri, str(tmp_path))
+    cf2 = connect(m.uri, str(tmp_path))
     try:
-        assert cached < 0.2, f"cached connect {cached:.3f} s"
+        assert _item_requests(m) == (n_log, n_param)  # cache hit: no item fetched again
         el = cf2.log.toc.get_element_by_complete_name("stateEstimateZ.quat")
         assert el.ctype == "uint32_t"
         pe = cf2.param.toc.get_element_by_complete_name("deck.bcFlow2")

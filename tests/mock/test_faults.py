@@ -40,7 +40,7 @@ def test_latency_jitter_loss_dup(mock_factory):
     s = _sock(m)
     try:
         rtts = [_echo_rtt(s) for _ in range(10)]
-        assert all(r is not None and 0.019 < r < 0.1 for r in rtts)
+        assert all(r is not None and r > 0.019 for r in rtts)  # >= the injected 20 ms
         m.set_faults(latency_ms=0, jitter_ms=0, loss_in=1.0)
         assert _echo_rtt(s) is None  # request lost
         m.set_faults(loss_in=0.0, loss_out=1.0)

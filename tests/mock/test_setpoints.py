@@ -134,3 +134,39 @@ def test_pid_controller_flies_too(mock_factory, cflib_connect):
     t = _stream(m, lambda: cf.commander.send_position_setpoint(0.3, 0.2, 0.5, 0), 4.0)
     assert t["z"] == pytest.approx(0.5, abs=0.05)
     assert t["x"] == pytest.approx(0.3, abs=0.07) and t["y"] == pytest.approx(0.2, abs=0.07)
+
+
+def test_rpyt_althold_flight_mode(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=16, controller=3)
+    cf = cflib_connect(m.uri)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 2.5)
+    cf.param.set_value("flightmode.althold", 1)
+    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("flightmode.althold")))
+    # thrust above mid-stick = climb: vz = (thrust - 32767)/32767 m/s
+    t = _stream(m, lambda: cf.commander.send_setpoint(0, 0, 0, 32767 + 9830), 1.5)
+    assert t["vz"] == pytest.approx(0.3, abs=0.08)
+    t = _stream(m, lambda: cf.commander.send_setpoint(0, 0, 0, 32767), 1.5)
+    assert abs(t["vz"]) < 0.06  # mid-stick holds the altitude
+
+
+def test_cppm_emulation_packet(mock_factory):
+    """Generic type 3 is not sent by cflib: raw packet through real UDP (RC-transmitter style)."""
+    import socket
+    import struct
+
+    m = mock_factory(speed="stepped", seed=17, controller=3)
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.connect(("127.0.0.1", m.port))
+    try:
+        # roll stick right of centre (1600 -> -0.2 * 50 deg = -10 deg: fw inverts), thrust 75 %,
+        # aux0 high = self-levelling
+        pkt = b"\x7c" + struct.pack("<BB5H", 3, 1, 1600, 1500, 1500, 1750, 2000)
+        for _ in range(40):
+            s.send(pkt)
+            m.advance(0.02)
+        sp = m.read(lambda v: v.commander.setpoint)
+        assert sp.source == "generic3" and sp.attitude[0] == pytest.approx(-10.0)
+        assert sp.thrust == pytest.approx(0.75 * 65535)
+        assert _truth(m)["z"] > 0.05  # 75 % thrust climbs
+    finally:
+        s.close()
