@@ -31,7 +31,7 @@ class SupervisorService:
                 out(Port.SUPERVISOR, 1, bytes((0x80 | cmd, int(ok), int(sup.is_armed))))
             elif cmd == CMD_RECOVER:
                 ok = sup.request_recover()
-                out(Port.SUPERVISOR, 1, bytes((0x80 | cmd, int(ok), int(ok))))
+                out(Port.SUPERVISOR, 1, bytes((0x80 | cmd, int(ok), int(not sup.is_crashed))))
             elif cmd == CMD_EMERGENCY_STOP:
                 sup.emergency_stop()
             elif cmd == CMD_ESTOP_WDT:
