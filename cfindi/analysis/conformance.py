@@ -1,6 +1,6 @@
 """Inner-loop model conformance: does the flown INDI follow its designed response ν -> Ω̇?
 
-With the parameters in force, the firmware's roll/pitch loop is (cfindi.analysis.loops)
+With the parameters in force, the firmware's roll/pitch loop (yaw: see inner_conformance) is (cfindi.analysis.loops)
 Ω̇ = K·A·ν/(1 − H·A' + K·H·M·A) + ... with K = g1_true/g1_model; the controller's own measurement
 is ``ctrlINDI.rate_d[i]`` = H·M·Ω̇ (backward difference of the filtered gyro, M ≈ (1 + z⁻¹)/2: the
 mean angular acceleration over the last step). Driving this loop with the logged virtual input
@@ -26,7 +26,7 @@ from cfindi.errors import EstimationError, LogFormatError
 from cfindi.ident.signals import FW_ACT_DYN_DEFAULT, FW_RATE_HZ, tau_from_alpha
 from cfindi.logs import FlightLog
 
-AXES = ("p", "q")
+AXES = ("p", "q", "r")
 
 
 @dataclass
@@ -38,7 +38,8 @@ class AxisConformance:
     nrmse_designed: float     #: at K = 1
     nrmse_fitted: float       #: at K = K̂
     g1_model: float
-    g1_suggested: float       #: K̂·g1_model
+    g1_suggested: float       #: K̂·g1_model (yaw: only meaningful if g2 is right)
+    nrmse_candidate: float = float("nan")   #: with K(z) from candidate parameters
 
 
 def _decimate(log: FlightLog, cols: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -59,12 +60,22 @@ def _decimate(log: FlightLog, cols: list[str]) -> tuple[np.ndarray, np.ndarray]:
     return t, X
 
 
+def _effectiveness(g1: float, g2: float, dt: float) -> Tf:
+    """E(z) = g1 + g2·(1 − z⁻¹): the firmware's yaw model (g2 per 2 ms change of the command)."""
+    return Tf(np.array([g1 + g2, -g2]), np.array([1.0]), dt)
+
+
 def inner_conformance(log: FlightLog, *, tau: float | None = None, trim_s: float = 1.0,
-                      k_bounds: tuple[float, float] = (0.3, 3.0)) -> list[AxisConformance]:
-    """K̂ and conformance per roll/pitch axis from a firmware-INDI log (see module docstring).
+                      k_bounds: tuple[float, float] = (0.3, 3.0),
+                      candidate: dict[str, float] | None = None) -> list[AxisConformance]:
+    """K̂ and conformance per axis (roll, pitch, yaw) from a firmware-INDI log.
 
     ``tau`` is the true actuator time constant (default: the sidecar truth or, failing that,
-    the model's own act_dyn, i.e. assuming the actuator model is right).
+    the model's own act_dyn, i.e. assuming the actuator model is right). For yaw the
+    effectiveness in force is E_m(z) = g1_r + g2·(1 − z⁻¹) and K is the ratio of the true to
+    that E (a scalar K̂ scales both). ``candidate`` (firmware names, e.g. identified values)
+    gives K(z) = E_candidate/E_m: ``nrmse_candidate`` says how well those parameters explain
+    this flight, without flying them.
     """
     prm = log.meta.params
     dt = 1.0 / FW_RATE_HZ
@@ -88,12 +99,19 @@ def inner_conformance(log: FlightLog, *, tau: float | None = None, trim_s: float
         if rms == 0.0:
             raise EstimationError(f"no angular acceleration on axis {ax} (no excitation)")
 
-        def err(K: float) -> float:
+        def err(K: float | Tf) -> float:
             pred = (H * M * indi_loop(P, H, H * A, K, M).ref).lsim(nu)
             return float(np.sqrt(np.mean((meas[keep] - pred[keep]) ** 2)) / rms)
 
         sol = minimize_scalar(err, bounds=k_bounds, method="bounded", options={"xatol": 1e-3})
         g1 = float(prm.get(f"ctrlINDI.g1_{ax}", float("nan")))
+        nrmse_c = float("nan")
+        if candidate and f"ctrlINDI.g1_{ax}" in candidate:
+            g2m = float(prm.get("ctrlINDI.g2", 0.0)) if ax == "r" else 0.0
+            g2c = float(candidate.get("ctrlINDI.g2", g2m)) if ax == "r" else 0.0
+            Kz = (_effectiveness(float(candidate[f"ctrlINDI.g1_{ax}"]), g2c, dt)
+                  * _effectiveness(g1, g2m, dt).inv())
+            nrmse_c = err(Kz)
         out.append(AxisConformance(ax, float(sol.x), err(1.0), float(sol.fun), g1,
-                                   float(sol.x) * g1))
+                                   float(sol.x) * g1, nrmse_c))
     return out

@@ -80,6 +80,7 @@ def run(args: argparse.Namespace) -> dict:
         "mock": kind, "gains": gains, "hover_s": hover, "status": rep.status,
         "loop_rate_hz": {"value": lp.get("rate_hz"), "target": 100.0},
         "jitter_p99_ms": {"value": lp.get("jitter_p99_ms"), "target": "< 2"},
+        "vehicle_log_jitter_p99_ms": {"value": lp.get("cf_jitter_p99_ms")},
         "latency_p50_ms": {"value": lp.get("latency_p50_ms")},
         "latency_p99_ms": {"value": lp.get("latency_p99_ms"), "target": "< 1"},
         "compute_p99_ms": {"value": lp.get("compute_p99_ms")},

@@ -63,7 +63,12 @@ def _disturbance(args: argparse.Namespace) -> int:
 def _inner(args: argparse.Namespace) -> int:
     from cfindi.analysis.conformance import inner_conformance
 
-    res = inner_conformance(read_log(args.log), tau=args.tau)
+    cand = None
+    if args.candidate:
+        from cfindi.ident.paramfile import read_params
+
+        cand = read_params(args.candidate)
+    res = inner_conformance(read_log(args.log), tau=args.tau, candidate=cand)
     rows = [r.__dict__ for r in res]
     if args.json:
         sys.stdout.write(json.dumps({"analysis": "inner-conformance", "log": str(args.log),
@@ -73,7 +78,9 @@ def _inner(args: argparse.Namespace) -> int:
         for r in res:
             print(f"  {r.axis}: K̂ = g1_true/g1_model = {r.k_hat:.3f} -> g1 ≈ {r.g1_suggested:.5g} "
                   f"(in force {r.g1_model:.5g}); conformance NRMSE {100 * r.nrmse_designed:.1f} % "
-                  f"designed, {100 * r.nrmse_fitted:.1f} % at K̂")
+                  f"designed, {100 * r.nrmse_fitted:.1f} % at K̂"
+                  + (f", {100 * r.nrmse_candidate:.1f} % with {args.candidate}"
+                     if args.candidate else ""))
     return 0
 
 
@@ -125,6 +132,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     i = sp.add_parser("inner", help="inner-loop conformance: is g1 right? (K̂ = true/model)")
     i.add_argument("log", help="firmware-INDI log with ctrlINDI.ang_accel_ref_* and rate_d[*]")
     i.add_argument("--tau", type=float, help="true actuator time constant [s]")
+    i.add_argument("--candidate", help="parameter TOML (e.g. identified): how well would its "
+                   "g1/g2 explain this flight")
     i.add_argument("--json", action="store_true")
     i.set_defaults(func=_inner)
     c = sp.add_parser("compare-pid", help="INDI vs cascaded PID under a mass step and a gust")

@@ -146,6 +146,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("crtpsrv.echoDelay", "uint16_t", 0, unit="ms"),
     ParamSpec("ring.effect", _u8, 6, persistent=True),
     ParamSpec("ring.neffect", "uint32_t", 20, readonly=True),
+    ParamSpec("ring.headlightEnable", _u8, 0, doc="LED-ring headlight (read by cfclient)"),
     ParamSpec("deck.bcFlow", _u8, 0, readonly=True, core=True),
     ParamSpec("deck.bcFlow2", _u8, 1, readonly=True, core=True, doc="a flow deck v2 is fitted"),
     ParamSpec("deck.bcZRanger", _u8, 0, readonly=True, core=True),

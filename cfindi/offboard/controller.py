@@ -83,6 +83,8 @@ class LoopMetrics:
     latency_p99_ms: float
     compute_p99_ms: float  #: decode + outer loop + limits
     missed: int  #: periods > 1.5 x nominal
+    cf_jitter_p99_ms: float = math.nan  #: same statistic on the Crazyflie log timestamps
+    #: (the vehicle's own pacing); loop jitter above it is delivery (OS/UDP/GIL), not the loop
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -130,10 +132,10 @@ class FlightController:
         self._ref = None
         self._last = None  # last decoded NedState
         self._last_sample_t = -math.inf
-        self._pending: tuple[Setpoint, float] | None = None
         self._t_steps: deque[float] = deque(maxlen=20000)
         self._lat: deque[float] = deque(maxlen=20000)
         self._comp: deque[float] = deque(maxlen=20000)
+        self._t_cf: deque[float] = deque(maxlen=20000)
         self.last_command: dict[str, float] = {}
         self.airborne = True
         self.ground_idle = False  # True: on the ground, motors off (StopSetpoint) until takeoff
@@ -148,7 +150,6 @@ class FlightController:
         if self.outer is not None:
             self._state = self.outer.init(thrust=initial_thrust)
         self.stream.on_sample.connect(self._on_sample)
-        self.vehicle.streamer.on_sent.connect(self._on_sent)
         self.vehicle.streamer.set_producer(self.produce)
         self._running = True
 
@@ -157,7 +158,6 @@ class FlightController:
         self._running = False
         self.stream.on_sample.disconnect(self._on_sample)
         if self.vehicle.streamer is not None:
-            self.vehicle.streamer.on_sent.disconnect(self._on_sent)
             self.vehicle.streamer.set_producer(None)
 
     def request_estop(self) -> None:
@@ -169,6 +169,7 @@ class FlightController:
         self._t_steps.clear()
         self._lat.clear()
         self._comp.clear()
+        self._t_cf.clear()
 
     @property
     def state(self) -> NedState | None:
@@ -185,9 +186,6 @@ class FlightController:
         if sp is not None and streamer.push(sp):
             self._lat.append(self._clock() - sample.t_host)
 
-    def _on_sent(self, sp: Setpoint) -> None:
-        pass
-
     # -- the producer (cflib thread per sample; streamer thread when samples are missing) --
     def produce(self, now: float) -> Setpoint | None:
         """Next setpoint at host time ``now`` [s], or None to keep the held one (thread-safe)."""
@@ -202,6 +200,7 @@ class FlightController:
             self._last_seq = seq
             self._last = decode_state(sample.values)
             self._last_sample_t = sample.t_host
+            self._t_cf.append(sample.t_cf)
         st = self._last
         link_ok = self.vehicle.state == LinkState.CONNECTED
         age = now - self._last_sample_t
@@ -266,8 +265,10 @@ class FlightController:
         dt = np.diff(t) * 1e3
         med = float(np.median(dt))
         pct = (lambda a, q: float(np.percentile(a, q)) if len(a) else math.nan)
+        dcf = np.diff(np.array(self._t_cf)) * 1e3
+        cf_j = pct(np.abs(dcf - np.median(dcf)), 99) if len(dcf) > 2 else math.nan
         return LoopMetrics(
             steps=len(t), rate_hz=(len(t) - 1) / float(t[-1] - t[0]), period_p50_ms=med,
             jitter_p99_ms=pct(np.abs(dt - med), 99), latency_p50_ms=pct(lat, 50),
             latency_p99_ms=pct(lat, 99), compute_p99_ms=pct(comp, 99),
-            missed=int(np.count_nonzero(dt > 1.5 * self.period * 1e3)))
+            missed=int(np.count_nonzero(dt > 1.5 * self.period * 1e3)), cf_jitter_p99_ms=cf_j)
