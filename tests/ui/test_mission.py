@@ -94,3 +94,27 @@ def test_emergency_stop_during_a_mission_aborts_it(qtbot, window, mock_cf, tmp_p
     report = blocker.args[0]
     assert report.status == "aborted" and not report.passed
     assert box.result_lbl.text().startswith("FAIL")
+
+
+def test_quick_goto_flight_offboard_from_the_flight_panel(qtbot, window, mock_cf):
+    win = window
+    connect(qtbot, win, mock_cf.uri)
+    fp = win.panels["FlightPanel"]
+    fp.mode.setCurrentIndex(fp.mode.findData("offboard"))
+    fp.height.setValue(0.5)
+    fp.duration.setValue(1.5)
+    fp.gx.setValue(0.3)
+    fp.gy.setValue(0.0)
+    fp.gz.setValue(0.5)
+    fp.hold.setValue(1.0)
+    m = fp.quick_flight_mission()
+    assert m.mode == "offboard" and [s.type for s in m.steps] == ["arm", "takeoff", "goto", "hover", "land"]
+    assert m.steps[2].args["pos_ned"] == pytest.approx((0.3, 0.0, -0.5))  # world z up -> NED down
+    xs = []
+    with qtbot.waitSignal(fp.mission_box.finished, timeout=25000) as blocker:
+        qtbot.mouseClick(fp.quick_btn, LEFT)
+        qtbot.waitUntil(lambda: xs.append(win.ctx.store.latest("stateEstimate.x") or 0.0)
+                        or xs[-1] > 0.2, timeout=15000)
+    report = blocker.args[0]
+    assert report.status == "completed" and report.mode == "offboard", report.reason
+    assert max(xs) > 0.2   # flew towards x = 0.3 m (firmware world frame)

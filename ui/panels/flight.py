@@ -68,6 +68,12 @@ class FlightPanel(QtWidgets.QWidget):
             f.addWidget(QtWidgets.QLabel(lbl), i // 2, 2 * (i % 2))
             f.addWidget(w, i // 2, 2 * (i % 2) + 1)
         f.addWidget(self.goto_btn, 2, 0, 1, 4)
+        self.quick_btn = QtWidgets.QPushButton("Fly take-off → go-to → hover → land (INDI mode below)")
+        self.quick_btn.setToolTip("a mission built from these fields, flown by the mission runner in "
+                                  "the selected mode (the way to fly offboard INDI by hand)")
+        self.hold = _spin(0.5, 30.0, 2.0, " s hold", 0.5)
+        f.addWidget(self.quick_btn, 6, 0, 1, 3)
+        f.addWidget(self.hold, 6, 3)
         f.addWidget(QtWidgets.QLabel("step"), 3, 0)
         f.addWidget(self.step, 3, 1)
         self.step_btns: dict[str, QtWidgets.QPushButton] = {}
@@ -79,8 +85,9 @@ class FlightPanel(QtWidgets.QWidget):
         mode = QtWidgets.QGroupBox("INDI mode")
         m = QtWidgets.QVBoxLayout(mode)
         m.addWidget(self.mode)
-        note = QtWidgets.QLabel("The mode applies to missions. The buttons above fly the firmware "
-                                "INDI through the high-level commander (onboard).")
+        note = QtWidgets.QLabel("The mode applies to missions and to the take-off → go-to flight. "
+                                "Take off / Land / Go to / steps fly the firmware INDI through "
+                                "the high-level commander (onboard).")
         note.setWordWrap(True)
         m.addWidget(note)
         m.addWidget(self.select_indi_btn)
@@ -105,6 +112,7 @@ class FlightPanel(QtWidgets.QWidget):
         self.land_btn.clicked.connect(self.land_clicked)
         self.goto_btn.clicked.connect(self.goto_clicked)
         self.select_indi_btn.clicked.connect(self.select_indi_clicked)
+        self.quick_btn.clicked.connect(self.quick_flight_clicked)
 
     # ---- helpers ----------------------------------------------------------------------------
     def _run(self, name: str, fn: Any, setpoint: tuple[float, float, float] | None = None) -> None:
@@ -165,6 +173,35 @@ class FlightPanel(QtWidgets.QWidget):
         self.gy.setValue(target[1])
         self.gz.setValue(max(target[2], 0.1))
         self._goto((self.gx.value(), self.gy.value(), self.gz.value()))
+
+    def quick_flight_mission(self) -> Any:
+        """The take-off / go-to / hover / land mission of the panel's fields (validated)."""
+        from cfindi.mission import mission_from_dict
+
+        target = frames.enu_to_ned(np.asarray((self.gx.value(), self.gy.value(), self.gz.value())))
+        yaw = float(frames.fw_attitude_to_ned(0.0, 0.0, self.gyaw.value())[2])
+        d = self.duration.value()
+        return mission_from_dict({
+            "mission": {"name": "gui_goto", "mode": self.mode.currentData()},
+            "steps": [{"type": "arm"},
+                      {"type": "takeoff", "height": self.height.value(), "duration": d},
+                      {"type": "goto", "pos_ned": [float(v) for v in target], "yaw": yaw,
+                       "duration": d, "ramp": d},
+                      {"type": "hover", "duration": self.hold.value()},
+                      {"type": "land", "duration": d}]}, source="flight panel")
+
+    def quick_flight_clicked(self) -> None:
+        """Fly :meth:`quick_flight_mission` with the mission box (progress and report there)."""
+        if self.mission_box is None:
+            self.ctx.bridge.report_error("flight", "the mission runner is not available")
+            return
+        try:
+            mission = self.quick_flight_mission()
+        except Exception as exc:  # noqa: BLE001 - ConfigError etc.: shown, nothing sent
+            self.ctx.bridge.report_error("flight", str(exc))
+            return
+        self.ctx.extras["setpoint_fw"] = (self.gx.value(), self.gy.value(), self.gz.value())
+        self.mission_box.run_mission(mission)
 
     def select_indi_clicked(self) -> None:
         """Write ``stabilizer.controller = 3`` (read back by the link)."""

@@ -78,11 +78,24 @@ class MissionBox(QtWidgets.QGroupBox):
     def run_clicked(self) -> None:
         """Validate the file, then fly it in a worker; progress arrives through a signal."""
         from cfindi.mission import load_mission
-        from cfindi.mission.runner import MissionRunner
 
         try:
-            session = self.ctx.require_session()
             mission = load_mission(self.path.text().strip())
+        except (CfindiError, ValueError) as exc:
+            self.ctx.bridge.report_error("mission", str(exc))
+            self.result_lbl.setText("refused: " + str(exc).splitlines()[0])
+            return
+        self.run_mission(mission)
+
+    def run_mission(self, mission: Any) -> None:
+        """Fly a validated ``cfindi.mission.Mission`` in the selected mode (worker)."""
+        from cfindi.mission.runner import MissionRunner
+
+        if self.runner is not None and not self.run_btn.isEnabled():
+            self.ctx.bridge.report_error("mission", "a mission is already running")
+            return
+        try:
+            session = self.ctx.require_session()
             runner = MissionRunner(mission, vehicle=session.vehicle, mode=self.mode_box.currentData(),
                                    gains=self.ctx.extras.get("offboard_gains", "thesis"),
                                    out_dir=self.out_dir)
