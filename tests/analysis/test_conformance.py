@@ -29,11 +29,16 @@ def test_identified_parameters_verify_in_closed_loop(tmp_path, capsys):
     act = estimate_actuator(log0)
     eff = estimate_effectiveness(log0, tau=act.tau_fit)
     pf = write_params(tmp_path / "ident.toml", {**act.fw_params(), **eff.fw_params()})
+    # yaw: the firmware's default g2 (4.3e-5) is far from this plant's spin-up torque
+    assert before["r"].nrmse_designed > 0.2
+    explained = {c.axis: c for c in inner_conformance(log0, candidate=read_params(pf))}
+    assert explained["r"].nrmse_candidate < 0.1          # identified g1_r/g2 explain the flight
     _, p1 = simulate_identification(v, tmp_path / "identified.csv", seed=2, manoeuvre=man,
                                     params=read_params(pf))
     after = {c.axis: c for c in inner_conformance(read_log(p1))}
-    for ax in "pq":
+    for ax in "pqr":
         assert after[ax].k_hat == pytest.approx(1.0, abs=0.1)
     assert after["q"].nrmse_designed < 0.8 * before["q"].nrmse_designed
+    assert after["r"].nrmse_designed < 0.1
     assert main(["analyze", "inner", str(p1)]) == 0
     assert "K̂ = g1_true/g1_model" in capsys.readouterr().out
