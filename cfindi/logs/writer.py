@@ -95,15 +95,18 @@ class LogWriter:
     # --- rows ------------------------------------------------------------------------------
     def append(self, t: float, values: Mapping[str, float] | Sequence[float]) -> None:
         """Append one row at time ``t`` [s]. A mapping may omit columns (written empty)."""
-        if isinstance(values, Mapping):
-            unknown = [k for k in values if k not in self._index]
-            if unknown:
-                raise LogFormatError(f"{self.path}: not a column of this log: {unknown!r}")
-            row = [math.nan] * len(self.columns)
-            for k, v in values.items():
-                row[self._index[k]] = float(v)
-        else:
-            row = [float(v) for v in values]
+        try:
+            if isinstance(values, Mapping):
+                unknown = [k for k in values if k not in self._index]
+                if unknown:
+                    raise LogFormatError(f"{self.path}: not a column of this log: {unknown!r}")
+                row = [math.nan] * len(self.columns)
+                for k, v in values.items():
+                    row[self._index[k]] = float(v)
+            else:
+                row = [float(v) for v in values]
+        except (TypeError, ValueError) as exc:
+            raise LogFormatError(f"{self.path}: non-numeric log value: {exc}") from exc
             if len(row) != len(self.columns):
                 raise LogFormatError(f"{self.path}: row has {len(row)} values, "
                                      f"log has {len(self.columns)} columns")
@@ -215,6 +218,9 @@ def write_log(path: str | Path, time: np.ndarray, columns: Mapping[str, np.ndarr
               meta: LogMeta | None = None) -> Path:
     """Write a whole log at once (``columns`` name -> array (N,), NaN = not sampled)."""
     names = list(columns)
+    bad = [n for n in names if np.shape(columns[n]) != np.shape(time)]
+    if bad:
+        raise LogFormatError(f"columns {bad} do not have the length of time ({len(time)})")
     X = np.column_stack([np.asarray(columns[n], dtype=float) for n in names]) if names else \
         np.zeros((len(time), 0))
     with LogWriter(path, names, meta) as w:

@@ -86,8 +86,12 @@ def test_writer_rejects_bad_input(tmp_path):
             w.append(0.5, {"a": 1.0})
         with pytest.raises(LogFormatError, match="not a column"):
             w.append(2.0, {"zz": 1.0})
+        with pytest.raises(LogFormatError, match="non-numeric"):
+            w.append(3.0, {"a": "x"})
     with pytest.raises(LogFormatError, match="duplicate"):
         LogWriter(tmp_path / "d.csv", ["a", "a"])
+    with pytest.raises(LogFormatError, match="length of time"):
+        write_log(tmp_path / "l.csv", np.arange(3.0), {"a": np.arange(4.0)})
 
 
 def test_partial_last_row_is_dropped(tmp_path):
