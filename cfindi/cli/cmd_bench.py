@@ -36,6 +36,14 @@ def _cmd(args: argparse.Namespace) -> int:
             report["benchmarks"][name] = _run_one(name, args)
         except ModuleNotFoundError as exc:
             report["benchmarks"][name] = {"error": f"not available: {exc}"}
+        except Exception as exc:  # noqa: BLE001 - `all`: one failing benchmark keeps the others
+            if args.name != "all":
+                raise
+            report["benchmarks"][name] = {"error": f"{type(exc).__name__}: {exc}"}
+    if args.name == "all":  # figures next to their targets, same-run baseline ratios
+        from cfindi.bench.report import build_report
+
+        report = build_report(report)
     out = report if args.name == "all" else {"machine": report["machine"], **report["benchmarks"][args.name]}
     text = json.dumps(out, indent=2, default=float)
     if args.out:
