@@ -16,7 +16,6 @@ import logging
 import socket
 import subprocess
 import sys
-import threading
 import time
 
 
@@ -87,7 +86,6 @@ def run(args: argparse.Namespace) -> dict:
         "missed_periods": lp.get("missed"), "steps": lp.get("steps"),
         "hover_max_error_m": {"value": hover_err, "target": "< 0.05"},
         "link": {k: rep.link.get(k) for k in ("rx_rate_hz", "tx_rate_hz", "latency_p95_ms")},
-        "threads": threading.active_count(),
         "note": "loop rate/jitter are paced by the mock's 100 Hz log stream as received; "
                 "latency = sample complete on the cflib thread -> setpoint handed to cflib",
     }
