@@ -104,3 +104,38 @@ def test_controller_switch_and_filt_cutoff_on_reinit(mock_factory, cflib_connect
                       == 3)
     m.advance(0.01)
     assert m.read(lambda v: v.controller_kind) == 3
+
+
+def test_indi_names_types_defaults_and_live_logs(mock_factory, cflib_connect):
+    from cflib.crazyflie.log import LogConfig
+
+    from cfindi.fw import names
+    from tests.mock.test_setpoints import _stream
+
+    m = mock_factory(speed="stepped", seed=5, controller=3)
+    cf = cflib_connect(m.uri)
+    for p in names.INDI_PARAMS + names.PID_PARAMS:
+        el = cf.param.toc.get_element_by_complete_name(p.name)
+        assert el is not None and el.ctype == p.ctype, p.name
+        assert float(cf.param.get_value(p.name)) == pytest.approx(p.default, rel=1e-6), p.name
+    for lv in names.INDI_LOGS:
+        el = cf.log.toc.get_element_by_complete_name(lv.name)
+        assert el is not None and el.ctype == lv.ctype, lv.name
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 3.0)
+    conf = LogConfig("indi", 10)
+    for n in ("ctrlINDI.cmd_thrust", "posCtrlIndi.T_incremented", "posCtrlIndi.posRef_z",
+              "ctrlINDI.rate_d[0]"):
+        conf.add_variable(n, "float")
+    got: list[dict] = []
+    ev = threading.Event()
+    conf.data_received_cb.add_callback(lambda ts, d, c: (got.append(dict(d)), ev.set()))
+    cf.log.add_config(conf)
+    conf.start()
+    assert wait_until(lambda: conf.started)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 0.1)
+    assert ev.wait(3)
+    d = got[-1]
+    # hover thrust of the firmware INDI: 9.81 / K_thr = 39 668 motor units (firmware-indi.md 2.1)
+    assert 35000 < d["ctrlINDI.cmd_thrust"] < 44000
+    assert d["posCtrlIndi.T_incremented"] == pytest.approx(d["ctrlINDI.cmd_thrust"], rel=0.05)
+    assert d["posCtrlIndi.posRef_z"] == pytest.approx(-0.5)  # NED signs in the outer loop
