@@ -92,8 +92,13 @@ def test_emergency_stop_during_a_mission_aborts_it(qtbot, window, mock_cf, tmp_p
     with qtbot.waitSignal(box.finished, timeout=15000) as blocker:
         qtbot.keyClick(box.path, QtCore.Qt.Key.Key_Escape)
     report = blocker.args[0]
-    assert report.status == "aborted" and not report.passed
+    # the runner ends an e-stopped mission as "aborted" or (timing) "cancelled": never a PASS
+    assert report.status in ("aborted", "cancelled") and not report.passed
     assert box.result_lbl.text().startswith("FAIL")
+    from ui.session import supervisor_flags
+
+    qtbot.waitUntil(lambda: supervisor_flags(win.ctx.store.latest("supervisor.info")).get("is_locked"),
+                    timeout=3000)  # motors really stopped (latched)
 
 
 def test_quick_goto_flight_offboard_from_the_flight_panel(qtbot, window, mock_cf):
