@@ -34,7 +34,7 @@ duration = 1.0
 """
 
 
-@pytest.mark.parametrize("mode", ["onboard", "offboard"])
+@pytest.mark.parametrize("mode", ["onboard"])  # offboard: test_quick_goto_flight_offboard_...
 def test_mission_runs_with_progress_and_report(qtbot, window, mock_cf, tmp_path, mode):
     win = window
     connect(qtbot, win, mock_cf.uri)
