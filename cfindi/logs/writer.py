@@ -56,11 +56,17 @@ class LogWriter:
 
     ``columns`` are the firmware variable names in file order; the time column ``time`` [s] is
     added in front. Thread-safe (several log-block callbacks may append concurrently).
+
+    :meth:`append` rows with the *same* time stamp are merged into one row (two log blocks
+    sampled at the same firmware tick). The newest row, and all rows within
+    ``reorder_window_s`` [s] of log time before it (default 0), wait in memory so late rows can
+    still be merged or put in order; a row older than an already written row is refused
+    (LogFormatError). Waiting rows are written by :meth:`flush`/:meth:`close`.
     """
 
     def __init__(self, path: str | Path, columns: Sequence[str], meta: LogMeta | None = None, *,
                  flush_interval_s: float = 0.5, fsync_interval_s: float = 1.0,
-                 float_format: str = "%.10g") -> None:
+                 float_format: str = "%.10g", reorder_window_s: float = 0.0) -> None:
         self.path = Path(path)
         cols = [str(c) for c in columns]
         bad = [c for c in cols if not c or "," in c or "\n" in c or c == TIME_COLUMN]
@@ -83,6 +89,8 @@ class LogWriter:
         self._lock = threading.Lock()
         self._n = 0
         self._t_last: float | None = None
+        self._window = float(reorder_window_s)
+        self._pending: dict[float, np.ndarray] = {}
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "w", encoding="utf-8", newline="\n")
         self._fh.write(",".join([TIME_COLUMN, *cols]) + "\n")
@@ -107,10 +115,36 @@ class LogWriter:
                 row = [float(v) for v in values]
         except (TypeError, ValueError) as exc:
             raise LogFormatError(f"{self.path}: non-numeric log value: {exc}") from exc
-            if len(row) != len(self.columns):
-                raise LogFormatError(f"{self.path}: row has {len(row)} values, "
-                                     f"log has {len(self.columns)} columns")
-        self._write(np.asarray([float(t)]), np.asarray([row], dtype=float))
+        if len(row) != len(self.columns):
+            raise LogFormatError(f"{self.path}: row has {len(row)} values, "
+                                 f"log has {len(self.columns)} columns")
+        self._stage(float(t), np.asarray(row, dtype=float))
+
+    def _stage(self, t: float, row: np.ndarray) -> None:
+        if not np.isfinite(t):
+            raise LogFormatError(f"{self.path}: non-finite time stamp")
+        with self._lock:
+            if self._fh is None:
+                raise LogFormatError(f"{self.path}: log writer is closed")
+            if self._t_last is not None and t <= self._t_last:
+                raise LogFormatError(
+                    f"{self.path}: row at t = {t!r} s arrived after t = {self._t_last!r} s was "
+                    f"written (reorder window {self._window} s)")
+            old = self._pending.get(t)
+            if old is None:
+                self._pending[t] = row
+            else:
+                self._pending[t] = np.where(np.isnan(row), old, row)
+            newest = max(self._pending)
+            ready = sorted(k for k in self._pending if k < newest - self._window)
+            if ready:
+                self._write_locked(np.asarray(ready), np.stack([self._pending.pop(k)
+                                                                for k in ready]))
+
+    def _drain_locked(self) -> None:
+        if self._pending:
+            ks = sorted(self._pending)
+            self._write_locked(np.asarray(ks), np.stack([self._pending.pop(k) for k in ks]))
 
     def append_rows(self, t: np.ndarray, X: np.ndarray) -> None:
         """Append many rows: ``t`` shape (N,) [s], ``X`` shape (N, len(columns)); NaN -> empty."""
@@ -119,26 +153,32 @@ class LogWriter:
         if X.shape[1] != len(self.columns):
             raise LogFormatError(f"{self.path}: rows have {X.shape[1]} values, "
                                  f"log has {len(self.columns)} columns")
-        self._write(t, X)
-
-    def _write(self, t: np.ndarray, X: np.ndarray) -> None:
         if not np.all(np.isfinite(t)):
             raise LogFormatError(f"{self.path}: non-finite time stamp")
         with self._lock:
-            if self._fh is None:
-                raise LogFormatError(f"{self.path}: log writer is closed")
-            prev = self._t_last
-            if (prev is not None and t[0] <= prev) or (t.size > 1 and np.any(np.diff(t) <= 0)):
-                raise LogFormatError(f"{self.path}: time must increase strictly "
-                                     f"(got {t[0]!r} after {prev!r})")
-            fmt = self._row_fmt
-            # NaN means "not sampled in this row": written as an empty cell.
-            text = "".join(fmt % (ti, *row) for ti, row in zip(t.tolist(), X.tolist()))
-            text = text.replace(",nan", ",").replace(",-nan", ",")
-            self._fh.write(text)
-            self._n += t.shape[0]
-            self._t_last = float(t[-1])
-            self._maybe_flush()
+            pending = bool(self._pending)
+        if pending:
+            for ti, row in zip(t.tolist(), X):
+                self._stage(ti, row)
+            return
+        with self._lock:
+            self._write_locked(t, X)
+
+    def _write_locked(self, t: np.ndarray, X: np.ndarray) -> None:
+        if self._fh is None:
+            raise LogFormatError(f"{self.path}: log writer is closed")
+        prev = self._t_last
+        if (prev is not None and t[0] <= prev) or (t.size > 1 and np.any(np.diff(t) <= 0)):
+            raise LogFormatError(f"{self.path}: time must increase strictly "
+                                 f"(got {t[0]!r} after {prev!r})")
+        fmt = self._row_fmt
+        # NaN means "not sampled in this row": written as an empty cell.
+        text = "".join(fmt % (ti, *row) for ti, row in zip(t.tolist(), X.tolist()))
+        text = text.replace(",nan", ",").replace(",-nan", ",")
+        self._fh.write(text)
+        self._n += t.shape[0]
+        self._t_last = float(t[-1])
+        self._maybe_flush()
 
     def _maybe_flush(self) -> None:
         now = _time.monotonic()
@@ -178,9 +218,10 @@ class LogWriter:
         return self._n
 
     def flush(self, fsync: bool = True) -> None:
-        """Push buffered rows to the OS (and to the disk if ``fsync``)."""
+        """Write rows waiting for reordering, push buffered rows to the OS (and the disk)."""
         with self._lock:
             if self._fh is not None:
+                self._drain_locked()
                 self._fh.flush()
                 if fsync:
                     import os
@@ -194,6 +235,7 @@ class LogWriter:
                 return
             import os
 
+            self._drain_locked()
             self._fh.flush()
             os.fsync(self._fh.fileno())
             self._fh.close()

@@ -82,7 +82,8 @@ def test_bad_csv_files(tmp_path, content, match):
 def test_writer_rejects_bad_input(tmp_path):
     with LogWriter(tmp_path / "w.csv", ["a"]) as w:
         w.append(1.0, {"a": 1.0})
-        with pytest.raises(LogFormatError, match="strictly"):
+        w.append(2.0, {"a": 1.0})                     # row 1.0 is now on its way to the file
+        with pytest.raises(LogFormatError, match="arrived after"):
             w.append(0.5, {"a": 1.0})
         with pytest.raises(LogFormatError, match="not a column"):
             w.append(2.0, {"zz": 1.0})
@@ -129,3 +130,41 @@ def test_killed_writer_leaves_a_readable_log(tmp_path):
     assert log.truncated                      # sidecar never marked complete
     assert len(log) >= first and second >= first
     np.testing.assert_array_equal(log["a"], np.arange(len(log), dtype=float))
+
+
+def test_blocks_at_the_same_tick_merge_and_reordering(tmp_path):
+    """Two log blocks sampled at the same firmware tick share one row; within the reorder
+    window rows may arrive out of order; older rows than the written ones are refused."""
+    import threading
+
+    with LogWriter(tmp_path / "m.csv", ["a", "b"], reorder_window_s=0.05) as w:
+        w.append(0.01, {"a": 1.0})
+        w.append(0.01, {"b": 2.0})            # same tick, other block
+        w.append(0.03, {"a": 3.0})
+        w.append(0.02, {"b": 4.0})            # late by 10 ms: inside the window
+        w.append(0.20, {"a": 5.0})            # pushes 0.01..0.03 to the file
+        with pytest.raises(LogFormatError, match="arrived after"):
+            w.append(0.015, {"b": 6.0})
+    log = read_log(tmp_path / "m.csv")
+    np.testing.assert_allclose(log.time, [0.01, 0.02, 0.03, 0.20])
+    np.testing.assert_array_equal(np.nan_to_num(log["a"], nan=-1), [1, -1, 3, 5])
+    np.testing.assert_array_equal(np.nan_to_num(log["b"], nan=-1), [2, 4, -1, -1])
+    # two threads (two block callbacks) appending the same ticks
+    w = LogWriter(tmp_path / "thr.csv", ["a", "b"], reorder_window_s=10.0)
+    go = threading.Event()
+
+    def feed(col):
+        go.wait(5.0)
+        for k in range(500):
+            w.append(k * 0.01, {col: float(k)})
+
+    th = [threading.Thread(target=feed, args=(c,)) for c in "ab"]
+    for x in th:
+        x.start()
+    go.set()
+    for x in th:
+        x.join(10.0)
+    w.close()
+    log = read_log(tmp_path / "thr.csv")
+    assert len(log) == 500
+    np.testing.assert_array_equal(log["a"], log["b"])
