@@ -7,6 +7,26 @@ from numba import njit
 from cfindi.dynamics import _kernels as _K
 from cfindi.dynamics import sensors as _S
 
+
+def _drop_stale_cache() -> None:
+    """numba keys a function's disk cache on its own source file only: a cached ``tick_serial``
+    would keep running an old plant/sensor kernel after those modules changed. Remove this
+    module's cache entries when a dependency is newer than them (cheap, at import)."""
+    import glob
+    import os
+
+    try:
+        deps = max(os.path.getmtime(m.__file__) for m in (_K, _S))
+        here = os.path.dirname(os.path.abspath(__file__))
+        for path in glob.glob(os.path.join(here, "__pycache__", "_loop.*.nb[ic]")):
+            if os.path.getmtime(path) < deps:
+                os.remove(path)
+    except OSError:  # read-only install or concurrent removal: numba recompiles if needed
+        pass
+
+
+_drop_stale_cache()
+
 # limits vector layout
 L_POS_ERR = 0      #: |pos - ref_pos| beyond this [m] -> DIVERGED
 L_RATE = 1         #: |body rate| beyond this [rad/s] -> DIVERGED
@@ -62,6 +82,9 @@ def check_status(x, prev, ref, limits, t, status, status_time):
     return running
 
 
+# Not cached on purpose: numba keys a cache on the function's own source file only, so a cached
+# tick_serial kept running an old plant kernel after cfindi/dynamics/_kernels.py changed. Compiling
+# this thin wrapper links the callees' (cached) code and costs ~0.3 s once per process.
 @njit(cache=True, fastmath=False, nogil=True)
 def tick_serial(x, u, d, p, dt, substeps, sf, noise, cfg, vbat, meas, prev, ref, limits, t,
                 status, status_time):
