@@ -28,7 +28,11 @@ def _simulate(args: argparse.Namespace) -> int:
     v = load_vehicle(args.vehicle)
     if args.tau is not None:
         v = v.with_(motor_tau=args.tau)
-    res, path = simulate_identification(v, args.log, seed=args.seed, controller=args.controller)
+    from cfindi.ident.paramfile import read_params
+
+    prm = read_params(args.params) if args.params else None
+    res, path = simulate_identification(v, args.log, seed=args.seed, controller=args.controller,
+                                        params=prm)
     out = {"log": str(path), "status": res.overall_status.name, "truth": truth_values(v)}
     if args.json:
         sys.stdout.write(json.dumps(out, indent=2, default=float) + "\n")
@@ -140,6 +144,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="simulate: sensor-noise seed")
     p.add_argument("--controller", choices=["indi", "pid"], default="indi",
                    help="simulate: onboard controller flying the manoeuvre")
+    p.add_argument("--params", help="simulate: parameter TOML set on the onboard controller "
+                   "before take-off (e.g. the identified one, to verify it)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", help="directory for the PNG figures")
     p.add_argument("--no-plots", action="store_true", help="do not write figures")
