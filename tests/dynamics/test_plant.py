@@ -141,3 +141,15 @@ def test_parallel_kernel_matches_serial(p):
     par = plant.step(x, u, 0.002, params=p, substeps=2, parallel=True)
     ser = np.stack([plant.step(x[i], u[i], 0.002, params=p, substeps=2) for i in (0, n // 2, n - 1)])
     np.testing.assert_array_equal(par[[0, n // 2, n - 1]], ser)
+
+
+def test_step_out_argument_in_place(p):
+    x = hover_state(p, batch=40)
+    x[:, 11] = np.linspace(-1, 1, 40)
+    u = np.full((40, 4), p.hover_rotor_speed() * 1.01)
+    ref = plant.step(x, u, 0.004, params=p, substeps=4)
+    for par in (False, True):
+        y = x.copy()
+        res = plant.step(y, u, 0.004, params=p, substeps=4, out=y, parallel=par)
+        assert np.shares_memory(res, y)
+        np.testing.assert_array_equal(y, ref)

@@ -38,7 +38,7 @@ def test_arm_takeoff_handover_goto_land(tmp_path):
         assert v.supervisor_state()["is_armed"]
         v.params.set(N.CONTROLLER, N.CONTROLLER_INDI)
         tel = v.telemetry.subscribe(list(N.POS), 50)
-        v.takeoff(0.5, 2.0)
+        v.takeoff(0.5, 1.5)
         ok, z = _wait_alt(tel, lambda z: z > 0.45, 6.0)
         assert ok, f"HL take-off reached {z:.2f} m"
         # low-level position setpoints take over (CRTP priority stops the HL planner) ...
@@ -46,13 +46,13 @@ def test_arm_takeoff_handover_goto_land(tmp_path):
         ok, z = _wait_alt(tel, lambda z: z > 0.75, 6.0)
         assert ok, f"streamed setpoint reached {z:.2f} m"
         # ... and go_to hands back to the HL commander (notify_setpoint_stop first)
-        v.go_to((0.3, 0.0, -0.6), 0.0, 2.0)
+        v.go_to((0.3, 0.0, -0.6), 0.0, 1.5)
         assert not v.streamer.streaming
         ok, z = _wait_alt(tel, lambda z: abs(z - 0.6) < 0.05, 6.0)
         assert ok, f"HL go_to reached {z:.2f} m"
         x = m.read(lambda veh: float(veh.x[0, 0]))
         assert abs(x - 0.3) < 0.1
-        v.land(2.0)
+        v.land(1.5)
         ok, z = _wait_alt(tel, lambda z: z < 0.05, 8.0)
         assert ok, f"HL landing ended at {z:.2f} m"
     finally:

@@ -1,10 +1,9 @@
-"""Missions flown on the mock through real cflib over UDP: both modes meet the demo criteria;
-failsafes fire on link loss, stale telemetry and geofence breach; several vehicles at once."""
+"""Missions flown on the mock through real cflib over UDP: both modes meet the demo criteria
+(two vehicles flying at once); failsafes fire on link loss, stale telemetry and geofence breach."""
 from __future__ import annotations
 
 import threading
 
-import numpy as np
 import pytest
 
 from cfindi.logs import read_log
@@ -14,22 +13,30 @@ from cfindi.offboard.safety import Mode
 from .conftest import hover_only, short_demo
 
 
-@pytest.mark.parametrize("mode", ["onboard", "offboard"])
-def test_short_demo_meets_its_criteria(mocks, tmp_path, mode):
-    m = mocks()
-    rep = MissionRunner(mission_from_dict(short_demo(mode)), uri=m.uri, out_dir=tmp_path).run()
+def _check_demo(rep, out, mode):
     assert rep.status == "completed", rep.reason
     failed = [f"{s.title}: {r.criterion}: {r.detail}" for s in rep.steps for r in s.results
               if not r.passed]
-    assert not failed, failed
+    assert not failed, (mode, failed)
     # the mock's ground truth agrees with the estimate-based criteria
     hover = next(s for s in rep.steps if s.type == "hover")
     assert hover.figures["hover.max_truth_error_m"] < 0.06
-    log = read_log(tmp_path / f"short_{mode}.csv")
+    log = read_log(out / f"short_{mode}.csv")
     assert len(log) > 1000 and "host.ref_n" in log and log.events("mass_attach")
     if mode == "offboard":
         assert 90.0 < rep.loop["rate_hz"] < 110.0
         assert rep.loop["latency_p50_ms"] < 1.0  # host compute + send, on a loaded CI box
+
+
+def test_short_demo_both_modes_two_vehicles_at_once(mocks, tmp_path):
+    """Both modes fly the (shortened) demo and meet its criteria, on two mocks at the same time."""
+    runners = {mode: MissionRunner(mission_from_dict(short_demo(mode)), uri=mocks(seed=s).uri,
+                                   out_dir=tmp_path / mode)
+               for mode, s in (("onboard", 1), ("offboard", 2))}
+    for r in runners.values():
+        r.start()
+    for mode, r in runners.items():
+        _check_demo(r.join(60.0), tmp_path / mode, mode)
 
 
 def _fly_async(m, mission, tmp_path):
@@ -84,22 +91,6 @@ def test_geofence_breach_failsafe(mocks, tmp_path):
     _check_failsafe(rep, "geofence")
     x = m.read(lambda v: float(v.x[0, 0]))
     assert x < 0.6, f"the vehicle kept going after the breach (x = {x:.2f} m)"
-
-
-def test_two_vehicles_fly_at_once(mocks, tmp_path):
-    ms = [mocks(seed=s) for s in (3, 4)]
-    runners = [MissionRunner(mission_from_dict(hover_only(mode, 3.0)), uri=m.uri,
-                             out_dir=tmp_path / mode)
-               for m, mode in zip(ms, ("offboard", "onboard"))]
-    for r in runners:
-        r.start()
-    reps = [r.join(40.0) for r in runners]
-    for rep in reps:
-        assert rep.status == "completed", rep.reason
-    # each vehicle flew: the hover step's recorded altitude was ~0.5 m
-    for r in runners:
-        a = r.flight.recorder.arrays()
-        assert np.nanmax(-a["pos"][:, 2]) > 0.4
 
 
 def test_emergency_stop_wins(mocks, tmp_path):

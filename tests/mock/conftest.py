@@ -4,7 +4,7 @@ Usage from any test package (copy or import ``tests.mock.conftest`` helpers)::
 
     def test_x(mock_factory, cflib_connect):
         m = mock_factory(speed="stepped", seed=3)     # MockCrazyflie, stopped at teardown
-        cf = cflib_connect(m.uri)                    # cflib Crazyflie, fully connected
+        cf = cflib_connect(m)                        # cflib Crazyflie, fully connected
 """
 from __future__ import annotations
 
@@ -63,15 +63,38 @@ def connect(uri: str, cache: str | None = None, timeout: float = 5.0) -> Crazyfl
     return cf
 
 
+def close(cf: Crazyflie, m: MockCrazyflie | None = None) -> None:
+    """``cf.close_link()``; with the mock given, without cflib's 1 s receive-timeout wait.
+
+    cflib's UDP receive thread only notices the close when a datagram arrives or its 1 s socket
+    timeout expires. While the close is in progress the mock sends empty console packets to the
+    client (harmless: cflib's console decodes them to ''), so it returns within milliseconds.
+    """
+    if m is None:
+        cf.close_link()
+        return
+    t = threading.Thread(target=cf.close_link, name="cflib-close")
+    t.start()
+    while t.is_alive():
+        try:
+            m.server.call(lambda: m.server.send_to_client(0, 0, b""), timeout=1.0)
+        except Exception:  # noqa: BLE001 - mock already stopped: plain close then
+            pass
+        t.join(0.01)
+
+
 @pytest.fixture
 def cflib_connect():
-    opened: list[Crazyflie] = []
+    """``cflib_connect(m_or_uri, cache=None)`` -> fully connected cflib Crazyflie (closed at
+    teardown; pass the MockCrazyflie itself for a fast close)."""
+    opened: list[tuple[Crazyflie, MockCrazyflie | None]] = []
 
-    def make(uri: str, cache: str | None = None) -> Crazyflie:
-        cf = connect(uri, cache)
-        opened.append(cf)
+    def make(target, cache: str | None = None) -> Crazyflie:
+        m = target if isinstance(target, MockCrazyflie) else None
+        cf = connect(m.uri if m else target, cache)
+        opened.append((cf, m))
         return cf
 
     yield make
-    for cf in opened:
-        cf.close_link()
+    for cf, m in opened:
+        close(cf, m)

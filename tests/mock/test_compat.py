@@ -30,7 +30,7 @@ def _first_sample(cf, conf: LogConfig, m=None) -> dict:
 
 def test_cfclient_blocks_and_params(mock_factory, cflib_connect):
     m = mock_factory()
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     bat = LogConfig("Battery", 1000)
     bat.add_variable("pm.vbat", "float")
     bat.add_variable("pm.state", "int8_t")
@@ -60,7 +60,7 @@ def test_reset_estimator_helper(mock_factory, cflib_connect):
     from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
     m = mock_factory()
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     scf = SyncCrazyflie(m.uri, cf=cf)
     reset_estimator(scf)  # waits until kalman.varPX/PY/PZ are stable
     assert m.server.call(lambda: m.core.params.get("kalman.resetEstimation")) == 0
@@ -68,7 +68,7 @@ def test_reset_estimator_helper(mock_factory, cflib_connect):
 
 def test_trajectory_upload_and_run(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=41, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     mems = cf.mem.get_mems(MemoryElement.TYPE_TRAJ)
     assert len(mems) == 1
     # one 2 s piece: x(t) = 0.05 t^2 (0.2 m at the end), y = 0, z = 0.5 m, yaw 0
@@ -92,7 +92,7 @@ def test_trajectory_upload_and_run(mock_factory, cflib_connect):
 
 def test_wind_and_gust_push_the_vehicle(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=42, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     send = lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0)  # noqa: E731
     _stream(m, send, 3.0)
     cf.param.set_value("sim.gustY", 4.0)
@@ -107,7 +107,7 @@ def test_wind_and_gust_push_the_vehicle(mock_factory, cflib_connect):
 
 def test_console_text_is_ascii(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=43)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     text: list[str] = []
     cf.console.receivedChar.add_callback(text.append)
     cf.param.set_value("stabilizer.stop", 1)
@@ -131,7 +131,7 @@ def test_position_hl_commander_like_cfclient_takeoff(mock_factory, cflib_connect
     from cflib.positioning.position_hl_commander import PositionHlCommander
 
     m = mock_factory(speed=2.0, seed=44)  # 2x real time: cflib's wall-clock sleeps are shorter
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     cf.param.set_value("kalman.resetEstimation", "1")
     pc = PositionHlCommander(cf, default_velocity=1.0, default_height=0.5,
                              controller=PositionHlCommander.CONTROLLER_PID)

@@ -55,7 +55,7 @@ def test_connect_cold_then_cached(mock_factory, tmp_path):
 
 def test_param_defaults_match_catalogue(mock_factory, cflib_connect):
     m = mock_factory()
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     for spec in fwtoc.PARAMS:
         if spec.name == "stabilizer.controller":
             continue  # auto-select resolves 0 to the firmware default controller

@@ -66,7 +66,7 @@ def test_bad_fault_values_rejected(mock_factory):
 
 def test_silent_link_via_param_stops_logging(mock_factory, cflib_connect):
     m = mock_factory()
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     conf = LogConfig("b", period_in_ms=50)
     conf.add_variable("pm.vbat", "float")
     cf.log.add_config(conf)

@@ -11,7 +11,7 @@ from tests.mock.test_setpoints import _stream, _truth
 
 def test_takeoff_goto_land(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=21, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     hl = cf.high_level_commander
     hl.takeoff(0.6, 2.0)
     m.advance(4.0)
@@ -44,7 +44,7 @@ def test_takeoff_goto_land(mock_factory, cflib_connect):
 
 def test_hl_stop_cuts_motors(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=22, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     cf.high_level_commander.takeoff(0.5, 1.0)
     m.advance(2.0)
     cf.high_level_commander.stop()
@@ -54,7 +54,7 @@ def test_hl_stop_cuts_motors(mock_factory, cflib_connect):
 
 def test_watchdog_level_out_then_lock(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=23, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 3.0)
     _stream(m, lambda: cf.commander.send_zdistance_setpoint(6.0, 0, 0, 0.5), 0.6)
     t = _truth(m)
@@ -76,7 +76,7 @@ def test_watchdog_level_out_then_lock(mock_factory, cflib_connect):
 def test_supervisor_bitfield_arming_and_emergency_stop(mock_factory, cflib_connect):
     # CONFIG_MOTORS_REQUIRE_ARMING=y: nothing flies before the arming request
     m = mock_factory(speed="stepped", seed=24, controller=3, require_arming=True)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     m.advance(0.2)
     sup = cf.supervisor
     assert sup.can_be_armed and not sup.is_armed and not sup.can_fly
@@ -95,7 +95,7 @@ def test_supervisor_bitfield_arming_and_emergency_stop(mock_factory, cflib_conne
 
 def test_auto_arming_disarm_in_flight_locks(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=27, controller=3)  # CF2.1 default: auto-arming
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 2.0)
     assert m.read(lambda v: v.supervisor.is_armed)
     cf.supervisor.send_arming_request(False)
@@ -106,7 +106,7 @@ def test_auto_arming_disarm_in_flight_locks(mock_factory, cflib_connect):
 
 def test_stabilizer_stop_param_is_emergency_stop(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=25, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.4, 0), 2.0)
     cf.param.set_value("stabilizer.stop", 1)
     assert wait_until(lambda: m.server.call(lambda: m.core.params.get("stabilizer.stop")) == 1)
@@ -116,7 +116,7 @@ def test_stabilizer_stop_param_is_emergency_stop(mock_factory, cflib_connect):
 
 def test_mass_disturbance_is_rejected(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=26, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     send = lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0)  # noqa: E731
     _stream(m, send, 3.0)
     cf.param.set_value("sim.addMass", 0.005)
@@ -168,7 +168,7 @@ def test_tumble_logic_crash_and_recovery(mock_factory, cflib_connect):
     assert sup.tumbled
 
     m = mock_factory(speed="stepped", seed=28, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     m.advance(0.2)
     m.read(lambda v: v.supervisor._goto(State.CRASHED))
     assert wait_until(lambda: cf.supervisor.is_crashed, timeout=2)
@@ -183,7 +183,7 @@ def test_tumble_logic_crash_and_recovery(mock_factory, cflib_connect):
 
 def test_emergency_stop_watchdog(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=29, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     for _ in range(10):  # kicked every 100 ms: keeps flying
         cf.supervisor.send_emergency_stop_watchdog()
         cf.commander.send_position_setpoint(0, 0, 0.4, 0)

@@ -30,7 +30,7 @@ def _collect(cf, conf: LogConfig, n: int, timeout: float = 5.0) -> list[tuple[in
 
 def test_stream_100hz_values_and_timestamps(mock_factory, cflib_connect):
     m = mock_factory(seed=4)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     conf = LogConfig("fast", period_in_ms=10)
     for name in ("sim.t", "stateEstimate.z", "pm.vbat", "acc.z", "stabilizer.roll"):
         conf.add_variable(name, "float")
@@ -53,7 +53,7 @@ def test_stream_100hz_values_and_timestamps(mock_factory, cflib_connect):
 
 def test_fetch_type_conversion(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped")
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     for i in (1, 2):
         m.set_param(f"motorPowerSet.m{i}", 40000)
     m.set_param("motorPowerSet.enable", 1)
@@ -122,7 +122,7 @@ def test_block_limits_and_error_codes(mock_factory):
 
 def test_silent_client_blocks_stop(mock_factory, cflib_connect):
     m = mock_factory()
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     conf = LogConfig("b", period_in_ms=100)
     conf.add_variable("pm.vbat", "float")
     cf.log.add_config(conf)

@@ -22,7 +22,7 @@ def _cb_result():
 
 def test_write_read_back_and_effect(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped")
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     ev, out, cb = _cb_result()
     cf.param.add_update_callback(group="ctrlINDI", name="g1_p", cb=cb)
     cf.param.set_value("ctrlINDI.g1_p", 0.0072)
@@ -38,7 +38,7 @@ def test_write_read_back_and_effect(mock_factory, cflib_connect):
 
 def test_read_only_and_type_errors(mock_factory, cflib_connect):
     m = mock_factory()
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     with pytest.raises(AttributeError):
         cf.param.set_value("deck.bcFlow2", 0)  # cflib refuses RO params
     # set-by-name: cflib sends it without waiting; the value must change on board
@@ -48,7 +48,7 @@ def test_read_only_and_type_errors(mock_factory, cflib_connect):
 
 def test_default_value(mock_factory, cflib_connect):
     m = mock_factory()
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     ev, out, cb = _cb_result()
     cf.param.set_value("posCtrlIndi.K_xi_x", 2.0)
     cf.param.get_default_value("posCtrlIndi.K_xi_x", cb)
@@ -98,7 +98,7 @@ def test_persistent_store_survives_restart(tmp_path):
 
 def test_controller_switch_and_filt_cutoff_on_reinit(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped")
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     cf.param.set_value("stabilizer.controller", 3)
     assert wait_until(lambda: m.server.call(lambda: m.core.params.get("stabilizer.controller"))
                       == 3)
@@ -113,7 +113,7 @@ def test_indi_names_types_defaults_and_live_logs(mock_factory, cflib_connect):
     from tests.mock.test_setpoints import _stream
 
     m = mock_factory(speed="stepped", seed=5, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     for p in names.INDI_PARAMS + names.PID_PARAMS:
         el = cf.param.toc.get_element_by_complete_name(p.name)
         assert el is not None and el.ctype == p.ctype, p.name

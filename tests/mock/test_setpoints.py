@@ -30,7 +30,7 @@ def _stream(m, send, seconds: float, every: float = 0.05) -> dict:
 def flying(mock_factory, cflib_connect):
     """A mock (INDI) hovering at 0.5 m after a position-setpoint take-off, and its cflib."""
     m = mock_factory(speed="stepped", seed=11, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     t = _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 3.0)
     assert t["z"] == pytest.approx(0.5, abs=0.05) and t["flying"]
     return m, cf
@@ -80,7 +80,7 @@ def test_full_state_setpoint(flying):
 
 def test_legacy_rpyt_thrust_lock_and_pitch_sign(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=12, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     t = _stream(m, lambda: cf.commander.send_setpoint(0, 0, 0, 45000), 0.5)
     assert not t["flying"] and t["z"] < 0.01  # locked until a zero-thrust packet
     assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]
@@ -94,7 +94,7 @@ def test_legacy_rpyt_thrust_lock_and_pitch_sign(mock_factory, cflib_connect):
 
 def test_manual_setpoint(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=13, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     t = _stream(m, lambda: cf.commander.send_setpoint_manual(0, 0, 0, 80, False), 0.6)
     assert t["z"] > 0.1 and t["vz"] > 0.2
 
@@ -118,7 +118,7 @@ def test_notify_stop_hands_over_to_high_level(flying):
 
 def test_crtp_setpoint_overrides_high_level(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=14, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     cf.high_level_commander.takeoff(0.5, 1.5)
     m.advance(2.5)
     assert wait_until(lambda: m.read(lambda v: v.hl.active))
@@ -129,7 +129,7 @@ def test_crtp_setpoint_overrides_high_level(mock_factory, cflib_connect):
 
 def test_pid_controller_flies_too(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=15)  # boot default: auto -> PID, as the firmware
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     assert cf.param.get_value("stabilizer.controller") == "1"
     t = _stream(m, lambda: cf.commander.send_position_setpoint(0.3, 0.2, 0.5, 0), 4.0)
     assert t["z"] == pytest.approx(0.5, abs=0.05)
@@ -138,7 +138,7 @@ def test_pid_controller_flies_too(mock_factory, cflib_connect):
 
 def test_rpyt_althold_flight_mode(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=16, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 2.5)
     cf.param.set_value("flightmode.althold", 1)
     assert wait_until(lambda: m.server.call(lambda: m.core.params.get("flightmode.althold")))

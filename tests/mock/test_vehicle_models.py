@@ -51,7 +51,7 @@ def test_log_timestamp_wraps_at_24_bits():
 
 def test_battery_sags_under_load(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=51, controller=3)
-    cf = cflib_connect(m.uri)
+    cf = cflib_connect(m)
     m.advance(0.2)
     rest = m.read(lambda v: v.battery.v_sensed)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 3.0)

@@ -37,19 +37,27 @@ def test_hover_under_loss_and_latency(mode, numbers):
 
 @pytest.mark.parametrize("case", ("silence1s", "permanent"))
 @pytest.mark.parametrize("mode", MODES)
-def test_link_loss_ends_in_a_stop_with_nothing_left_running(mode, case, numbers):
+def test_link_loss_ends_in_a_landing_or_stop_with_nothing_left_running(mode, case, numbers):
     r = run_abort(mode, case)
     numbers(f"faults_{mode}_{case}", r)
-    assert r["status"] == "aborted"
+    assert r["status"] == "aborted", r["reason"]
     assert r["detect_s"] is not None and r["detect_s"] < 0.5  # failsafe within 0.5 s
-    kinds = [e[1] for e in r["failsafe_events"]]
-    assert kinds[0] == "hover" and kinds[-1] == "stopped"
-    # the vehicle's own watchdog (fw supervisor): level-out at 500 ms, motors off + lock at 2 s
-    assert 0.45 < r["level_out_after_last_setpoint_s"] < 0.65
-    assert 1.95 < r["motors_off_after_last_setpoint_s"] < 2.15
-    assert 1.95 < r["locked_after_last_setpoint_s"] < 2.15
-    assert r["final"]["pwm"] == [0, 0, 0, 0] and r["final"]["locked"] is True
+    assert r["failsafe_events"][0][1] == "hover"
+    assert r["final"]["pwm"] == [0, 0, 0, 0]
     assert r["final"]["pos"][2] > -0.02  # on the ground
+    if case == "permanent":
+        # nothing reaches the vehicle: its own watchdog (fw supervisor, sim clock) takes over:
+        # level-out at 500 ms, motors off + locked at 2 s after the last setpoint
+        assert r["failsafe_events"][-1][1] == "stopped"
+        assert 0.45 < r["level_out_after_last_setpoint_s"] < 0.65
+        assert 1.95 < r["motors_off_after_last_setpoint_s"] < 2.15
+        assert 1.95 < r["locked_after_last_setpoint_s"] < 2.15
+        assert r["final"]["locked"] is True
+    else:
+        # the link comes back after 1 s: the ground station reconnects and commands the
+        # failsafe landing (no 0.5 m free fall at ~3 m/s by the firmware's 2 s cut-off)
+        assert r["last_setpoint_after_inject_s"] > 1.0
+        assert r["touchdown_speed_m_s"] < 1.5
     # the ground station: every thread it started is joined, every socket closed
     assert r["threads_left"] == []
     assert r["sockets_left"] == 0
