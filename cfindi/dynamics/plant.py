@@ -86,12 +86,21 @@ def step(x: np.ndarray, u: np.ndarray, dt: float, *, params, dist: np.ndarray | 
     if not (dt > 0.0) or substeps < 1:
         raise ConfigError(f"step needs dt > 0 and substeps >= 1, got dt={dt}, substeps={substeps}")
     batch, n, x2, u2, d2, p2 = _prep(x, u, dist, params)
-    xo = np.empty((n, NX)) if out is None else out.reshape(n, NX)
     sf = np.empty((n, 3))
     par = n >= PARALLEL_THRESHOLD if parallel is None else bool(parallel)
+    if out is not None and (out.shape[-1:] != (NX,) or out.size != n * NX
+                            or not out.flags.c_contiguous or out.dtype != np.float64):
+        raise ConfigError(f"out must be a C-contiguous float64 array of shape {(*batch, NX)}")
+    # the parallel kernel's arguments must not alias: step out-of-place and copy
+    tmp = out is None or (par and np.shares_memory(out, x2))
+    xo = np.empty((n, NX)) if tmp else out.reshape(n, NX)
     kern = K.step_kernel_par if par else K.step_kernel
     kern(x2, u2, d2, p2, float(dt), int(substeps), xo, sf, False)
-    return xo.reshape(*batch, NX)
+    if out is None:
+        return xo.reshape(*batch, NX)
+    if tmp:
+        out.reshape(n, NX)[...] = xo
+    return out
 
 
 def forces_moments(x: np.ndarray, rotor_speed: np.ndarray, *, params,
