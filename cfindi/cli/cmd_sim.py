@@ -19,9 +19,17 @@ def _cmd(args: argparse.Namespace) -> int:
     vehicle_name = args.vehicle or ("cf21" if args.controller == "firmware" else "thesis")
     vehicle = load_vehicle(vehicle_name, args.vehicle_file)
     sensors = SensorConfig.crazyflie() if args.noise == "crazyflie" else SensorConfig.ideal()
+    try:
+        wind = tuple(float(v) for v in args.wind.split(","))
+    except ValueError:
+        wind = ()
+    if len(wind) != 3:
+        from cfindi.errors import ConfigError
+
+        raise ConfigError(f"--wind needs three comma-separated numbers VN,VE,VD, got {args.wind!r}")
     run = run_scenario(args.scenario, vehicle, args.controller, duration=args.duration,
                        outer_rate_hz=args.outer_rate, sensors=sensors, seed=args.seed, n=args.n,
-                       plant_rate_hz=args.plant_rate)
+                       plant_rate_hz=args.plant_rate, wind=wind)
     summary = write_outputs(run, vehicle, args.out, make_figures=not args.no_figures)
     if args.json:
         sys.stdout.write(json.dumps(summary, indent=2, default=float) + "\n")
@@ -50,6 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--n", type=int, default=100, help="montecarlo: number of vehicles")
     p.add_argument("--seed", type=int, default=0, help="noise / Monte Carlo seed")
     p.add_argument("--noise", choices=("crazyflie", "none"), default="crazyflie")
+    p.add_argument("--wind", default="0,0,0", help="constant wind VN,VE,VD [m/s], world NED")
     p.add_argument("--out", default="sim_out", help="output directory")
     p.add_argument("--json", action="store_true", help="print the JSON summary")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")

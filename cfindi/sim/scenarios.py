@@ -101,8 +101,12 @@ def _perturbed(vehicle: VehicleParams, n: int, spread: float, rng: np.random.Gen
 def run_scenario(name: str, vehicle: VehicleParams, controller_kind: str = "thesis", *,
                  duration: float | None = None, outer_rate_hz: float | None = None,
                  sensors: SensorConfig | None = None, seed: int = 0, n: int = 100,
-                 spread: float = 0.2, plant_rate_hz: float = 1000.0) -> ScenarioRun:
-    """Run scenario ``name`` (see module docstring) and return its results."""
+                 spread: float = 0.2, plant_rate_hz: float = 1000.0,
+                 wind: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> ScenarioRun:
+    """Run scenario ``name`` (see module docstring) and return its results.
+
+    ``wind``: constant wind velocity, world NED [m/s], added to every scenario's disturbance.
+    """
     if name not in SCENARIOS:
         raise ConfigError(f"unknown scenario {name!r}; choose from {SCENARIOS}")
     duration = DEFAULT_DURATION[name] if duration is None else float(duration)
@@ -111,9 +115,14 @@ def run_scenario(name: str, vehicle: VehicleParams, controller_kind: str = "thes
         sensors = SensorConfig(**{**sensors.__dict__, "rotor_measured": False})
     ctrl = make_controller(controller_kind, vehicle, outer_rate_hz)
     x0 = hover_state(vehicle, HOVER_POS)
-    common = dict(duration=duration, x0=x0, sensors=sensors, seed=seed, plant_rate_hz=plant_rate_hz)
+    wind = tuple(float(w) for w in wind)
+    if len(wind) != 3 or not all(np.isfinite(wind)):
+        raise ConfigError(f"wind must be 3 finite numbers (m/s, NED), got {wind}")
+    common = dict(duration=duration, x0=x0, sensors=sensors, seed=seed, plant_rate_hz=plant_rate_hz,
+                  disturbance=Disturbance(wind=wind))
     facts: dict[str, Any] = {"scenario": name, "vehicle": vehicle.name,
-                             "controller": controller_kind, "duration_s": duration, "seed": seed}
+                             "controller": controller_kind, "duration_s": duration, "seed": seed,
+                             "wind_ned_mps": list(wind)}
     if name == "hover":
         res = simulate(ctrl, vehicle, reference=step_reference((), HOVER_POS), **common)
         return ScenarioRun(name, res, facts=facts)
@@ -130,9 +139,9 @@ def run_scenario(name: str, vehicle: VehicleParams, controller_kind: str = "thes
         facts["max_pitch_difference_deg"] = float(np.degrees(np.max(np.abs(res.euler[:, 1] - res_off.euler[:, 1]))))
         return ScenarioRun(name, res, extra={"no_gyro": res_off}, facts=facts)
     if name == "disturbance":
-        dist = Disturbance(mass=(Step(DIST_T_ON, DIST_T_OFF, DIST_MASS_KG),))
-        res = simulate(ctrl, vehicle, reference=step_reference((), HOVER_POS), disturbance=dist,
-                       **common)
+        dist = Disturbance(mass=(Step(DIST_T_ON, DIST_T_OFF, DIST_MASS_KG),), wind=wind)
+        res = simulate(ctrl, vehicle, reference=step_reference((), HOVER_POS),
+                       **{**common, "disturbance": dist})
         facts.update(mass_kg=DIST_MASS_KG, t_attach_s=DIST_T_ON, t_remove_s=DIST_T_OFF,
                      disturbance_acc_mps2=DIST_MASS_KG * vehicle.gravity / vehicle.mass)
         return ScenarioRun(name, res, facts=facts)

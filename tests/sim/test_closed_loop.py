@@ -123,3 +123,17 @@ def test_exit_statuses():
     # a batch reports the worst vehicle, and each vehicle on its own
     mixed = simulate(_ConstantRotors(np.full(4, wh)), [v, v.with_(mass=v.mass * 2)], duration=2.0)
     assert mixed.status.tolist() == [ExitStatus.COMPLETE, ExitStatus.CRASHED]
+
+
+def test_hover_in_wind_leans_into_it():
+    v = load_vehicle("cf21")
+    run = run_scenario("hover", v, duration=6.0, sensors=SensorConfig.ideal(), wind=(2.0, 0.0, 0.0))
+    res = run.result
+    assert res.overall_status == ExitStatus.COMPLETE
+    late = res.t > 4.0
+    assert np.abs(res.pos[late] - res.ref_pos[late]).max() < 0.02   # INDI rejects the drag
+    # drag pushes north: the vehicle pitches nose-up to point thrust south, by atan(F_drag / W)
+    w_sum = res.rotor[late].sum(axis=-1).mean()
+    f_drag = v.drag_rotor[0] * w_sum * 2.0
+    expect = np.arctan(f_drag / (v.mass * v.gravity))
+    assert res.euler[late, 1].mean() == pytest.approx(expect, rel=0.1)
