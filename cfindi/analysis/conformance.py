@@ -23,6 +23,7 @@ from cfindi.analysis.loops import first_order, indi_loop, lowpass
 from cfindi.analysis.tf import Tf
 from cfindi.control.filters import actuator_alpha, butterworth2_fw_coeffs
 from cfindi.errors import EstimationError, LogFormatError
+from cfindi.fw import ident_names as FN
 from cfindi.ident.signals import FW_ACT_DYN_DEFAULT, FW_RATE_HZ, tau_from_alpha
 from cfindi.logs import FlightLog
 
@@ -79,17 +80,17 @@ def inner_conformance(log: FlightLog, *, tau: float | None = None, trim_s: float
     """
     prm = log.meta.params
     dt = 1.0 / FW_RATE_HZ
-    cut = float(prm.get("ctrlINDI.filt_cutoff", 8.0))
+    cut = float(prm.get(FN.FILT_CUTOFF, 8.0))
     H = lowpass(butterworth2_fw_coeffs(cut, dt), dt)
     M = Tf(np.array([0.5, 0.5]), np.array([1.0]), dt)
     out = []
     for i, ax in enumerate(AXES):
-        nu_c, m_c = f"ctrlINDI.ang_accel_ref_{ax}", f"ctrlINDI.rate_d[{i}]"
+        nu_c, m_c = FN.NU[i], FN.RATE_D[i]
         t, X = _decimate(log, [nu_c, m_c])
         keep = t >= t[0] + trim_s
         if keep.sum() < 2.0 * FW_RATE_HZ:
             raise EstimationError("log too short for inner-loop conformance (need > 2 s)")
-        alpha = float(prm.get(f"ctrlINDI.act_dyn_{ax}", FW_ACT_DYN_DEFAULT))
+        alpha = float(prm.get(FN.ACT_DYN[i], FW_ACT_DYN_DEFAULT))
         tau_true = tau if tau is not None else float(log.meta.truth.get("tau",
                                                                          tau_from_alpha(alpha)))
         A = first_order(alpha, dt)
@@ -104,12 +105,12 @@ def inner_conformance(log: FlightLog, *, tau: float | None = None, trim_s: float
             return float(np.sqrt(np.mean((meas[keep] - pred[keep]) ** 2)) / rms)
 
         sol = minimize_scalar(err, bounds=k_bounds, method="bounded", options={"xatol": 1e-3})
-        g1 = float(prm.get(f"ctrlINDI.g1_{ax}", float("nan")))
+        g1 = float(prm.get(FN.G1[i], float("nan")))
         nrmse_c = float("nan")
-        if candidate and f"ctrlINDI.g1_{ax}" in candidate:
-            g2m = float(prm.get("ctrlINDI.g2", 0.0)) if ax == "r" else 0.0
-            g2c = float(candidate.get("ctrlINDI.g2", g2m)) if ax == "r" else 0.0
-            Kz = (_effectiveness(float(candidate[f"ctrlINDI.g1_{ax}"]), g2c, dt)
+        if candidate and FN.G1[i] in candidate:
+            g2m = float(prm.get(FN.G2, 0.0)) if ax == "r" else 0.0
+            g2c = float(candidate.get(FN.G2, g2m)) if ax == "r" else 0.0
+            Kz = (_effectiveness(float(candidate[FN.G1[i]]), g2c, dt)
                   * _effectiveness(g1, g2m, dt).inv())
             nrmse_c = err(Kz)
         out.append(AxisConformance(ax, float(sol.x), err(1.0), float(sol.fun), g1,

@@ -27,12 +27,13 @@ from cfindi import frames
 from cfindi.analysis.loops import AxisModel, recovery_time, simulate_axis
 from cfindi.control.filters import actuator_alpha
 from cfindi.errors import EstimationError, LogFormatError
+from cfindi.fw import ident_names as FN
 from cfindi.logs import FlightLog
 
-REF_COLUMNS = ("posCtrlIndi.accRef_z", "sim.ctrl.acc_ref_z")
-FILT_COLUMNS = ("posCtrlIndi.accFT_z", "sim.ctrl.acc_f_z")
-ATT_COLUMNS = ("stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw")
-ACC_COLUMNS = ("acc.x", "acc.y", "acc.z")
+REF_COLUMNS = (FN.ACC_REF_Z, FN.SIM_ACC_REF_Z)
+FILT_COLUMNS = (FN.ACC_FT_Z, FN.SIM_ACC_F_Z)
+ATT_COLUMNS = FN.RPY
+ACC_COLUMNS = FN.ACC_BODY
 G = 9.81
 
 
@@ -170,7 +171,7 @@ def analyze_disturbance(log: FlightLog, *, model: AxisModel | None = None, K0: f
     if refc is None:
         raise LogFormatError(f"{log.path or 'log'}: no reference-acceleration column; need one "
                              f"of {', '.join(REF_COLUMNS)} (or --ref-column)")
-    t, X = log.uniform([refc, "acc.z"], model.rate_hz)
+    t, X = log.uniform([refc, FN.ACC_BODY[2]], model.rate_hz)
     nu = X[:, 0]
     a = vertical_acceleration(log, t)
     fc = log.first_present(*FILT_COLUMNS)

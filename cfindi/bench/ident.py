@@ -32,6 +32,7 @@ def _vehicles():
 
 
 def run(args: argparse.Namespace) -> dict:
+    from cfindi.fw import ident_names as FN
     from cfindi.ident.actuator import estimate_actuator
     from cfindi.ident.effectiveness import estimate_effectiveness
     from cfindi.ident.flight import simulate_identification, truth_values
@@ -57,8 +58,8 @@ def run(args: argparse.Namespace) -> dict:
                 t_sim += t1 - t0
                 errs["tau_fit"].append(a.tau_fit / tr["tau"] - 1)
                 errs["tau_63"].append(a.tau_63 / tr["tau"] - 1)
-                for ax in "pqr":
-                    errs[f"g1_{ax}"].append(e.axis(ax).g1 / tr[f"ctrlINDI.g1_{ax}"] - 1)
+                for i, ax in enumerate("pqr"):
+                    errs[f"g1_{ax}"].append(e.axis(ax).g1 / tr[FN.G1[i]] - 1)
                 errs["G2"].append(e.axis("r").g2_si / tr["G2_si"] - 1)
                 errs["K_cmd"].append(k.k_cmd / tr["K_cmd"] - 1)
             out["vehicles"][name] = {

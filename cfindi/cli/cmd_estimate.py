@@ -56,10 +56,12 @@ def _run(args: argparse.Namespace) -> int:
             Path(args.params_out).exists():
         from cfindi.ident.signals import tau_from_alpha
 
-        alpha = paramfile.load(args.params_out).get("params", {}).get("ctrlINDI.act_dyn_p")
+        from cfindi.fw.ident_names import ACT_DYN
+
+        alpha = paramfile.load(args.params_out).get("params", {}).get(ACT_DYN[0])
         if alpha is not None:   # an earlier `estimate actuator` into the same file
             args.tau = tau_from_alpha(float(alpha))
-            tau_note = (f"actuator model T = {args.tau * 1e3:.2f} ms from ctrlINDI.act_dyn_p "
+            tau_note = (f"actuator model T = {args.tau * 1e3:.2f} ms from {ACT_DYN[0]} "
                         f"in {args.params_out}")
     out_dir = Path(args.out) if args.out else Path(args.log).with_name(
         f"{Path(args.log).stem}-{verb}")
@@ -91,7 +93,7 @@ def _run(args: argparse.Namespace) -> int:
         lines = [f"T (eq 3.11 fit)  = {res.tau_fit * 1e3:.2f} ± {res.tau_fit_ci95 * 1e3:.2f} ms "
                  f"over {len(res.steps)} steps",
                  f"T (63.2 % rule) = {res.tau_63 * 1e3:.2f} ± {res.tau_63_ci95 * 1e3:.2f} ms",
-                 f"ctrlINDI.act_dyn_p/q/r = {res.act_dyn:.5f} (α at 500 Hz)"]
+                 f"{'/'.join(res.fw_params())} = {res.act_dyn:.5f} (α at 500 Hz)"]
     else:
         from cfindi.ident.plots import plot_thrust_map
         from cfindi.ident.thrust_map import K_THR_FIRMWARE, estimate_thrust_map
@@ -101,7 +103,9 @@ def _run(args: argparse.Namespace) -> int:
         summary = res.to_dict()
         params = {}
         ci = {}
-        extra = {"K_thr": res.k_cmd}
+        from cfindi.fw.ident_names import K_THR_KEY
+
+        extra = {K_THR_KEY: res.k_cmd}
         plot = plot_thrust_map
         lines = [f"K_cmd = {res.k_cmd:.5g} ± {res.k_cmd_ci95:.2g} (m/s²)/unit (95 %), "
                  f"R² {res.r2:.3f}",
@@ -158,7 +162,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--t0", type=float, help="analyse from this time [s]")
     p.add_argument("--t1", type=float, help="analyse up to this time [s]")
     p.add_argument("--command", help="actuator: step command column (default: thrust command)")
-    p.add_argument("--response", default="acc.z", help="actuator: response column (acc.z)")
+    from cfindi.fw.ident_names import ACC_BODY
+
+    p.add_argument("--response", default=ACC_BODY[2],
+                   help=f"actuator: response column ({ACC_BODY[2]})")
     p.add_argument("--min-step", type=float, default=1000.0,
                    help="actuator: smallest command step to use (1000 units)")
     p.add_argument("--hold", type=float, default=0.38, help="actuator: hold after a step [s]")

@@ -22,6 +22,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from cfindi.errors import EstimationError
+from cfindi.fw import ident_names as FN
 from cfindi.ident.signals import (CMD_THRUST, FW_RATE_HZ, GRAVITY, alpha_from_tau,
                                   check_duration, check_finite, pick_one)
 from cfindi.logs import FlightLog
@@ -70,7 +71,7 @@ class ActuatorResult:
 
     def fw_params(self) -> dict[str, float]:
         a = float(self.act_dyn)
-        return {"ctrlINDI.act_dyn_p": a, "ctrlINDI.act_dyn_q": a, "ctrlINDI.act_dyn_r": a}
+        return {name: a for name in FN.ACT_DYN}
 
     def to_dict(self) -> dict:
         return {"estimator": "actuator", "method": "NLLS of eq 3.11 per step; 63.2 % rule",
@@ -166,7 +167,8 @@ def tau_63(tt: np.ndarray, y: np.ndarray, delay: float = 0.0) -> float:
     return float(tt[k - 1] + f * (tt[k] - tt[k - 1]) - delay)
 
 
-def estimate_actuator(log: FlightLog, *, command: str | None = None, response: str = "acc.z",
+def estimate_actuator(log: FlightLog, *, command: str | None = None,
+                      response: str = FN.ACC_BODY[2],
                       rate_hz: float | None = None, min_step: float = 1000.0,
                       hold_s: float = 0.38, pre_s: float = 0.05, delay_s: float = 0.0,
                       fit_delay: bool = False, min_steps: int = 2,
@@ -184,7 +186,7 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None, response: s
     """
     cmd = command or pick_one(log, CMD_THRUST, "thrust command")
     log.require([cmd, response], purpose="actuator estimation")
-    integrate = drag_column == "auto" and response.startswith("acc.")
+    integrate = drag_column == "auto" and response in FN.ACC_BODY
     if drag_column == "auto":
         drag_column = None
     cols = [cmd, response] + ([drag_column] if drag_column else [])

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cfindi.errors import EstimationError
+from cfindi.fw import ident_names as FN
 from cfindi.ident.ls import LsFit, ols_hac
 from cfindi.ident.signals import (CMD_RPY, CMD_THRUST, FW_RATE_HZ, GYRO, Prep, actuator_tau_for,
                                   body_rates, check_duration, check_finite, pick)
@@ -68,8 +69,8 @@ class EffectivenessResult:
 
     def fw_params(self) -> dict[str, float]:
         """Firmware parameter values (keys are firmware names)."""
-        out = {f"ctrlINDI.g1_{a.axis}": float(a.g1) for a in self.axes}
-        out["ctrlINDI.g2"] = float(self.axis("r").g2_fw)
+        out = {FN.G1[AXES.index(a.axis)]: float(a.g1) for a in self.axes}
+        out[FN.G2] = float(self.axis("r").g2_fw)
         return out
 
     def to_dict(self) -> dict:
@@ -83,8 +84,8 @@ class EffectivenessResult:
                 d.update(G2=a.g2_si, G2_ci95=a.g2_si_ci95, unit_G2="rad/s^2 per (motor unit/s)")
             ax[AXIS_NAMES[AXES.index(a.axis)]] = d
         fw = self.fw_params()
-        ci = {f"ctrlINDI.g1_{a.axis}": a.g1_ci95 for a in self.axes}
-        ci["ctrlINDI.g2"] = self.axis("r").g2_fw_ci95
+        ci = {FN.G1[AXES.index(a.axis)]: a.g1_ci95 for a in self.axes}
+        ci[FN.G2] = self.axis("r").g2_fw_ci95
         return {"estimator": "effectiveness", "method": "OLS on eq 3.10, Newey-West 95 % CI",
                 "rate_hz": self.rate_hz, "filter_cutoff_hz": self.cutoff_hz,
                 "columns": self.columns, "si": ax,

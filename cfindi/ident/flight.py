@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from cfindi.control.base import M_POS, M_VBAT, M_VEL, N_MEAS, R_THRUST
+from cfindi.fw import ident_names as FN
 from cfindi.ident.manoeuvres import Manoeuvre, identification_manoeuvre
 from cfindi.params.vehicle import VehicleParams
 
@@ -99,8 +100,8 @@ def truth_values(vehicle: VehicleParams) -> dict[str, float]:
     g1_q = Iinv[1, 1] * 2.0 * vehicle.lever_x * k
     g1_r = Iinv[2, 2] * 4.0 * dQ_dw * dw_dcmd
     g2_si = Iinv[2, 2] * 4.0 * vehicle.rotor_inertia * dw_dcmd if vehicle.rotor_gyro else 0.0
-    return {"ctrlINDI.g1_p": float(g1_p), "ctrlINDI.g1_q": float(g1_q),
-            "ctrlINDI.g1_r": float(g1_r), "G2_si": float(g2_si), "ctrlINDI.g2": float(g2_si * 500),
+    return {FN.G1[0]: float(g1_p), FN.G1[1]: float(g1_q),
+            FN.G1[2]: float(g1_r), "G2_si": float(g2_si), FN.G2: float(g2_si * 500),
             "tau": float(vehicle.motor_tau), "K_cmd": float(4.0 * k / vehicle.mass),
             "hover_thrust_N_per_motor": float(t_hover)}
 

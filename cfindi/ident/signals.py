@@ -21,15 +21,14 @@ import numpy as np
 from cfindi import frames
 from cfindi.control.filters import actuator_filter, butterworth2_fw_coeffs, lowpass2_filter
 from cfindi.errors import EstimationError, LogFormatError
+from cfindi.fw import ident_names as FN
 from cfindi.logs import FlightLog
 
-GYRO = (("gyro.x", "gyro.y", "gyro.z"),
-        ("stateEstimateZ.rateRoll", "stateEstimateZ.ratePitch", "stateEstimateZ.rateYaw"))
-CMD_RPY = (("ctrlINDI.cmd_roll", "ctrlINDI.cmd_pitch", "ctrlINDI.cmd_yaw"),
-           ("controller.cmd_roll", "controller.cmd_pitch", "controller.cmd_yaw"))
-CMD_THRUST = ("ctrlINDI.cmd_thrust", "controller.cmd_thrust", "stabilizer.thrust")
-ACC = ("acc.x", "acc.y", "acc.z")
-ACT_DYN = ("ctrlINDI.act_dyn_p", "ctrlINDI.act_dyn_q", "ctrlINDI.act_dyn_r")
+GYRO = (FN.GYRO, FN.STATE_Z_RATES)
+CMD_RPY = (FN.CMD_RPY_INDI, FN.CMD_RPY_PID)
+CMD_THRUST = (FN.CMD_THRUST_INDI, FN.CMD_THRUST_PID, FN.THRUST)
+ACC = FN.ACC_BODY
+ACT_DYN = FN.ACT_DYN
 FW_RATE_HZ = 500.0           #: firmware INDI rate (act_dyn α and g2 are per 2 ms step)
 FW_ACT_DYN_DEFAULT = 0.03149  #: firmware default act_dyn_* (controller_indi.h)
 GRAVITY = 9.81               #: firmware GRAVITY_MAGNITUDE [m/s^2] (acc.* are in these g)
@@ -55,7 +54,7 @@ def pick_one(log: FlightLog, names: tuple[str, ...], what: str) -> str:
 
 def body_rates(name_group: tuple[str, ...], X: np.ndarray) -> np.ndarray:
     """(N, 3) FRD body rates [rad/s] from the chosen rate columns (via cfindi.frames)."""
-    if name_group[0] == "gyro.x":
+    if tuple(name_group) == FN.GYRO:
         return frames.gyro_fw_to_frd(X)
     return frames.state_z_rates_to_frd(X)
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cfindi.errors import EstimationError
+from cfindi.fw import ident_names as FN
 from cfindi.ident.ls import LsFit, ols_hac
 from cfindi.ident.signals import (CMD_THRUST, GRAVITY, Prep, actuator_tau_for, check_duration,
                                   check_finite, pick_one)
@@ -24,7 +25,7 @@ from cfindi.logs import FlightLog
 
 #: Firmware K_thr (position_controller_indi.c), (m/s^2) per thrust-command unit; not a parameter.
 K_THR_FIRMWARE = 2.473e-4
-ACC_CANDIDATES = ("acc.z", "stateEstimate.az")
+ACC_CANDIDATES = (FN.ACC_BODY[2], FN.STATE_AZ)
 
 
 @dataclass
@@ -73,7 +74,7 @@ def estimate_thrust_map(log: FlightLog, *, tau: float | None = None, cutoff_hz: 
     check_duration(t, min_duration_s + 2 * trim_s, "thrust-map estimation")
     prep = Prep(rate_hz=float(rate_hz or log.rate_hz), cutoff_hz=cutoff_hz)
     T = X[:, 0]
-    f = X[:, 1] * GRAVITY if acc == "acc.z" else (X[:, 1] + 1.0) * GRAVITY
+    f = X[:, 1] * GRAVITY if acc == FN.ACC_BODY[2] else (X[:, 1] + 1.0) * GRAVITY
     mask = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s) & (T >= thrust_min)
     if mask.sum() < min_duration_s * prep.rate_hz:
         raise EstimationError(f"{where}: only {mask.sum() / prep.rate_hz:.2f} s in flight "

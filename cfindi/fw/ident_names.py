@@ -1,0 +1,45 @@
+"""Firmware names used by identification and analysis (cfindi.ident, cfindi.analysis), one place.
+
+Additive module next to :mod:`cfindi.fw.names` (INDI groups), :mod:`cfindi.fw.toc` (general TOC)
+and :mod:`cfindi.fw.link_names`; ``tests/ident/test_names.py`` checks every firmware entry
+against those catalogues. Tuples are per axis (roll/p, pitch/q, yaw/r) unless noted. ``SIM_*``
+are simulator-only columns (``cfindi.sim.export``), not firmware variables.
+"""
+from __future__ import annotations
+
+from cfindi.fw import link_names as _L
+
+# ---- log variables -------------------------------------------------------------------------
+GYRO = _L.GYRO                                  #: deg/s, body FLU
+ACC_BODY = _L.ACC_BODY                          #: g, body FLU, includes gravity
+RPY = _L.RPY                                    #: deg, legacy pitch (+ nose up), ENU yaw
+STATE_Z_RATES = ("stateEstimateZ.rateRoll", "stateEstimateZ.ratePitch",
+                 "stateEstimateZ.rateYaw")      #: int16 mrad/s (gyro.x, -gyro.y, gyro.z)
+STATE_AZ = _L.ACC[2]                            #: g, world, gravity removed
+THRUST = _L.THRUST                              #: stabilizer.thrust [motor units]
+CMD_RPY_INDI = ("ctrlINDI.cmd_roll", "ctrlINDI.cmd_pitch", "ctrlINDI.cmd_yaw")  #: motor units
+CMD_RPY_PID = ("controller.cmd_roll", "controller.cmd_pitch", "controller.cmd_yaw")
+CMD_THRUST_INDI = "ctrlINDI.cmd_thrust"         #: motor units
+CMD_THRUST_PID = "controller.cmd_thrust"        #: motor units
+NU = ("ctrlINDI.ang_accel_ref_p", "ctrlINDI.ang_accel_ref_q",
+      "ctrlINDI.ang_accel_ref_r")               #: ν [rad/s^2] (FRD)
+RATE_D = ("ctrlINDI.rate_d[0]", "ctrlINDI.rate_d[1]", "ctrlINDI.rate_d[2]")  #: Ω̇_f [rad/s^2]
+ACC_REF_Z = "posCtrlIndi.accRef_z"              #: reference acceleration, NED z [m/s^2]
+ACC_FT_Z = "posCtrlIndi.accFT_z"                #: filtered acceleration, NED z (+g) [m/s^2]
+
+# ---- parameters ----------------------------------------------------------------------------
+G1 = ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r")  #: rad/s^2 per motor unit
+G2 = "ctrlINDI.g2"                              #: rad/s^2 per unit change per 2 ms step
+ACT_DYN = ("ctrlINDI.act_dyn_p", "ctrlINDI.act_dyn_q", "ctrlINDI.act_dyn_r")  #: α at 500 Hz
+FILT_CUTOFF = "ctrlINDI.filt_cutoff"            #: Hz (p, q)
+K_THR_KEY = "K_thr"   #: compile-time constant (not a parameter): key in [not_uploadable]
+
+# ---- simulator-only columns (cfindi.sim.export) --------------------------------------------
+SIM_ACC_REF_Z = "sim.ctrl.acc_ref_z"            #: thesis-form reference acceleration, NED z
+SIM_ACC_F_Z = "sim.ctrl.acc_f_z"                #: thesis-form filtered acceleration, NED z
+
+#: Every firmware log variable / parameter named above (checked by the tests).
+LOG_NAMES: tuple[str, ...] = (GYRO + ACC_BODY + RPY + STATE_Z_RATES + (STATE_AZ, THRUST)
+                              + CMD_RPY_INDI + CMD_RPY_PID + (CMD_THRUST_INDI, CMD_THRUST_PID)
+                              + NU + RATE_D + (ACC_REF_Z, ACC_FT_Z))
+PARAM_NAMES: tuple[str, ...] = G1 + (G2,) + ACT_DYN + (FILT_CUTOFF,)
