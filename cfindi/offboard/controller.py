@@ -147,7 +147,11 @@ class FlightController:
         from cfindi.control.base import pack_reference
 
         self._ref = pack_reference(batch_shape=())
+        # first calls load the numba kernels (0.3-1 s): do it here, not on cflib's receive
+        # thread at the first sample, where it starves the link monitor into "link lost"
+        decode_state({n: 0.0 for n in STATE_VARS})
         if self.outer is not None:
+            self.outer.step_inplace(self.outer.init(), np.zeros(12), self._ref, np.zeros(8))
             self._state = self.outer.init(thrust=initial_thrust)
         self.stream.on_sample.connect(self._on_sample)
         self.vehicle.streamer.set_producer(self.produce)
