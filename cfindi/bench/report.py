@@ -94,7 +94,7 @@ def _row(name: str, fig: str, value: Any, target: float | None, op: str, baselin
     row["meets"] = (None if v is None or target is None or not op or not math.isfinite(v)
                     else bool(_OPS[op](v, target)))
     b = _num(baseline)
-    if b is not None and v is not None and b != 0:
+    if b is not None and v is not None and abs(b) > 1e-9 * max(1.0, abs(v)):  # no ~0 baselines
         row["baseline"] = b
         row["ratio"] = v / b
     return row

@@ -99,11 +99,13 @@ def run_kill(out_dir: str | Path, mode: str = "offboard", airborne_s: float = 2.
         st = host.state()
         trace = host.request("trace", timeout=30)
     after = [s for s in trace if s["t"] >= t_kill]
-    last_sp = max(s["t"] - (s["setpoint_age_ms"] or 0.0) / 1e3 for s in after)
-    first = (lambda pred: next((s["t"] for s in after if pred(s)), math.nan))
+    # the watchdog runs on the vehicle's (sim) clock: measure it there
+    sim_k = after[0]["sim_t"]
+    last_sp = max(s["sim_t"] - (s["setpoint_age_ms"] or 0.0) / 1e3 for s in after)
+    first = (lambda pred: next((s["sim_t"] for s in after if pred(s)), math.nan))
     res.update(
         kill_airborne_logged_s=air,
-        last_setpoint_before_kill_s=t_kill - last_sp,
+        last_setpoint_before_kill_s=sim_k - last_sp,
         level_out_after_last_setpoint_s=first(lambda s: s["sup"] == "WARNING_LEVEL_OUT") - last_sp,
         motors_off_after_last_setpoint_s=first(lambda s: not any(s["pwm"])) - last_sp,
         locked_after_last_setpoint_s=first(lambda s: s["locked"]) - last_sp,
