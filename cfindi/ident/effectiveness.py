@@ -42,8 +42,9 @@ class AxisEffectiveness:
     tau_source: str
     fit: LsFit = field(repr=False)
     t: np.ndarray = field(repr=False)
-    regressors: np.ndarray = field(repr=False)   #: (n, k): u̇_fa [, ü_fa]
+    regressors: np.ndarray = field(repr=False)   #: (n, k): u̇_fa, [other axes' u̇_fa,] [ü_fa]
     target: np.ndarray = field(repr=False)       #: ω̈_f
+    coupling: dict[str, float] = field(default_factory=dict)  #: off-diagonal G1 (other axes)
 
     @property
     def g2_fw(self) -> float:
@@ -82,6 +83,8 @@ class EffectivenessResult:
                  "tau_source": a.tau_source}
             if a.axis == "r":
                 d.update(G2=a.g2_si, G2_ci95=a.g2_si_ci95, unit_G2="rad/s^2 per (motor unit/s)")
+            if a.coupling:
+                d["G1_offdiagonal"] = {AXIS_NAMES[AXES.index(k)]: v for k, v in a.coupling.items()}
             ax[AXIS_NAMES[AXES.index(a.axis)]] = d
         fw = self.fw_params()
         ci = {FN.G1[AXES.index(a.axis)]: a.g1_ci95 for a in self.axes}
@@ -96,7 +99,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                            rate_hz: float | None = None, t_span: tuple[float, float] | None = None,
                            trim_s: float = 0.5, min_duration_s: float = 3.0,
                            thrust_min: float = 1000.0, min_cmd_std: float = 20.0,
-                           max_rel_ci: float = 0.5) -> EffectivenessResult:
+                           max_rel_ci: float = 0.5, coupled: bool = True) -> EffectivenessResult:
     """Estimate G1 (all axes) and G2 (yaw) from a flight log (eq 3.10).
 
     ``tau`` [s] is the actuator model time constant (default: the log's ``ctrlINDI.act_dyn_*``).
@@ -104,6 +107,11 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
     ``trim_s`` seconds at both ends (filter start-up). Raises LogFormatError for missing columns
     or NaNs and EstimationError if an axis is not excited (command std < ``min_cmd_std`` motor
     units, or a 95 % interval wider than ``max_rel_ci`` of the estimate).
+
+    ``coupled`` (default): each axis is regressed on the commands of all three axes, so the
+    off-diagonal terms of the full G1 (inertia products, asymmetries) are estimated alongside
+    instead of biasing the diagonal when the commands are correlated (closed loop); the
+    firmware uses only the diagonal. ``coupled=False`` is the per-axis eq 3.10 as printed.
     """
     rate_cols = pick(log, GYRO, "body-rate")
     cmd_cols = pick(log, CMD_RPY, "roll/pitch/yaw command")
@@ -124,17 +132,21 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                               f"(thrust >= {thrust_min}); need {min_duration_s:.1f} s")
     w_dd = prep.D(prep.D(prep.H(omega)))
     lags = int(np.ceil(2.0 * prep.rate_hz / cutoff_hz))
-    axes = []
-    for i, ax in enumerate(AXES):
+    uds, taus = [], []
+    for i in range(3):
         sd = float(np.std(u[mask, i]))
         if sd < min_cmd_std:
             raise EstimationError(f"{where}: no excitation on the {AXIS_NAMES[i]} axis "
                                   f"({cmd_cols[i]} std {sd:.1f} < {min_cmd_std} motor units); "
                                   f"fly doublets or chirps (cfindi.ident.manoeuvres)")
-        tau_i, src = actuator_tau_for(log, tau, i)
-        u_fa = prep.H(prep.A(u[:, i], tau_i))
-        ud = prep.D(u_fa)
-        regs = [ud, prep.D(ud)] if ax == "r" else [ud]
+        taus.append(actuator_tau_for(log, tau, i))
+        uds.append(prep.D(prep.H(prep.A(u[:, i], taus[i][0]))))
+    axes = []
+    for i, ax in enumerate(AXES):
+        tau_i, src = taus[i]
+        ud = uds[i]
+        others = [j for j in range(3) if j != i] if coupled else []
+        regs = [ud] + [uds[j] for j in others] + ([prep.D(ud)] if ax == "r" else [])
         R = np.column_stack(regs)[mask]
         y = w_dd[mask, i]
         fit = ols_hac(R, y, lags)
@@ -142,9 +154,11 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
             raise EstimationError(
                 f"{where}: {AXIS_NAMES[i]} effectiveness not identifiable from this log "
                 f"(G1 = {fit.theta[0]:.3g} ± {fit.ci95[0]:.2g}); more excitation is needed")
-        g2, g2ci = (fit.theta[1], fit.ci95[1]) if ax == "r" else (float("nan"), float("nan"))
+        g2, g2ci = (fit.theta[-1], fit.ci95[-1]) if ax == "r" else (float("nan"), float("nan"))
+        coupling = {AXES[j]: float(fit.theta[1 + k]) for k, j in enumerate(others)}
         axes.append(AxisEffectiveness(ax, float(fit.theta[0]), float(fit.ci95[0]), float(g2),
-                                      float(g2ci), fit.r2, tau_i, src, fit, t[mask], R, y))
+                                      float(g2ci), fit.r2, tau_i, src, fit, t[mask], R, y,
+                                      coupling))
     return EffectivenessResult(axes, prep.rate_hz, cutoff_hz,
                                {"rates": list(rate_cols), "commands": list(cmd_cols),
                                 "thrust": [thr] if thr else []})

@@ -36,13 +36,16 @@ class FlightRecorder:
         meta: sidecar metadata.
     """
 
-    def __init__(self, path: str | Path | None, stream, controller, meta: LogMeta) -> None:
+    def __init__(self, path: str | Path | None, stream, controller, meta: LogMeta,
+                 extra=None) -> None:
         self.stream = stream
+        self.extra = extra
         self.ctrl = controller
-        self.names = list(stream.names)
+        self.names = list(stream.names) + ([n for n in extra.names if n not in stream.names]
+                                           if extra is not None else [])
         self.has_truth = all(n in self.names for n in N.SIM_POS)
         meta.blocks = [LogBlock(b.name, b.period_ms, tuple(v for v, _ in b.variables))
-                       for b in stream.plan.blocks]
+                       for st in (stream, extra) if st is not None for b in st.plan.blocks]
         self.writer = None if path is None else LogWriter(path, self.names + list(HOST_COLUMNS), meta)
         self._q: queue.SimpleQueue = queue.SimpleQueue()
         self._rows: list[np.ndarray] = []  # t_cf, t_host, pos(3), ref(3), truth(3), mode
@@ -51,6 +54,11 @@ class FlightRecorder:
         self._stop = threading.Event()
         self._thread.start()
         stream.on_sample.connect(self._on_sample)
+        if extra is not None:
+            extra.on_sample.connect(self._on_extra)
+
+    def _on_extra(self, s) -> None:  # cflib thread
+        self._q.put((s,))
 
     def _on_sample(self, s) -> None:  # cflib thread: no I/O here
         ref, _ = self.ctrl.reference.at(s.t_host)
@@ -69,6 +77,10 @@ class FlightRecorder:
             self._write(item)
 
     def _write(self, item: tuple) -> None:
+        if len(item) == 1:  # extra variables: their own rows (merged by time in the writer)
+            if self.writer is not None:
+                self.writer.append(item[0].t_cf, item[0].values)
+            return
         s, ref, mode, roll, pitch, thrust = item
         v = s.values
         pos = frames.enu_to_ned([v[n] for n in N.POS])
@@ -100,6 +112,8 @@ class FlightRecorder:
     def close(self) -> Path | None:
         """Stop, drain and finalise the log (sidecar complete: true)."""
         self.stream.on_sample.disconnect(self._on_sample)
+        if self.extra is not None:
+            self.extra.on_sample.disconnect(self._on_extra)
         self._stop.set()
         self._thread.join(timeout=5.0)
         while not self._q.empty():

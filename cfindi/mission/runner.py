@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cfindi.errors import CfindiError, ConfigError, LinkError, MissionAbort
+from cfindi.errors import CfindiError, ConfigError, LinkError
 from cfindi.fw import link_names as N
 from cfindi.link.backend import budget_kind
 from cfindi.link.events import Signal
@@ -156,9 +156,10 @@ class MissionRunner:
                 rep.status = "completed"
         except ConfigError as exc:
             rep.status, rep.reason = "refused", str(exc)
-        except (CfindiError, OSError) as exc:
-            rep.status, rep.reason = "error", str(exc)
+        except Exception as exc:  # noqa: BLE001 - any failure ends in the report, and lands
+            rep.status, rep.reason = "error", f"{type(exc).__name__}: {exc}"
             _log.exception("mission error")
+            self._emergency_land()
         finally:
             rep.duration_s = self.clock() - self._t0
             self._finish()
@@ -191,6 +192,8 @@ class MissionRunner:
         plans = [v.telemetry.plan(STATE_VARS, m.telemetry_rate_hz)]
         if len(names) > len(STATE_VARS):
             plans.append(v.telemetry.plan(names[len(STATE_VARS):], m.telemetry_rate_hz))
+        if m.log:
+            plans.append(v.telemetry.plan(m.log, m.telemetry_rate_hz, prefer_compact=False))
         budget = link_budget(plans, setpoint_rate_hz=m.telemetry_rate_hz, kind=budget_kind(self.uri))
         self.report.budget = budget.to_dict()
         self._emit(-1, "", "info", budget.summary())
@@ -235,6 +238,8 @@ class MissionRunner:
         stream = v.telemetry.subscribe(names, m.telemetry_rate_hz, name=f"mission-{m.name}")
         if stream.wait_next(0, 2.0) is None:
             raise LinkError("no telemetry within 2 s")
+        extra = (v.telemetry.subscribe(m.log, m.telemetry_rate_hz, prefer_compact=False,
+                                       name=f"mission-{m.name}-log") if m.log else None)
         ref = ReferenceTrack()
         ctrl = FlightController(v, stream, mode=m.mode, reference=ref, outer=outer, thrust_map=tmap,
                                 safety=m.safety, rate_hz=m.telemetry_rate_hz, clock=self.clock)
@@ -245,7 +250,7 @@ class MissionRunner:
                        params={k: v_ for k, v_ in upload_values.items()},
                        rate_hz=m.telemetry_rate_hz, extra={"mission": m.name})
         path = None if self.out_dir is None else self.out_dir / f"{m.name}_{m.mode}.csv"
-        rec = FlightRecorder(path, stream, ctrl, meta)
+        rec = FlightRecorder(path, stream, ctrl, meta, extra)
         self.flight = f = Flight(self, v, ctrl, ref, rec)
         ctrl.on_mode.connect(lambda mode: (self._emit(-1, "", "failsafe",
                                                       f"failsafe {mode.value}: {ctrl.safety.reason}"),
@@ -282,6 +287,19 @@ class MissionRunner:
                 self._emit(-1, "", "failsafe", f"reconnect failed: {exc}")
 
         threading.Thread(target=_again, name="cfindi-reconnect", daemon=True).start()
+
+    def _emergency_land(self) -> None:
+        """After an unexpected error while airborne: land on the reference (or estop if that
+        fails too) rather than leaving the vehicle to the firmware's watchdog."""
+        f = self.flight
+        if f is None or not f.airborne or f.failsafe_active:
+            return
+        try:
+            self._emit(-1, "", "failsafe", "error while airborne: landing")
+            step_land(f, None)
+        except Exception:  # noqa: BLE001
+            _log.exception("landing after error failed: emergency stop")
+            f.ctrl.request_estop()
 
     def _run_step(self, f: Flight, step) -> None:
         idx = -1 if step is None else step.index

@@ -9,6 +9,8 @@ Format (every position in the world NED frame [m]: altitude is ``-z``; heights a
     vehicle = "cf21"               # vehicle parameters for the default thrust mapping (offboard)
     thrust_map = "ident.toml"      # optional identification output with K_cmd (offboard)
     gains = "firmware_like"        # offboard outer-loop gain set (cfindi/control/data/gains.toml)
+    log = "identification"         # extra logged variables: a list of firmware names, or the
+                                   # preset "identification" (gyro, acc, INDI commands)
     telemetry_rate_hz = 100
     [mission.safety]               # optional cfindi.offboard.safety.SafetyConfig fields
     fence_min = [-2.0, -2.0, -2.0]
@@ -100,6 +102,7 @@ class Mission:
     telemetry_rate_hz: float = 100.0
     source: str = "<python>"
     gains: str | None = None  #: offboard outer-loop gain set name (None: the runner's default)
+    log: tuple[str, ...] = ()  #: extra firmware log variables recorded in the flight log
 
     @property
     def needs_sim(self) -> bool:
@@ -235,7 +238,7 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
         raise ConfigError(f"{source}: unknown top-level key(s) {unknown}")
     head = dict(data.get("mission", {}))
     allowed = {"name", "mode", "params", "thrust_map", "vehicle", "telemetry_rate_hz", "safety",
-               "gains"}
+               "gains", "log"}
     bad = sorted(set(head) - allowed)
     if bad:
         raise ConfigError(f"{source}: [mission] unknown key(s) {bad}; allowed {sorted(allowed)}")
@@ -274,7 +277,22 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
     return Mission(name=str(head.get("name", Path(source).stem)), mode=mode, steps=steps,
                    safety=safety, params=path("params"), thrust_map=path("thrust_map"),
                    vehicle=str(head.get("vehicle", "cf21")), telemetry_rate_hz=rate, source=source,
-                   gains=None if head.get("gains") is None else str(head["gains"]))
+                   gains=None if head.get("gains") is None else str(head["gains"]),
+                   log=_log_names(head.get("log"), source))
+
+
+def _log_names(v: Any, source: str) -> tuple[str, ...]:
+    """``log`` of [mission]: None, the preset "identification", or a list of firmware names."""
+    if v is None:
+        return ()
+    if v == "identification":
+        from cfindi.fw import ident_names as FN
+
+        return FN.GYRO + FN.ACC_BODY + FN.CMD_RPY_INDI + (FN.CMD_THRUST_INDI,)
+    if not isinstance(v, list) or not all(isinstance(n, str) and "." in n for n in v):
+        raise ConfigError(f"{source}: [mission] log must be \"identification\" or a list of "
+                          "firmware names (group.name)")
+    return tuple(dict.fromkeys(v))
 
 
 def load_mission(path: str | Path) -> Mission:

@@ -92,7 +92,8 @@ def step_excite(f: Flight, step: Step) -> list[Window]:
     now = f.clock()
     f.reference.excite("xyz".index(step.axis), step.kind, step.amplitude, step.duration, now,
                        step.f0, step.f1)
-    f.recorder.event(now, "excitation", axis=step.axis, kind=step.kind, amplitude=step.amplitude)
+    f.recorder.event(now, "excitation", axis=step.axis, signal=step.kind,
+                     amplitude=step.amplitude)
     f.wait(step.duration)
     return [Window(now, f.clock(), target, f"{step.kind} on {step.axis}")]
 

@@ -113,3 +113,12 @@ def test_packaged_demo_mission_is_the_shipped_file():
 
     m = load_demo_mission()
     assert [s.type for s in m.steps][:3] == ["arm", "takeoff", "hover"] and m.needs_sim
+
+
+def test_log_preset_and_list():
+    m = mission_from_dict(base(mission={"name": "t", "log": "identification"}))
+    assert "gyro.x" in m.log and "ctrlINDI.cmd_thrust" in m.log
+    m = mission_from_dict(base(mission={"name": "t", "log": ["motor.m1", "motor.m1"]}))
+    assert m.log == ("motor.m1",)
+    with pytest.raises(ConfigError, match="log"):
+        mission_from_dict(base(mission={"name": "t", "log": "everything"}))

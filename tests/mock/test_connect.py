@@ -14,7 +14,7 @@ from cflib.crazyflie import Crazyflie
 from cfindi.errors import LinkError
 from cfindi.fw import toc as fwtoc
 from mock import MockCrazyflie
-from tests.mock.conftest import connect
+from tests.mock.conftest import close, connect
 
 
 def _item_requests(m) -> tuple[int, int]:
@@ -27,7 +27,7 @@ def test_connect_cold_then_cached(mock_factory, tmp_path):
     cf = connect(m.uri, str(tmp_path))
     log_names = {f"{g}.{n}" for g, v in cf.log.toc.toc.items() for n in v}
     param_names = {f"{g}.{n}" for g, v in cf.param.toc.toc.items() for n in v}
-    cf.close_link()
+    close(cf, m)
     n_log, n_param = _item_requests(m)
     assert (n_log, n_param) == (len(m.core.log_toc.entries), len(m.core.param_toc.entries))
     # every general firmware name is in the TOC with its type
@@ -50,7 +50,7 @@ def test_connect_cold_then_cached(mock_factory, tmp_path):
         assert cf2.param.get_value("firmware.revision0") == str(0x2A18FC29)
         assert cf2.platform.get_protocol_version() == fwtoc.CRTP_PROTOCOL_VERSION
     finally:
-        cf2.close_link()
+        close(cf2, m)
 
 
 def test_param_defaults_match_catalogue(mock_factory, cflib_connect):
@@ -73,7 +73,7 @@ def test_reconnect_same_object(mock_factory):
         cf.open_link(m.uri)
         assert ev.wait(5)
         cf.fully_connected.remove_callback(cb)
-        cf.close_link()
+        close(cf, m)
 
 
 def test_scan_lists_the_mock():

@@ -12,7 +12,7 @@ from mock import crtp
 from mock.core import Core
 from mock.logblocks import LOG_MAX_BLOCKS, LOG_MAX_OPS
 from mock.vehicle import VehicleOptions
-from tests.mock.conftest import connect
+from tests.mock.conftest import close, connect
 
 _PORTS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
 
@@ -84,5 +84,5 @@ def test_udp_garbage_then_cflib_still_connects(mock_factory):
     try:
         assert cf.param.get_value("deck.bcFlow2") == "1"
     finally:
-        cf.close_link()
+        close(cf, m)
     assert m.errors == []

@@ -8,7 +8,7 @@ import threading
 import pytest
 from cflib.crazyflie.log import LogConfig
 
-from tests.mock.conftest import wait_until
+from tests.mock.conftest import close, wait_until
 
 
 def _collect(cf, conf: LogConfig, n: int, timeout: float = 5.0) -> list[tuple[int, dict]]:
@@ -129,6 +129,6 @@ def test_silent_client_blocks_stop(mock_factory, cflib_connect):
     conf.start()
     assert wait_until(lambda: conf.started)
     assert m.server.call(lambda: len(m.core.logs.blocks)) == 1
-    cf.close_link()  # cflib sends no stop/delete: the mock must notice the silence
+    close(cf, m)  # cflib sends no stop/delete: the mock must notice the silence
     assert wait_until(lambda: m.server.call(lambda: len(m.core.logs.blocks)) == 0, timeout=3)
     assert m.server.client is None

@@ -6,7 +6,7 @@ import threading
 import pytest
 
 from mock import MockCrazyflie
-from tests.mock.conftest import connect, wait_until
+from tests.mock.conftest import close, connect, wait_until
 
 
 def _cb_result():
@@ -73,7 +73,7 @@ def test_persistent_store_survives_restart(tmp_path):
         assert ev.wait(2)
         state = out[0][1]
         assert state.is_stored and state.default_value == 6 and state.stored_value == 3
-        cf.close_link()
+        close(cf, m)
     finally:
         m.stop()
     m = MockCrazyflie(port=0, persist=str(store))  # "reboot": stored value applied at boot
@@ -86,7 +86,7 @@ def test_persistent_store_survives_restart(tmp_path):
         ev, out, cb = _cb_result()
         cf.param.persistent_get_state("ring.effect", cb)
         assert ev.wait(2) and not out[0][1].is_stored
-        cf.close_link()
+        close(cf, m)
     finally:
         m.stop()
     m = MockCrazyflie(port=0, persist=str(store))

@@ -7,8 +7,10 @@ def test_fly_ident(qtbot, window, mock_cf, tmp_path):
     win.panels["RecordingPanel"].dir.setText(str(tmp_path))
     ip = win.panels["IdentPanel"]
     qtbot.mouseClick(ip.fly_btn, LEFT)
-    qtbot.waitUntil(lambda: ip.path.text() != "", timeout=120000)
-    print("PATH", ip.path.text(), win.test_errors)
+    try:
+        qtbot.waitUntil(lambda: ip.path.text() != "", timeout=100000)
+    finally:
+        print("CONSOLE", win.console.plain_text()[-2500:], win.test_errors)
     with qtbot.waitSignal(ip.estimated, timeout=60000) as b2:
         qtbot.mouseClick(ip.run_btn, LEFT)
     print("ERRORS", b2.args[0]["errors"])
