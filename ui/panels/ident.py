@@ -125,21 +125,42 @@ class IdentPanel(QtWidgets.QWidget):
             self.path.setText(path)
 
     def fly_clicked(self) -> None:
-        """Fly the identification mission with the flight panel's mission box; load its log."""
+        """Fly the identification mission with the flight panel's mission box while the log
+        recording panel records what the estimators need; the recording is then loaded."""
         box = self.ctx.extras.get("mission_box")
-        if box is None:
-            self.ctx.bridge.report_error("identification", "the mission runner is not available")
+        rec = self.ctx.extras.get("recording_panel")
+        if box is None or rec is None:
+            self.ctx.bridge.report_error("identification", "the mission runner or the log "
+                                         "recording panel is not available")
+            return
+        if rec.recorder is not None:
+            self.ctx.bridge.report_error("identification", "a recording is running: stop it first")
             return
         box.path.setText(str(IDENT_MISSION))
 
+        def saved(path: Any) -> None:
+            rec.saved.disconnect(saved)
+            self.path.setText(str(path))
+            self.summary.setPlainText(f"identification flight recorded to {path}\n"
+                                      "choose the estimators and press Run")
+
         def finished(report: Any) -> None:
             box.finished.disconnect(finished)
-            if report.log:
-                self.path.setText(report.log)
-                self.summary.setPlainText(f"identification flight {report.status}; log {report.log}"
-                                          "\nchoose the estimators and press Run")
-        box.finished.connect(finished)
-        box.run_clicked()
+            rec.saved.connect(saved)
+            rec.stop_clicked()
+            self.ctx.bridge.log(f"identification flight {report.status}"
+                                + (f" ({report.reason})" if report.reason else ""))
+
+        def started(_recorder: Any) -> None:
+            rec.started.disconnect(started)
+            box.finished.connect(finished)
+            box.run_clicked()
+            if box.run_btn.isEnabled():  # the mission was refused: stop recording again
+                box.finished.disconnect(finished)
+                rec.stop_clicked()
+
+        rec.started.connect(started)
+        rec.start_clicked()
 
     # ---- estimation -------------------------------------------------------------------------
     def run_clicked(self) -> None:

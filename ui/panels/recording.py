@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from PySide6 import QtWidgets
+from PySide6 import QtCore, QtWidgets
 
 from cfindi.errors import CfindiError
 from cfindi.fw import link_names as N
@@ -28,6 +28,9 @@ DEFAULT_VARS: tuple[str, ...] = (N.POS + N.RPY + N.GYRO + N.ACC_BODY + N.MOTOR
 
 class RecordingPanel(QtWidgets.QWidget):
     """Start/stop a recording; shows rows written and the file."""
+
+    started = QtCore.Signal(object)  #: StreamRecorder
+    saved = QtCore.Signal(object)    #: Path of the finished log
 
     def __init__(self, ctx: AppContext, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
@@ -61,6 +64,7 @@ class RecordingPanel(QtWidgets.QWidget):
         self._n = 0
         self.recorder: Any = None
         self.last_path: Path | None = None
+        ctx.extras["recording_panel"] = self
 
     def names(self) -> list[str]:
         """Variables typed in the list (comma or newline separated)."""
@@ -108,6 +112,7 @@ class RecordingPanel(QtWidgets.QWidget):
         self.ctx.extras["recording"] = recorder
         self.stop_btn.setEnabled(True)
         self.ctx.bridge.log(f"recording {len(recorder.stream.names)} variables to {recorder.path}")
+        self.started.emit(recorder)
 
     def stop_clicked(self) -> None:
         """Finalise the log (worker) and stop its stream."""
@@ -130,6 +135,7 @@ class RecordingPanel(QtWidgets.QWidget):
             if rec.errors:
                 self.ctx.bridge.report_error("recording", f"{len(rec.errors)} write error(s): "
                                              + rec.errors[0])
+            self.saved.emit(path)
 
         self.ctx.tasks.run("recording-stop", work, on_done=done)
 
