@@ -9,6 +9,7 @@ Inputs broadcast against the state's batch shape. The work is done by the numba 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Union
 
 import numpy as np
 
@@ -17,7 +18,8 @@ from cfindi.dynamics.state import NDIST, NP, NX, check_state, pack_params
 from cfindi.errors import ConfigError
 from cfindi.params.vehicle import VehicleParams
 
-ParamsLike = "VehicleParams | Sequence[VehicleParams] | np.ndarray"
+#: one vehicle, one per vehicle of a 1-D batch, or packed (state.pack_params)
+ParamsLike = Union[VehicleParams, Sequence[VehicleParams], np.ndarray]
 
 #: Batches at least this large use the parallel (prange) kernel by default. Measured on this
 #: shared 2-core machine (docs/core-plant-sim.md): the serial block kernel does ~5e6 vehicle-steps/s
@@ -52,7 +54,7 @@ def _prep(x, u, dist, params, nu: int = 4):
     return batch, n, x2, u2, d2, p2
 
 
-def derivatives(x: np.ndarray, u: np.ndarray, *, params, dist: np.ndarray | None = None
+def derivatives(x: np.ndarray, u: np.ndarray, *, params: ParamsLike, dist: np.ndarray | None = None
                 ) -> np.ndarray:
     """State derivative dx/dt (..., 17) at state ``x`` with commanded rotor speeds ``u`` [rad/s]."""
     batch, n, x2, u2, d2, p2 = _prep(x, u, dist, params)
@@ -62,7 +64,7 @@ def derivatives(x: np.ndarray, u: np.ndarray, *, params, dist: np.ndarray | None
     return dx.reshape(*batch, NX)
 
 
-def specific_force(x: np.ndarray, u: np.ndarray, *, params, dist: np.ndarray | None = None
+def specific_force(x: np.ndarray, u: np.ndarray, *, params: ParamsLike, dist: np.ndarray | None = None
                    ) -> np.ndarray:
     """Specific force (non-gravitational acceleration) in body FRD [m/s^2], (..., 3).
 
@@ -75,7 +77,7 @@ def specific_force(x: np.ndarray, u: np.ndarray, *, params, dist: np.ndarray | N
     return sf.reshape(*batch, 3)
 
 
-def step(x: np.ndarray, u: np.ndarray, dt: float, *, params, dist: np.ndarray | None = None,
+def step(x: np.ndarray, u: np.ndarray, dt: float, *, params: ParamsLike, dist: np.ndarray | None = None,
          substeps: int = 1, out: np.ndarray | None = None, parallel: bool | None = None
          ) -> np.ndarray:
     """Advance ``x`` by ``dt`` [s] with ``substeps`` classical RK4 steps (input held constant).
@@ -103,7 +105,7 @@ def step(x: np.ndarray, u: np.ndarray, dt: float, *, params, dist: np.ndarray | 
     return out
 
 
-def forces_moments(x: np.ndarray, rotor_speed: np.ndarray, *, params,
+def forces_moments(x: np.ndarray, rotor_speed: np.ndarray, *, params: ParamsLike,
                    rotor_accel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Body-frame propulsion force [N] (..., 3) and moment [N m] (..., 3).
 
@@ -136,7 +138,7 @@ class PlantStepper:
     the new state; arrays must already be contiguous float64 of shape (n, 17), (n, 4), (1|n, 10).
     """
 
-    def __init__(self, params, n: int, dt: float, substeps: int = 1,
+    def __init__(self, params: ParamsLike, n: int, dt: float, substeps: int = 1,
                  parallel: bool | None = None) -> None:
         if not (dt > 0.0) or substeps < 1:
             raise ConfigError(f"PlantStepper needs dt > 0, substeps >= 1 (got {dt}, {substeps})")

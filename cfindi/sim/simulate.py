@@ -13,7 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cfindi.control.base import MODE_POSITION, N_REF, OUTPUT_PWM, OUTPUT_ROTOR_SPEED, R_MODE
+from cfindi.control.base import (
+    MODE_POSITION, N_REF, OUTPUT_PWM, OUTPUT_ROTOR_SPEED, R_MODE, Controller,
+)
 from cfindi.dynamics import actuators
 from cfindi.dynamics.disturbances import Disturbance
 from cfindi.dynamics.plant import PlantStepper, specific_force
@@ -24,7 +26,6 @@ from cfindi.params.vehicle import VehicleParams
 from cfindi.sim import _loop
 from cfindi.sim.result import ExitStatus, SimResult
 
-ReferenceLike = "Callable[[np.ndarray], np.ndarray] | np.ndarray | None"
 
 
 @dataclass(frozen=True)
@@ -63,9 +64,10 @@ def _init_controller(controller, batch: tuple[int, ...], meas0: np.ndarray) -> n
     return np.ascontiguousarray(controller.init(batch), dtype=np.float64)
 
 
-def simulate(controller, params: VehicleParams | Sequence[VehicleParams], *, duration: float,
-             reference=None, x0: np.ndarray | None = None,
-             disturbance: Disturbance | None = None, sensors: SensorConfig | None = None,
+def simulate(controller: Controller, params: VehicleParams | Sequence[VehicleParams], *,
+             duration: float,
+             reference: Callable[[np.ndarray], np.ndarray] | np.ndarray | None = None,
+             x0: np.ndarray | None = None, disturbance: Disturbance | None = None, sensors: SensorConfig | None = None,
              seed: int | None = 0, plant_rate_hz: float = 1000.0, rk4_substeps: int = 1,
              batch: int | tuple[int, ...] | None = None, vbat: float | None = None,
              log_every: int = 1, record_ctrl: bool = True, limits: SimLimits = SimLimits(),
