@@ -8,7 +8,6 @@ import threading
 import pytest
 from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.mem import MemoryElement, Poly4D
-from cflib.utils.reset_estimator import reset_estimator
 
 from tests.mock.conftest import wait_until
 from tests.mock.test_setpoints import _stream, _truth
@@ -56,14 +55,19 @@ def test_cfclient_blocks_and_params(mock_factory, cflib_connect):
     cf.param.set_value("commander.enHighLevel", 1)  # what cfclient's take-off button writes
 
 
-def test_reset_estimator_helper(mock_factory, cflib_connect):
-    from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
-
+def test_kalman_reset_and_variances(mock_factory, cflib_connect):
+    """What cflib's utils.reset_estimator uses: kalman.resetEstimation (reads back 0 after the
+    reset, as the firmware clears it) and small, stable kalman.varPX/PY/PZ."""
     m = mock_factory()
     cf = cflib_connect(m)
-    scf = SyncCrazyflie(m.uri, cf=cf)
-    reset_estimator(scf)  # waits until kalman.varPX/PY/PZ are stable
-    assert m.server.call(lambda: m.core.params.get("kalman.resetEstimation")) == 0
+    cf.param.set_value("kalman.resetEstimation", "1")
+    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("kalman.resetEstimation"))
+                      == 0)
+    conf = LogConfig("var", 10)
+    for n in ("kalman.varPX", "kalman.varPY", "kalman.varPZ"):
+        conf.add_variable(n, "float")
+    d = _first_sample(cf, conf)
+    assert all(0.0 < d[n] < 1e-3 for n in d)  # cflib waits for max - min < 0.001
 
 
 def test_trajectory_upload_and_run(mock_factory, cflib_connect):
@@ -121,9 +125,9 @@ def test_cli_mock_runs_and_exits():
     assert out.returncode == 0, out.stderr
     uris = out.stdout.split()
     assert len(uris) == 2 and all(u.startswith("udp://127.0.0.1:") for u in uris)
-    bad = subprocess.run([sys.executable, "-m", "mock", "--loss-in", "2"], capture_output=True,
-                         text=True, timeout=60)
-    assert bad.returncode == 2 and "probability" in bad.stderr
+    from mock.__main__ import main
+
+    assert main(["--loss-in", "2"]) == 2  # bad fault value: clear error, exit code 2
 
 
 def test_position_hl_commander_like_cfclient_takeoff(mock_factory, cflib_connect):

@@ -49,6 +49,7 @@ def test_latency_jitter_loss_dup(mock_factory):
         assert _echo_rtt(s) is not None
         assert s.recv(64)[1:] == _SEQ[0].to_bytes(9, "little")  # the duplicate
         m.set_faults(dup_out=0.0, loss_in=0.5)
+        s.settimeout(0.05)
         answered = sum(_echo_rtt(s) is not None for _ in range(40))
         assert 8 < answered < 32  # seeded Bernoulli(0.5)
     finally:

@@ -75,9 +75,15 @@ def test_udp_garbage_then_cflib_still_connects(mock_factory):
     rng = random.Random(7)
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        for _ in range(3000):
+        sent = 0
+        while sent < 3000:
             n = rng.choice((0, 1, 2, 5, 31, 40, 64))
-            s.sendto(rng.randbytes(n), ("127.0.0.1", m.port))
+            d = rng.randbytes(n)
+            if d and d[0] >> 4 == 2 and d[0] & 3 in (2, 3):
+                continue  # a well-formed write to sim.silentMs/lossIn may legitimately cut the
+                # link: param writes are fuzzed in test_core_fuzz_invariants instead
+            s.sendto(d, ("127.0.0.1", m.port))
+            sent += 1
     finally:
         s.close()
     cf = connect(m.uri)
