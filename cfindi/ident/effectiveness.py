@@ -42,7 +42,7 @@ class AxisEffectiveness:
     tau_source: str
     fit: LsFit = field(repr=False)
     t: np.ndarray = field(repr=False)
-    regressors: np.ndarray = field(repr=False)   #: (n, k): u̇_fa, [other axes' u̇_fa,] [ü_fa]
+    regressors: np.ndarray = field(repr=False)   #: (n, k): u̇_fa, [ü_fa (yaw),] [others' u̇_fa]
     target: np.ndarray = field(repr=False)       #: ω̈_f
     coupling: dict[str, float] = field(default_factory=dict)  #: off-diagonal G1 (other axes)
 
@@ -146,7 +146,10 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
         tau_i, src = taus[i]
         ud = uds[i]
         others = [j for j in range(3) if j != i] if coupled else []
-        regs = [ud] + [uds[j] for j in others] + ([prep.D(ud)] if ax == "r" else [])
+        # column order kept stable for users of `regressors`/`fit.theta`: own u̇_fa, then ü_fa
+        # (yaw G2), then the other axes' u̇_fa (coupling)
+        g2col = [prep.D(ud)] if ax == "r" else []
+        regs = [ud] + g2col + [uds[j] for j in others]
         R = np.column_stack(regs)[mask]
         y = w_dd[mask, i]
         fit = ols_hac(R, y, lags)
@@ -154,8 +157,9 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
             raise EstimationError(
                 f"{where}: {AXIS_NAMES[i]} effectiveness not identifiable from this log "
                 f"(G1 = {fit.theta[0]:.3g} ± {fit.ci95[0]:.2g}); more excitation is needed")
-        g2, g2ci = (fit.theta[-1], fit.ci95[-1]) if ax == "r" else (float("nan"), float("nan"))
-        coupling = {AXES[j]: float(fit.theta[1 + k]) for k, j in enumerate(others)}
+        g2, g2ci = (fit.theta[1], fit.ci95[1]) if ax == "r" else (float("nan"), float("nan"))
+        off = 1 + len(g2col)
+        coupling = {AXES[j]: float(fit.theta[off + k]) for k, j in enumerate(others)}
         axes.append(AxisEffectiveness(ax, float(fit.theta[0]), float(fit.ci95[0]), float(g2),
                                       float(g2ci), fit.r2, tau_i, src, fit, t[mask], R, y,
                                       coupling))

@@ -37,7 +37,7 @@ def plot_effectiveness(res: EffectivenessResult, out_dir: str | Path) -> list[Pa
                                  title=f"G1_{a.axis} = {a.g1:.4g} ± {a.g1_ci95:.2g} per unit"))
     yaw = res.axis("r")
     t, y, c1, c2 = _thin(yaw.t, yaw.target, yaw.fit.theta[0] * yaw.regressors[:, 0],
-                         yaw.fit.theta[-1] * yaw.regressors[:, -1])
+                         yaw.fit.theta[1] * yaw.regressors[:, 1])
     paths.append(save_figure(out_dir / "effectiveness_contributions_yaw.png", [
         Panel([Curve(t, y, "ω̈_f,z measured", color="#888888"), Curve(t, c1, "G1·u̇_fa"),
                Curve(t, c2, "G2·ü_fa")], ylabel="[rad/s³]",
