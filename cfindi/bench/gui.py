@@ -41,6 +41,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gui-fps", type=float, default=40.0,
                         help="gui bench: redraw timer rate (the GUI default, 40 Hz)")
     parser.add_argument("--gui-window", type=float, default=10.0, help="gui bench: plot window [s]")
+    parser.add_argument("--gui-source", choices=("synthetic", "mock"), default="synthetic",
+                        help="gui bench: data from a feeder thread, or real telemetry of the "
+                             "embedded mock through cflib (12 firmware variables at 100 Hz)")
+
+
+#: the 12 firmware variables plotted with --gui-source mock
+MOCK_VARS: tuple[str, ...] = ("gyro.x", "gyro.y", "gyro.z", "acc.x", "acc.y", "acc.z",
+                              "stateEstimate.x", "stateEstimate.y", "stateEstimate.z",
+                              "stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw")
 
 
 def _pct(a: list[float], q: float) -> float:
@@ -82,6 +91,42 @@ _PROBE = (
 )
 
 
+class _MockSource:
+    """Real telemetry: embedded mock -> cflib/UDP -> link stream -> bridge -> store (as the GUI)."""
+
+    def __init__(self, win, names: list[str], rate: float) -> None:
+        self.win, self.names, self.rate = win, names, rate
+        self.mock = self.session = None
+        self.t0 = time.monotonic()
+        self._v0 = 0
+
+    def start(self) -> None:
+        from mock.instance import MockCrazyflie
+        from ui.session import Session
+
+        self.mock = MockCrazyflie(port=0, speed="realtime", controller=3)
+        self.session = Session(self.mock.uri, self.win.ctx.bridge, cache_dir=False).open(5.0)
+        self.win.ctx.session = self.session
+        self.session.subscribe(self.names, self.rate)
+        store = self.win.ctx.store
+        deadline = time.monotonic() + 3.0
+        while store.version(self.names[0]) == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)  # setup only (before the measurement): first sample in
+        self.t0 = self.win.ctx.bridge.t0_host or time.monotonic()
+        self._v0 = store.version(self.names[0])
+
+    @property
+    def pushed(self) -> int:
+        return self.win.ctx.store.version(self.names[0]) - self._v0
+
+    def stop(self) -> None:
+        self.win.ctx.session = None
+        if self.session is not None:
+            self.session.close()
+        if self.mock is not None:
+            self.mock.stop()
+
+
 def _start_probe(seconds: float) -> subprocess.Popen:
     """A separate process measuring its own 5 ms sleep-loop stalls (CLOCK_MONOTONIC is global)."""
     return subprocess.Popen([sys.executable, "-c", _PROBE, str(seconds)], stdout=subprocess.PIPE,
@@ -103,7 +148,9 @@ def run(args: argparse.Namespace) -> dict:
     win = MainWindow(fps=args.gui_fps)
     win.resize(1600, 1000)
     win.show()
-    names = [f"bench.v{i:02d}" for i in range(n_curves)]
+    source = getattr(args, "gui_source", "synthetic")
+    names = (list(MOCK_VARS[:n_curves]) if source == "mock" else
+             [f"bench.v{i:02d}" for i in range(n_curves)])
     panel = win.plots_panel
     panel.window.setValue(args.gui_window)
     while panel.plots:
@@ -115,7 +162,8 @@ def run(args: argparse.Namespace) -> dict:
 
     paints: dict[int, list[float]] = {i: [] for i in range(len(panel.plots))}
     ages: list[float] = []
-    feeder = _Feeder(win.ctx.store, names, args.gui_rate)
+    feeder = (_MockSource(win, names, args.gui_rate) if source == "mock"
+              else _Feeder(win.ctx.store, names, args.gui_rate))
 
     class _PaintCounter(QtCore.QObject):
         def __init__(self, idx: int, plot) -> None:
@@ -158,7 +206,7 @@ def run(args: argparse.Namespace) -> dict:
     # Idle baseline: same window and timers, no data flowing.
     heart.start()
     loop = QtCore.QEventLoop()
-    QtCore.QTimer.singleShot(1000, loop.quit)
+    QtCore.QTimer.singleShot(int(1000 * min(1.0, duration)), loop.quit)
     loop.exec()
     heart.stop()
     base = np.asarray(beats)
@@ -167,18 +215,25 @@ def run(args: argparse.Namespace) -> dict:
 
     warmup = 0.5
     load_before = os.getloadavg()[0]
+    if source == "mock":
+        feeder.start()  # connect + subscribe before the clock starts
     probe = _start_probe(duration + warmup + 0.5)
     t_start = time.monotonic()
-    feeder.t0 = t_start
-    feeder.start()
+    if source != "mock":
+        feeder.t0 = t_start
+        feeder.start()
     heart.start()
     loop = QtCore.QEventLoop()
     QtCore.QTimer.singleShot(int(1000 * (duration + warmup)), loop.quit)
     loop.exec()
     heart.stop()
-    feeder.stop_event.set()
-    feeder.join(2.0)
     t_end = time.monotonic()
+    pushed = feeder.pushed
+    if source == "mock":
+        feeder.stop()
+    else:
+        feeder.stop_event.set()
+        feeder.join(2.0)
 
     t_cut = t_start + warmup
     fps = []
@@ -207,7 +262,8 @@ def run(args: argparse.Namespace) -> dict:
         "curves": n_curves,
         "plots": len(paints),
         "rate_hz_per_curve": args.gui_rate,
-        "samples_per_s_achieved": feeder.pushed / max(t_end - t_start, 1e-9) * n_curves,
+        "source": source,
+        "samples_per_s_achieved": pushed / max(t_end - t_start, 1e-9) * n_curves,
         "duration_s": round(t_end - t_cut, 3),
         "redraw_timer_fps": args.gui_fps,
         "fps_painted_min_plot": round(fps_min, 2),

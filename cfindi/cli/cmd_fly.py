@@ -79,5 +79,5 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="override the mission's mode")
     p.add_argument("--out", help="output directory (default out/<mission name>)")
     p.add_argument("--gains", help="offboard outer-loop gain set (cfindi/control/data/gains.toml;"
-                                   " default: the mission's, else 'thesis')")
+                                   " default: the mission's, else 'firmware_like')")
     p.set_defaults(func=_cmd)

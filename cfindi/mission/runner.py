@@ -103,8 +103,8 @@ class MissionRunner:
         self._vehicle = vehicle
         self._owns_vehicle = vehicle is None
         self.out_dir = None if out_dir is None else Path(out_dir)
-        #: offboard gain set: the explicit argument, else the mission's, else "thesis"
-        self.gains_name = gains or self.mission.gains or "thesis"
+        #: offboard gain set: the explicit argument, else the mission's, else "firmware_like"
+        self.gains_name = gains or self.mission.gains or "firmware_like"
         self.connect_timeout = connect_timeout
         self.clock = clock
         self.progress: Signal[Progress] = Signal("mission.progress")

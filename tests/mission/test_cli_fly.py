@@ -67,3 +67,37 @@ def test_sigkill_mid_flight_leaves_a_readable_log(mocks, tmp_path):
     assert len(log) >= 200
     assert log.truncated  # the sidecar was never finalised: the reader says so
     assert "stateEstimate.z" in log and "host.ref_d" in log
+
+
+def test_ctrl_c_lands_and_exits_1(mocks, tmp_path):
+    import json
+
+    m = mocks()
+    out = tmp_path / "out"
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+    mission = tmp_path / "hover.toml"
+    mission.write_text('[mission]\nname = "hover"\n[[steps]]\ntype = "arm"\n[[steps]]\n'
+                       'type = "takeoff"\nheight = 0.5\nduration = 1.0\n[[steps]]\n'
+                       'type = "hover"\nduration = 20.0\n[[steps]]\ntype = "land"\nduration = 1.0\n')
+    proc = subprocess.Popen([sys.executable, "-m", "cfindi.cli.main", "fly",
+                             str(mission), "--uri", m.uri,
+                             "--mode", "onboard", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
+    csv = out / "hover_onboard.csv"
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            if csv.exists() and csv.read_text().count("\n") > 250:  # ~2.5 s: airborne
+                break
+            time.sleep(0.2)
+        assert m.read(lambda v: -float(v.x[0, 2])) > 0.3, "not airborne when interrupted"
+        proc.send_signal(signal.SIGINT)
+        text = proc.communicate(timeout=30)[0].decode()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1, text[-1500:]
+    assert "Ctrl-C: landing" in text and "land (cancel)" in text
+    rep = json.loads((out / "hover_onboard_report.json").read_text())
+    assert rep["status"] == "cancelled"
+    assert m.read(lambda v: -float(v.x[0, 2])) < 0.05 and m.read(lambda v: max(v.pwm)) == 0

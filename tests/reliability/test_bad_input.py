@@ -94,11 +94,6 @@ def _is_command(p: tuple[int, int, bytes]) -> bool:
     return port in (3, 6, 7, 8, 9) or (port == 13 and ch == 0) or (port == 4 and ch == 2)
 
 
-def _xfail_known(name: str) -> None:
-    if name in KNOWN_DEFECTS:
-        pytest.xfail(f"known defect {KNOWN_DEFECTS[name]} (docs/reliability.md)")
-
-
 def _file(tmp_path, name: str, text) -> str:
     p = tmp_path / name
     if text is None:
@@ -143,9 +138,17 @@ def test_bad_log_file(data, expect, rec, tmp_path, capsys):
     assert rec.packets == []
 
 
-@pytest.mark.parametrize("argv,expect", [c[1:] for c in C.CLI_ARGS], ids=[c[0] for c in C.CLI_ARGS])
-def test_bad_cli_arguments(argv, expect, rec, capsys, request):
-    _xfail_known(request.node.callspec.id)
+def _cli_params():
+    for name, argv, expect in C.CLI_ARGS:
+        marks = ()
+        if name in KNOWN_DEFECTS:  # strict: turns red once fixed, so the mark gets removed
+            marks = pytest.mark.xfail(strict=True, reason=f"known defect {KNOWN_DEFECTS[name]} "
+                                                          "(docs/reliability.md)")
+        yield pytest.param(argv, expect, id=name, marks=marks)
+
+
+@pytest.mark.parametrize("argv,expect", list(_cli_params()))
+def test_bad_cli_arguments(argv, expect, rec, capsys):
     rec.clear()
     rc, err = _run_cli([a.replace("{uri}", rec.m.uri) for a in argv], capsys)
     assert rc == 2
@@ -195,3 +198,11 @@ def test_bad_parameter_value(name, value, expect, rec, vehicle):
     assert "\n" not in str(info.value)
     assert rec.vehicle_packets() == []  # no write, no read: refused before cflib
     assert rec.params() == before
+
+
+@pytest.mark.xfail(strict=True, reason="known defect D4 (docs/reliability.md): estimate's "
+                                       "--command option overwrites the sub-command name")
+def test_error_line_names_the_sub_command(tmp_path, capsys):
+    rc, err = _run_cli(["estimate", "effectiveness", str(tmp_path / "none.csv"), "--no-plots"],
+                       capsys)
+    assert rc == 2 and err.startswith("cfindi estimate: error:"), err

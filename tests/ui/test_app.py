@@ -7,6 +7,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 
 def test_cfindi_gui_with_embedded_mock_quits_cleanly(tmp_path):
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen", CFINDI_CACHE=str(tmp_path))
@@ -16,14 +18,17 @@ def test_cfindi_gui_with_embedded_mock_quits_cleanly(tmp_path):
     assert "Traceback" not in p.stderr and "Fatal" not in p.stderr, p.stderr[-2000:]
 
 
-def test_bench_gui_reports_its_figures(tmp_path):
-    env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+@pytest.mark.parametrize("source", ["synthetic", "mock"])
+def test_bench_gui_reports_its_figures(tmp_path, source):
+    env = dict(os.environ, QT_QPA_PLATFORM="offscreen", CFINDI_CACHE=str(tmp_path))
     out = tmp_path / "gui.json"
     p = subprocess.run([sys.executable, "-m", "cfindi.cli.main", "bench", "gui", "--gui-duration", "0.5",
-                        "--out", str(out)], capture_output=True, text=True, timeout=60, env=env)
+                        "--gui-source", source, "--out", str(out)],
+                       capture_output=True, text=True, timeout=60, env=env)
     assert p.returncode == 0, p.stderr[-2000:]
     r = json.loads(out.read_text())
     assert r["curves"] == 12 and r["plots"] == 4 and r["target_fps"] == 30.0
+    assert r["source"] == source
     assert r["fps_painted_min_plot"] > 0 and r["samples_per_s_achieved"] > 0
     for k in ("ui_block_max_ms", "ui_block_max_ms_excluding_machine_stalls", "redraw_tick_ms_p99",
               "data_age_at_paint_ms_p50", "pass", "machine"):
