@@ -5,8 +5,9 @@ state (position, velocity, acceleration; jerk 0) to rest at the goal, as the fir
 ``plan_go_to_from`` / ``plan_takeoff`` / ``plan_land``. Takeoff/land with a velocity derive
 the duration from the height difference. Uploaded poly4d trajectories (memory 0x12, 132 bytes a
 piece) can be started. States as fw ``planner.h``: DISABLED (boot, or overridden by a CRTP
-setpoint: publishes nothing), STOPPED (STOP command or a finished landing: publishes null
-setpoints, i.e. motors off), FLYING/LANDING (publishes position/velocity/acceleration/yaw at
+DISABLED (boot: publishes nothing), STOPPED (STOP command, a finished landing, or preempted by a
+CRTP setpoint as since fw PR #1298: publishes null setpoints, i.e. motors off, accepted once the
+priority is relaxed), FLYING/LANDING (publishes position/velocity/acceleration/yaw at
 100 Hz, priority HIGHLEVEL). While disabled or stopped the planner follows the state estimate,
 so the next manoeuvre starts from where the vehicle is. World ENU [m], yaw [rad].
 """

@@ -31,7 +31,7 @@ from mock.setpoint import (
     ABS, DISABLE, PRIORITY_CRTP, PRIORITY_DISABLE, PRIORITY_HIGHLEVEL, VELOCITY, Commander,
     Setpoint,
 )
-from mock.supervisor import WDT_SHUTDOWN_MS, Supervisor
+from mock.supervisor import Supervisor
 from mock.vehicle_io import VehicleIO
 
 RPYT_THRUST_MIN, RPYT_THRUST_MAX = 1000, 60000  # fw crtp_commander_rpyt.c
@@ -83,7 +83,7 @@ class Vehicle:
         self.stepper = PlantStepper(self.vp, 1, SIM_DT)
         self.commander = Commander()
         self.hl = HighLevelCommander()
-        self.commander.on_crtp = self.hl.disable
+        self.commander.on_crtp = self.hl.stop  # fw PR #1298: stop (null setpoints), not disable
         self.supervisor = Supervisor(options.require_arming)
         self.supervisor.console = self.console
         self.io = VehicleIO(self)
@@ -213,12 +213,11 @@ class Vehicle:
         self.commander.set(sp, PRIORITY_CRTP, self.now_ms())
 
     def notify_setpoint_stop(self, remain_valid_ms: int) -> None:
-        """fw commanderNotifySetpointsStop: age the setpoint, relax priority, tell the HL state."""
-        now = self.now_ms()
-        setback = min(WDT_SHUTDOWN_MS - min(remain_valid_ms, WDT_SHUTDOWN_MS), now)
-        self.commander.setpoint.timestamp_ms = now - setback
-        self.commander.relax()
+        """fw commanderRelaxPriority (meta notify-setpoint-stop): tell the planner the current
+        state and lower the priority so its setpoints are accepted again. ``remain_valid_ms`` is
+        ignored since the push-based HL commander (fw PR #903); the watchdog is not fed."""
         self._tell_hl()
+        self.commander.relax()
 
     def _tell_hl(self) -> None:
         s = self.sensed
