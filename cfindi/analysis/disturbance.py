@@ -160,13 +160,15 @@ def analyze_disturbance(log: FlightLog, *, model: AxisModel | None = None, K0: f
                         tau: float | None = None, ref_column: str | None = None,
                         window_s: float = 1.5, band: float = 0.1) -> DisturbanceResult:
     """Compare the measured vertical acceleration after mass steps with the derived loop."""
-    m_auto, k_auto, mass_auto = (None, None, None)
+    if vehicle_mass is not None:
+        log.meta.vehicle["mass"] = float(vehicle_mass)
     if model is None or K0 is None or vehicle_mass is None:
-        m_auto, k_auto, mass_auto = model_from_log(log, tau=tau) if (
-            vehicle_mass is None or "mass" in log.meta.vehicle) else (None, 1.0, vehicle_mass)
-    model = model or m_auto
-    K0 = float(K0 if K0 is not None else k_auto)
-    mass = float(vehicle_mass if vehicle_mass is not None else mass_auto)
+        m_auto, k_auto, mass_auto = model_from_log(log, tau=tau)
+        model = model or m_auto
+        K0 = k_auto if K0 is None else K0
+        vehicle_mass = mass_auto if vehicle_mass is None else vehicle_mass
+    K0 = float(K0)
+    mass = float(vehicle_mass)
     refc = ref_column or log.first_present(*REF_COLUMNS)
     if refc is None:
         raise LogFormatError(f"{log.path or 'log'}: no reference-acceleration column; need one "
