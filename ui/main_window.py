@@ -168,8 +168,14 @@ class MainWindow(QtWidgets.QMainWindow):
         self.statusBar().showMessage(f"{name}: {100 * frac:.0f} % {text}", 5000)
 
     def closeEvent(self, event: QtGui.QCloseEvent) -> None:  # noqa: N802 - Qt API
-        """Stop timers, disconnect and stop the embedded mock."""
+        """Stop timers, let running tasks finish (a connect in progress becomes a session that is
+        then closed), finalise a recording, disconnect and stop the embedded mock."""
         self.ctx.refresher.stop()
+        session = self.ctx.session
+        if session is not None and session.mission is not None:
+            session.mission.cancel()  # the runner lands the vehicle
+        self.ctx.tasks.wait(15000)
+        QtCore.QCoreApplication.processEvents()  # deliver the finished tasks' results
         for p in self.panels.values():
             if hasattr(p, "shutdown"):
                 p.shutdown()

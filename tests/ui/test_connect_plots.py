@@ -141,3 +141,16 @@ def test_parameters_tab_edits_any_parameter_and_lists_log_blocks(qtbot, window, 
     assert not pp._items["supervisor.landedTimeout"].isHidden()
     assert pp._items["ctrlINDI.g1_p"].isHidden()
     assert session.vehicle.connected
+
+
+def test_closing_while_connecting_leaves_no_link_running(qtbot, window, mock_cf):
+    import threading
+
+    win = window
+    bar = win.connect_bar
+    bar.uri.setCurrentText(mock_cf.uri)
+    qtbot.mouseClick(bar.connect_btn, QtCore.Qt.MouseButton.LeftButton)
+    win.close()  # the connect task is still running
+    assert win.ctx.session is None
+    qtbot.waitUntil(lambda: not any(t.name == "cfindi-link-monitor" and t.is_alive()
+                                    for t in threading.enumerate()), timeout=3000)
