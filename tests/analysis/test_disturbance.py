@@ -94,3 +94,15 @@ def test_which_loop_form_the_implementation_obeys(tmp_path):
                                   K0=k0, window_s=1.2)
     assert exact.nrmse < 0.002
     assert delayed.nrmse > 5 * exact.nrmse
+
+
+def test_mass_schedule_from_options_and_missing_events(logs):
+    from cfindi.errors import EstimationError
+
+    log = read_log(logs["firmware"])
+    auto = analyze_disturbance(log)
+    log.meta.events = []
+    with pytest.raises(EstimationError, match="no mass_attach/mass_remove events"):
+        analyze_disturbance(log)
+    manual = analyze_disturbance(log, mass_kg=0.005, t_on=2.0, t_off=4.0)
+    assert [e.nrmse for e in manual.events] == pytest.approx([e.nrmse for e in auto.events])
