@@ -67,6 +67,12 @@ def test_zdistance_setpoint_attitude_signs(flying):
     assert t["roll"] == pytest.approx(5.0, abs=1.0)  # + roll = right wing down
     assert t["vy"] < -0.2  # -> moves right = -y in the firmware world
     assert t["z"] == pytest.approx(0.5, abs=0.08)
+    # the logged estimate agrees with the truth in the firmware's frames and signs
+    est = m.read(lambda v: {k: v.io._fw()[k] for k in (
+        "stateEstimate.roll", "stateEstimate.vy", "stateEstimate.z", "gyro.x", "acc.y")})
+    assert est["stateEstimate.roll"] == pytest.approx(t["roll"], abs=0.5)
+    assert est["stateEstimate.vy"] == pytest.approx(t["vy"], abs=0.08)
+    assert est["stateEstimate.z"] == pytest.approx(t["z"], abs=0.03)
 
 
 def test_full_state_setpoint(flying):
