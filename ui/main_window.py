@@ -25,7 +25,7 @@ DOCKS: tuple[tuple[str, str, str, str], ...] = (
     ("ui.panels.ident", "IdentPanel", "Identification", "left"),
     ("ui.panels.disturbance", "DisturbancePanel", "Disturbance", "left"),
     ("ui.panels.recording", "RecordingPanel", "Log recording", "bottom"),
-    ("ui.panels.params_all", "ParamsPanel", "Parameters & log blocks", "left"),
+    ("ui.panels.params_all", "ParamsPanel", "Parameters, log blocks", "left"),
 )
 
 DEFAULT_PLOTS: tuple[tuple[str, ...], ...] = (

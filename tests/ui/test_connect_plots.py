@@ -128,7 +128,7 @@ def test_parameters_tab_edits_any_parameter_and_lists_log_blocks(qtbot, window, 
     win = window
     session = connect(qtbot, win, mock_cf.uri)
     pp = win.panels["ParamsPanel"]
-    win.show_dock("Parameters & log blocks")
+    win.show_dock("Parameters, log blocks")
     pp.refresh()
     assert "supervisor.landedTimeout" in pp._items and pp.blocks.topLevelItemCount() >= 1
     assert "link budget OK" in pp.budget.text()

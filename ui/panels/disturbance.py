@@ -98,7 +98,7 @@ class DisturbancePanel(QtWidgets.QWidget):
         self.wind_btn.clicked.connect(lambda: self.set_wind([w.value() for w in self.wind]))
         self.calm_btn.clicked.connect(lambda: self.set_wind([0.0, 0.0, 0.0]))
         self.fly_btn.clicked.connect(self.fly_clicked)
-        self.analyse_btn.clicked.connect(self.analyse_clicked)
+        self.analyse_btn.clicked.connect(lambda: self.analyse_clicked())
         self.attached_kg = 0.0
         self._n = 0
         self.result: Any = None
@@ -146,23 +146,51 @@ class DisturbancePanel(QtWidgets.QWidget):
             self.path.setText(path)
 
     def fly_clicked(self) -> None:
-        """Fly the disturbance mission (mission box), then analyse its log."""
+        """Fly the disturbance mission (mission box, onboard INDI) while the log-recording panel
+        records what the analysis needs; then analyse that recording with the mission's mass
+        events (both logs are on the Crazyflie's clock)."""
         box = self.ctx.extras.get("mission_box")
-        if box is None:
-            self.ctx.bridge.report_error("disturbance", "the mission runner is not available")
+        rec = self.ctx.extras.get("recording_panel")
+        mode = self.ctx.extras.get("mode_box")
+        if box is None or rec is None:
+            self.ctx.bridge.report_error("disturbance", "the mission runner or the log recording "
+                                         "panel is not available")
             return
+        if rec.recorder is not None:
+            self.ctx.bridge.report_error("disturbance", "a recording is running: stop it first")
+            return
+        if mode is not None and mode.currentData() != "onboard":
+            mode.setCurrentIndex(mode.findData("onboard"))
+            self.ctx.bridge.log("disturbance: flying onboard INDI (the analysis needs the "
+                                "firmware's posCtrlIndi.accRef_z)")
         box.path.setText(str(DIST_MISSION))
+        state: dict[str, Any] = {}
+
+        def saved(path: Any) -> None:
+            rec.saved.disconnect(saved)
+            self.path.setText(str(path))
+            self.analyse_clicked(events_log=state.get("mission_log"))
 
         def finished(report: Any) -> None:
             box.finished.disconnect(finished)
-            if report.log:
-                self.path.setText(report.log)
-                self.analyse_clicked()
-        box.finished.connect(finished)
-        box.run_clicked()
+            state["mission_log"] = report.log or None
+            rec.saved.connect(saved)
+            rec.stop_clicked()
 
-    def analyse_clicked(self) -> None:
-        """Run the disturbance analysis on the log in a worker."""
+        def started(_recorder: Any) -> None:
+            rec.started.disconnect(started)
+            box.finished.connect(finished)
+            box.run_clicked()
+            if box.run_btn.isEnabled():  # refused: stop recording again
+                box.finished.disconnect(finished)
+                rec.stop_clicked()
+
+        rec.started.connect(started)
+        rec.start_clicked()
+
+    def analyse_clicked(self, events_log: str | None = None) -> None:
+        """Run the disturbance analysis on the log in a worker; ``events_log``: take the mass
+        events from that log (e.g. the mission runner's) instead of the analysed log's sidecar."""
         path = self.path.text().strip()
         if not path:
             self.ctx.bridge.report_error("disturbance", "choose a flight log first")
@@ -170,9 +198,21 @@ class DisturbancePanel(QtWidgets.QWidget):
         from cfindi.analysis.disturbance import analyze_disturbance
         from cfindi.logs import read_log
 
+        def work(progress: Any) -> Any:
+            kw: dict[str, Any] = {}
+            if events_log:
+                ev = [e for e in read_log(events_log).events()
+                      if e.get("kind") in ("mass_attach", "mass_remove")]
+                on = [e for e in ev if e["kind"] == "mass_attach"]
+                off = [e for e in ev if e["kind"] == "mass_remove"]
+                if on:
+                    kw = {"mass_kg": float(on[0].get("mass_kg", 0.0)), "t_on": float(on[0]["t"])}
+                    if off:
+                        kw["t_off"] = float(off[0]["t"])
+            return analyze_disturbance(read_log(path), **kw)
+
         self.analyse_btn.setEnabled(False)
-        self.ctx.tasks.run("disturbance", lambda p: analyze_disturbance(read_log(path)),
-                           on_done=self._done,
+        self.ctx.tasks.run("disturbance", work, on_done=self._done,
                            on_error=lambda m: (self.analyse_btn.setEnabled(True),
                                                self.result_lbl.setText("failed: " + m)))
 

@@ -49,6 +49,7 @@ class FlightPanel(QtWidgets.QWidget):
         self.mode.addItem("onboard INDI (firmware outer loop)", "onboard")
         self.mode.addItem("offboard INDI (host outer loop)", "offboard")
         self.select_indi_btn = QtWidgets.QPushButton("Select INDI on board (stabilizer.controller = 3)")
+        ctx.extras["mode_box"] = self.mode
         self.status = QtWidgets.QLabel("")
         self.status.setWordWrap(True)
 
