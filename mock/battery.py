@@ -10,10 +10,21 @@ Terminal voltage = OCV - I R, sensed through a 10 ms first-order lag (pm.vbat).
 """
 from __future__ import annotations
 
-import numpy as np
+import bisect
 
-_SOC = np.array([0.0, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0])
-_OCV = np.array([3.0, 3.45, 3.6, 3.7, 3.8, 3.9, 4.02, 4.2])
+_SOC = (0.0, 0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 1.0)
+_OCV = (3.0, 3.45, 3.6, 3.7, 3.8, 3.9, 4.02, 4.2)
+
+
+def _interp(x: float, xs: tuple[float, ...], ys: tuple[float, ...]) -> float:
+    """Piecewise-linear interpolation, clamped at the ends (scalar np.interp)."""
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[-1]:
+        return ys[-1]
+    i = bisect.bisect_right(xs, x)
+    f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+    return ys[i - 1] + f * (ys[i] - ys[i - 1])
 
 
 class Battery:
@@ -24,16 +35,16 @@ class Battery:
         self.capacity_c = capacity_mah * 3.6
         self.r_int = r_int
         self.hover_thrust = hover_thrust
-        self.soc = float(np.clip(soc, 0.0, 1.0))
+        self.soc = min(1.0, max(0.0, float(soc)))
         self.current = 0.1
         self.v_term = self.ocv
         self.v_sensed = self.v_term
 
     @property
     def ocv(self) -> float:
-        return float(np.interp(self.soc, _SOC, _OCV))
+        return _interp(self.soc, _SOC, _OCV)
 
-    def step(self, motor_thrust: np.ndarray | list[float], dt: float) -> float:
+    def step(self, motor_thrust: list[float], dt: float) -> float:
         """Advance by ``dt`` [s] with per-motor thrusts [N]; returns the sensed voltage."""
         i = 0.1
         for t in motor_thrust:
@@ -47,4 +58,4 @@ class Battery:
 
     def level_percent(self) -> int:
         """fw pm: charge estimate from the (sensed) voltage through the OCV table."""
-        return int(round(100.0 * float(np.interp(self.v_sensed, _OCV, _SOC))))
+        return int(round(100.0 * _interp(self.v_sensed, _OCV, _SOC)))

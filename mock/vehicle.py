@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cfindi import frames
 from cfindi.dynamics import actuators
 from cfindi.dynamics.plant import PlantStepper
 from cfindi.dynamics.sensors import SensorConfig
@@ -111,7 +112,7 @@ class Vehicle:
         """Vehicle at rest at the start position; supervisor, planner, filters reset."""
         self.rng = np.random.default_rng(self.opt.seed)
         self.x = np.zeros((1, NX))
-        self.x[0, 0:3] = [self.opt.start[0], -self.opt.start[1], -self.opt.start[2]]
+        self.x[0, 0:3] = frames.enu_to_ned(self.opt.start)
         self.x[0, 9] = 1.0
         self.u = np.zeros((1, 4))
         self.d = np.zeros((1, NDIST))
@@ -221,9 +222,10 @@ class Vehicle:
 
     def _tell_hl(self) -> None:
         s = self.sensed
-        yaw = self.io.yaw_enu_rad()
-        self.hl.tell_state([s.pos[0], -s.pos[1], -s.pos[2]], [s.vel[0], -s.vel[1], -s.vel[2]],
-                           yaw)
+        qx, qy, qz, qw = s.quat.tolist()
+        yaw_ned = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        self.hl.tell_state(list(frames.ned_to_enu(s.pos)), list(frames.ned_to_enu(s.vel)),
+                           float(frames.ned_yaw_to_enu(yaw_ned)))
 
     def hl_takeoff_land(self, takeoff: bool, height: float, yaw: float | None, duration: float,
                         velocity: float | None, relative: bool) -> int:
@@ -280,14 +282,16 @@ class Vehicle:
             self.pwm = [0, 0, 0, 0]
         if self.params.get("motorPowerSet.enable"):
             self.pwm = [int(self.params.get(f"motorPowerSet.m{i}")) for i in range(1, 5)]
-        vbat = self.battery.v_term
+        # rotor-speed command of PWM x battery terminal voltage; refreshed at 500 Hz (when the
+        # controller output changes) and whenever the motors are cut; the rotor lag (tens of
+        # ms) dominates the 1 ms hold
         if self.k % 2 == 0 or mode == "off":
             self.u[0, :] = actuators.pwm_to_rotor_speed(np.asarray(self.pwm, float), self.vp,
-                                                        max(vbat, 0.5))
+                                                        max(self.battery.v_term, 0.5))
         self._disturbance(now / 1e3)
         sf = self.stepper.advance(self.x, self.u, self.d)
-        thrusts = actuators.rotor_speed_to_thrust(self.x[0, 13:17], self.vp)
-        self.battery.step(thrusts, SIM_DT)
+        vp, w = self.vp, self.x[0, 13:17].tolist()
+        self.battery.step([vp.thrust_lin * wi + vp.thrust_quad * wi * wi for wi in w], SIM_DT)
         self._sense(sf[0])
 
     def _hl_tick(self, now: float) -> None:

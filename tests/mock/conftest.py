@@ -32,6 +32,15 @@ def wait_until(pred: Callable[[], bool], timeout: float = 5.0, poll: float = 0.0
     return pred()
 
 
+def recv_reply(sock) -> bytes:
+    """Next datagram from the mock that is not console text (port 0: the supervisor prints its
+    state changes to the client right after boot)."""
+    while True:
+        d = sock.recv(64)
+        if not d or d[0] >> 4 != 0:
+            return d
+
+
 @pytest.fixture
 def mock_factory():
     made: list[MockCrazyflie] = []

@@ -14,7 +14,7 @@ from cflib.crazyflie import Crazyflie
 from cfindi.errors import LinkError
 from cfindi.fw import toc as fwtoc
 from mock import MockCrazyflie
-from tests.mock.conftest import close, connect
+from tests.mock.conftest import close, connect, recv_reply
 
 
 def _item_requests(m) -> tuple[int, int]:
@@ -98,14 +98,18 @@ def test_replies_from_bound_socket_and_masked_link_bits(mock_factory):
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.connect(("127.0.0.1", m.port))  # a connected socket drops foreign sources
     s.settimeout(2)
+
+    def reply() -> bytes:
+        return recv_reply(s)
+
     try:
         s.send(bytes((0xF1,)) + b"\x00")  # link source with link bits 0
-        assert s.recv(64)[1:19] == b"Bitcraze Crazyflie"
+        assert reply()[1:19] == b"Bitcraze Crazyflie"
         s.send(bytes((0xFD,)) + b"\x00")  # same with link bits 0x0C
-        rep = s.recv(64)
+        rep = reply()
         assert rep[0] >> 4 == 15 and rep[0] & 3 == 1 and len(rep) == 31
         s.send(b"\xdd\x00")
-        assert s.recv(64) == b"\xd1\x00\x0c\x00\x00\x00"
+        assert reply() == b"\xd1\x00\x0c\x00\x00\x00"
     finally:
         s.close()
 

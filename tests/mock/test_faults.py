@@ -8,7 +8,7 @@ import pytest
 from cflib.crazyflie.log import LogConfig
 
 from mock.faults import FaultConfig
-from tests.mock.conftest import wait_until
+from tests.mock.conftest import recv_reply, wait_until
 
 
 def _sock(m) -> socket.socket:
@@ -47,7 +47,7 @@ def test_latency_jitter_loss_dup(mock_factory):
         assert _echo_rtt(s) is None  # reply lost
         m.set_faults(loss_out=0.0, dup_out=1.0)
         assert _echo_rtt(s) is not None
-        assert s.recv(64)[1:] == _SEQ[0].to_bytes(9, "little")  # the duplicate
+        assert recv_reply(s)[1:] == _SEQ[0].to_bytes(9, "little")  # the duplicate
         m.set_faults(dup_out=0.0, loss_in=0.5)
         s.settimeout(0.05)
         answered = sum(_echo_rtt(s) is not None for _ in range(40))

@@ -8,7 +8,7 @@ import threading
 import pytest
 from cflib.crazyflie.log import LogConfig
 
-from tests.mock.conftest import close, wait_until
+from tests.mock.conftest import close, recv_reply, wait_until
 
 
 def _collect(cf, conf: LogConfig, n: int, timeout: float = 5.0) -> list[tuple[int, dict]]:
@@ -91,7 +91,7 @@ def test_block_limits_and_error_codes(mock_factory):
 
     def ctl(payload: bytes) -> bytes:
         s.send(b"\x5d" + payload)
-        return s.recv(64)
+        return recv_reply(s)
 
     try:
         assert ctl(b"\x05") == b"\x51\x05\x00\x00"  # RESET: 3-byte reply

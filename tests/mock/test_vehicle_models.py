@@ -11,6 +11,7 @@ from scipy import signal
 from mock.imu import EstimateNoise, Lpf2p
 from mock.logblocks import LogBlocks, convert
 from mock.toc import LogToc
+from tests.mock.conftest import recv_reply
 from tests.mock.test_setpoints import _stream
 
 
@@ -69,7 +70,7 @@ def test_unknown_port_is_ignored(mock_factory):
         s.send(bytes((0xA0,)) + b"\x01\x02")  # port 10: nothing listens in the firmware
         s.send(bytes((0xB3,)))  # port 11
         s.send(b"\xfc" + bytes(9))  # then an echo: the only reply
-        assert s.recv(64) == b"\xf0" + bytes(9)
+        assert recv_reply(s) == b"\xf0" + bytes(9)
         with pytest.raises(socket.timeout):
             while True:
                 d = s.recv(64)
