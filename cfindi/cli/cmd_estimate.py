@@ -70,7 +70,8 @@ def _run(args: argparse.Namespace) -> int:
         from cfindi.ident.plots import plot_effectiveness
 
         res = estimate_effectiveness(log, tau=args.tau, cutoff_hz=args.cutoff,
-                                     rate_hz=args.rate, t_span=_span(args))
+                                     rate_hz=args.rate, t_span=_span(args),
+                                     allow_gaps=args.allow_gaps)
         summary = res.to_dict()
         params = res.fw_params()
         ci = {k: v["ci95"] for k, v in summary["firmware"].items()}
@@ -84,7 +85,8 @@ def _run(args: argparse.Namespace) -> int:
 
         res = estimate_actuator(log, command=args.command, response=args.response,
                                 rate_hz=args.rate, min_step=args.min_step, hold_s=args.hold,
-                                delay_s=args.delay, fit_delay=args.fit_delay, t_span=_span(args))
+                                delay_s=args.delay, fit_delay=args.fit_delay, t_span=_span(args),
+                                allow_gaps=args.allow_gaps)
         summary = res.to_dict()
         params = res.fw_params()
         ci = {k: res.act_dyn_ci95 for k in params}
@@ -99,7 +101,7 @@ def _run(args: argparse.Namespace) -> int:
         from cfindi.ident.thrust_map import K_THR_FIRMWARE, estimate_thrust_map
 
         res = estimate_thrust_map(log, tau=args.tau, cutoff_hz=args.cutoff, rate_hz=args.rate,
-                                  t_span=_span(args))
+                                  t_span=_span(args), allow_gaps=args.allow_gaps)
         summary = res.to_dict()
         params = {}
         ci = {}
@@ -159,6 +161,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "log's ctrlINDI.act_dyn_*); simulate: the plant's motor_tau")
     p.add_argument("--cutoff", type=float, default=8.0, help="filter H cutoff [Hz] (8)")
     p.add_argument("--rate", type=float, help="resampling rate [Hz] (default: the log's)")
+    p.add_argument("--allow-gaps", action="store_true", help="mask holes in the log (radio "
+                   "packet loss) with 0.5 s margins instead of refusing the log")
     p.add_argument("--t0", type=float, help="analyse from this time [s]")
     p.add_argument("--t1", type=float, help="analyse up to this time [s]")
     p.add_argument("--command", help="actuator: step command column (default: thrust command)")

@@ -173,13 +173,15 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
                       hold_s: float = 0.38, pre_s: float = 0.05, delay_s: float = 0.0,
                       fit_delay: bool = False, min_steps: int = 2,
                       t_span: tuple[float, float] | None = None,
-                      drag_column: str | None = "auto") -> ActuatorResult:
+                      drag_column: str | None = "auto",
+                      allow_gaps: bool = False) -> ActuatorResult:
     """Estimate the actuator time constant from the steps of ``command`` seen in ``response``.
 
     For an accelerometer response the climb-speed drag is fitted as well: ``drag_column`` is a
     vertical-velocity column, ``"auto"`` integrates the accelerometer itself (climb speed since
     the step; far less noisy than a velocity estimate), None = no drag term. The 63.2 % rule is
-    then applied to the response with the fitted drag term removed.
+    then applied to the response with the fitted drag term removed. ``allow_gaps``: steps whose
+    window touches a hole in the log are skipped instead of the log being refused.
 
     Raises LogFormatError for missing columns/NaNs and EstimationError when fewer than
     ``min_steps`` clean steps (≥ ``min_step`` command units, flat for ``hold_s``) are found.
@@ -190,11 +192,18 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
     if drag_column == "auto":
         drag_column = None
     cols = [cmd, response] + ([drag_column] if drag_column else [])
-    t, X = log.uniform(cols, rate_hz, t_span)
+    if allow_gaps:
+        t, X, valid = log.uniform_masked(cols, rate_hz, t_span, guard_s=0.0)
+    else:
+        t, X = log.uniform(cols, rate_hz, t_span)
+        valid = np.ones(t.shape, dtype=bool)
     check_finite(X, cols, str(log.path or "log"))
     check_duration(t, hold_s + pre_s, "actuator estimation")
     c, y = X[:, 0], X[:, 1]
-    ks = detect_steps(t, c, min_step, hold_s, pre_s)
+    dt0 = float(np.median(np.diff(t)))
+    npre0, nhold0 = int(round(pre_s / dt0)), int(round(hold_s / dt0))
+    ks = [k for k in detect_steps(t, c, min_step, hold_s, pre_s)
+          if valid[max(0, k - npre0):k + nhold0].all()]
     if len(ks) < min_steps:
         raise EstimationError(
             f"{log.path or 'log'}: found {len(ks)} clean steps of ≥ {min_step:g} in {cmd} "

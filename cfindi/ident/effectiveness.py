@@ -99,7 +99,8 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                            rate_hz: float | None = None, t_span: tuple[float, float] | None = None,
                            trim_s: float = 0.5, min_duration_s: float = 3.0,
                            thrust_min: float = 1000.0, min_cmd_std: float = 20.0,
-                           max_rel_ci: float = 0.5, coupled: bool = True) -> EffectivenessResult:
+                           max_rel_ci: float = 0.5, coupled: bool = True,
+                           allow_gaps: bool = False) -> EffectivenessResult:
     """Estimate G1 (all axes) and G2 (yaw) from a flight log (eq 3.10).
 
     ``tau`` [s] is the actuator model time constant (default: the log's ``ctrlINDI.act_dyn_*``).
@@ -112,19 +113,25 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
     off-diagonal terms of the full G1 (inertia products, asymmetries) are estimated alongside
     instead of biasing the diagonal when the commands are correlated (closed loop); the
     firmware uses only the diagonal. ``coupled=False`` is the per-axis eq 3.10 as printed.
+    ``allow_gaps``: holes in the log (radio packet loss) are masked out with 0.5 s margins
+    instead of being an error.
     """
     rate_cols = pick(log, GYRO, "body-rate")
     cmd_cols = pick(log, CMD_RPY, "roll/pitch/yaw command")
     thr = log.first_present(*CMD_THRUST)
     cols = list(rate_cols) + list(cmd_cols) + ([thr] if thr else [])
-    t, X = log.uniform(cols, rate_hz, t_span)
+    if allow_gaps:
+        t, X, valid = log.uniform_masked(cols, rate_hz, t_span)
+    else:
+        t, X = log.uniform(cols, rate_hz, t_span)
+        valid = np.ones(t.shape, dtype=bool)
     where = f"{log.path or 'log'}"
     check_finite(X, cols, where)
     check_duration(t, min_duration_s + 2 * trim_s, "effectiveness estimation")
     prep = Prep(rate_hz=float(rate_hz or log.rate_hz), cutoff_hz=cutoff_hz)
     omega = body_rates(rate_cols, X[:, 0:3])
     u = X[:, 3:6]
-    mask = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s)
+    mask = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s) & valid
     if thr:
         mask &= X[:, 6] >= thrust_min
     if mask.sum() < min_duration_s * prep.rate_hz:

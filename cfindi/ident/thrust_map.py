@@ -64,18 +64,24 @@ def estimate_thrust_map(log: FlightLog, *, tau: float | None = None, cutoff_hz: 
                         rate_hz: float | None = None, t_span: tuple[float, float] | None = None,
                         trim_s: float = 0.5, min_duration_s: float = 3.0,
                         thrust_min: float = 1000.0, min_cmd_std: float = 100.0,
-                        max_rel_ci: float = 0.2) -> ThrustMapResult:
-    """Estimate K_cmd from the thrust command and the measured specific force (eq 3.17)."""
+                        max_rel_ci: float = 0.2, allow_gaps: bool = False) -> ThrustMapResult:
+    """Estimate K_cmd from the thrust command and the measured specific force (eq 3.17).
+
+    ``allow_gaps``: holes in the log are masked out (0.5 s margins) instead of an error."""
     cmd = pick_one(log, CMD_THRUST, "thrust command")
     acc = pick_one(log, ACC_CANDIDATES, "vertical acceleration")
-    t, X = log.uniform([cmd, acc], rate_hz, t_span)
+    if allow_gaps:
+        t, X, valid = log.uniform_masked([cmd, acc], rate_hz, t_span)
+    else:
+        t, X = log.uniform([cmd, acc], rate_hz, t_span)
+        valid = np.ones(t.shape, dtype=bool)
     where = str(log.path or "log")
     check_finite(X, [cmd, acc], where)
     check_duration(t, min_duration_s + 2 * trim_s, "thrust-map estimation")
     prep = Prep(rate_hz=float(rate_hz or log.rate_hz), cutoff_hz=cutoff_hz)
     T = X[:, 0]
     f = X[:, 1] * GRAVITY if acc == FN.ACC_BODY[2] else (X[:, 1] + 1.0) * GRAVITY
-    mask = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s) & (T >= thrust_min)
+    mask = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s) & (T >= thrust_min) & valid
     if mask.sum() < min_duration_s * prep.rate_hz:
         raise EstimationError(f"{where}: only {mask.sum() / prep.rate_hz:.2f} s in flight "
                               f"(thrust >= {thrust_min}); need {min_duration_s:.1f} s")

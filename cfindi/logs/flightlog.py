@@ -105,8 +105,24 @@ class FlightLog:
 
         Returns ``(t, X)`` with ``t`` shape (M,) [s] and ``X`` shape (M, len(names)). The grid runs
         over the common span of the columns (or ``t_span``) at ``rate_hz`` (default: the log's
-        rate). Raises LogFormatError if a column is missing or has < 2 samples.
+        rate). Raises LogFormatError if a column is missing, has < 2 samples, holds inf, or has a
+        hole (NaN run) longer than ``max_gap`` times its median sample spacing inside the span.
         """
+        t, X, _ = self._uniform(names, rate_hz, t_span, max_gap, 0.0, strict=True)
+        return t, X
+
+    def uniform_masked(self, names: Sequence[str], rate_hz: float | None = None,
+                       t_span: tuple[float, float] | None = None, max_gap: float = 5.0,
+                       guard_s: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Like :meth:`uniform` but tolerates holes (e.g. radio packet loss): returns
+        ``(t, X, valid)`` with ``valid`` False inside every hole longer than ``max_gap`` sample
+        periods and ``guard_s`` [s] around it (filters and derivatives need that long to
+        recover from the interpolated stretch)."""
+        return self._uniform(names, rate_hz, t_span, max_gap, guard_s, strict=False)
+
+    def _uniform(self, names: Sequence[str], rate_hz: float | None,
+                 t_span: tuple[float, float] | None, max_gap: float, guard_s: float,
+                 strict: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         self.require(names)
         rate = float(rate_hz or self.rate_hz)
         if not np.isfinite(rate) or rate <= 0:
@@ -119,6 +135,7 @@ class FlightLog:
         t1 = min(tt[-1] for tt, _ in ser)
         if t_span is not None:
             t0, t1 = max(t0, t_span[0]), min(t1, t_span[1])
+        holes: list[tuple[float, float]] = []
         for n, (tt, vv) in zip(names, ser):
             if not np.all(np.isfinite(vv)):
                 k = int(np.flatnonzero(~np.isfinite(vv))[0])
@@ -128,18 +145,22 @@ class FlightLog:
             med = float(np.median(gaps))
             inside = (tt[1:] > t0) & (tt[:-1] < t1)
             big = np.flatnonzero(inside & (gaps > max_gap * med))
-            if big.size:
+            if big.size and strict:
                 k = int(big[0])
                 raise LogFormatError(
                     f"{self._where()}: column {n!r} has no values (NaN) from t = {tt[k]:.3f} s "
                     f"to {tt[k + 1]:.3f} s ({gaps[k] / med:.0f} sample periods)")
+            holes += [(float(tt[k]), float(tt[k + 1])) for k in big]
         if t1 <= t0:
             raise LogFormatError(f"{self._where()}: the columns {list(names)} do not overlap "
                                  f"in time")
         n = int(np.floor((t1 - t0) * rate + 1e-9)) + 1
         t = t0 + np.arange(n) / rate
         X = np.column_stack([np.interp(t, tt, vv) for tt, vv in ser])
-        return t, X
+        valid = np.ones(n, dtype=bool)
+        for a, b in holes:
+            valid &= ~((t > a - guard_s) & (t < b + guard_s))
+        return t, X, valid
 
     def slice(self, t0: float, t1: float) -> FlightLog:
         """Rows with ``t0 <= time <= t1`` (same meta)."""

@@ -131,3 +131,20 @@ def test_estimators_read_usdlog_and_cfclient_files(tmp_path):
         for a, b in zip(r.axes, ref.axes):
             assert a.g1 == pytest.approx(b.g1, rel=2e-3)
         assert estimate_actuator(other).tau_fit == pytest.approx(0.045, rel=0.03)
+
+
+def test_gaps_are_an_error_unless_allowed(log45):
+    cols = dict(log45.columns)
+    for name in ("gyro.x", "ctrlINDI.cmd_thrust", "acc.z"):
+        cols[name] = cols[name].copy()
+        cols[name][4000:4150] = np.nan                    # 0.3 s of lost packets at t = 8 s
+    holed = FlightLog(log45.time, cols, log45.meta)
+    with pytest.raises(LogFormatError, match="has no values"):
+        estimate_effectiveness(holed, tau=0.045)
+    r = estimate_effectiveness(holed, tau=0.045, allow_gaps=True)
+    assert r.axis("p").g1 == pytest.approx(0.006, rel=0.03)
+    assert r.axis("p").fit.n < estimate_effectiveness(log45, tau=0.045).axis("p").fit.n - 500
+    a = estimate_actuator(holed, allow_gaps=True)
+    assert a.tau_fit == pytest.approx(0.045, rel=0.03)
+    assert estimate_thrust_map(holed, tau=0.045, allow_gaps=True).k_cmd == pytest.approx(
+        2.3e-4, rel=0.03)
