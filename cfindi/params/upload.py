@@ -9,6 +9,7 @@ refuses to re-initialise a flying controller. The INDI parameters are volatile i
 """
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -19,6 +20,8 @@ from cfindi.params.indi_set import INIT_ONLY, ParamSet, upload_order, validate
 
 if TYPE_CHECKING:
     from cfindi.link.vehicle import Vehicle
+
+TOGGLE_DWELL_S = 0.1  #: time on PID during the 1 -> 3 toggle [s] (the firmware loop runs at 1 kHz)
 
 
 @dataclass
@@ -64,6 +67,9 @@ def upload(vehicle: Vehicle, pset: ParamSet, *, persist: bool = False,
         if name == N.CONTROLLER and needs_toggle:
             say(f"{N.CONTROLLER} = {N.CONTROLLER_PID} (toggle so the INDI init reads the new cut-offs)")
             vehicle.params.set(N.CONTROLLER, N.CONTROLLER_PID, verify=False)
+            # let the stabilizer loop run its controller init on PID before switching back:
+            # two writes inside one loop iteration would never re-initialise INDI
+            threading.Event().wait(TOGGLE_DWELL_S)
             toggled = vehicle.params.get(N.CONTROLLER)
             rep.reinitialised = toggled == N.CONTROLLER_PID
             if not rep.reinitialised:

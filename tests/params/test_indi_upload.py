@@ -109,3 +109,20 @@ def test_persist_reports_volatile_indi_params(vehicle):
     v, _m = vehicle
     rep = upload(v, param_set_from_dict({"ctrlINDI.g1_p": 0.0066}, "p"), persist=True)
     assert "ctrlINDI.g1_p" in rep.not_persistent
+
+
+def test_cli_upload_show_diff(vehicle, tmp_path, capsys):
+    from cfindi.cli.main import main
+
+    _v, m = vehicle
+    f = tmp_path / "set.toml"
+    f.write_text('[params]\n"ctrlINDI.g1_p" = 0.0071\n"posCtrlIndi.K_xi_x" = 1.1\n')
+    assert main(["params", "diff", str(f), "--uri", m.uri]) == 1
+    assert main(["params", "upload", str(f), "--uri", m.uri]) == 0
+    assert main(["params", "diff", str(f), "--uri", m.uri]) == 0
+    assert main(["params", "show", "--uri", m.uri, "--group", "posCtrlIndi", "--json"]) == 0
+    assert '"posCtrlIndi.K_xi_x": 1.1' in capsys.readouterr().out
+    bad = tmp_path / "bad.toml"
+    bad.write_text('"ctrlINDI.filt_cutoff" = 1000.0\n')
+    assert main(["params", "upload", str(bad), "--uri", m.uri]) == 2
+    assert "unsafe" in capsys.readouterr().err
