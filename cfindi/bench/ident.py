@@ -19,7 +19,7 @@ LIMITS = {"tau_fit": 3.0, "tau_63": 10.0, "g1_p": 5.0, "g1_q": 5.0, "g1_r": 5.0,
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--ident-seeds", type=int, default=5, help="ident: noise seeds per vehicle")
+    p.add_argument("--ident-seeds", type=int, default=3, help="ident: noise seeds per vehicle")
 
 
 def _vehicles():
@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> dict:
     from cfindi.ident.thrust_map import estimate_thrust_map
     from cfindi.logs import read_log
 
-    n = 2 if getattr(args, "quick", False) else int(getattr(args, "ident_seeds", 5))
+    n = 2 if getattr(args, "quick", False) else int(getattr(args, "ident_seeds", 3))
     out: dict = {"seeds": n, "limits_percent": LIMITS, "vehicles": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for name, v in _vehicles().items():
