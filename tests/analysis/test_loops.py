@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cfindi.analysis.loops import (AxisModel, close_velocity_loop, first_order, indi_loop,
+from cfindi.analysis.loops import (AxisModel, close_velocity_loop,
                                    recovery_time, seed_eq41, volodscoi_eq41)
 from cfindi.analysis.tf import Tf
 from cfindi.control.filters import actuator_alpha, butterworth2_fw_coeffs
