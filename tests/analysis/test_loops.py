@@ -105,3 +105,18 @@ def test_time_domain_axis_equals_transfer_function_for_constant_K(meas_delay, mo
     d = np.where(np.arange(700) > 50, 1.4, 0.0)
     y, _ = simulate_axis(m, nu, d)
     np.testing.assert_allclose(y, m.loop().response(nu, d), atol=1e-9)
+
+
+def test_thesis_recovery_about_half_a_second_with_its_printed_filter():
+    """Thesis §4.1: measured v̇ back on the expected track after ≈ 0.5 s. The derived d -> v̇ of
+    the acceleration loop gives that with the text's T0 filter (ωn = 8 rad/s, ζ = 0.707), and
+    ≈ 0.2 s with the 50 rad/s filter of the Simulink model / firmware."""
+    t = np.arange(1500) * 0.002
+    alpha = actuator_alpha(0.0617, 0.002)
+    rec = {}
+    for wn, zeta in ((8.0, 0.707), (50.0, 0.55)):
+        m = AxisModel(tau_true=0.0617, alpha_model=alpha, filt_hz=None, wn=wn, zeta=zeta,
+                      K=40 / 45)
+        rec[wn] = recovery_time(t, m.loop().dist.step(t.size), 0.0, 0.1)
+    assert 0.4 < rec[8.0] < 0.6
+    assert 0.15 < rec[50.0] < 0.25
