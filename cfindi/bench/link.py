@@ -1,14 +1,18 @@
-"""`cfindi bench link`: unmodified cflib against the in-process mock over real UDP on 127.0.0.1.
+"""`cfindi bench link`: unmodified cflib against the mock over real UDP on 127.0.0.1.
 
-Figures (each next to its target): cflib echo round trip p50/p99 (15:0 packets through
-``Crazyflie.send_packet`` and a port callback, i.e. including cflib's receive thread and
-dispatcher), echo packets/s with a window of 32 in flight, log throughput with all 16 blocks at
-100 Hz (samples lost = timestamp gaps), cold/cached connect time, and the mock's real-time pacing
-while the vehicle hovers (sim-time drift vs wall clock and the loop thread's CPU share).
+The mock runs as ``python -m mock`` in its own process (``--link-mode subprocess``, default: as
+a Crazyflie is a separate device) or in this process (``inprocess``: cflib then shares the GIL
+with it). Figures (each next to its target): cold/cached connect time, cflib echo round trip
+p50/p99 (15:0 packets through ``Crazyflie.send_packet`` and a port callback, i.e. including
+cflib's receive thread and dispatcher), echo packets/s with 32 in flight, log throughput with
+all 16 blocks of 26 bytes at 100 Hz (samples lost = timestamp gaps), and, while the vehicle
+hovers under the firmware INDI, the real-time pacing (drift of the logged ``sim.t`` against the
+wall clock) and the mock's CPU share (whole process from /proc, or the loop thread in-process).
 """
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import struct
 import tempfile
@@ -20,6 +24,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--link-duration", type=float, default=60.0,
                    help="pacing/log-throughput window [s] (default 60; --quick uses 10)")
     p.add_argument("--link-echoes", type=int, default=2000, help="echo round trips to time")
+    p.add_argument("--link-mode", choices=("subprocess", "inprocess"), default="subprocess",
+                   help="mock in its own process (as `cfindi mock`, default) or in this one "
+                        "(shares the GIL with cflib)")
 
 
 #: first byte of our echo payloads: 9 bytes like cflib's own pings (its latency callback
@@ -90,66 +97,136 @@ def _echo(cf, n: int) -> tuple[list[float], float]:
     return rtts, rate
 
 
-def _logs_and_pacing(m, cf, duration: float) -> dict:
+class _InProcess:
+    """The mock in this process (cflib shares the GIL with it)."""
+
+    mode = "inprocess"
+
+    def __init__(self) -> None:
+        from mock import MockCrazyflie
+
+        self.m = MockCrazyflie(port=0, seed=1)
+        self.uri = self.m.uri
+
+    def cpu_s(self) -> float:
+        return self.m.server.cpu_time  # the loop thread's CPU time
+
+    def errors(self) -> int:
+        return len(self.m.server.errors)
+
+    def stop(self) -> None:
+        self.m.stop()
+
+
+class _Subprocess:
+    """``python -m mock`` in its own process, as the CLI runs it (a separate device)."""
+
+    mode = "subprocess"
+
+    def __init__(self) -> None:
+        import subprocess
+        import sys
+
+        self.p = subprocess.Popen([sys.executable, "-m", "mock", "--port", "0", "--seed", "1"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.p.stdout.readline().strip()
+        if not line.startswith("udp://"):
+            self.p.kill()
+            raise RuntimeError(f"mock did not start: {line!r} {self.p.stderr.read()[:500]}")
+        self.uri = line
+
+    def cpu_s(self) -> float | None:
+        """utime + stime of the whole mock process (Linux /proc), else None."""
+        try:
+            with open(f"/proc/{self.p.pid}/stat", encoding="ascii") as fh:
+                f = fh.read().rsplit(")", 1)[1].split()
+            return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
+        except (OSError, ValueError, IndexError):
+            return None
+
+    def errors(self) -> int | None:
+        """Handler errors the mock reports on stderr when it stops (None before stop)."""
+        return self._errors
+
+    _errors: int | None = None
+
+    def stop(self) -> None:
+        self.p.terminate()  # SIGTERM: the CLI stops cleanly and reports handler errors
+        try:
+            _, err = self.p.communicate(timeout=10)
+        except Exception:  # noqa: BLE001
+            self.p.kill()
+            return
+        n = 0
+        for line in err.splitlines():
+            if "handler error(s)" in line:
+                n += int(line.split(": ", 1)[1].split()[0])
+        self._errors = n
+
+
+def _logs_and_pacing(host, cf, duration: float) -> dict:
+    """All 16 blocks (26 B) at 100 Hz while hovering under INDI; block 0 carries sim.t and
+    sim.z, so drift and flight are measured from the mock's own log data."""
     from cflib.crazyflie.log import LogConfig
 
     stamps: list[list[int]] = [[] for _ in range(16)]
+    sim_t: list[tuple[float, float, float]] = []  # (wall, sim.t, sim.z)
     confs = []
     names = ["stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.roll",
              "stateEstimate.pitch", "stateEstimate.yaw"]
     for b in range(16):
         c = LogConfig(f"bench{b}", period_in_ms=10)
-        for n in names:
+        for n in (["sim.t", "sim.z"] + names[2:]) if b == 0 else names:
             c.add_variable(n, "float")
         c.add_variable("motor.m1", "uint16_t")  # 6*4 + 2 = 26 bytes: a full block
         c.data_received_cb.add_callback(lambda ts, d, conf, b=b: stamps[b].append(ts))
-        cf.log.add_config(c)
         confs.append(c)
+    confs[0].data_received_cb.add_callback(
+        lambda ts, d, conf: sim_t.append((time.perf_counter(), d["sim.t"], d["sim.z"])))
+    for c in confs:
+        cf.log.add_config(c)
     # fly: take off and hover so that the pacing is measured with the controller running
     cf.param.set_value("stabilizer.controller", 3)
     # as on the real Crazyflie: the zero setpoint of the previous close_link() holds priority
     # CRTP; notify-setpoint-stop hands the commander back to the high-level planner
     cf.commander.send_notify_setpoint_stop()
     cf.high_level_commander.takeoff(0.5, 1.5)
-    deadline = time.perf_counter() + 6
-    while time.perf_counter() < deadline and not m.read(lambda v: -v.x[0, 2] > 0.4):
-        time.sleep(0.02)
     for c in confs:
         c.start()
-    deadline = time.perf_counter() + 5
-    while not all(c.started for c in confs) and time.perf_counter() < deadline:
-        time.sleep(0.01)
-    time.sleep(0.2)
-    for s in stamps:
-        s.clear()
-    srv = m.server
-    cpu0, wall0 = srv.cpu_time, time.perf_counter()
-    sim0 = m.sim_time
+    deadline = time.perf_counter() + 8
+    while time.perf_counter() < deadline and not (sim_t and sim_t[-1][2] > 0.4):
+        time.sleep(0.02)
+    for st in stamps:
+        st.clear()
+    sim_t.clear()
+    cpu0, wall0 = host.cpu_s(), time.perf_counter()
     time.sleep(duration)
-    sim1, wall1, cpu1 = m.sim_time, time.perf_counter(), srv.cpu_time
-    flying = m.read(lambda v: bool(v.supervisor.is_flying and -v.x[0, 2] > 0.3))
+    cpu1, wall1 = host.cpu_s(), time.perf_counter()
     for c in confs:
         c.stop()
-    received = sum(len(s) for s in stamps)
+    window = [x for x in sim_t if x[0] <= wall1]
+    received = sum(len(st) for st in stamps)
     lost = 0
-    for s in stamps:
-        for a, b in zip(s, s[1:]):
+    for st in stamps:
+        for a, b in zip(st, st[1:]):
             lost += max(0, round((b - a) / 10) - 1)
     wall = wall1 - wall0
+    (w0, s0, _), (w1, s1, z1) = window[0], window[-1]
     return {
         "log_blocks": 16, "log_period_ms": 10, "log_samples_received": received,
         "log_samples_per_s": received / wall, "log_samples_lost": lost,
         "log_samples_lost_target": 0,
-        "pacing_window_s": wall, "pacing_drift_pct": 100.0 * ((sim1 - sim0) - wall) / wall,
+        "pacing_window_s": wall,
+        "pacing_drift_pct": 100.0 * ((s1 - s0) - (w1 - w0)) / (w1 - w0),
         "pacing_drift_target_pct": 1.0,
-        "mock_cpu_share_pct": 100.0 * (cpu1 - cpu0) / wall, "mock_cpu_target_pct": 30.0,
-        "vehicle_flying_during_pacing": bool(flying),
+        "mock_cpu_share_pct": None if cpu0 is None or cpu1 is None
+        else 100.0 * (cpu1 - cpu0) / wall,
+        "mock_cpu_target_pct": 30.0,
+        "vehicle_flying_during_pacing": bool(min(x[2] for x in window) > 0.3),
     }
 
 
 def run(args: argparse.Namespace) -> dict:
-    from mock import MockCrazyflie
-
     import cflib.crtp
 
     cflib.crtp.init_drivers()
@@ -157,26 +234,34 @@ def run(args: argparse.Namespace) -> dict:
     if getattr(args, "quick", False):
         duration = min(duration, 10.0)
     n_echo = getattr(args, "link_echoes", 2000)
-    out: dict = {"note": "loopback UDP, unmodified cflib 0.1.34; noisy while other work runs"}
-    with MockCrazyflie(port=0, seed=1) as m, tempfile.TemporaryDirectory() as cache:
-        cf, cold = _connect(m.uri, cache)
-        cf.close_link()
-        cf, cached = _connect(m.uri, cache)
-        out.update(connect_cold_s=cold, connect_cold_target_s=0.5, connect_cached_s=cached,
-                   connect_cached_target_s=0.2)
-        try:
-            rtts, rate = _echo(cf, n_echo)
-            out.update(echo_n=len(rtts), echo_p50_ms=1e3 * _pct(rtts, 0.5),
-                       echo_p50_target_ms=0.2, echo_p99_ms=1e3 * _pct(rtts, 0.99),
-                       echo_p99_target_ms=1.0, echo_mean_ms=1e3 * statistics.fmean(rtts),
-                       packets_per_s=rate, packets_per_s_target=10000)
-            out.update(_logs_and_pacing(m, cf, duration))
-        finally:
+    mode = getattr(args, "link_mode", "subprocess")
+    out: dict = {"note": "loopback UDP, unmodified cflib 0.1.34; noisy while other work runs",
+                 "mock_mode": mode}
+    host = _Subprocess() if mode == "subprocess" else _InProcess()
+    try:
+        with tempfile.TemporaryDirectory() as cache:
+            cf, cold = _connect(host.uri, cache)
             cf.close_link()
-        out["mock_handler_errors"] = len(m.errors)
+            cf, cached = _connect(host.uri, cache)
+            out.update(connect_cold_s=cold, connect_cold_target_s=0.5, connect_cached_s=cached,
+                       connect_cached_target_s=0.2)
+            try:
+                rtts, rate = _echo(cf, n_echo)
+                out.update(echo_n=len(rtts), echo_p50_ms=1e3 * _pct(rtts, 0.5),
+                           echo_p50_target_ms=0.2, echo_p99_ms=1e3 * _pct(rtts, 0.99),
+                           echo_p99_target_ms=1.0, echo_mean_ms=1e3 * statistics.fmean(rtts),
+                           packets_per_s=rate, packets_per_s_target=10000)
+                out.update(_logs_and_pacing(host, cf, duration))
+            finally:
+                cf.close_link()
+    finally:
+        host.stop()
+    out["mock_handler_errors"] = host.errors()
+    cpu = out.get("mock_cpu_share_pct")
     out["pass"] = bool(
         out["connect_cold_s"] < 0.5 and out["connect_cached_s"] < 0.2
         and out["echo_p50_ms"] < 0.2 and out["echo_p99_ms"] < 1.0
         and out["packets_per_s"] >= 10000 and out["log_samples_lost"] == 0
-        and abs(out["pacing_drift_pct"]) < 1.0 and out["mock_cpu_share_pct"] < 30.0)
+        and abs(out["pacing_drift_pct"]) < 1.0 and (cpu is None or cpu < 30.0)
+        and out["vehicle_flying_during_pacing"])
     return out
