@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import threading
 
+import numpy as np
 import pytest
 
 from mock import MockCrazyflie
@@ -97,13 +98,28 @@ def test_persistent_store_survives_restart(tmp_path):
 
 
 def test_controller_switch_and_filt_cutoff_on_reinit(mock_factory, cflib_connect):
-    m = mock_factory(speed="stepped")
+    """Gains act at once; ctrlINDI.filt_cutoff only when the controller is (re)initialised."""
+    from cfindi.fw import indi_layout as L
+
+    m = mock_factory(speed="stepped", controller=3)
     cf = cflib_connect(m)
+    coef = lambda: m.read(lambda v: v.controller.st[L.FS_COEF_PQ:L.FS_COEF_PQ + 5].copy())  # noqa: E731
+    c8 = coef()
+    cf.param.set_value("ctrlINDI.filt_cutoff", 20.0)
+    cf.param.set_value("ctrlINDI.g1_p", 0.007)
+    assert wait_until(lambda: m.read(lambda v: v.indi_prm.vec[2]) == pytest.approx(0.007))
+    m.advance(0.05)
+    assert np.array_equal(coef(), c8)  # cutoff not applied in flight: no re-init
+    cf.param.set_value("stabilizer.controller", 1)  # toggle 3 -> 1 -> 3 as the recipe says
+    assert wait_until(lambda: m.read(lambda v: v.controller_kind) == 1 or m.advance(0.01))
     cf.param.set_value("stabilizer.controller", 3)
-    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("stabilizer.controller"))
-                      == 3)
-    m.advance(0.01)
-    assert m.read(lambda v: v.controller_kind) == 3
+    assert wait_until(lambda: m.read(lambda v: v.controller_kind) == 3 or m.advance(0.01))
+    c20 = coef()
+    assert not np.array_equal(c20, c8)
+    # the new coefficients are the 20 Hz Butterworth at 500 Hz: unit DC gain (b sum / a sum)
+    b0, b1, b2, a1, a2 = c20
+    assert (b0 + b1 + b2) / (1 + a1 + a2) == pytest.approx(1.0)
+    assert b0 > c8[0]  # a higher cutoff has larger b coefficients
 
 
 def test_indi_names_types_defaults_and_live_logs(mock_factory, cflib_connect):
