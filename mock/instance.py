@@ -22,7 +22,8 @@ class MockCrazyflie:
     """
 
     def __init__(self, port: int = 19850, host: str = "127.0.0.1", speed: str | float = "realtime",
-                 faults: FaultConfig | None = None, persist: str | None = None, autostart: bool = True,
+                 faults: FaultConfig | None = None, persist: str | None = None,
+                 autostart: bool = True,
                  **vehicle_options: Any) -> None:
         opts = VehicleOptions(**vehicle_options)
         self.core = Core(opts, persist)

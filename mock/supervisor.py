@@ -129,7 +129,8 @@ class Supervisor:
         """Conditions -> transition table of fw supervisor_state_machine.c (+ Crashed, landed
         and preflight timeouts); returns 'run', 'level' (level-out) or 'off' (null setpoint)."""
         self._tumble(dt_ms, acc_g)
-        if self.estop_wdt_kicked_ms is not None and now_ms - self.estop_wdt_kicked_ms > ESTOP_WDT_MS:
+        kicked = self.estop_wdt_kicked_ms
+        if kicked is not None and now_ms - kicked > ESTOP_WDT_MS:
             self.estop = True
         self._flying(dt_ms, motors_above_idle)
         tumbled = self.tumbled and self.tumble_check

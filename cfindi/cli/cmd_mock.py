@@ -21,9 +21,11 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
                    help="realtime | max | a factor such as 2 (sim time vs wall time)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (instance i uses seed+i)")
     p.add_argument("--controller", type=int, default=0, choices=(0, 1, 3),
-                   help="boot value of stabilizer.controller (0 auto as the firmware, 1 PID, 3 INDI)")
+                   help="boot value of stabilizer.controller "
+                        "(0 auto as the firmware, 1 PID, 3 INDI)")
     p.add_argument("--spacing", type=float, default=0.5, help="start positions along x [m]")
-    p.add_argument("--noise", type=float, default=1.0, help="sensor/estimate noise scale (0 = ideal)")
+    p.add_argument("--noise", type=float, default=1.0,
+                   help="sensor/estimate noise scale (0 = ideal)")
     p.add_argument("--persist", help="JSON file of the persistent-parameter store "
                                      "(instance i: FILE.i when --count > 1)")
     p.add_argument("--require-arming", action="store_true",
@@ -56,7 +58,8 @@ def run_mock(args: argparse.Namespace) -> int:
             if args.persist:
                 persist = args.persist if args.count == 1 else f"{args.persist}.{i}"
             mocks.append(MockCrazyflie(
-                port=args.port + i if args.port else 0, host=args.host, speed=args.speed, faults=faults,
+                port=args.port + i if args.port else 0, host=args.host, speed=args.speed,
+                faults=faults,
                 persist=persist, vehicle=args.vehicle, seed=args.seed + i,
                 start=(i * args.spacing, 0.0, 0.0), controller=args.controller,
                 noise=args.noise, require_arming=args.require_arming))

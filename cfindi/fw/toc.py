@@ -1,8 +1,9 @@
 """The firmware's general TOC: log variables and parameters a ground station and cfclient use.
 
 Names, C types and defaults as the Crazyflie firmware registers them (bitcraze/crazyflie-firmware
-2026.08, `src/modules/src/stabilizer.c`, `power_distribution_quadrotor.c`, `motors.c`, `pm_stm32f4.c`,
-`supervisor.c`, `commander.c`, `crtp_commander_high_level.c`, `deck/drivers/src/*.c`, `kalman*.c`) and
+2026.08, `src/modules/src/stabilizer.c`, `power_distribution_quadrotor.c`, `motors.c`,
+`pm_stm32f4.c`, `supervisor.c`, `commander.c`, `crtp_commander_high_level.c`,
+`deck/drivers/src/*.c`, `kalman*.c`) and
 crtp-protocol.md §4.4 (what cfclient reads). The INDI groups (``ctrlINDI.*``, ``posCtrlIndi.*``)
 live in :mod:`cfindi.fw.names`. Frames/units are the firmware's (ENU world, FLU body, degrees,
 legacy pitch: + nose up); convert with :mod:`cfindi.frames`.
@@ -67,7 +68,8 @@ LOG_VARS: tuple[LogVarSpec, ...] = tuple(
     + _f("stateEstimate", "qx qy qz qw", "", "quaternion body FLU -> world ENU")
     + _f("stateEstimateZ", "x y z", "mm", "position, world ENU", "int16_t")
     + _f("stateEstimateZ", "vx vy vz", "mm/s", "velocity, world ENU", "int16_t")
-    + _f("stateEstimateZ", "ax ay az", "mm/s^2", "acceleration, world; az includes gravity", "int16_t")
+    + _f("stateEstimateZ", "ax ay az", "mm/s^2", "acceleration, world; az includes gravity",
+         "int16_t")
     + [LogVarSpec("stateEstimateZ.quat", "uint32_t", "", "compressed quaternion (quatcompress.h)")]
     + _f("stateEstimateZ", "rateRoll ratePitch rateYaw", "mrad/s",
          "gyro.x, -gyro.y, gyro.z", "int16_t")
@@ -76,7 +78,8 @@ LOG_VARS: tuple[LogVarSpec, ...] = tuple(
     + _f("acc", "x y z", "g", "accelerometer, body FLU, 30 Hz LPF, +1 on z at rest")
     + _f("gyro", "x y z", "deg/s", "gyro, body FLU, 80 Hz LPF")
     + _f("motor", "m1 m2 m3 m4", "0..65535", "final PWM ratio", "uint16_t")
-    + _f("motor", "m1req m2req m3req m4req", "", "after battery compensation, before cap", "int32_t")
+    + _f("motor", "m1req m2req m3req m4req", "", "after battery compensation, before cap",
+         "int32_t")
     + _f("controller", "cmd_thrust cmd_roll cmd_pitch cmd_yaw", "motor units", "controller output")
     + _f("ctrltarget", "x y z", "m", "setpoint position")
     + _f("ctrltarget", "vx vy vz", "m/s", "setpoint velocity")
@@ -85,7 +88,8 @@ LOG_VARS: tuple[LogVarSpec, ...] = tuple(
     + _f("ctrltarget", "yaw", "deg/s", "setpoint.attitudeRate.yaw (as the firmware logs it)")
     + [LogVarSpec("pm.vbat", "float", "V", "battery voltage"),
        LogVarSpec("pm.vbatMV", "uint16_t", "mV", "battery voltage"),
-       LogVarSpec("pm.state", "int8_t", "", "0 battery, 1 charging, 2 charged, 3 low power, 4 shutdown"),
+       LogVarSpec("pm.state", "int8_t", "",
+                  "0 battery, 1 charging, 2 charged, 3 low power, 4 shutdown"),
        LogVarSpec("pm.batteryLevel", "uint8_t", "%", "charge estimate"),
        LogVarSpec("sys.canfly", "uint8_t", "", "supervisor can fly"),
        LogVarSpec("sys.isFlying", "uint8_t", "", "supervisor is flying"),

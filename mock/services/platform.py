@@ -1,4 +1,4 @@
-"""Port 13, platform (fw ``platformservice.c``): version queries, legacy arm/recover, app channel."""
+"""Port 13, platform (fw ``platformservice.c``): version, legacy arm/recover, app channel."""
 from __future__ import annotations
 
 import struct

@@ -103,7 +103,9 @@ def test_controller_switch_and_filt_cutoff_on_reinit(mock_factory, cflib_connect
 
     m = mock_factory(speed="stepped", controller=3)
     cf = cflib_connect(m)
-    coef = lambda: m.read(lambda v: v.controller.st[L.FS_COEF_PQ:L.FS_COEF_PQ + 5].copy())  # noqa: E731
+    def coef():
+        return m.read(lambda v: v.controller.st[L.FS_COEF_PQ:L.FS_COEF_PQ + 5].copy())
+
     c8 = coef()
     cf.param.set_value("ctrlINDI.filt_cutoff", 20.0)
     cf.param.set_value("ctrlINDI.g1_p", 0.007)
