@@ -12,7 +12,6 @@ from __future__ import annotations
 import numpy as np
 
 from cfindi import frames
-from cfindi.dynamics.rotations import quat_to_euler
 from cfindi.fw import indi_layout as L
 from cfindi.fw import names as N
 from cfindi.fw import pid as P

@@ -22,7 +22,6 @@ import numpy as np
 
 from cfindi import frames
 from cfindi.dynamics.rotations import quat_to_euler
-from cfindi.fw.toc import CONTROLLER_INDI
 
 _SIM_LOGS = ("x y z vx vy vz roll pitch yaw rateRoll ratePitch rateYaw w1 w2 w3 w4 t current "
              "vbatTerm mass lag").split()
@@ -268,5 +267,3 @@ def _target(sp, var: str) -> float:
         return sp.acceleration[idx[var[1]]]
     return {"roll": sp.attitude[0], "pitch": sp.attitude[1], "yaw": sp.attitude_rate[2]}[var]
 
-
-__all__ = ["VehicleIO", "CONTROLLER_INDI"]

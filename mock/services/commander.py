@@ -12,7 +12,7 @@ import struct
 
 from cfindi.frames import quat_decompress
 from mock.crtp import Port
-from mock.setpoint import ABS, DISABLE, VELOCITY, Setpoint
+from mock.setpoint import ABS, VELOCITY, Setpoint
 
 (STOP, VEL_WORLD_LEGACY, ZDIST_LEGACY, CPPM_EMU, ALT_HOLD, HOVER_LEGACY, FULL_STATE, POSITION,
  VEL_WORLD, ZDIST, HOVER, MANUAL) = range(12)
