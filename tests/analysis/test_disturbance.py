@@ -78,22 +78,48 @@ def test_indi_beats_pid_under_the_same_disturbances(tmp_path):
     assert (tmp_path / "compare_mass.png").exists() and (tmp_path / "gust_pid.csv").exists()
 
 
-def test_which_loop_form_the_implementation_obeys(tmp_path):
-    """Noise-free thesis case: the derived form (no extra unit delay, F = H·A') is exact; the
-    form with z⁻¹ in the measurement and model paths (Smeur/Volodscoi notation) is not."""
+@pytest.fixture(scope="module")
+def noise_free_thesis(tmp_path_factory):
     from cfindi.analysis.compare import make
 
     v = load_vehicle("thesis")
     res = simulate(make("thesis-indi", v), v, duration=4.5, reference=hold_reference((0, 0, -1)),
                    x0=hover_state(v, (0, 0, -1)), sensors=SensorConfig.ideal(),
                    disturbance=Disturbance(mass=(Step(1.5, 3.0, 0.005),)))
-    log = read_log(write_flight_log(res, v, tmp_path / "nf.csv"))
+    return read_log(write_flight_log(res, v, tmp_path_factory.mktemp("nf") / "nf.csv"))
+
+
+def test_which_loop_form_the_implementation_obeys(noise_free_thesis):
+    """Noise-free thesis case: the derived form (no extra unit delay, F = H·A') is exact; the
+    form with z⁻¹ in the measurement and model paths (Smeur/Volodscoi notation) is not."""
+    log = noise_free_thesis
     m, k0, _ = model_from_log(log)
     exact = analyze_disturbance(log, model=m, K0=k0, window_s=1.2)
     delayed = analyze_disturbance(log, model=dataclasses.replace(m, meas_delay=1, model_delay=1),
                                   K0=k0, window_s=1.2)
     assert exact.nrmse < 0.002
     assert delayed.nrmse > 5 * exact.nrmse
+
+
+def test_fully_analytic_prediction_with_the_outer_p_loops_closed(noise_free_thesis):
+    """d -> v̇ with the velocity and position P loops closed (no logged reference at all)."""
+    from cfindi.analysis.disturbance import vertical_acceleration
+    from cfindi.analysis.loops import close_velocity_loop
+    from cfindi.control.gains import load_gains
+
+    log = noise_free_thesis
+    m, k0, mass = model_from_log(log)
+    g = load_gains("thesis")
+    t, _ = log.uniform(["acc.z"], m.rate_hz)
+    meas = m.filter_measurement(vertical_acceleration(log, t))
+    d = 9.81 * 0.005 / (mass + 0.005)
+    loop = dataclasses.replace(m, K=k0 * mass / (mass + 0.005)).loop()
+    n = int(1.2 * m.rate_hz)
+    pred = close_velocity_loop(loop, k_v=g.k_v[2], k_p=g.k_xi[2]).step(n) * d
+    pred_f = m.filter_measurement(np.r_[np.zeros(50), pred])[50:]
+    k = int(np.searchsorted(t, 1.5 + 1e-9))
+    err = meas[k:k + n] - meas[k - 50:k].mean() - pred_f
+    assert np.sqrt(np.mean(err ** 2)) / d < 0.005
 
 
 def test_mass_schedule_from_options_and_missing_events(logs):
