@@ -125,3 +125,20 @@ def save_plots(out_dir: str | Path, name: str, arrays: dict[str, np.ndarray],
     p = Path(out_dir) / f"{name}_position.png"
     save_figure(p, panels, title=f"{name}: position tracking")
     return [str(p)]
+
+
+def summarise(rep: MissionReport) -> dict:
+    """Headline figures: hover error, step tracking, disturbance rejection."""
+    out: dict = {}
+    for s in rep.steps:
+        for r in s.results:
+            if s.type == "hover":
+                out.setdefault("hover_max_error_m", r.value)
+            elif s.type == "steps" and "settle" in r.criterion:
+                out.setdefault("steps_worst_settled_error_m", 0.0)
+                out["steps_worst_settled_error_m"] = max(out["steps_worst_settled_error_m"], r.value)
+            elif s.type == "disturb" and "deviation" in r.criterion:
+                out.setdefault("disturbance_max_deviation_m", r.value)
+            elif s.type == "disturb" and "settle" in r.criterion:
+                out.setdefault("disturbance_recovery", r.detail)
+    return out

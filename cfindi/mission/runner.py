@@ -19,7 +19,6 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +31,8 @@ from cfindi.link.planner import link_budget
 from cfindi.logs.meta import LogMeta
 from cfindi.mission.criteria import evaluate
 from cfindi.mission.recorder import FlightRecorder
-from cfindi.mission.report import MissionReport, StepReport, save_plots
+from cfindi.mission.flight import Flight, Progress
+from cfindi.mission.report import MissionReport, StepReport, save_plots, summarise
 from cfindi.mission.spec import Mission
 from cfindi.mission.steps import RUNNERS, Window, step_land
 from cfindi.offboard.controller import STATE_VARS, FlightController
@@ -40,53 +40,6 @@ from cfindi.offboard.reference import ReferenceTrack
 from cfindi.offboard.safety import Mode
 
 _log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class Progress:
-    """A progress event: ``kind`` in start | done | info | failsafe | end."""
-
-    step: int
-    n_steps: int
-    title: str
-    kind: str
-    text: str
-    t: float
-
-
-class Flight:
-    """Everything a running step needs (built by the runner)."""
-
-    def __init__(self, runner: MissionRunner, vehicle, ctrl: FlightController,
-                 reference: ReferenceTrack, recorder: FlightRecorder) -> None:
-        self.runner = runner
-        self.vehicle = vehicle
-        self.ctrl = ctrl
-        self.reference = reference
-        self.recorder = recorder
-        self.clock = runner.clock
-        self.ground_z = 0.0
-        self.airborne = False
-
-    @property
-    def failsafe_active(self) -> bool:
-        return self.ctrl.safety.mode != Mode.NOMINAL
-
-    @property
-    def stopping(self) -> bool:
-        return self.runner._cancel.is_set() or self.failsafe_active
-
-    def wait(self, seconds: float, honour_cancel: bool = True) -> None:
-        """Wait ``seconds`` of flight; returns early on cancel or failsafe."""
-        deadline = self.clock() + seconds
-        while True:
-            left = deadline - self.clock()
-            if left <= 0 or self.failsafe_active or (honour_cancel and self.runner._cancel.is_set()):
-                return
-            self.runner._wake.wait(min(left, 0.05))
-
-    def say(self, text: str) -> None:
-        self.runner._emit(-1, "", "info", text)
 
 
 class MissionRunner:
@@ -399,20 +352,3 @@ class MissionRunner:
             _log.warning("plots failed: %s", exc)
         rep.write_json(self.out_dir / f"{self.mission.name}_{self.mission.mode}_report.json")
         return rep.plots
-
-
-def summarise(rep: MissionReport) -> dict:
-    """Headline figures: hover error, step tracking, disturbance rejection."""
-    out: dict = {}
-    for s in rep.steps:
-        for r in s.results:
-            if s.type == "hover":
-                out.setdefault("hover_max_error_m", r.value)
-            elif s.type == "steps" and "settle" in r.criterion:
-                out.setdefault("steps_worst_settled_error_m", 0.0)
-                out["steps_worst_settled_error_m"] = max(out["steps_worst_settled_error_m"], r.value)
-            elif s.type == "disturb" and "deviation" in r.criterion:
-                out.setdefault("disturbance_max_deviation_m", r.value)
-            elif s.type == "disturb" and "settle" in r.criterion:
-                out.setdefault("disturbance_recovery", r.detail)
-    return out

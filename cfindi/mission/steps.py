@@ -17,7 +17,7 @@ from cfindi.errors import MissionAbort
 from cfindi.fw import link_names as N
 
 if TYPE_CHECKING:
-    from cfindi.mission.runner import Flight
+    from cfindi.mission.flight import Flight
     from cfindi.mission.spec import Step
 
 

@@ -1,0 +1,60 @@
+"""Progress events and the per-flight context the mission steps run on."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+from cfindi.offboard.safety import Mode
+
+if TYPE_CHECKING:
+    from cfindi.mission.recorder import FlightRecorder
+    from cfindi.mission.runner import MissionRunner
+    from cfindi.offboard.controller import FlightController
+    from cfindi.offboard.reference import ReferenceTrack
+
+
+@dataclass(frozen=True)
+class Progress:
+    """A progress event: ``kind`` in start | done | info | failsafe | end."""
+
+    step: int
+    n_steps: int
+    title: str
+    kind: str
+    text: str
+    t: float
+
+
+class Flight:
+    """Everything a running step needs (built by the runner)."""
+
+    def __init__(self, runner: MissionRunner, vehicle, ctrl: FlightController,
+                 reference: ReferenceTrack, recorder: FlightRecorder) -> None:
+        self.runner = runner
+        self.vehicle = vehicle
+        self.ctrl = ctrl
+        self.reference = reference
+        self.recorder = recorder
+        self.clock = runner.clock
+        self.ground_z = 0.0
+        self.airborne = False
+
+    @property
+    def failsafe_active(self) -> bool:
+        return self.ctrl.safety.mode != Mode.NOMINAL
+
+    @property
+    def stopping(self) -> bool:
+        return self.runner._cancel.is_set() or self.failsafe_active
+
+    def wait(self, seconds: float, honour_cancel: bool = True) -> None:
+        """Wait ``seconds`` of flight; returns early on cancel or failsafe."""
+        deadline = self.clock() + seconds
+        while True:
+            left = deadline - self.clock()
+            if left <= 0 or self.failsafe_active or (honour_cancel and self.runner._cancel.is_set()):
+                return
+            self.runner._wake.wait(min(left, 0.05))
+
+    def say(self, text: str) -> None:
+        self.runner._emit(-1, "", "info", text)
