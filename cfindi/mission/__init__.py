@@ -6,10 +6,12 @@
 """
 from __future__ import annotations
 
+from cfindi.mission.builder import MissionBuilder
 from cfindi.mission.criteria import Criterion, CriterionResult
 from cfindi.mission.report import MissionReport, StepReport
 from cfindi.mission.runner import MissionRunner, Progress
 from cfindi.mission.spec import Mission, Step, load_mission, mission_from_dict
 
-__all__ = ["Criterion", "CriterionResult", "Mission", "MissionReport", "MissionRunner", "Progress",
+__all__ = ["Criterion", "CriterionResult", "Mission", "MissionBuilder", "MissionReport",
+           "MissionRunner", "Progress",
            "Step", "StepReport", "load_mission", "mission_from_dict"]

@@ -122,3 +122,21 @@ def test_log_preset_and_list():
     assert m.log == ("motor.m1",)
     with pytest.raises(ConfigError, match="log"):
         mission_from_dict(base(mission={"name": "t", "log": "everything"}))
+
+
+def test_builder_equals_the_demo_file_and_validates():
+    from cfindi.mission.builder import MissionBuilder
+
+    demo = load_mission(ROOT / "missions" / "demo.toml")
+    b = (MissionBuilder("demo", mode="offboard", gains="firmware_like", telemetry_rate_hz=100)
+         .arm().takeoff(0.5, 2.0, hold=2.0, criteria={"settle": {"tol": 0.05, "within": 3.5}})
+         .hover(3.0, criteria={"max_error": {"limit": 0.05, "after": 0.0}})
+         .steps([(0.5, 0.0, -0.5), (0.0, 0.0, -0.5), (1.0, 0.0, -0.5), (0.0, 0.0, -0.5)], 5.0,
+                criteria={"settle": {"tol": 0.05, "within": 4.5}, "overshoot": 0.25})
+         .disturb("attach_mass", 4.0, mass=0.005,
+                  criteria={"max_deviation": 0.10, "settle": {"tol": 0.05, "within": 3.0}})
+         .disturb("remove_mass", 2.0).land(2.0)).build()
+    assert [(s.type, s.args, s.criteria) for s in b.steps] == \
+        [(s.type, s.args, s.criteria) for s in demo.steps]
+    with pytest.raises(ConfigError, match="airborne"):
+        MissionBuilder("x").arm().hover(1.0).build()
