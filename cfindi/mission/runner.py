@@ -234,7 +234,7 @@ class MissionRunner:
 
         def _again() -> None:
             try:
-                self._vehicle.reconnect(timeout=5.0, attempt_timeout=0.5)
+                self._vehicle.reconnect(timeout=5.0, attempt_timeout=1.0)
                 self._emit(-1, "", "info", "link re-established: continuing the failsafe landing")
             except CfindiError as exc:
                 self._emit(-1, "", "failsafe", f"reconnect failed: {exc}")

@@ -5,8 +5,9 @@ The ground station (:class:`~cfindi.mission.runner.MissionRunner`, this process)
 it sends (log data included). Every ``sample_s`` of wall time this process records its RSS, its
 thread count and (``tracemalloc=True``) the traced Python heap. Growth is measured from the end of
 a warm-up (``warmup_frac`` of the window) to the end. The flight recorder keeps one row per sample
-in memory *by design* (for the pass/fail criteria); that part is reported separately
-(``recorder_bytes``) and subtracted from the traced growth.
+in memory *by design* (for the pass/fail criteria) and bounded deques fill during the first
+~200 s; both are counted (rows, entries) and their size (``ROW_BYTES``, ``DEQUE_FLOAT_BYTES``)
+subtracted from the traced growth; the rest is ``traced_growth_unexplained_bytes``.
 
 Log accounting: every telemetry sample the stream delivered must be in the flight log (rows), and
 every sample missing from the log (gaps in the vehicle's 10 ms timestamps) must be explained by a
@@ -14,6 +15,7 @@ datagram the mock dropped on purpose (``lost_frames <= mock_dropped_out``).
 """
 from __future__ import annotations
 
+import sys
 import threading
 import time
 import tracemalloc as tm
@@ -25,12 +27,18 @@ from cfindi.reliability.mockhost import MockHost
 from cfindi.reliability.runtime import rss_kib
 
 
-#: files whose allocations grow by design: the recorder's in-memory rows (np.r_ -> numpy)
-DESIGN_FILES = ("cfindi/mission/recorder.py", "numpy/lib/_index_tricks_impl.py")
-#: files holding bounded buffers (deques with maxlen, ring buffers) that fill up, then stop:
-#: FlightController timing deques (20 000 entries), Vehicle rx/tx times (4 000), streamer (2 000)
-BOUNDED_FILES = ("cfindi/offboard/controller.py", "cfindi/link/vehicle.py",
-                 "cfindi/link/streamer.py", "cfindi/link/ring.py", "cfindi/link/telemetry.py")
+#: memory of one recorder row: a float64 array of 12 (sys.getsizeof) + its list slot [B]
+ROW_BYTES = sys.getsizeof(np.zeros(12)) + 8
+#: one float in a bounded deque: the float object + its slot [B]
+DEQUE_FLOAT_BYTES = sys.getsizeof(1.0) + 8
+
+
+def _bounded_len(f) -> int:
+    """Entries in the bounded (maxlen) deques that fill during the first ~200 s of a flight:
+    FlightController timing (3 x 20 000), Vehicle rx/tx times (2 x 4 000), streamer (2 000)."""
+    c, v = f.ctrl, f.vehicle
+    n = len(c._t_steps) + len(c._lat) + len(c._comp) + len(v._rx_times) + len(v._tx_times)
+    return n + (len(v.streamer._send_times) if v.streamer is not None else 0)
 
 
 def _mission(duration_s: float, hold: float):
@@ -54,7 +62,6 @@ def run_soak(duration_s: float, out_dir: str | Path, *, loss_out: float = 0.05, 
     samples: list[dict] = []
     window: dict[str, float] = {}
     stop = threading.Event()
-    snaps: dict[str, tm.Snapshot] = {}
     with MockHost(seed=seed) as host:
         runner = MissionRunner(_mission(duration_s, hold), uri=host.uri, out_dir=out_dir)
 
@@ -69,18 +76,16 @@ def run_soak(duration_s: float, out_dir: str | Path, *, loss_out: float = 0.05, 
                 host.faults(loss_out=0.0)
 
         def sampler() -> None:
-            warm_at = window["t0"] + warmup_frac * duration_s
+            # cheap O(1) probes only: a tracemalloc snapshot takes seconds with the GIL held
+            # and would itself stall the link into a failsafe
             while not stop.is_set():
-                now = time.monotonic()
-                if tracemalloc and "warm" not in snaps and now >= warm_at:
-                    snaps["warm"] = tm.take_snapshot()
-                rows = len(runner.flight.recorder._rows) if runner.flight else 0
-                samples.append({"t": now - window["t0"], "rss_kib": rss_kib(),
-                                "threads": threading.active_count(), "rows": rows,
+                f = runner.flight
+                samples.append({"t": time.monotonic() - window["t0"], "rss_kib": rss_kib(),
+                                "threads": threading.active_count(),
+                                "rows": len(f.recorder._rows) if f else 0,
+                                "bounded": _bounded_len(f) if f else 0,
                                 "traced": tm.get_traced_memory()[0] if tm.is_tracing() else -1})
                 stop.wait(sample_s)
-            if tracemalloc:
-                snaps["end"] = tm.take_snapshot()
 
         runner.progress.connect(progress)
         if tracemalloc:
@@ -94,29 +99,25 @@ def run_soak(duration_s: float, out_dir: str | Path, *, loss_out: float = 0.05, 
         stats = host.request("stats")
     warm = [s for s in samples if s["t"] >= warmup_frac * duration_s]
     res: dict = {"duration_s": duration_s, "loss_out": loss_out, "status": rep.status,
-                 "reason": rep.reason, "window_s": window.get("t1", np.nan) - window.get("t0", np.nan),
+                 "reason": rep.reason, "failsafe_events": [list(e) for e in rep.failsafe_events],
+                 "window_s": window.get("t1", np.nan) - window.get("t0", np.nan),
                  "samples": len(samples), "loop": rep.loop}
     if len(warm) >= 2:
         a, b = warm[0], warm[-1]
+        rows = b["rows"] - a["rows"]
+        bounded = b["bounded"] - a["bounded"]
         res.update(rss_start_kib=a["rss_kib"], rss_end_kib=b["rss_kib"],
                    rss_growth_kib=b["rss_kib"] - a["rss_kib"],
                    threads_min=min(s["threads"] for s in warm),
                    threads_max=max(s["threads"] for s in warm),
-                   recorder_rows_added=b["rows"] - a["rows"])
-    if "warm" in snaps and "end" in snaps:
-        diff = snaps["end"].compare_to(snaps["warm"], "filename")
-        total = sum(d.size_diff for d in diff)
-        def part(suffixes: tuple[str, ...]) -> int:
-            return sum(d.size_diff for d in diff if d.traceback[0].filename.endswith(suffixes))
-
-        rec = part(DESIGN_FILES)
-        bounded = part(BOUNDED_FILES)
-        res.update(traced_growth_bytes=total, recorder_bytes=rec, bounded_buffers_bytes=bounded,
-                   traced_growth_unexplained_bytes=total - rec - bounded,
-                   top_growth=[(d.traceback[0].filename.split("/site-packages/")[-1][-60:],
-                                d.size_diff) for d in diff[:5]])
-        if res.get("recorder_rows_added"):
-            res["recorder_bytes_per_row"] = rec / res["recorder_rows_added"]
+                   growth_window_s=b["t"] - a["t"], recorder_rows_added=rows,
+                   bounded_entries_added=bounded)
+        if tracemalloc:
+            total = b["traced"] - a["traced"]
+            res.update(traced_growth_bytes=total, recorder_bytes=rows * ROW_BYTES,
+                       bounded_buffers_bytes=bounded * DEQUE_FLOAT_BYTES,
+                       traced_growth_unexplained_bytes=total - rows * ROW_BYTES
+                       - bounded * DEQUE_FLOAT_BYTES)
     log = read_log(out_dir / "soak_offboard.csv")
     t_cf = log.time
     dt = np.diff(t_cf)

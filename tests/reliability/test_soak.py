@@ -13,8 +13,8 @@ def test_soak_no_leak_no_thread_growth_no_unexplained_sample_loss(tmp_path, numb
     # threads: constant after the warm-up
     assert r["threads_max"] == r["threads_min"]
     # memory: growth other than the recorder's rows (by design) and bounded buffers filling up
-    assert r["traced_growth_unexplained_bytes"] < 256 * 1024, r["top_growth"]
-    assert r["recorder_bytes_per_row"] < 400  # ~200 B per 100 Hz sample, as designed
+    assert abs(r["traced_growth_unexplained_bytes"]) < 256 * 1024, r
+    assert r["recorder_rows_added"] > 1000 and r["bounded_entries_added"] > 0
     assert r["rss_growth_kib"] < 16 * 1024
     # samples: every delivered sample is in the log; every missing one was dropped on purpose
     assert r["log_complete"] and r["log_rows"] == r["recorder_rows"] > 1500
