@@ -22,6 +22,7 @@ from cfindi import frames
 from cfindi.control.filters import actuator_filter, butterworth2_fw_coeffs, lowpass2_filter
 from cfindi.errors import EstimationError, LogFormatError
 from cfindi.fw import ident_names as FN
+from cfindi.fw import names as _fwn
 from cfindi.logs import FlightLog
 
 GYRO = (FN.GYRO, FN.STATE_Z_RATES)
@@ -29,9 +30,12 @@ CMD_RPY = (FN.CMD_RPY_INDI, FN.CMD_RPY_PID)
 CMD_THRUST = (FN.CMD_THRUST_INDI, FN.CMD_THRUST_PID, FN.THRUST)
 ACC = FN.ACC_BODY
 ACT_DYN = FN.ACT_DYN
-FW_RATE_HZ = 500.0           #: firmware INDI rate (act_dyn α and g2 are per 2 ms step)
-FW_ACT_DYN_DEFAULT = 0.03149  #: firmware default act_dyn_* (controller_indi.h)
-GRAVITY = 9.81               #: firmware GRAVITY_MAGNITUDE [m/s^2] (acc.* are in these g)
+#: firmware INDI rate [Hz] (ATTITUDE_RATE; act_dyn α and g2 are per 2 ms step)
+FW_RATE_HZ = float(_fwn.ATTITUDE_RATE)
+#: firmware default act_dyn_* (controller_indi.h, via cfindi.fw.names)
+FW_ACT_DYN_DEFAULT = float(_fwn.PARAM_BY_NAME[FN.ACT_DYN[0]].default)
+#: the firmware's 9.81 [m/s^2] (acc.* are in these g)
+GRAVITY = float(_fwn.GRAVITY_FW)
 
 
 def pick(log: FlightLog, groups: tuple[tuple[str, ...], ...], what: str) -> tuple[str, ...]:

@@ -18,13 +18,15 @@ import numpy as np
 
 from cfindi.errors import EstimationError
 from cfindi.fw import ident_names as FN
+from cfindi.fw import names as _fwn
 from cfindi.ident.ls import LsFit, ols_hac
 from cfindi.ident.signals import (CMD_THRUST, GRAVITY, Prep, actuator_tau_for, check_duration,
                                   check_finite, pick_one)
 from cfindi.logs import FlightLog
 
-#: Firmware K_thr (position_controller_indi.c), (m/s^2) per thrust-command unit; not a parameter.
-K_THR_FIRMWARE = 2.473e-4
+#: Firmware K_thr (position_controller_indi.c, via cfindi.fw.names), (m/s^2) per thrust-command
+#: unit; a compile-time constant, not a parameter.
+K_THR_FIRMWARE = float(_fwn.K_THR)
 ACC_CANDIDATES = (FN.ACC_BODY[2], FN.STATE_AZ)
 
 
