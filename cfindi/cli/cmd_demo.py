@@ -60,7 +60,7 @@ def run_demo(out: Path, modes: tuple[str, ...], *, seed: int = 1, quiet: bool = 
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    logging.getLogger("cflib").setLevel(logging.ERROR)
+    logging.getLogger("cflib").setLevel(logging.CRITICAL)  # our errors say it once
     modes = ("onboard", "offboard") if args.mode == "both" else (args.mode,)
     out = Path(args.out)
     res = run_demo(out, modes, seed=args.seed)

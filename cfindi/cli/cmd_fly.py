@@ -20,7 +20,7 @@ def fly(mission, *, uri: str, mode: str | None, out: str | None, gains: str | No
     """Run ``mission`` with progress printing and Ctrl-C handling; returns the report."""
     from cfindi.mission.runner import MissionRunner
 
-    logging.getLogger("cflib").setLevel(logging.ERROR)
+    logging.getLogger("cflib").setLevel(logging.CRITICAL)  # our errors say it once
     runner = MissionRunner(mission, uri=uri, mode=mode, out_dir=out, gains=gains)
     if not quiet:
         runner.progress.connect(lambda p: print(f"{p.t:7.2f}s  {p.text}", flush=True))

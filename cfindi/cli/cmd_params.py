@@ -20,7 +20,7 @@ from cfindi.fw import link_names as N
 def _vehicle(args: argparse.Namespace):
     from cfindi.link import Vehicle
 
-    logging.getLogger("cflib").setLevel(logging.ERROR)
+    logging.getLogger("cflib").setLevel(logging.CRITICAL)  # our errors say it once
     return Vehicle(args.uri).connect(args.timeout)
 
 
