@@ -124,7 +124,9 @@ def model_from_log(log: FlightLog, *, tau: float | None = None) -> tuple[AxisMod
     from cfindi.fw import names as fwn
 
     mm = veh.get("motor_map") or {}
-    k_true = 4.0 * float(mm.get("cmd_thrust_max", fwn.THRUST_MAX_N)) / 65535.0 / float(mass)
+    from cfindi.dynamics.actuators import CMD_MAX
+
+    k_true = 4.0 * float(mm.get("cmd_thrust_max", fwn.THRUST_MAX_N)) / CMD_MAX / float(mass)
     m = AxisModel(rate_hz=float(fwn.ATTITUDE_RATE),
                   tau_true=float(tau_true if tau_true else
                                  1.0 / (500 * -np.log(1 - fwn.ALPHA_POS))),

@@ -89,7 +89,9 @@ def truth_values(vehicle: VehicleParams) -> dict[str, float]:
     mm = vehicle.motor_map
     if mm is None:
         raise ValueError("truth values need a vehicle with a motor_map (firmware command chain)")
-    k = mm.cmd_thrust_max / 65535.0
+    from cfindi.dynamics.actuators import CMD_MAX
+
+    k = mm.cmd_thrust_max / CMD_MAX
     Iinv = np.linalg.inv(vehicle.inertia_matrix)
     t_hover = vehicle.mass * vehicle.gravity / 4.0
     w0 = vehicle.hover_rotor_speed()
