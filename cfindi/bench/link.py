@@ -164,6 +164,16 @@ class _Subprocess:
         self._errors = n
 
 
+def _udp_rcvbuf_errors() -> int | None:
+    """System-wide UDP receive-buffer overflows (Linux /proc/net/snmp), for diagnosing loss."""
+    try:
+        with open("/proc/net/snmp", encoding="ascii") as fh:
+            rows = [line.split() for line in fh if line.startswith("Udp:")]
+        return int(rows[1][rows[0].index("RcvbufErrors")])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def _logs_and_pacing(host, cf, duration: float) -> dict:
     """All 16 blocks (26 B) at 100 Hz while hovering under INDI; block 0 carries sim.t and
     sim.z, so drift and flight are measured from the mock's own log data."""
@@ -199,9 +209,9 @@ def _logs_and_pacing(host, cf, duration: float) -> dict:
     for st in stamps:
         st.clear()
     sim_t.clear()
-    cpu0, wall0 = host.cpu_s(), time.perf_counter()
+    rb0, cpu0, wall0 = _udp_rcvbuf_errors(), host.cpu_s(), time.perf_counter()
     time.sleep(duration)
-    cpu1, wall1 = host.cpu_s(), time.perf_counter()
+    cpu1, wall1, rb1 = host.cpu_s(), time.perf_counter(), _udp_rcvbuf_errors()
     for c in confs:
         c.stop()
     window = [x for x in sim_t if x[0] <= wall1]
@@ -216,6 +226,7 @@ def _logs_and_pacing(host, cf, duration: float) -> dict:
         "log_blocks": 16, "log_period_ms": 10, "log_samples_received": received,
         "log_samples_per_s": received / wall, "log_samples_lost": lost,
         "log_samples_lost_target": 0,
+        "udp_rcvbuf_errors_system_wide": None if rb0 is None or rb1 is None else rb1 - rb0,
         "pacing_window_s": wall,
         "pacing_drift_pct": 100.0 * ((s1 - s0) - (w1 - w0)) / (w1 - w0),
         "pacing_drift_target_pct": 1.0,
