@@ -71,7 +71,7 @@ def _run(args: argparse.Namespace) -> int:
 
         res = estimate_effectiveness(log, tau=args.tau, cutoff_hz=args.cutoff,
                                      rate_hz=args.rate, t_span=_span(args),
-                                     allow_gaps=args.allow_gaps)
+                                     allow_gaps=args.allow_gaps, gyro_lpf_hz=args.gyro_lpf)
         summary = res.to_dict()
         params = res.fw_params()
         ci = {k: v["ci95"] for k, v in summary["firmware"].items()}
@@ -86,7 +86,7 @@ def _run(args: argparse.Namespace) -> int:
         res = estimate_actuator(log, command=args.command, response=args.response,
                                 rate_hz=args.rate, min_step=args.min_step, hold_s=args.hold,
                                 delay_s=args.delay, fit_delay=args.fit_delay, t_span=_span(args),
-                                allow_gaps=args.allow_gaps)
+                                allow_gaps=args.allow_gaps, acc_lpf_hz=args.acc_lpf)
         summary = res.to_dict()
         params = res.fw_params()
         ci = {k: res.act_dyn_ci95 for k in params}
@@ -101,7 +101,8 @@ def _run(args: argparse.Namespace) -> int:
         from cfindi.ident.thrust_map import K_THR_FIRMWARE, estimate_thrust_map
 
         res = estimate_thrust_map(log, tau=args.tau, cutoff_hz=args.cutoff, rate_hz=args.rate,
-                                  t_span=_span(args), allow_gaps=args.allow_gaps)
+                                  t_span=_span(args), allow_gaps=args.allow_gaps,
+                                  acc_lpf_hz=args.acc_lpf)
         summary = res.to_dict()
         params = {}
         ci = {}
@@ -163,6 +164,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rate", type=float, help="resampling rate [Hz] (default: the log's)")
     p.add_argument("--allow-gaps", action="store_true", help="mask holes in the log (radio "
                    "packet loss) with 0.5 s margins instead of refusing the log")
+    p.add_argument("--gyro-lpf", type=float, help="gyro low-pass of the logged rates [Hz] "
+                   "(real Crazyflie: 80); the commands get the same filter")
+    p.add_argument("--acc-lpf", type=float, help="accelerometer low-pass [Hz] (real Crazyflie: "
+                   "30); modelled in the step fit and applied to the thrust command")
     p.add_argument("--t0", type=float, help="analyse from this time [s]")
     p.add_argument("--t1", type=float, help="analyse up to this time [s]")
     p.add_argument("--command", help="actuator: step command column (default: thrust command)")

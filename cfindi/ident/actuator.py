@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, stats
 
+from cfindi.control.filters import butterworth2_fw_coeffs, lowpass2_filter
 from cfindi.errors import EstimationError
 from cfindi.fw import ident_names as FN
 from cfindi.ident.signals import (CMD_THRUST, FW_RATE_HZ, GRAVITY, alpha_from_tau,
@@ -126,14 +127,24 @@ def _model(p: np.ndarray, tt: np.ndarray, fit_delay: bool, delay: float,
 
 
 def fit_step(tt: np.ndarray, y: np.ndarray, *, delay: float = 0.0, fit_delay: bool = False,
-             tau0: float = 0.06, dv: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+             tau0: float = 0.06, dv: np.ndarray | None = None,
+             lpf: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """NLLS fit of eq 3.11 to one step (``tt`` time since the step [s]); returns (params, rms).
 
     With ``dv`` (the vertical-velocity change since the step, same samples) a drag term β·dv is
     fitted too (last parameter): the accelerometer measures (thrust − drag)/m, and the body
-    drag of eq 3.2 grows with the climb speed a thrust step produces.
+    drag of eq 3.2 grows with the climb speed a thrust step produces. ``lpf`` ([b0, b1, b2, a1,
+    a2], cfindi.control.filters layout) is a known sensor low-pass the model is passed through
+    (e.g. the Crazyflie's 30 Hz accelerometer filter) before it is compared with ``y``.
     """
     pre = tt < 0
+
+    def model(p: np.ndarray) -> np.ndarray:
+        m = _model(p, tt, fit_delay, delay, dv)
+        if lpf is None:
+            return m
+        return lowpass2_filter(lpf, m - m[0]) + m[0]
+
     y0 = float(y[pre].mean()) if pre.any() else float(y[0])
     dy = float(y[-max(3, y.size // 5):].mean() - y0)
     p0 = [tau0, y0, dy] + ([max(delay, 1e-3)] if fit_delay else []) + \
@@ -141,8 +152,7 @@ def fit_step(tt: np.ndarray, y: np.ndarray, *, delay: float = 0.0, fit_delay: bo
     lo = [1e-3, -np.inf, -np.inf] + ([0.0] if fit_delay else []) + \
         ([-np.inf] if dv is not None else [])
     hi = [2.0, np.inf, np.inf] + ([0.1] if fit_delay else []) + ([np.inf] if dv is not None else [])
-    sol = optimize.least_squares(lambda p: _model(p, tt, fit_delay, delay, dv) - y, p0,
-                                 bounds=(lo, hi), x_scale="jac")
+    sol = optimize.least_squares(lambda p: model(p) - y, p0, bounds=(lo, hi), x_scale="jac")
     rms = float(np.sqrt(np.mean(sol.fun ** 2)))
     return sol.x, rms
 
@@ -174,7 +184,8 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
                       fit_delay: bool = False, min_steps: int = 2,
                       t_span: tuple[float, float] | None = None,
                       drag_column: str | None = "auto",
-                      allow_gaps: bool = False) -> ActuatorResult:
+                      allow_gaps: bool = False,
+                      acc_lpf_hz: float | None = None) -> ActuatorResult:
     """Estimate the actuator time constant from the steps of ``command`` seen in ``response``.
 
     For an accelerometer response the climb-speed drag is fitted as well: ``drag_column`` is a
@@ -182,6 +193,9 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
     the step; far less noisy than a velocity estimate), None = no drag term. The 63.2 % rule is
     then applied to the response with the fitted drag term removed. ``allow_gaps``: steps whose
     window touches a hole in the log are skipped instead of the log being refused.
+    ``acc_lpf_hz``: the response passed a known 2nd-order Butterworth (real Crazyflie
+    accelerometer: 30 Hz); the fit includes it and the 63.2 % rule subtracts its DC group delay
+    √2/(2π·f_c). Without it a 30 Hz filter makes T ≈ 29 % too long.
 
     Raises LogFormatError for missing columns/NaNs and EstimationError when fewer than
     ``min_steps`` clean steps (≥ ``min_step`` command units, flat for ``hold_s``) are found.
@@ -225,11 +239,13 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
                 0.5 * (yy[1:] + yy[:-1]) * np.diff(tt))]), 0.0)
             dv = dv - dv[npre]
             dv[:npre] = 0.0
-        p, rms = fit_step(tt, y[sl], delay=delay_s, fit_delay=fit_delay, dv=dv)
+        lpf = butterworth2_fw_coeffs(acc_lpf_hz, dt) if acc_lpf_hz else None
+        p, rms = fit_step(tt, y[sl], delay=delay_s, fit_delay=fit_delay, dv=dv, lpf=lpf)
         td = float(p[3]) if fit_delay else delay_s
         yc = y[sl] - (p[-1] * dv if dv is not None else 0.0)   # drag-corrected response
         fits.append(StepFit(float(t[k]), float(c[k] - c[k - 1]), float(p[2]), float(p[0]),
-                            tau_63(tt, yc, td), td, rms, tt, yc,
+                            tau_63(tt, yc, td + (np.sqrt(2) / (2 * np.pi * acc_lpf_hz)
+                                                 if acc_lpf_hz else 0.0)), td, rms, tt, yc,
                             _model(p, tt, fit_delay, delay_s, dv) -
                             (p[-1] * dv if dv is not None else 0.0)))
     # robustness: drop steps whose fit failed (floor contact, a collision, a saturated motor):

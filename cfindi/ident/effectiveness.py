@@ -100,7 +100,8 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                            trim_s: float = 0.5, min_duration_s: float = 3.0,
                            thrust_min: float = 1000.0, min_cmd_std: float = 20.0,
                            max_rel_ci: float = 0.5, coupled: bool = True,
-                           allow_gaps: bool = False) -> EffectivenessResult:
+                           allow_gaps: bool = False,
+                           gyro_lpf_hz: float | None = None) -> EffectivenessResult:
     """Estimate G1 (all axes) and G2 (yaw) from a flight log (eq 3.10).
 
     ``tau`` [s] is the actuator model time constant (default: the log's ``ctrlINDI.act_dyn_*``).
@@ -114,7 +115,9 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
     instead of biasing the diagonal when the commands are correlated (closed loop); the
     firmware uses only the diagonal. ``coupled=False`` is the per-axis eq 3.10 as printed.
     ``allow_gaps``: holes in the log (radio packet loss) are masked out with 0.5 s margins
-    instead of being an error.
+    instead of being an error. ``gyro_lpf_hz``: the rates passed a known 2nd-order Butterworth
+    (real Crazyflie: 80 Hz); the commands get the same filter so both sides stay synchronised
+    (without it the 80 Hz gyro filter makes yaw G2 ≈ 15 % low).
     """
     rate_cols = pick(log, GYRO, "body-rate")
     cmd_cols = pick(log, CMD_RPY, "roll/pitch/yaw command")
@@ -147,7 +150,10 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                                   f"({cmd_cols[i]} std {sd:.1f} < {min_cmd_std} motor units); "
                                   f"fly doublets or chirps (cfindi.ident.manoeuvres)")
         taus.append(actuator_tau_for(log, tau, i))
-        uds.append(prep.D(prep.H(prep.A(u[:, i], taus[i][0]))))
+        ua = prep.A(u[:, i], taus[i][0])
+        if gyro_lpf_hz:
+            ua = Prep(prep.rate_hz, gyro_lpf_hz).H(ua)
+        uds.append(prep.D(prep.H(ua)))
     axes = []
     for i, ax in enumerate(AXES):
         tau_i, src = taus[i]

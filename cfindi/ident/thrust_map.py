@@ -66,10 +66,13 @@ def estimate_thrust_map(log: FlightLog, *, tau: float | None = None, cutoff_hz: 
                         rate_hz: float | None = None, t_span: tuple[float, float] | None = None,
                         trim_s: float = 0.5, min_duration_s: float = 3.0,
                         thrust_min: float = 1000.0, min_cmd_std: float = 100.0,
-                        max_rel_ci: float = 0.2, allow_gaps: bool = False) -> ThrustMapResult:
+                        max_rel_ci: float = 0.2, allow_gaps: bool = False,
+                        acc_lpf_hz: float | None = None) -> ThrustMapResult:
     """Estimate K_cmd from the thrust command and the measured specific force (eq 3.17).
 
-    ``allow_gaps``: holes in the log are masked out (0.5 s margins) instead of an error."""
+    ``allow_gaps``: holes in the log are masked out (0.5 s margins) instead of an error.
+    ``acc_lpf_hz``: the accelerometer's own low-pass (real Crazyflie: 30 Hz), applied to the
+    command side too (K ≈ 1.5 % low without it)."""
     cmd = pick_one(log, CMD_THRUST, "thrust command")
     acc = pick_one(log, ACC_CANDIDATES, "vertical acceleration")
     if allow_gaps:
@@ -92,7 +95,10 @@ def estimate_thrust_map(log: FlightLog, *, tau: float | None = None, cutoff_hz: 
         raise EstimationError(f"{where}: no thrust excitation ({cmd} std {sd:.1f} < "
                               f"{min_cmd_std} motor units); fly thrust steps or altitude steps")
     tau_u, src = actuator_tau_for(log, tau, 0)
-    cmd_fa = prep.H(prep.A(T, tau_u))
+    ta = prep.A(T, tau_u)
+    if acc_lpf_hz:
+        ta = Prep(prep.rate_hz, acc_lpf_hz).H(ta)
+    cmd_fa = prep.H(ta)
     acc_f = prep.H(f)
     x, y = prep.D(cmd_fa)[mask], prep.D(acc_f)[mask]
     fit = ols_hac(x, y, int(np.ceil(2.0 * prep.rate_hz / cutoff_hz)))

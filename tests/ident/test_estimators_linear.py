@@ -148,3 +148,26 @@ def test_gaps_are_an_error_unless_allowed(log45):
     assert a.tau_fit == pytest.approx(0.045, rel=0.03)
     assert estimate_thrust_map(holed, tau=0.045, allow_gaps=True).k_cmd == pytest.approx(
         2.3e-4, rel=0.03)
+
+
+def test_known_sensor_lowpass_is_compensated():
+    """Real Crazyflie sensors: 80 Hz gyro and 30 Hz accelerometer 2-pole low-passes."""
+    from cfindi.control.filters import butterworth2_fw_coeffs, lowpass2_filter
+
+    log = linear_log(tau=0.0617, seed=3)
+    cols = dict(log.columns)
+    for names, fc in ((("gyro.x", "gyro.y", "gyro.z"), 80.0), (("acc.z",), 30.0)):
+        for n in names:
+            x = cols[n]
+            cols[n] = lowpass2_filter(butterworth2_fw_coeffs(fc, 0.002), x - x[0]) + x[0]
+    real = FlightLog(log.time, cols, log.meta)
+    plain = estimate_actuator(real)
+    assert plain.tau_fit > 1.15 * 0.0617                   # uncompensated: far too slow
+    comp = estimate_actuator(real, acc_lpf_hz=30.0)
+    assert comp.tau_fit == pytest.approx(0.0617, rel=0.03)
+    assert comp.tau_63 == pytest.approx(0.0617, rel=0.10)
+    ref = estimate_effectiveness(log, tau=0.0617)
+    eff = estimate_effectiveness(real, tau=0.0617, gyro_lpf_hz=80.0)
+    assert eff.axis("r").g2_si == pytest.approx(ref.axis("r").g2_si, rel=0.03)
+    assert estimate_thrust_map(real, tau=0.0617, acc_lpf_hz=30.0).k_cmd == pytest.approx(
+        2.526e-4, rel=0.01)
