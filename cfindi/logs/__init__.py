@@ -67,7 +67,9 @@ def merge_logs(logs: "list[FlightLog]") -> FlightLog:
             v = np.full(t.shape, np.nan)
             v[idx] = lg.columns[n]
             cols[n] = v
-    meta = logs[0].meta
+    import copy
+
+    meta = copy.deepcopy(logs[0].meta)       # the inputs stay as they were
     meta.blocks = [b for lg in logs for b in lg.meta.blocks]
     for lg in logs[1:]:
         meta.units.update(lg.meta.units)
