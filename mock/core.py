@@ -58,7 +58,8 @@ class Core:
         self.mem = MemService()
         self.vehicle.memory = self.mem.trajectory
         services = [
-            LinkService(), PlatformService(self.vehicle.supervisor),
+            LinkService(lambda: self.params.get("crtpsrv.echoDelay")),
+            PlatformService(self.vehicle.supervisor),
             LogService(self.logs, lambda: self._now_ms()), ParamService(self.params), self.mem,
             CommanderService(self.vehicle), HighLevelService(self.vehicle),
             LocalizationService(self.vehicle), SupervisorService(self.vehicle), self.console,

@@ -9,6 +9,8 @@ steps the socket is polled, so a request waits at most one step (~tens of µs).
 from __future__ import annotations
 
 import concurrent.futures
+import heapq
+import itertools
 import math
 import os
 import select
@@ -27,6 +29,23 @@ from mock.faults import Faults
 CLIENT_TIMEOUT_S = 1.0  #: fw RADIO_ACTIVITY_TIMEOUT_MS: client gone after 1 s of silence
 TICK_S = 0.005  #: wall time between loop wake-ups when nothing else is due (chunk size)
 POLL_EVERY = 8  #: steps between socket polls while catching up
+
+
+class _Reply:
+    """``out(port, ch, payload)`` answering the sender of one request (from the bound socket);
+    ``out.later(delay_s, port, ch, payload)`` answers it after a delay."""
+
+    __slots__ = ("server", "addr")
+
+    def __init__(self, server: MockServer, addr: tuple) -> None:
+        self.server, self.addr = server, addr
+
+    def __call__(self, port: int, ch: int, payload: bytes) -> None:
+        self.server._send(bytes((crtp.header(port, ch),)) + payload[:crtp.MAX_PAYLOAD], self.addr)
+
+    def later(self, delay_s: float, port: int, ch: int, payload: bytes) -> None:
+        self.server.send_later(delay_s, bytes((crtp.header(port, ch),))
+                               + payload[:crtp.MAX_PAYLOAD], self.addr)
 
 
 class MockServer:
@@ -58,6 +77,8 @@ class MockServer:
         self._thread: threading.Thread | None = None
         self._waiters: list[tuple[int, concurrent.futures.Future]] = []
         self.cpu_time = 0.0
+        self._later: list[tuple[float, int, bytes, tuple]] = []
+        self._later_seq = itertools.count()
         core.attach(self)
 
     # -- public API (any thread) ------------------------------------------------------------
@@ -137,7 +158,8 @@ class MockServer:
             # sleep a whole tick (the simulation catches up in one chunk), but wake for the
             # next log sample, a delayed datagram, or at once in max/stepped-busy modes
             timeout = min(TICK_S, clock.wall_until_ms(self.core.logs.next_due_ms, now),
-                          max(0.0, self.faults.next_release() - now))
+                          max(0.0, self.faults.next_release() - now),
+                          max(0.0, self._later[0][0] - now) if self._later else TICK_S)
             if clock.wall_until_next(now) == 0.0 and clock.pending(now):
                 timeout = 0.0
             if timeout > 0:
@@ -173,6 +195,9 @@ class MockServer:
                     fut.set_exception(exc)
         for datagram, addr in self.faults.release(now):
             self._sendto(datagram, addr)
+        while self._later and self._later[0][0] <= now:
+            _, _, datagram, addr = heapq.heappop(self._later)
+            self._send(datagram, addr)
         for _ in range(256):
             try:
                 datagram, addr = self.sock.recvfrom(64)
@@ -198,10 +223,13 @@ class MockServer:
             self.client = addr
             self.last_rx = now
 
-            def out(port: int, ch: int, payload: bytes, _addr: tuple = addr) -> None:
-                self._send(bytes((crtp.header(port, ch),)) + payload[:crtp.MAX_PAYLOAD], _addr)
+            self._guard(self.core.dispatch, pkt, _Reply(self, addr))
 
-            self._guard(self.core.dispatch, pkt, out)
+    def send_later(self, delay_s: float, datagram: bytes, addr: tuple) -> None:
+        """Send ``datagram`` to ``addr`` after ``delay_s`` of wall time."""
+        heapq.heappush(self._later, (time.perf_counter() + delay_s, next(self._later_seq),
+                                     datagram, addr))
+        self._wake()
 
     def send_to_client(self, port: int, ch: int, payload: bytes) -> None:
         """Unsolicited packet (log data, console) to the current client, if any."""

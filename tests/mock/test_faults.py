@@ -77,3 +77,15 @@ def test_silent_link_via_param_stops_logging(mock_factory, cflib_connect):
     assert wait_until(lambda: cf.param.get_value("sim.silentMs") == "1500", timeout=2)
     assert wait_until(lambda: m.server.call(lambda: len(m.core.logs.blocks)) == 0, timeout=3)
     assert m.server.faults.dropped_in > 0  # cflib's pings were swallowed
+
+
+def test_crtpsrv_echo_delay_param(mock_factory, cflib_connect):
+    m = mock_factory()
+    cf = cflib_connect(m)
+    cf.param.set_value("crtpsrv.echoDelay", 30)  # fw crtpservice.c: echo after N ms
+    assert wait_until(lambda: cf.param.get_value("crtpsrv.echoDelay") == "30")
+    s = _sock(m)
+    try:
+        assert _echo_rtt(s) > 0.029
+    finally:
+        s.close()
