@@ -149,6 +149,8 @@ class Vehicle:
         from mock.ctrl_adapters import PID_PRM_NAMES, PRM_NAMES, LiveParams
         self.indi_prm = LiveParams(store, PRM_NAMES)
         self.pid_prm = LiveParams(store, PID_PRM_NAMES)
+        if int(store.get("stabilizer.estimator")) == 0:  # fw: auto -> the Kalman filter (2)
+            store.toc.by_name["stabilizer.estimator"].value = 2  # with a flow deck, silently
         if self._want_controller:
             store.set("stabilizer.controller", self._want_controller)
         self._select_controller(int(store.get("stabilizer.controller")))
