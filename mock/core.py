@@ -74,6 +74,13 @@ class Core:
         self._now_ms = lambda: server.clock.ms
         self.vehicle.faults = server.faults
         self.vehicle.server = server
+        self.vehicle.push_param = self.push_param
+
+    def push_param(self, name: str) -> None:
+        """Tell the client a param changed on board (misc VALUE_UPDATED ``[01, id, value]``),
+        as the firmware's paramSetInt/paramSetFloat do."""
+        e = self.param_toc.by_name[name]
+        self._send(crtp.Port.PARAM, 3, bytes((1, e.ident & 0xFF, e.ident >> 8)) + e.pack())
 
     def _send(self, port: int, ch: int, payload: bytes) -> None:
         if self.server is not None:

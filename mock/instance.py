@@ -66,9 +66,14 @@ class MockCrazyflie:
         """Run ``fn(vehicle)`` on the loop thread and return the result."""
         return self.server.call(lambda: fn(self.core.vehicle))
 
-    def set_param(self, name: str, value: float) -> None:
-        """Set a parameter on board (as firmware code would; no VALUE_UPDATED is sent)."""
-        self.server.call(lambda: self.core.params.set(name, value))
+    def set_param(self, name: str, value: float, notify: bool = True) -> None:
+        """Set a parameter on board; with ``notify`` the client is told (VALUE_UPDATED, as the
+        firmware's paramSetInt/paramSetFloat), so cflib's ``param.values`` follow."""
+        def _set() -> None:
+            self.core.params.set(name, value)
+            if notify:
+                self.core.push_param(name)
+        self.server.call(_set)
 
     def set_faults(self, **changes: float) -> None:
         self.server.call(lambda: self.server.faults.update(**changes))

@@ -95,6 +95,7 @@ class Vehicle:
         self.link_actions: list[Callable[[], None]] = []  # run after the reply has been sent
         self.active_setpoint = Setpoint()
         self.server = None
+        self.push_param: Callable[[str], None] = lambda name: None  # set by the core
         self.reboot()
 
     # -- TOC contributions ------------------------------------------------------------------

@@ -221,6 +221,7 @@ class VehicleIO:
     def _reboot(self) -> None:
         self.store.toc.by_name["sim.reboot"].value = 0
         self.v.reboot()
+        self.v.push_param("sim.reboot")
 
     def _reset_estimation(self, e) -> None:
         if e.value:
@@ -229,6 +230,7 @@ class VehicleIO:
     def gust_finished(self) -> None:
         if self.store is not None:
             self.store.toc.by_name["sim.gustGo"].value = 0
+            self.v.push_param("sim.gustGo")
 
     def _vec(self, kind: str, target: np.ndarray) -> None:
         p = self.store

@@ -107,6 +107,7 @@ def test_wind_and_gust_push_the_vehicle(mock_factory, cflib_connect):
     t = _stream(m, send, 4.0)
     assert abs(t["y"]) < 0.05  # and back
     assert m.server.call(lambda: m.core.params.get("sim.gustGo")) == 0
+    assert wait_until(lambda: cf.param.get_value("sim.gustGo") == "0")  # pushed to the client
 
 
 def test_console_text_is_ascii(mock_factory, cflib_connect):

@@ -157,3 +157,13 @@ def test_indi_names_types_defaults_and_live_logs(mock_factory, cflib_connect):
     assert 35000 < d["ctrlINDI.cmd_thrust"] < 44000
     assert d["posCtrlIndi.T_incremented"] == pytest.approx(d["ctrlINDI.cmd_thrust"], rel=0.05)
     assert d["posCtrlIndi.posRef_z"] == pytest.approx(-0.5)  # NED signs in the outer loop
+
+
+def test_on_board_change_is_pushed_to_cflib(mock_factory, cflib_connect):
+    m = mock_factory()
+    cf = cflib_connect(m)
+    got = threading.Event()
+    cf.param.add_update_callback(group="sim", name="windY", cb=lambda n, v: got.set())
+    m.set_param("sim.windY", -2.5)  # VALUE_UPDATED [01, id, value]
+    assert got.wait(2)
+    assert float(cf.param.get_value("sim.windY")) == -2.5
