@@ -126,3 +126,14 @@ def test_cli_upload_show_diff(vehicle, tmp_path, capsys):
     bad.write_text('"ctrlINDI.filt_cutoff" = 1000.0\n')
     assert main(["params", "upload", str(bad), "--uri", m.uri]) == 2
     assert "unsafe" in capsys.readouterr().err
+
+
+def test_identified_physical_g2_of_cf21_is_accepted_but_absurd_g2_refused(tmp_path):
+    """The cf21 plant's identified g2 (~0.015, docs/identification.md) must pass validation."""
+    from cfindi.ident.paramfile import write_params
+
+    path = write_params(tmp_path / "ident.toml", {"ctrlINDI.g1_r": 0.0017, "ctrlINDI.g2": 0.0155},
+                        source="flight.csv", estimator="effectiveness")
+    assert validate(load_param_set(path))["ctrlINDI.g2"] == pytest.approx(0.0155)
+    with pytest.raises(ConfigError, match="unsafe"):
+        validate(param_set_from_dict({"ctrlINDI.g2": 0.5}))
