@@ -146,3 +146,52 @@ def test_swarm_of_three():
     finally:
         for m in mocks:
             m.stop()
+
+
+def test_tumble_logic_crash_and_recovery(mock_factory, cflib_connect):
+    """The plant keeps a vehicle on the floor level (and in flight the accelerometer always
+    reads thrust along body z), so a physical tumble cannot happen in the sim: the tumble
+    condition is driven with synthetic accelerometer values, the recovery goes through cflib."""
+    from mock.supervisor import State, Supervisor
+
+    sup = Supervisor()
+    for _ in range(10):
+        sup.update(40.0, (0.0, 0.0, 1.0), False, 0.0, True, 0.0)
+    assert sup.state == State.READY_TO_FLY and sup.can_fly
+    for _ in range(20):  # 0.8 s tilted beyond 60 deg: not yet
+        sup.update(40.0, (0.8, 0.0, 0.3), False, 0.0, True, 0.0)
+    assert not sup.tumbled
+    for _ in range(10):
+        sup.update(40.0, (0.8, 0.0, 0.3), False, 0.0, True, 0.0)
+    assert sup.tumbled and sup.state == State.PRE_FLIGHT_NOT_PASSED and not sup.can_fly
+    sup.update(40.0, (0.0, 0.0, 0.0), False, 0.0, True, 0.0)  # free fall resets the clock
+    sup.update(40.0, (0.0, 0.0, -1.0), False, 0.0, True, 0.0)
+    assert not sup.tumbled  # upside down needs > 100 ms
+    for _ in range(4):
+        sup.update(40.0, (0.0, 0.0, -1.0), False, 0.0, True, 0.0)
+    assert sup.tumbled
+
+    m = mock_factory(speed="stepped", seed=28, controller=3)
+    cf = cflib_connect(m)
+    m.advance(0.2)
+    m.read(lambda v: v.supervisor._goto(State.CRASHED))
+    assert wait_until(lambda: cf.supervisor.is_crashed, timeout=2)
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.4, 0), 0.5)
+    assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]  # crashed: motors stay off
+    cf.supervisor.send_crash_recovery_request()
+    m.advance(0.2)  # recovered, re-armed; the still-fresh position setpoint may fly it again
+    assert m.read(lambda v: v.supervisor.state.name) in ("PRE_FLIGHT_PASSED", "READY_TO_FLY",
+                                                          "FLYING")
+    assert wait_until(lambda: not cf.supervisor.is_crashed, timeout=2)
+
+
+def test_emergency_stop_watchdog(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=29, controller=3)
+    cf = cflib_connect(m)
+    for _ in range(10):  # kicked every 100 ms: keeps flying
+        cf.supervisor.send_emergency_stop_watchdog()
+        cf.commander.send_position_setpoint(0, 0, 0.4, 0)
+        m.advance(0.1)
+    assert m.read(lambda v: v.supervisor.state.name) == "FLYING"
+    _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.4, 0), 1.2)  # no more kicks
+    assert m.read(lambda v: v.supervisor.state.name) == "LOCKED"
