@@ -69,6 +69,7 @@ class MockServer:
         self.rx_count = 0
         self.tx_count = 0
         self.errors: list[str] = []  # handler exceptions (never propagate; tests assert empty)
+        self.error_count = 0
         self._calls: list[tuple[Callable[[], Any], concurrent.futures.Future]] = []
         self._calls_lock = threading.Lock()
         self._wake_r, self._wake_w = socket.socketpair()
@@ -145,7 +146,10 @@ class MockServer:
             if n:
                 chunk = min(n, 50 if math.isinf(clock.factor) else n)
                 for i in range(chunk):
-                    self.core.step()
+                    try:
+                        self.core.step()
+                    except Exception:  # noqa: BLE001 - keep serving the link; record it
+                        self._record(traceback.format_exc(limit=4))
                     clock.steps += 1
                     self._emit_logs()
                     if i % POLL_EVERY == POLL_EVERY - 1:
@@ -260,9 +264,12 @@ class MockServer:
         try:
             return fn(*args)
         except Exception:  # noqa: BLE001 - a handler bug must never kill the vehicle
-            msg = traceback.format_exc(limit=4)
-            if len(self.errors) < 100:
-                self.errors.append(msg)
-            if os.environ.get("CFINDI_MOCK_DEBUG"):
-                print(msg, flush=True)
+            self._record(traceback.format_exc(limit=4))
             return None
+
+    def _record(self, msg: str) -> None:
+        self.error_count += 1
+        if len(self.errors) < 100:  # keep the first ones; count them all
+            self.errors.append(msg)
+        if os.environ.get("CFINDI_MOCK_DEBUG"):
+            print(msg, flush=True)

@@ -78,7 +78,7 @@ def run_mock(args: argparse.Namespace) -> int:
                 break
         for m in mocks:
             if m.errors:
-                print(f"{m.uri}: {len(m.errors)} handler error(s); first:\n{m.errors[0]}",
+                print(f"{m.uri}: {m.server.error_count} handler error(s); first:\n{m.errors[0]}",
                       file=sys.stderr)
     finally:
         for m in mocks:
