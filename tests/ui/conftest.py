@@ -22,10 +22,16 @@ def mock_cf(tmp_path, monkeypatch):
 
 
 @pytest.fixture
-def window(qtbot, tmp_path, monkeypatch):
-    """The main window, shown offscreen; closed (session and mock stopped) at teardown."""
+def window(request, qtbot, tmp_path, monkeypatch):
+    """The main window, shown offscreen; closed (session and mock stopped) at teardown.
+
+    A test's mock is set up first so that it is stopped only after the window has closed its
+    link (a peer vanishing while cflib closes a link can deadlock cflib).
+    """
     from ui.main_window import MainWindow
 
+    if "mock_cf" in request.fixturenames:
+        request.getfixturevalue("mock_cf")
     monkeypatch.setenv("CFINDI_CACHE", str(tmp_path / "cache"))
     win = MainWindow()
     qtbot.addWidget(win)

@@ -220,14 +220,29 @@ class ConnectBar(QtWidgets.QWidget):
         self.ctx.tasks.run("mock", work, on_done=done)
 
     def stop_mock(self) -> None:
-        """Disconnect (if connected to it) and stop the embedded mock."""
-        if self.ctx.session is not None and self.ctx.mock is not None \
-                and self.ctx.session.uri == self.ctx.mock.uri:
-            self.disconnect_session()
+        """Disconnect (if connected to it), then stop the embedded mock — in that order, in one
+        worker: stopping the peer while cflib is still closing the link can deadlock cflib
+        (its link-error callback joins the ping thread that waits for the send lock)."""
+        session = self.ctx.session
+        if session is not None and self.ctx.mock is not None and session.uri == self.ctx.mock.uri:
+            if session.mission is not None:
+                self.ctx.bridge.report_error("mock", "a mission is running: cancel it first")
+                return
+            self.ctx.session = None
+            self.connect_btn.setText("Connect")
+            self.disconnected.emit()
+        else:
+            session = None
         mock, self.ctx.mock = self.ctx.mock, None
         self.mock_btn.setText("Start embedded mock")
-        if mock is not None:
-            self.ctx.tasks.run("mock-stop", lambda p: mock.stop())
+
+        def work(progress: Any) -> None:
+            if session is not None:
+                session.close()
+            if mock is not None:
+                mock.stop()
+
+        self.ctx.tasks.run("mock-stop", work)
 
     # ---- emergency stop ---------------------------------------------------------------------
     def emergency_stop(self) -> None:
