@@ -68,6 +68,7 @@ class MockServer:
         self.last_rx = 0.0
         self.rx_count = 0
         self.tx_count = 0
+        self.tx_dropped = 0  #: datagrams the OS refused (send buffer full / unreachable)
         self.errors: list[str] = []  # handler exceptions (never propagate; tests assert empty)
         self.error_count = 0
         self._calls: list[tuple[Callable[[], Any], concurrent.futures.Future]] = []
@@ -258,7 +259,7 @@ class MockServer:
             self.sock.sendto(datagram, addr)
             self.tx_count += 1
         except (BlockingIOError, ConnectionResetError, OSError):
-            pass  # a full buffer loses the datagram, as the radio would
+            self.tx_dropped += 1  # a full buffer loses the datagram, as the radio would
 
     def _guard(self, fn: Callable, *args: Any) -> Any:
         try:

@@ -112,7 +112,11 @@ class _InProcess:
         return self.m.server.cpu_time  # the loop thread's CPU time
 
     def errors(self) -> int:
-        return len(self.m.server.errors)
+        return self.m.server.error_count
+
+    @property
+    def tx_dropped(self) -> int:
+        return self.m.server.tx_dropped
 
     def stop(self) -> None:
         self.m.stop()
@@ -149,6 +153,7 @@ class _Subprocess:
         return self._errors
 
     _errors: int | None = None
+    tx_dropped: int | None = None
 
     def stop(self) -> None:
         self.p.terminate()  # SIGTERM: the CLI stops cleanly and reports handler errors
@@ -159,8 +164,10 @@ class _Subprocess:
             return
         n = 0
         for line in err.splitlines():
-            if "handler error(s)" in line:
-                n += int(line.split(": ", 1)[1].split()[0])
+            if "tx dropped by the OS" in line:  # "URI: rx A tx B datagrams, C tx dropped ..., D handler"
+                words = line.split()
+                self.tx_dropped = int(words[words.index("dropped") - 2])
+                n += int(words[words.index("handler") - 1])
         self._errors = n
 
 
@@ -268,6 +275,7 @@ def run(args: argparse.Namespace) -> dict:
     finally:
         host.stop()
     out["mock_handler_errors"] = host.errors()
+    out["mock_tx_dropped_by_os"] = host.tx_dropped  # mock-side send failures (whole run)
     cpu = out.get("mock_cpu_share_pct")
     out["pass"] = bool(
         out["connect_cold_s"] < 0.5 and out["connect_cached_s"] < 0.2

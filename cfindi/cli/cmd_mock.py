@@ -77,6 +77,10 @@ def run_mock(args: argparse.Namespace) -> int:
             if t_end is not None and time.monotonic() >= t_end:
                 break
         for m in mocks:
+            srv = m.server
+            print(f"{m.uri}: rx {srv.rx_count} tx {srv.tx_count} datagrams, "
+                  f"{srv.tx_dropped} tx dropped by the OS, {srv.error_count} handler error(s)",
+                  file=sys.stderr)
             if m.errors:
                 print(f"{m.uri}: {m.server.error_count} handler error(s); first:\n{m.errors[0]}",
                       file=sys.stderr)
