@@ -40,8 +40,9 @@ HOVER_LIMIT_M = 0.10  #: issue 7: offboard hover within 10 cm under loss + laten
 def _mission(mode: str, windows: list[str], window_s: float, abort: bool) -> Any:
     from cfindi.mission.spec import mission_from_dict
 
+    hold = 1.0 if abort else 3.0  # the degraded flight settles before its clean window
     steps: list[dict] = [{"type": "arm"},
-                         {"type": "takeoff", "height": 0.5, "duration": 1.5, "hold": 3.0}]
+                         {"type": "takeoff", "height": 0.5, "duration": 1.5, "hold": hold}]
     for w in windows:
         steps.append({"type": "hover", "label": f"fault:{w}", "duration": window_s})
     if abort:

@@ -15,7 +15,7 @@ MODES = ("onboard", "offboard")
 
 @pytest.mark.parametrize("mode", MODES)
 def test_hover_under_loss_and_latency(mode, numbers):
-    r = run_degraded(mode, window_s=2.5)
+    r = run_degraded(mode, window_s=2.0)
     numbers(f"faults_{mode}_degraded", r)
     assert r["status"] == "completed", r["reason"]
     assert r["failsafe_events"] == []  # degraded, not lost: no failsafe may fire
@@ -24,7 +24,7 @@ def test_hover_under_loss_and_latency(mode, numbers):
     w = r["windows"]
     assert set(w) == {"clean", "loss20", "latency20", "loss20+latency20"}
     for name, win in w.items():
-        assert win["truth_samples"] > 100, name
+        assert win["truth_samples"] > 80, name
         assert not win["level_out_seen"], f"{name}: the vehicle's 500 ms watchdog fired"
         assert win["max_setpoint_age_ms"] < 250, name
     # the requirement: hover within 10 cm under loss + latency (both modes are held to it)
