@@ -121,6 +121,12 @@ class MockServer:
     def advance(self, seconds: float, timeout: float = 60.0) -> None:
         """Stepped clock: run ``seconds`` of simulation (packets are served meanwhile)."""
         n = int(round(seconds / 1e-3))
+        if self._thread is None:  # not serving: step synchronously (no packets to serve)
+            for _ in range(n):
+                self.core.step()
+                self.clock.steps += 1
+                self._emit_logs()
+            return
         fut: concurrent.futures.Future = concurrent.futures.Future()
 
         def _arm() -> None:
