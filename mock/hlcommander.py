@@ -95,7 +95,8 @@ class HighLevelCommander:
         return self.state == STOPPED
 
     # -- planning ---------------------------------------------------------------------------
-    def _plan_to(self, goal: np.ndarray, duration: float, now: float, state: int) -> int:
+    def _plan_to(self, goal: np.ndarray, duration: float, now: float, state: int,
+                 linear: bool = False) -> int:
         if not (duration > 0 and math.isfinite(duration)) or not np.all(np.isfinite(goal)):
             return 22  # EINVAL
         if not self.active:
@@ -103,7 +104,12 @@ class HighLevelCommander:
         yaw0 = self._last[3, 0]
         goal = goal.copy()
         goal[3] = yaw0 + math.remainder(goal[3] - yaw0, 2 * math.pi)  # shortest turn
-        coeffs = np.array([_poly7(*self._last[i], goal[i], duration) for i in range(4)])
+        if linear:  # fw GO_TO_2 linear: constant velocity from the current position to the goal
+            coeffs = np.zeros((4, 8))
+            coeffs[:, 0] = self._last[:, 0]
+            coeffs[:, 1] = (goal - self._last[:, 0]) / duration
+        else:
+            coeffs = np.array([_poly7(*self._last[i], goal[i], duration) for i in range(4)])
         self.pieces = [Piece(coeffs, duration)]
         self.t0, self.timescale, self.reversed = now, 1.0, False
         self.origin = np.zeros(4)
@@ -136,11 +142,11 @@ class HighLevelCommander:
         return self._plan_to(np.array([pos[0], pos[1], z, y]), duration, now, LANDING)
 
     def go_to(self, x: float, y: float, z: float, yaw: float, duration: float, relative: bool,
-              now: float) -> int:
+              now: float, linear: bool = False) -> int:
         goal = np.array([x, y, z, yaw], dtype=float)
         if relative:
             goal += self._last[:, 0]
-        return self._plan_to(goal, duration, now, FLYING)
+        return self._plan_to(goal, duration, now, FLYING, linear)
 
     def define_trajectory(self, traj_id: int, ttype: int, offset: int, n_pieces: int) -> int:
         if ttype != 0:

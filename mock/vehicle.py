@@ -239,8 +239,8 @@ class Vehicle:
         return fn(height, yaw, duration, t, velocity, relative)
 
     def hl_go_to(self, x: float, y: float, z: float, yaw: float, duration: float,
-                 relative: bool) -> int:
-        return self.hl.go_to(x, y, z, yaw, duration, relative, self.now_ms() / 1e3)
+                 relative: bool, linear: bool = False) -> int:
+        return self.hl.go_to(x, y, z, yaw, duration, relative, self.now_ms() / 1e3, linear)
 
     def hl_start_trajectory(self, traj_id: int, ts: float, relative: bool, rev: bool) -> int:
         return self.hl.start_trajectory(traj_id, ts, relative, rev, bytes(self.memory),

@@ -83,8 +83,8 @@ class HighLevelService:
             _, rel, x, y, z, yaw, duration = v
             return veh.hl_go_to(x, y, z, yaw, duration, bool(rel))
         if cmd == GO_TO_2:
-            _, rel, _linear, x, y, z, yaw, duration = v
-            return veh.hl_go_to(x, y, z, yaw, duration, bool(rel))
+            _, rel, linear, x, y, z, yaw, duration = v
+            return veh.hl_go_to(x, y, z, yaw, duration, bool(rel), bool(linear))
         if cmd == START_TRAJECTORY:
             _, rel, rev, traj_id, ts = v
             return veh.hl_start_trajectory(traj_id, ts, bool(rel), bool(rev))

@@ -195,3 +195,17 @@ def test_emergency_stop_watchdog(mock_factory, cflib_connect):
     assert m.read(lambda v: v.supervisor.state.name) == "FLYING"
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.4, 0), 1.2)  # no more kicks
     assert m.read(lambda v: v.supervisor.state.name) == "LOCKED"
+
+
+def test_linear_go_to_moves_at_constant_speed(mock_factory, cflib_connect):
+    m = mock_factory(speed="stepped", seed=31, controller=3)
+    cf = cflib_connect(m)
+    cf.high_level_commander.takeoff(0.5, 1.5)
+    m.advance(3.0)
+    cf.high_level_commander.go_to(1.0, 0.0, 0.5, 0.0, 2.0, linear=True)
+    m.advance(0.5)
+    sp1 = m.read(lambda v: v.commander.setpoint.position[0])
+    m.advance(0.5)
+    sp2 = m.read(lambda v: v.commander.setpoint.position[0])
+    assert sp1 == pytest.approx(0.25, abs=0.02) and sp2 == pytest.approx(0.5, abs=0.02)
+    assert m.read(lambda v: v.commander.setpoint.velocity[0]) == pytest.approx(0.5, abs=0.01)
