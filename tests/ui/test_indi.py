@@ -49,14 +49,14 @@ def test_edit_upload_readback_and_file_roundtrip(qtbot, window, mock_cf, tmp_pat
     assert not win.test_errors, win.test_errors
 
 
-@pytest.mark.parametrize("bad", ["-0.5", "nan", "abc"])
-def test_unsafe_value_is_refused_and_nothing_sent(qtbot, window, mock_cf, bad):
+def test_unsafe_values_are_refused_and_nothing_sent(qtbot, window, mock_cf):
     win = window
     connect(qtbot, win, mock_cf.uri)
     ip = win.panels["IndiPanel"]
-    ip.set_new_value("ctrlINDI.g1_q", bad)
-    qtbot.mouseClick(ip.upload_btn, LEFT)
-    assert win.test_errors and "INDI validate" in win.test_errors[0]
-    assert ip.status_of("ctrlINDI.g1_q") == "refused" or bad == "abc"
-    assert "nothing sent" in ip.message.toPlainText()
+    for k, bad in enumerate(["-0.5", "nan", "abc"]):
+        ip.set_new_value("ctrlINDI.g1_q", bad)
+        qtbot.mouseClick(ip.upload_btn, LEFT)
+        assert len(win.test_errors) == k + 1 and "INDI validate" in win.test_errors[k], bad
+        assert ip.status_of("ctrlINDI.g1_q") == "refused" or bad == "abc"
+        assert "nothing sent" in ip.message.toPlainText()
     assert _onboard(mock_cf, "ctrlINDI.g1_q") == pytest.approx(0.0052125, rel=1e-5)
