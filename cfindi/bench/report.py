@@ -115,6 +115,19 @@ def _generic(name: str, d: Any, prefix: str = "") -> list[dict]:
     return rows
 
 
+def _ident(bench: dict) -> list[dict]:
+    """bench ident: worst |error| of every estimate per vehicle vs its limit (issue 4)."""
+    rows = []
+    limits = bench.get("limits_percent", {})
+    for veh, res in (bench.get("vehicles") or {}).items():
+        worst = res.get("worst_abs_error_percent", {}) if isinstance(res, dict) else {}
+        for k, lim in limits.items():
+            if k in worst:
+                rows.append(_row("ident", f"{veh}: {k} worst |error| [%]", worst[k], _num(lim),
+                                 "<", None, "issue 4"))
+    return rows
+
+
 def build_report(raw: dict) -> dict:
     """Add ``figures`` (value, target, meets, same-run ratio) and a ``summary`` to ``raw``."""
     rows: list[dict] = []
@@ -128,6 +141,8 @@ def build_report(raw: dict) -> dict:
             t, op2 = _target(tspec, bench, op) if tspec is not None else (None, op)
             rows.append(_row(name, fig, _get(bench, vpath), t, op2, _get(bench, bpath), src))
             known.add(".".join(vpath[:-1]) if vpath[-1] == "value" else ".".join(vpath))
+        if name == "ident":
+            rows.extend(_ident(bench))
         rows.extend(r for r in _generic(name, bench) if r["figure"] not in known)
     judged = [r for r in rows if r.get("meets") is not None]
     out = dict(raw)

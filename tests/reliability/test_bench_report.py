@@ -20,6 +20,8 @@ def _raw():
                      "jitter_p99_ms": {"value": 3.0, "target": "< 2"},
                      "vehicle_log_jitter_p99_ms": {"value": 2.0}},
         "gui": {"error": "RuntimeError: no display"},
+        "ident": {"limits_percent": {"tau_fit": 3.0, "G2": 20.0},
+                  "vehicles": {"cf21": {"worst_abs_error_percent": {"tau_fit": 0.6, "G2": 25.0}}}},
     }}
 
 
@@ -39,6 +41,8 @@ def test_figures_carry_targets_verdicts_and_same_run_ratios():
     jit = rows[("offboard", "offboard loop jitter p99 [ms]")]
     assert jit["target"] == 2.0 and jit["meets"] is False and jit["ratio"] == 1.5
     assert rows[("offboard", "loop_rate_hz")]["meets"] is False  # generic {"value","target"}
+    assert rows[("ident", "cf21: tau_fit worst |error| [%]")]["meets"] is True
+    assert rows[("ident", "cf21: G2 worst |error| [%]")]["meets"] is False
     assert rep["summary"]["benchmarks_failed"] == ["gui"]
     assert "link: echo round trip p99 [ms]" in rep["summary"]["missing_target"]
     assert rep["machine"] == {"cpu_count": 2}
