@@ -83,7 +83,7 @@ def _run(args: argparse.Namespace) -> int:
         from cfindi.ident.actuator import estimate_actuator
         from cfindi.ident.plots import plot_actuator
 
-        res = estimate_actuator(log, command=args.command, response=args.response,
+        res = estimate_actuator(log, command=args.command_column, response=args.response,
                                 rate_hz=args.rate, min_step=args.min_step, hold_s=args.hold,
                                 delay_s=args.delay, fit_delay=args.fit_delay, t_span=_span(args),
                                 allow_gaps=args.allow_gaps, acc_lpf_hz=args.acc_lpf)
@@ -170,7 +170,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "30); modelled in the step fit and applied to the thrust command")
     p.add_argument("--t0", type=float, help="analyse from this time [s]")
     p.add_argument("--t1", type=float, help="analyse up to this time [s]")
-    p.add_argument("--command", help="actuator: step command column (default: thrust command)")
+    p.add_argument("--command", dest="command_column",  # not args.command: the sub-command name
+                   help="actuator: step command column (default: thrust command)")
     from cfindi.fw.ident_names import ACC_BODY
 
     p.add_argument("--response", default=ACC_BODY[2],
