@@ -59,6 +59,9 @@ def _cmd(args: argparse.Namespace) -> int:
     from cfindi.mission.spec import load_mission
 
     mission = load_mission(args.mission)  # refused here (exit 2) before anything is sent
+    from cfindi.link.backend import scheme_of
+
+    scheme_of(args.uri)  # an unsupported URI: one clear LinkError (exit 2), not a traceback
     out = args.out or str(Path("out") / mission.name)
     report = fly(mission, uri=args.uri, mode=args.mode, out=out, gains=args.gains)
     print("\n".join(report.lines()))
