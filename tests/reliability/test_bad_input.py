@@ -17,9 +17,7 @@ from cfindi.errors import ConfigError, ParamError
 from mock import MockCrazyflie
 from tests.reliability import bad_cases as C
 
-KNOWN_DEFECTS = {  # case -> defect id in docs/reliability.md ("Defects found")
-    "cli-fly-bad-uri-scheme": "D3",
-}
+KNOWN_DEFECTS: dict[str, str] = {}  # case -> open defect id in docs/reliability.md
 
 
 class Recorder:
@@ -200,9 +198,8 @@ def test_bad_parameter_value(name, value, expect, rec, vehicle):
     assert rec.params() == before
 
 
-@pytest.mark.xfail(strict=True, reason="known defect D4 (docs/reliability.md): estimate's "
-                                       "--command option overwrites the sub-command name")
 def test_error_line_names_the_sub_command(tmp_path, capsys):
+    """D4 regression: estimate's --command option used to overwrite the sub-command name."""
     rc, err = _run_cli(["estimate", "effectiveness", str(tmp_path / "none.csv"), "--no-plots"],
                        capsys)
     assert rc == 2 and err.startswith("cfindi estimate: error:"), err
