@@ -92,7 +92,8 @@ _PROBE = (
 
 
 class _MockSource:
-    """Real telemetry: embedded mock -> cflib/UDP -> link stream -> bridge -> store (as the GUI)."""
+    """Real telemetry: embedded mock (a child process, the GUI's default) -> cflib/UDP -> link
+    stream -> bridge -> store, as in the GUI."""
 
     def __init__(self, win, names: list[str], rate: float) -> None:
         self.win, self.names, self.rate = win, names, rate
@@ -101,10 +102,10 @@ class _MockSource:
         self._v0 = 0
 
     def start(self) -> None:
-        from mock.instance import MockCrazyflie
+        from ui.mock_process import MockProcess
         from ui.session import Session
 
-        self.mock = MockCrazyflie(port=0, speed="realtime", controller=3)
+        self.mock = MockProcess(controller=3)
         self.session = Session(self.mock.uri, self.win.ctx.bridge, cache_dir=False).open(5.0)
         self.win.ctx.session = self.session
         self.session.subscribe(self.names, self.rate)

@@ -85,13 +85,18 @@ def test_scan_lists_the_mock_and_embedded_mock_button_connects(qtbot, window):
     qtbot.waitUntil(lambda: win.ctx.session is not None, timeout=8000)
     assert win.ctx.mock is not None and win.ctx.session.uri == win.ctx.mock.uri
     qtbot.waitUntil(lambda: "mock disturbance at start" in win.console.plain_text(), timeout=4000)
-    mock = win.ctx.mock
-    assert mock.server.call(lambda: mock.core.params.get("sim.addMass")) == pytest.approx(0.005)
-    assert mock.server.call(lambda: mock.core.params.get("sim.windX")) == pytest.approx(0.5)
-    assert mock.server.call(lambda: mock.server.faults.config.latency_ms) == pytest.approx(2.0)
+    assert win.ctx.mock.running  # a child process (default)
+    params = win.ctx.session.vehicle.params
+    assert params.get("sim.addMass") == pytest.approx(0.005)
+    assert params.get("sim.windX") == pytest.approx(0.5)
+    vehicle = win.ctx.session.vehicle
+    qtbot.waitUntil(lambda: vehicle.stats().latency_p95_ms > 0, timeout=3000)
+    assert vehicle.stats().latency_p95_ms >= 2.0  # the mock delays every reply by 2 ms
     qtbot.waitUntil(lambda: win.ctx.store.latest("pm.vbat") is not None, timeout=3000)
+    proc = win.ctx.mock
     qtbot.mouseClick(bar.mock_btn, QtCore.Qt.MouseButton.LeftButton)  # stop: disconnects first
     assert win.ctx.mock is None and win.ctx.session is None
+    qtbot.waitUntil(lambda: not proc.running, timeout=6000)
     assert not win.test_errors, win.test_errors
 
 

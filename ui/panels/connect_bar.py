@@ -34,6 +34,8 @@ class MockOptions(QtWidgets.QWidget):
         self.controller = QtWidgets.QComboBox()
         self.controller.addItem("INDI (3)", 3)
         self.controller.addItem("PID (1)", 1)
+        self.separate = QtWidgets.QCheckBox("separate process (keeps its 1 kHz loop off the GUI)")
+        self.separate.setChecked(True)
         self.seed = QtWidgets.QSpinBox()
         self.seed.setRange(0, 1_000_000)
         self.loss_in = _spin(0, 100, 0, " %")
@@ -43,6 +45,7 @@ class MockOptions(QtWidgets.QWidget):
         self.added_mass = _spin(0, 50, 0, " g")
         self.wind_x = _spin(-5, 5, 0, " m/s")
         form = QtWidgets.QFormLayout(self)
+        form.addRow(self.separate)
         form.addRow("controller", self.controller)
         form.addRow("seed", self.seed)
         form.addRow("loss to vehicle", self.loss_in)
@@ -200,14 +203,23 @@ class ConnectBar(QtWidgets.QWidget):
             return
         opts = self.mock_options
 
+        separate = opts.separate.isChecked()
+
         def work(progress: Any) -> Any:
             from mock.faults import FaultConfig
+
+            faults = FaultConfig(**opts.fault_kwargs()).validate()
+            progress(0.2, "starting mock")
+            if separate:
+                from ui.mock_process import MockProcess
+
+                return MockProcess(controller=int(opts.controller.currentData()),
+                                   seed=int(opts.seed.value()),
+                                   faults={k: v for k, v in opts.fault_kwargs().items() if v})
             from mock.instance import MockCrazyflie
 
-            progress(0.2, "starting mock")
             return MockCrazyflie(port=0, speed="realtime", controller=int(opts.controller.currentData()),
-                                 seed=int(opts.seed.value()),
-                                 faults=FaultConfig(**opts.fault_kwargs()).validate())
+                                 seed=int(opts.seed.value()), faults=faults)
 
         def done(mock: Any) -> None:
             self.ctx.mock = mock
