@@ -56,6 +56,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CfindiError as exc:
         print(f"cfindi {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # output piped into e.g. `head`: not an error of the command
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print(f"cfindi {args.command}: interrupted", file=sys.stderr)
         return 130
