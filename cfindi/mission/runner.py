@@ -239,7 +239,8 @@ class MissionRunner:
             except CfindiError as exc:
                 self._emit(-1, "", "failsafe", f"reconnect failed: {exc}")
 
-        threading.Thread(target=_again, name="cfindi-reconnect", daemon=True).start()
+        self._reconnect = threading.Thread(target=_again, name="cfindi-reconnect", daemon=True)
+        self._reconnect.start()
 
     def _emergency_land(self) -> None:
         """After an unexpected error while airborne: land on the reference (or estop if that
@@ -332,6 +333,9 @@ class MissionRunner:
                 rep.link = self._vehicle.stats().to_dict()
             except Exception:  # noqa: BLE001
                 pass
+            reconnect = getattr(self, "_reconnect", None)
+            if reconnect is not None:  # else it outlives the mission (with its cflib threads)
+                reconnect.join(timeout=10.0)
             if self._owns_vehicle:
                 self._vehicle.close()
         if self.out_dir is not None:
