@@ -46,6 +46,7 @@ def test_link_loss_ends_in_a_landing_or_stop_with_nothing_left_running(mode, cas
     assert r["final"]["pwm"] == [0, 0, 0, 0]
     assert r["final"]["pos"][2] > -0.02  # on the ground
     assert r["sockets_left"] == 0  # every socket the ground station opened is closed
+    assert r["threads_left"] == []  # D7 regression: the reconnect no longer outlives the mission
     if case == "permanent":
         # nothing reaches the vehicle: its own watchdog (fw supervisor, sim clock) takes over:
         # level-out at 500 ms, motors off + locked at 2 s after the last setpoint
@@ -62,7 +63,5 @@ def test_link_loss_ends_in_a_landing_or_stop_with_nothing_left_running(mode, cas
             f"D2: after a 1 s silence the setpoints resume {r['last_setpoint_after_inject_s']:.2f} s "
             f"after it began, the vehicle touched down at {r['touchdown_after_inject_s']:.2f} s "
             f"with {r['touchdown_speed_m_s']:.2f} m/s (firmware cut-off at 2 s)")
-    if r["threads_left"]:
-        open_defects.append(f"D7: threads still running 5 s after the mission: {r['threads_left']}")
     if open_defects:
         pytest.xfail("; ".join(open_defects))
