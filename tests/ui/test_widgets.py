@@ -150,3 +150,21 @@ def test_task_errors_and_failing_handlers_are_reported(qtbot):
     assert failed[0] == ("boom", "ValueError: bad input")
     assert failed[1][0] == "handler" and "KeyError" in failed[1][1]
     tr.wait()
+
+
+def test_cursor_readout_follows_the_mouse(qtbot, store):
+    from PySide6 import QtCore
+
+    w = ScrollingPlot(store, window_s=5.0)
+    qtbot.addWidget(w)
+    w.resize(600, 350)
+    w.show()
+    w.add_channel("a")
+    w.refresh()
+    qtbot.waitExposed(w)
+    vp = w.plot.viewport()
+    qtbot.mouseMove(vp, QtCore.QPoint(vp.width() // 2, vp.height() // 2))
+    qtbot.mouseMove(vp, QtCore.QPoint(vp.width() // 2 + 5, vp.height() // 2))
+    qtbot.waitUntil(lambda: w.readout.text().startswith("t="), timeout=2000)
+    t_rel = float(w.readout.text().split()[0][2:])
+    assert -5.0 < t_rel < 0.0 and "a=" in w.readout.text()
