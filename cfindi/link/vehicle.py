@@ -162,6 +162,9 @@ class Vehicle(VehicleCommands):
             try:
                 if cf is not None:
                     cf.link_statistics.stop()  # else cflib's ping thread joins itself on the error
+                    # close_link() first sends a zero RPYT setpoint: from a discarded link it can
+                    # reach the vehicle once the radio recovers and cut the motors mid-air
+                    cf.commander.send_setpoint = lambda *a, **k: None
                     cf.close_link()
             except Exception as exc:  # noqa: BLE001
                 _log.debug("close after failed connect: %s", exc)
