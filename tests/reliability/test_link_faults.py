@@ -55,13 +55,9 @@ def test_link_loss_ends_in_a_landing_or_stop_with_nothing_left_running(mode, cas
         assert 1.95 < r["motors_off_after_last_setpoint_s"] < 2.15
         assert 1.95 < r["locked_after_last_setpoint_s"] < 2.15
         assert r["final"]["locked"] is True
-    # open defects (docs/reliability.md): reported as xfail with the measured numbers while
-    # they show, a pass once they are fixed; everything above stays a hard requirement
-    open_defects = []
-    if case == "silence1s" and not r["touchdown_speed_m_s"] < 1.5:  # 0.5 m free fall: 3.1 m/s
-        open_defects.append(
-            f"D2: after a 1 s silence the setpoints resume {r['last_setpoint_after_inject_s']:.2f} s "
-            f"after it began, the vehicle touched down at {r['touchdown_after_inject_s']:.2f} s "
-            f"with {r['touchdown_speed_m_s']:.2f} m/s (firmware cut-off at 2 s)")
-    if open_defects:
-        pytest.xfail("; ".join(open_defects))
+    if case == "silence1s":
+        # the link comes back after 1 s: the ground station reconnects and lands the vehicle
+        # (D2/D8 regression: before, a 0.5 m free fall by the firmware's 2 s cut-off at 3.1 m/s,
+        # or motors cut mid-air by the discarded link's zero setpoint, 1.5-2.3 m/s)
+        assert r["touchdown_speed_m_s"] < 1.5, r
+        assert r["touchdown_after_inject_s"] > 2.5  # a commanded descent, not a drop
