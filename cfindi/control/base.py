@@ -165,6 +165,18 @@ class Controller(Protocol):
         ...
 
 
+class PureStepMixin:
+    """``step()`` of the Controller protocol as a pure wrapper over the class's ``step_inplace``."""
+
+    def step(self, state: np.ndarray, meas: np.ndarray,
+             ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pure step: (new state, command (..., 4) in the unit named by ``self.output``)."""
+        new = np.array(state, dtype=np.float64, copy=True)
+        u = np.empty(new.shape[:-1] + (4,))
+        self.step_inplace(new, meas, ref, u)  # type: ignore[attr-defined]
+        return new, u
+
+
 def flat2(a: np.ndarray, width: int) -> np.ndarray:
     """(…, width) -> contiguous float64 (n, width) view/copy for the numba kernels."""
     a = np.ascontiguousarray(a, dtype=np.float64)

@@ -15,7 +15,8 @@ import numpy as np
 from cfindi.control import indi_inner as I
 from cfindi.control import indi_outer as O
 from cfindi.control.base import (
-    MODE_ATTITUDE, N_MEAS, N_REF, OUTPUT_ROTOR_SPEED, R_MODE, R_PITCH, R_ROLL, R_THRUST, R_YAW, flat2,
+    MODE_ATTITUDE, N_MEAS, N_REF, OUTPUT_ROTOR_SPEED, R_MODE, R_PITCH, R_ROLL, R_THRUST, R_YAW,
+    PureStepMixin, flat2,
 )
 from cfindi.control.gains import ThesisGains, load_gains
 from cfindi.control.mathutil import quat_rotate, quat_to_euler
@@ -103,7 +104,7 @@ def _init_batch(S: np.ndarray, pi: np.ndarray, M: np.ndarray, thrust_default: fl
         s[S_CNT] = 0.0
 
 
-class ThesisINDI:
+class ThesisINDI(PureStepMixin):
     """Cascaded thesis INDI. ``ThesisINDI(load_vehicle('thesis'), load_gains('thesis'))``."""
 
     name = "thesis-indi"
@@ -136,13 +137,7 @@ class ThesisINDI:
                     self.vehicle.mass * self.vehicle.gravity, self.vehicle.hover_rotor_speed())
         return S
 
-    def step(self, state: np.ndarray, meas: np.ndarray,
-             ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pure step: (new state, Ω_c (..., 4) [rad/s])."""
-        new = np.array(state, dtype=np.float64, copy=True)
-        u = np.empty(new.shape[:-1] + (4,))
-        self.step_inplace(new, meas, ref, u)
-        return new, u
+    # step(): PureStepMixin (pure wrapper over step_inplace; Ω_c (..., 4) [rad/s] out).
 
     def step_inplace(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray,
                      u_out: np.ndarray) -> None:

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from cfindi.control.base import N_REF, OUTPUT_PWM, flat2
+from cfindi.control.base import OUTPUT_PWM, flat2
 from cfindi.errors import ConfigError
 from cfindi.fw import names as N
 from cfindi.fw import pid as P
-from cfindi.fw.indi import fw_inputs_from_meas, setpoint_from_reference
 from cfindi.fw.indi_layout import N_FI, N_FSP
 from cfindi.fw.params import FwParams
+from cfindi.fw.science_form import FirmwareScienceForm
 
 PID_PARAM_ORDER: tuple[str, ...] = tuple(p.name for p in N.PID_PARAMS)
 
@@ -28,20 +28,21 @@ for _i in range(4):
     _LOG[f"motor.m{_i + 1}req"] = P.PS_MREQ + _i
 
 
-class FirmwarePID:
+class FirmwarePID(FirmwareScienceForm):
     """Cascaded PID position/velocity (100 Hz) -> attitude/rate (500 Hz) -> legacy mixer."""
 
     name = "fw-pid"
     output = OUTPUT_PWM
     rate_hz = float(N.MAIN_LOOP_RATE)
     n_state = P.N_PS
+    _pwm_slot = P.PS_PWM
 
     def __init__(self, params: FwParams | None = None) -> None:
         self.params = params if params is not None else FwParams()
         missing = [n for n in PID_PARAM_ORDER if n not in self.params]
         if missing:
             raise ConfigError(f"parameter store lacks {missing[:3]}...")
-        self._ref_cache: tuple[np.ndarray, np.ndarray] | None = None
+        self._init_science_form()
 
     def init(self, batch_shape: tuple[int, ...] = (), meas: np.ndarray | None = None,
              vbat: float = N.VBAT_INIT) -> np.ndarray:
@@ -78,22 +79,7 @@ class FirmwarePID:
             raise ConfigError(f"unknown log variable {name!r}")
         return np.asarray(state)[..., _LOG[name]]
 
-    def step(self, state: np.ndarray, meas: np.ndarray,
-             ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Pure step on NED measurements/references: (new state, PWM (..., 4))."""
-        new = np.array(state, dtype=np.float64, copy=True)
-        u = np.empty(new.shape[:-1] + (4,))
-        self.step_inplace(new, meas, ref, u)
-        return new, u
-
-    def step_inplace(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray,
-                     u_out: np.ndarray) -> None:
-        """In-place step (conversions by cfindi.frames, as FirmwareINDI)."""
-        r = flat2(ref, N_REF)
-        if self._ref_cache is None or not np.array_equal(self._ref_cache[0], r):
-            self._ref_cache = (r.copy(), setpoint_from_reference(r))
-        self.tick(state, fw_inputs_from_meas(meas), self._ref_cache[1])
-        u_out[...] = np.asarray(state)[..., P.PS_PWM:P.PS_PWM + 4].reshape(u_out.shape)
+    # step() / step_inplace() (Controller protocol, PWM (..., 4) out): FirmwareScienceForm.
 
     def log(self, state: np.ndarray) -> dict[str, np.ndarray]:
         """All controller.*/motor.* signals by firmware name."""
