@@ -139,6 +139,7 @@ def run_abort(mode: str, case: str, seed: int = 1) -> dict:
         while time.monotonic() < deadline and (any(final["pwm"]) or final["pos"][2] < -0.02):
             threading.Event().wait(0.05)
             final = host.state()
+        threading.Event().wait(0.3)  # the trace samples every 10 ms: let it see the touchdown
         trace = host.request("trace", timeout=30)
     leaked = wait_threads_gone(threads0, timeout=5.0)
     socks_left = sorted(socket_fds() - socks0)
@@ -153,7 +154,7 @@ def run_abort(mode: str, case: str, seed: int = 1) -> dict:
     t_level = first(lambda s: s["sup"] == "WARNING_LEVEL_OUT")
     t_off = first(lambda s: not any(s["pwm"]))
     t_locked = first(lambda s: s["locked"])
-    t_ground = first(lambda s: s["pos"][2] > -0.02)
+    t_ground = first(lambda s: s["pos"][2] > -0.03)  # within 3 cm of the ground
     vz_touch = max((s["vel"][2] for s in after if s["sim_t"] <= t_ground + 0.02), default=math.nan)
     fs = [e for e in rep.failsafe_events if e[0] >= ti] if inject else []
     return {
