@@ -24,7 +24,9 @@ from cfindi.fw.indi_layout import (
     FS_UIN, FS_VBATF, FS_VELREF, FS_VELS, FSP_ATT, FSP_MODE, FSP_POS, FSP_RATE, FSP_THRUST,
     FSP_VEL,
 )
-from cfindi.fw.pid import N_PIDP, N_POSPID_STATE, pos_pid_reset_kernel, pos_pid_step_kernel
+from cfindi.fw.pid import (
+    N_PIDP, N_POSPID_STATE, cap_angle, pos_pid_reset_kernel, pos_pid_step_kernel,
+)
 
 _J = dict(cache=True, fastmath=False)
 
@@ -44,15 +46,6 @@ _DEG = math.pi / 180.0
 @nb.njit(**_J, inline="always")
 def _clamp(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
-
-
-@nb.njit(**_J)
-def _cap_angle(a: float) -> float:
-    while a > 180.0:
-        a -= 360.0
-    while a < -180.0:
-        a += 360.0
-    return a
 
 
 @nb.njit(**_J)
@@ -214,14 +207,9 @@ def fw_tick_kernel(st: np.ndarray, prm: np.ndarray, inp: np.ndarray, sp: np.ndar
     m = sp[FSP_MODE:FSP_MODE + 6]
     if att_tick:  # 1: yaw reference (rate mode: the radian/degree collapse quirk)
         if m[5] == N.MODE_VELOCITY:
-            y = st[FS_ATTDES + 2] + sp[FSP_RATE + 2] * _DT_ATT
-            while y > 180.0:
-                y -= 360.0
-            while y < -180.0:
-                y += 360.0
-            st[FS_ATTDES + 2] = y * _DEG
+            st[FS_ATTDES + 2] = cap_angle(st[FS_ATTDES + 2] + sp[FSP_RATE + 2] * _DT_ATT) * _DEG
         else:
-            st[FS_ATTDES + 2] = -_cap_angle(sp[FSP_ATT + 2]) * _DEG
+            st[FS_ATTDES + 2] = -cap_angle(sp[FSP_ATT + 2]) * _DEG
     if step % 10.0 == 0.0 and not outer_on:  # 2: legacy PID position loop (degrees!)
         out3 = st[FS_WK + 45:FS_WK + 48]
         pos_pid_step_kernel(st[FS_PID:FS_PID + N_POSPID_STATE], prm[N_IP:N_IP + N_PIDP], inp, sp,

@@ -183,7 +183,8 @@ def _sat_i16(x: float) -> float:
 
 
 @nb.njit(**_J)
-def _cap(a: float) -> float:
+def cap_angle(a: float) -> float:
+    """capAngle(): wrap an angle [deg] to [-180, 180] (shared with the INDI kernel)."""
     while a > 180.0:
         a -= 360.0
     while a < -180.0:
@@ -241,17 +242,17 @@ def pid_tick_kernel(st: np.ndarray, prm: np.ndarray, inp: np.ndarray, sp: np.nda
     pa = prm[N_PIDP:N_PIDP + N_PIDA]
     if att:
         if m[5] == N.MODE_VELOCITY:
-            st[PS_ATTDES + 2] = _cap(st[PS_ATTDES + 2] + sp[FSP_RATE + 2] * _DT_ATT)
+            st[PS_ATTDES + 2] = cap_angle(st[PS_ATTDES + 2] + sp[FSP_RATE + 2] * _DT_ATT)
             ymd = pa[24]
             if ymd != 0.0:
-                d = _cap(st[PS_ATTDES + 2] - inp[FI_ATT + 2])
+                d = cap_angle(st[PS_ATTDES + 2] - inp[FI_ATT + 2])
                 if d > ymd:
                     st[PS_ATTDES + 2] = inp[FI_ATT + 2] + ymd
                 elif d < -ymd:
                     st[PS_ATTDES + 2] = inp[FI_ATT + 2] - ymd
         elif m[5] == N.MODE_ABS:
             st[PS_ATTDES + 2] = sp[FSP_ATT + 2]
-        st[PS_ATTDES + 2] = _cap(st[PS_ATTDES + 2])
+        st[PS_ATTDES + 2] = cap_angle(st[PS_ATTDES + 2])
     if step % 10.0 == 0.0:
         out3 = np.empty(3)
         pos_pid_step_kernel(st[PS_POS:PS_POS + N_POSPID_STATE], prm[0:N_PIDP], inp, sp, out3)
