@@ -71,11 +71,12 @@ def run_kill(out_dir: str | Path, mode: str = "offboard", airborne_s: float = 2.
     mission.write_text(MISSION.format(mode=mode), encoding="utf-8")
     csv = out_dir / f"killme_{mode}.csv"
     res: dict = {"mode": mode}
-    with MockHost(seed=seed) as host:
+    err_path = out_dir / "ground_station.stderr"
+    with MockHost(seed=seed) as host, open(err_path, "w", encoding="utf-8") as err_fh:
         host.request("trace_start", period=0.01)
         gs = subprocess.Popen([sys.executable, "-m", "cfindi.cli.main", "fly", str(mission),
                                "--uri", host.uri, "--out", str(out_dir)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                              stdout=subprocess.DEVNULL, stderr=err_fh)
         deadline = time.monotonic() + 40.0
         air = 0.0
         while time.monotonic() < deadline and gs.poll() is None:
@@ -84,7 +85,9 @@ def run_kill(out_dir: str | Path, mode: str = "offboard", airborne_s: float = 2.
                 break
             threading.Event().wait(0.1)
         if gs.poll() is not None:
-            raise RuntimeError(f"ground station ended by itself (exit {gs.returncode})")
+            err_fh.flush()
+            tail = err_path.read_text(encoding="utf-8")[-800:]
+            raise RuntimeError(f"ground station ended by itself (exit {gs.returncode}): {tail}")
         t_kill = time.monotonic()
         os.kill(gs.pid, signal.SIGKILL)
         gs.wait(10)
