@@ -60,7 +60,27 @@ def save_figure(path: str | Path, panels: Sequence[Panel], *, title: str = "",
     import pyqtgraph as pg
     import pyqtgraph.exporters as pge
 
+    # Global pyqtgraph options are process-wide (the GUI shares them; some, like the axis
+    # foreground, are read at paint time): set them only while this figure is built and exported.
+    saved = {k: pg.getConfigOption(k) for k in ("antialias", "background", "foreground")}
     pg.setConfigOptions(antialias=True, background="w", foreground="k")
+    path = Path(path)
+    try:
+        win = _build(pg, panels, title, width, panel_height)
+        win.show()
+        pg.QtWidgets.QApplication.processEvents()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        exporter = pge.ImageExporter(win.scene())
+        exporter.parameters()["width"] = width
+        exporter.export(str(path))
+        win.close()
+        win.deleteLater()
+    finally:
+        pg.setConfigOptions(**saved)
+    return path
+
+def _build(pg, panels: Sequence[Panel], title: str, width: int, panel_height: int):
+    """Create the GraphicsLayoutWidget holding ``panels`` (called with the figure's options set)."""
     win = pg.GraphicsLayoutWidget()
     win.resize(width, panel_height * max(len(panels), 1) + (40 if title else 0))
     if title:
@@ -83,13 +103,4 @@ def save_figure(path: str | Path, panels: Sequence[Panel], *, title: str = "",
                       symbolBrush=color if c.symbol else None, symbolPen=None, symbolSize=5)
         for h in panel.hlines:
             plot.addLine(y=h, pen=pg.mkPen("#888888", width=1, style=pg.QtCore.Qt.PenStyle.DotLine))
-    win.show()
-    pg.QtWidgets.QApplication.processEvents()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    exporter = pge.ImageExporter(win.scene())
-    exporter.parameters()["width"] = width
-    exporter.export(str(path))
-    win.close()
-    win.deleteLater()
-    return path
+    return win

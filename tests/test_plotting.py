@@ -20,3 +20,12 @@ def test_save_figure_draws_curve_pixels(tmp_path):
             if c.red() > 180 and 60 < c.green() < 140 and c.blue() < 60:
                 orange += 1
     assert orange > 50, "curve colour not found in the PNG"
+
+
+def test_save_figure_leaves_global_pyqtgraph_options_untouched(tmp_path):
+    import pyqtgraph as pg
+
+    before = {k: pg.getConfigOption(k) for k in ("antialias", "background", "foreground")}
+    t = np.linspace(0, 1, 50)
+    save_figure(tmp_path / "g.png", [Panel([Curve(t, t)])])
+    assert {k: pg.getConfigOption(k) for k in before} == before
