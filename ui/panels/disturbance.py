@@ -19,6 +19,8 @@ from cfindi.errors import CfindiError
 from cfindi.fw import link_names as N
 from cfindi.plotting import Curve, Panel
 from ui.context import AppContext
+from ui.panels.recorded_flight import fly_while_recording, mission_and_recorder
+from ui.widgets.browse_button import browse_button
 from ui.widgets.figure_view import FigureView
 
 DIST_MISSION = Path(__file__).resolve().parents[2] / "missions" / "disturbance.toml"
@@ -64,8 +66,7 @@ class DisturbancePanel(QtWidgets.QWidget):
         self.calm_btn = QtWidgets.QPushButton("Calm")
         self.path = QtWidgets.QLineEdit()
         self.path.setPlaceholderText("flight log with mass events")
-        browse = QtWidgets.QPushButton("…")
-        browse.clicked.connect(self._browse)
+        browse = browse_button(self, "…", self.path, "Flight log", "", "CSV (*.csv)")
         self.fly_btn = QtWidgets.QPushButton("Fly disturbance mission")
         self.analyse_btn = QtWidgets.QPushButton("Analyse (Fig 4-2)")
         self.result_lbl = QtWidgets.QLabel("")
@@ -140,53 +141,24 @@ class DisturbancePanel(QtWidgets.QWidget):
         self._write("wind", dict(zip(N.SIM_WIND, enu)), ("wind", {"wind_fw": list(enu)}))
 
     # ---- analysis -------------------------------------------------------------------------------
-    def _browse(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Flight log", "", "CSV (*.csv)")
-        if path:
-            self.path.setText(path)
-
     def fly_clicked(self) -> None:
         """Fly the disturbance mission (mission box, onboard INDI) while the log-recording panel
         records what the analysis needs; then analyse that recording with the mission's mass
         events (both logs are on the Crazyflie's clock)."""
-        box = self.ctx.extras.get("mission_box")
-        rec = self.ctx.extras.get("recording_panel")
+        pair = mission_and_recorder(self.ctx, "disturbance")
+        if pair is None:
+            return
         mode = self.ctx.extras.get("mode_box")
-        if box is None or rec is None:
-            self.ctx.bridge.report_error("disturbance", "the mission runner or the log recording "
-                                         "panel is not available")
-            return
-        if rec.recorder is not None:
-            self.ctx.bridge.report_error("disturbance", "a recording is running: stop it first")
-            return
         if mode is not None and mode.currentData() != "onboard":
             mode.setCurrentIndex(mode.findData("onboard"))
             self.ctx.bridge.log("disturbance: flying onboard INDI (the analysis needs the "
                                 "firmware's posCtrlIndi.accRef_z)")
-        box.path.setText(str(DIST_MISSION))
-        state: dict[str, Any] = {}
 
-        def saved(path: Any) -> None:
-            rec.saved.disconnect(saved)
+        def saved(path: Any, report: Any) -> None:
             self.path.setText(str(path))
-            self.analyse_clicked(events_log=state.get("mission_log"))
+            self.analyse_clicked(events_log=report.log or None)
 
-        def finished(report: Any) -> None:
-            box.finished.disconnect(finished)
-            state["mission_log"] = report.log or None
-            rec.saved.connect(saved)
-            rec.stop_clicked()
-
-        def started(_recorder: Any) -> None:
-            rec.started.disconnect(started)
-            box.finished.connect(finished)
-            box.run_clicked()
-            if box.run_btn.isEnabled():  # refused: stop recording again
-                box.finished.disconnect(finished)
-                rec.stop_clicked()
-
-        rec.started.connect(started)
-        rec.start_clicked()
+        fly_while_recording(*pair, DIST_MISSION, saved)
 
     def analyse_clicked(self, events_log: str | None = None) -> None:
         """Run the disturbance analysis on the log in a worker; ``events_log``: take the mass

@@ -12,7 +12,9 @@ from PySide6 import QtCore, QtWidgets
 
 from cfindi.errors import CfindiError
 from ui.context import AppContext
+from ui.panels.recorded_flight import fly_while_recording, mission_and_recorder
 from ui.viewmodels.ident_figures import actuator_figure, effectiveness_figures, thrust_map_figure
+from ui.widgets.browse_button import browse_button
 from ui.widgets.figure_view import FigureView
 
 #: the repository's identification mission (position-reference excitation)
@@ -64,8 +66,8 @@ class IdentPanel(QtWidgets.QWidget):
         self.ctx = ctx
         self.path = QtWidgets.QLineEdit()
         self.path.setPlaceholderText("flight log (cfindi CSV + sidecar, cfclient CSV, usdlog)")
-        browse = QtWidgets.QPushButton("Load log…")
-        browse.clicked.connect(self._browse)
+        browse = browse_button(self, "Load log…", self.path, "Flight log", "",
+                               "logs (*.csv *.bin *.log);;all (*)")
         self.fly_btn = QtWidgets.QPushButton("Fly identification mission")
         self.fly_btn.setToolTip(str(IDENT_MISSION))
         self.checks = {n: QtWidgets.QCheckBox(n) for n in ("effectiveness", "actuator", "thrust-map")}
@@ -118,49 +120,23 @@ class IdentPanel(QtWidgets.QWidget):
         self.figures: list[tuple[str, list]] = []
 
     # ---- source -----------------------------------------------------------------------------
-    def _browse(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Flight log", "",
-                                                        "logs (*.csv *.bin *.log);;all (*)")
-        if path:
-            self.path.setText(path)
-
     def fly_clicked(self) -> None:
         """Fly the identification mission with the flight panel's mission box while the log
         recording panel records what the estimators need; the recording is then loaded."""
-        box = self.ctx.extras.get("mission_box")
-        rec = self.ctx.extras.get("recording_panel")
-        if box is None or rec is None:
-            self.ctx.bridge.report_error("identification", "the mission runner or the log "
-                                         "recording panel is not available")
+        pair = mission_and_recorder(self.ctx, "identification")
+        if pair is None:
             return
-        if rec.recorder is not None:
-            self.ctx.bridge.report_error("identification", "a recording is running: stop it first")
-            return
-        box.path.setText(str(IDENT_MISSION))
 
-        def saved(path: Any) -> None:
-            rec.saved.disconnect(saved)
+        def saved(path: Any, _report: Any) -> None:
             self.path.setText(str(path))
             self.summary.setPlainText(f"identification flight recorded to {path}\n"
                                       "choose the estimators and press Run")
 
         def finished(report: Any) -> None:
-            box.finished.disconnect(finished)
-            rec.saved.connect(saved)
-            rec.stop_clicked()
             self.ctx.bridge.log(f"identification flight {report.status}"
                                 + (f" ({report.reason})" if report.reason else ""))
 
-        def started(_recorder: Any) -> None:
-            rec.started.disconnect(started)
-            box.finished.connect(finished)
-            box.run_clicked()
-            if box.run_btn.isEnabled():  # the mission was refused: stop recording again
-                box.finished.disconnect(finished)
-                rec.stop_clicked()
-
-        rec.started.connect(started)
-        rec.start_clicked()
+        fly_while_recording(*pair, IDENT_MISSION, saved, finished)
 
     # ---- estimation -------------------------------------------------------------------------
     def run_clicked(self) -> None:

@@ -15,6 +15,7 @@ from PySide6 import QtCore, QtWidgets
 
 from cfindi.errors import CfindiError
 from ui.context import AppContext
+from ui.widgets.browse_button import browse_button
 
 
 class MissionBox(QtWidgets.QGroupBox):
@@ -30,8 +31,7 @@ class MissionBox(QtWidgets.QGroupBox):
         self.mode_box = mode_box
         self.path = QtWidgets.QLineEdit()
         self.path.setPlaceholderText("mission TOML, e.g. missions/hover.toml")
-        browse = QtWidgets.QPushButton("…")
-        browse.clicked.connect(self._browse)
+        browse = browse_button(self, "…", self.path, "Mission file", "missions", "TOML (*.toml)")
         self.run_btn = QtWidgets.QPushButton("Run mission")
         self.cancel_btn = QtWidgets.QPushButton("Cancel (lands)")
         self.cancel_btn.setEnabled(False)
@@ -68,12 +68,6 @@ class MissionBox(QtWidgets.QGroupBox):
         self.runner: Any = None
         self.report: Any = None
         self.out_dir = Path(tempfile.mkdtemp(prefix="cfindi-gui-missions-"))
-
-    def _browse(self) -> None:
-        path, _ = QtWidgets.QFileDialog.getOpenFileName(self, "Mission file", "missions",
-                                                        "TOML (*.toml)")
-        if path:
-            self.path.setText(path)
 
     def run_clicked(self) -> None:
         """Validate the file, then fly it in a worker; progress arrives through a signal."""
