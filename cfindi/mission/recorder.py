@@ -3,12 +3,11 @@ in-memory arrays for the pass/fail criteria.
 
 The ``on_sample`` callback (cflib thread) only evaluates the reference and enqueues; a writer
 thread drains the queue into :class:`cfindi.logs.LogWriter` (which flushes/fsyncs), so a slow
-disk never stalls the link. Columns: the telemetry's firmware names (firmware units) plus host
+disk never stalls the link (:class:`cfindi.logs.recorder.QueuedLogRecorder`). Columns: the telemetry's firmware names (firmware units) plus host
 columns ``host.*`` (reference NED [m], failsafe mode code, commanded attitude [rad] / thrust [N]).
 """
 from __future__ import annotations
 
-import queue
 import threading
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,8 @@ import numpy as np
 
 from cfindi import frames
 from cfindi.fw import link_names as N
-from cfindi.logs.meta import LogBlock, LogMeta
+from cfindi.logs.meta import LogMeta
+from cfindi.logs.recorder import QueuedLogRecorder, stream_blocks
 from cfindi.logs.writer import LogWriter
 from cfindi.offboard.safety import Mode
 
@@ -26,7 +26,7 @@ HOST_COLUMNS = ("host.t", "host.ref_n", "host.ref_e", "host.ref_d", "host.mode",
 MODE_CODE = {Mode.NOMINAL: 0, Mode.HOVER: 1, Mode.LAND: 2, Mode.STOPPED: 3, Mode.ESTOP: 4}
 
 
-class FlightRecorder:
+class FlightRecorder(QueuedLogRecorder):
     """Records one vehicle's flight.
 
     Args:
@@ -38,21 +38,16 @@ class FlightRecorder:
 
     def __init__(self, path: str | Path | None, stream, controller, meta: LogMeta,
                  extra=None) -> None:
-        self.stream = stream
         self.extra = extra
         self.ctrl = controller
         self.names = list(stream.names) + ([n for n in extra.names if n not in stream.names]
                                            if extra is not None else [])
         self.has_truth = all(n in self.names for n in N.SIM_POS)
-        meta.blocks = [LogBlock(b.name, b.period_ms, tuple(v for v, _ in b.variables))
-                       for st in (stream, extra) if st is not None for b in st.plan.blocks]
-        self.writer = None if path is None else LogWriter(path, self.names + list(HOST_COLUMNS), meta)
-        self._q: queue.SimpleQueue = queue.SimpleQueue()
+        meta.blocks = stream_blocks(stream, extra)
+        writer = None if path is None else LogWriter(path, self.names + list(HOST_COLUMNS), meta)
         self._rows: list[np.ndarray] = []  # t_cf, t_host, pos(3), ref(3), truth(3), mode
         self._lock = threading.Lock()
-        self._thread = threading.Thread(target=self._drain, name="cfindi-recorder", daemon=True)
-        self._stop = threading.Event()
-        self._thread.start()
+        super().__init__(stream, writer, "cfindi-recorder")
         stream.on_sample.connect(self._on_sample)
         if extra is not None:
             extra.on_sample.connect(self._on_extra)
@@ -65,16 +60,6 @@ class FlightRecorder:
         cmd = self.ctrl.last_command
         self._q.put((s, ref.copy(), MODE_CODE[self.ctrl.safety.mode], cmd.get("roll", np.nan),
                      cmd.get("pitch", np.nan), cmd.get("thrust", np.nan)))
-
-    def _drain(self) -> None:
-        while True:
-            try:
-                item = self._q.get(timeout=0.05)
-            except queue.Empty:
-                if self._stop.is_set():
-                    return
-                continue
-            self._write(item)
 
     def _write(self, item: tuple) -> None:
         if len(item) == 1:  # extra variables: their own rows (merged by time in the writer)
@@ -94,14 +79,6 @@ class FlightRecorder:
                         "host.cmd_pitch": pitch, "host.cmd_thrust": thrust})
             self.writer.append(s.t_cf, row)
 
-    def event(self, t_host: float, kind: str, **fields: Any) -> None:
-        """Add an event (step start, disturbance, failsafe) at host time ``t_host`` [s]."""
-        if self.writer is None:
-            return
-        latest = self.stream.latest()
-        t_cf = latest.t_cf + (t_host - latest.t_host) if latest is not None else 0.0
-        self.writer.add_event(t_cf, kind, host_t=t_host, **fields)
-
     def arrays(self) -> dict[str, np.ndarray]:
         """Recorded data so far: t_cf, t_host (N,), pos, ref, truth (N, 3) NED, mode (N,)."""
         with self._lock:
@@ -114,11 +91,4 @@ class FlightRecorder:
         self.stream.on_sample.disconnect(self._on_sample)
         if self.extra is not None:
             self.extra.on_sample.disconnect(self._on_extra)
-        self._stop.set()
-        self._thread.join(timeout=5.0)
-        while not self._q.empty():
-            self._write(self._q.get_nowait())
-        if self.writer is not None:
-            self.writer.close()
-            return self.writer.path
-        return None
+        return self._finish()

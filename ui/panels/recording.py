@@ -1,7 +1,7 @@
 """Log recording panel: record chosen telemetry to the project's flight-log format.
 
 A dedicated telemetry stream (``Session.vehicle.telemetry.subscribe``) feeds a
-:class:`ui.viewmodels.recorder.StreamRecorder`; the sidecar gets the vehicle (from
+:class:`cfindi.logs.recorder.StreamRecorder`; the sidecar gets the vehicle (from
 ``cfindi.params.load_vehicle``), the firmware INDI parameter values in force and the block layout.
 Disturbance injections from the disturbance panel are written as events.
 """
@@ -74,8 +74,8 @@ class RecordingPanel(QtWidgets.QWidget):
     def start_clicked(self) -> None:
         """Plan the stream, open the log, start writing (worker)."""
         from cfindi.logs.meta import LogMeta
+        from cfindi.logs.recorder import StreamRecorder
         from cfindi.params import load_vehicle
-        from ui.viewmodels.recorder import StreamRecorder
 
         try:
             session = self.ctx.require_session()
