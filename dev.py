@@ -3,7 +3,7 @@
 
 Usage:
     python3 dev.py demo [ARGS...]   # create .venv if needed, install, run `cfindi demo`
-    python3 dev.py test [ARGS...]   # create .venv if needed, install, run the test suite
+    python3 dev.py test [ARGS...]   # create .venv if needed, install, run the test suite (2 workers)
     python3 dev.py run CMD [ARGS]   # run any command inside the virtual environment
 
 The virtual environment lives in ``.venv`` next to this file. Dependencies are
@@ -57,7 +57,7 @@ def main(argv: list[str]) -> int:
     if cmd == "demo":
         args = [str(BIN / "cfindi"), "demo", *rest]
     elif cmd == "test":
-        args = [str(PY), "-m", "pytest", "-q", *rest]
+        args = [str(PY), "-m", "pytest", "-q", "-n", "2", *rest]
     else:
         if not rest:
             print("usage: python3 dev.py run CMD [ARGS...]")
