@@ -23,7 +23,6 @@ from cfindi.errors import ConfigError
 from cfindi.fw import names as N
 from cfindi.fw.indi_kernel import N_IP, fw_init_kernel, fw_preload_in_flight_kernel, fw_tick_batch
 from cfindi.fw.indi_layout import FS_CTRL, FS_MREQ, FS_PWM, FS_VBATF, LOG_SLOT, N_FI, N_FS, N_FSP
-from cfindi.fw.params import FwParams
 from cfindi.fw.science_form import (  # noqa: F401  (re-exported: public names of this module)
     FirmwareScienceForm, fw_inputs_from_meas, setpoint_from_reference,
 )
@@ -46,13 +45,7 @@ class FirmwareINDI(FirmwareScienceForm):
     rate_hz = float(N.MAIN_LOOP_RATE)
     n_state = N_FS
     _pwm_slot = FS_PWM
-
-    def __init__(self, params: FwParams | None = None) -> None:
-        self.params = params if params is not None else FwParams()
-        missing = [n for n in PARAM_ORDER if n not in self.params]
-        if missing:
-            raise ConfigError(f"parameter store lacks {missing[:3]}...")
-        self._init_science_form()
+    _param_order = PARAM_ORDER  #: what FirmwareScienceForm.__init__ checks the store holds
 
     # ---------------------------------------------------------------- state ---------------
     def _prm(self) -> np.ndarray:

@@ -11,7 +11,6 @@ from cfindi.errors import ConfigError
 from cfindi.fw import names as N
 from cfindi.fw import pid as P
 from cfindi.fw.indi_layout import N_FI, N_FSP
-from cfindi.fw.params import FwParams
 from cfindi.fw.science_form import FirmwareScienceForm
 
 PID_PARAM_ORDER: tuple[str, ...] = tuple(p.name for p in N.PID_PARAMS)
@@ -36,13 +35,7 @@ class FirmwarePID(FirmwareScienceForm):
     rate_hz = float(N.MAIN_LOOP_RATE)
     n_state = P.N_PS
     _pwm_slot = P.PS_PWM
-
-    def __init__(self, params: FwParams | None = None) -> None:
-        self.params = params if params is not None else FwParams()
-        missing = [n for n in PID_PARAM_ORDER if n not in self.params]
-        if missing:
-            raise ConfigError(f"parameter store lacks {missing[:3]}...")
-        self._init_science_form()
+    _param_order = PID_PARAM_ORDER  #: what FirmwareScienceForm.__init__ checks the store holds
 
     def init(self, batch_shape: tuple[int, ...] = (), meas: np.ndarray | None = None,
              vbat: float = N.VBAT_INIT) -> np.ndarray:

@@ -2,7 +2,8 @@
 
 :func:`setpoint_from_reference` and :func:`fw_inputs_from_meas` convert (via :mod:`cfindi.frames`)
 and :class:`FirmwareScienceForm` gives :class:`cfindi.fw.indi.FirmwareINDI` and
-:class:`cfindi.fw.pid_controller.FirmwarePID` their Controller-protocol ``step``/``step_inplace``.
+:class:`cfindi.fw.pid_controller.FirmwarePID` their parameter-store check and their
+Controller-protocol ``step``/``step_inplace``.
 """
 from __future__ import annotations
 
@@ -13,10 +14,12 @@ from cfindi.control.base import (
     M_ACC, M_GYRO, M_POS, M_QUAT, M_VBAT, M_VEL, MODE_ATTITUDE, MODE_VELOCITY, N_MEAS, N_REF,
     R_PITCH, R_POS, R_ROLL, R_THRUST, R_VEL, R_YAW, PureStepMixin, flat2,
 )
+from cfindi.errors import ConfigError
 from cfindi.fw import names as N
 from cfindi.fw.indi_layout import (
     FI_VBAT, FSP_ATT, FSP_MODE, FSP_POS, FSP_THRUST, FSP_VEL, N_FI, N_FSP,
 )
+from cfindi.fw.params import FwParams
 
 
 def setpoint_from_reference(ref: np.ndarray) -> np.ndarray:
@@ -63,16 +66,22 @@ def fw_inputs_from_meas(meas: np.ndarray) -> np.ndarray:
 
 
 class FirmwareScienceForm(PureStepMixin):
-    """Controller-protocol ``step_inplace`` for a firmware-form controller.
+    """Parameter store and Controller-protocol ``step``/``step_inplace`` of a firmware-form
+    controller.
 
-    The class provides ``tick(state, fw_in, setpoint)`` (firmware units, in place) and
-    ``_pwm_slot`` (first of the four ``motor.m1..m4`` state slots); ``_init_science_form()``
-    must run in ``__init__``.
+    The class provides ``tick(state, fw_in, setpoint)`` (firmware units, in place),
+    ``_param_order`` (the firmware parameter names its kernel reads) and ``_pwm_slot`` (first of
+    the four ``motor.m1..m4`` state slots).
     """
 
+    _param_order: tuple[str, ...]
     _pwm_slot: int
 
-    def _init_science_form(self) -> None:
+    def __init__(self, params: FwParams | None = None) -> None:
+        self.params = params if params is not None else FwParams()
+        missing = [n for n in self._param_order if n not in self.params]
+        if missing:
+            raise ConfigError(f"parameter store lacks {missing[:3]}...")
         self._ref_cache: tuple[np.ndarray, np.ndarray] | None = None
 
     def step_inplace(self, state: np.ndarray, meas: np.ndarray, ref: np.ndarray,
@@ -81,6 +90,7 @@ class FirmwareScienceForm(PureStepMixin):
         r = flat2(ref, N_REF)
         if self._ref_cache is None or not np.array_equal(self._ref_cache[0], r):
             self._ref_cache = (r.copy(), setpoint_from_reference(r))
-        self.tick(state, fw_inputs_from_meas(meas), self._ref_cache[1])  # type: ignore[attr-defined]
+        tick = self.tick  # type: ignore[attr-defined]
+        tick(state, fw_inputs_from_meas(meas), self._ref_cache[1])
         k = self._pwm_slot
         u_out[...] = np.asarray(state)[..., k:k + 4].reshape(u_out.shape)
