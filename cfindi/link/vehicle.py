@@ -41,6 +41,21 @@ from cfindi.link.telemetry import Telemetry
 _log = logging.getLogger(__name__)
 
 
+def _release_cflib_fetchers(cf: Crazyflie) -> None:
+    """End cflib's param extended-type fetcher of an abandoned link.
+
+    cflib 0.1.34 starts a ``_ExtendedTypeFetcher`` thread during the param TOC download; if the
+    link dies mid-fetch it waits for a reply forever (UDP never retransmits), keeping the dead
+    Crazyflie alive. Its own ``_close()`` is the documented way out of that wait.
+    """
+    for t in threading.enumerate():
+        if type(t).__name__ == "_ExtendedTypeFetcher" and getattr(t, "_cf", None) is cf:
+            try:
+                t._close()  # noqa: SLF001 - cflib has no public handle for this thread
+            except Exception as exc:  # noqa: BLE001
+                _log.debug("extended-type fetcher close: %s", exc)
+
+
 def default_cache_dir() -> Path:
     """TOC cache directory (``$CFINDI_CACHE`` or ``~/.cache/cfindi/toc``)."""
     base = os.environ.get("CFINDI_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "cfindi")
@@ -166,6 +181,7 @@ class Vehicle(VehicleCommands):
                     # reach the vehicle once the radio recovers and cut the motors mid-air
                     cf.commander.send_setpoint = lambda *a, **k: None
                     cf.close_link()
+                    _release_cflib_fetchers(cf)
             except Exception as exc:  # noqa: BLE001
                 _log.debug("close after failed connect: %s", exc)
 
