@@ -57,6 +57,11 @@ def main(argv: list[str]) -> int:
     if cmd == "demo":
         args = [str(BIN / "cfindi"), "demo", *rest]
     elif cmd == "test":
+        # compile every numba kernel into its on-disk cache first, so no test pays the compile
+        # inside a timed link operation (see cfindi/warmup.py)
+        rc = subprocess.call([str(PY), "-m", "cfindi.warmup"], cwd=ROOT, env=env)
+        if rc != 0:
+            return rc
         args = [str(PY), "-m", "pytest", "-q", "-n", "2", *rest]
     else:
         if not rest:
