@@ -10,6 +10,7 @@ from typing import Any
 
 from cfindi.fw import toc as fwtoc
 from mock import crtp
+from mock.ctrl_adapters import warm_kernels
 from mock.logblocks import LogBlocks
 from mock.params import ParamStore
 from mock.services.commander import CommanderService
@@ -54,6 +55,7 @@ class Core:
         self.vehicle.bind_params(self.params)
         self.params.apply_stored()
         self.vehicle.step()  # warm-up: load/compile the numba kernels before the first client
+        warm_kernels(self.vehicle)  # ... of the controller that is not active too
         self.vehicle.reboot()
         self.mem = MemService()
         self.vehicle.memory = self.mem.trajectory

@@ -129,3 +129,15 @@ class PidAdapter(_Adapter):
 
     def log_value(self, name: str) -> float:
         return 0.0  # the INDI groups are not updated while PID flies (as in the firmware)
+
+
+def warm_kernels(vehicle) -> None:
+    """Load/compile BOTH onboard controllers' kernels on scratch state (no effect on ``vehicle``).
+
+    Without it the first ``stabilizer.controller`` switch compiles the other kernel on the
+    server's loop thread (seconds on a cold numba cache), and the param write that caused it
+    times out at the client.
+    """
+    for cls, prm in ((IndiAdapter, vehicle.indi_prm.vec), (PidAdapter, vehicle.pid_prm.vec)):
+        scratch = cls(vehicle, prm.copy())
+        scratch._tick()
