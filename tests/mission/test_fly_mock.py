@@ -24,7 +24,10 @@ def _check_demo(rep, out, mode):
     log = read_log(out / f"short_{mode}.csv")
     assert len(log) > 1000 and "host.ref_n" in log and log.events("mass_attach")
     if mode == "offboard":
-        assert 90.0 < rep.loop["rate_hz"] < 110.0
+        # two mocks + two ground stations share this interpreter beside another test worker:
+        # late/lost log samples lower the per-sample loop rate; the 100 Hz target itself is
+        # measured by `cfindi bench offboard` (docs/link-missions.md)
+        assert 80.0 < rep.loop["rate_hz"] < 110.0
         assert rep.loop["latency_p50_ms"] < 1.0  # host compute + send, on a loaded CI box
 
 
