@@ -59,6 +59,10 @@ def _float(text: str) -> float | None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--uri", default="udp://127.0.0.1:19850")
+    ap.add_argument("--reboot-first", action="store_true",
+                    help="write the mock-only param sim.reboot=1 first (a mock reused after an "
+                         "earlier cflib session keeps priority CRTP from close_link's zero setpoint, "
+                         "as the fw does, and then ignores cfclient's high-level take-off)")
     ap.add_argument("--climb", type=float, default=0.4, help="minimum climb [m] after take-off")
     args = ap.parse_args()
     ART.mkdir(parents=True, exist_ok=True)
@@ -117,6 +121,10 @@ def main() -> int:
     lc.data_received_cb.add_callback(_truth_cb)
     lc.start()
 
+    if args.reboot_first:
+        w.cf.param.set_value("sim.reboot", 1)
+        _pump(app, lambda: truth["z"] is not None and truth["trace"][-1][1] < 1.0, 5.0)
+        out["rebooted_first"] = True
     volts = lambda: _float(w._aff_volts.text())  # noqa: E731
     ok = _pump(app, lambda: (volts() or 0) > 3.0, 5.0)
     # The bar's range is 3400..4180 mV (cfclient main.ui); QProgressBar ignores values outside it.
