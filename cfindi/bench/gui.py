@@ -21,15 +21,14 @@ Targets (issue 6): >= 30 fps with 12 curves at 100 Hz, UI thread never blocked >
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
-import subprocess
-import sys
 import threading
 import time
 
 import numpy as np
+
+from cfindi.bench.stalls import read_stalls, start_probe
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -81,14 +80,6 @@ class _Feeder(threading.Thread):
                 self.stop_event.wait(delay)  # pacing, not synchronisation
 
 
-_PROBE = (
-    "import json,sys,time\n"
-    "end=time.monotonic()+float(sys.argv[1]); b=[]\n"
-    "while time.monotonic()<end:\n"
-    "    time.sleep(0.005); b.append(time.monotonic())\n"
-    "g=[(b[i],b[i+1]) for i in range(len(b)-1) if b[i+1]-b[i]>0.03]\n"
-    "print(json.dumps({'stalls':g,'n':len(b)}))\n"
-)
 
 
 class _MockSource:
@@ -126,12 +117,6 @@ class _MockSource:
             self.session.close()
         if self.mock is not None:
             self.mock.stop()
-
-
-def _start_probe(seconds: float) -> subprocess.Popen:
-    """A separate process measuring its own 5 ms sleep-loop stalls (CLOCK_MONOTONIC is global)."""
-    return subprocess.Popen([sys.executable, "-c", _PROBE, str(seconds)], stdout=subprocess.PIPE,
-                            text=True)
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -218,7 +203,7 @@ def run(args: argparse.Namespace) -> dict:
     load_before = os.getloadavg()[0]
     if source == "mock":
         feeder.start()  # connect + subscribe before the clock starts
-    probe = _start_probe(duration + warmup + 0.5)
+    probe = start_probe(duration + warmup + 0.5)
     t_start = time.monotonic()
     if source != "mock":
         feeder.t0 = t_start
@@ -245,12 +230,7 @@ def run(args: argparse.Namespace) -> dict:
     b = b[b[:, 0] >= t_cut]
     gaps_ms = (np.diff(b[:, 0]) * 1e3).tolist() if len(b) > 1 else []
     busy_ms = (np.diff(b[:, 1]) * 1e3).tolist() if len(b) > 1 else []
-    try:
-        out, _ = probe.communicate(timeout=10)
-        stalls = json.loads(out)["stalls"]
-    except (subprocess.TimeoutExpired, ValueError, KeyError):
-        probe.kill()
-        stalls = []
+    stalls = read_stalls(probe)
     big = [(b[i, 0], b[i + 1, 0]) for i in range(len(b) - 1) if b[i + 1, 0] - b[i, 0] > 0.05]
     machine = [g for g in big if any(s0 < g[1] and g[0] < s1 for s0, s1 in stalls)]
     own = [1e3 * (g1 - g0) for g0, g1 in big if (g0, g1) not in machine]

@@ -16,7 +16,10 @@ import logging
 import socket
 import subprocess
 import sys
-import time
+
+import numpy as np
+
+from cfindi.bench.stalls import overlaps
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -42,6 +45,25 @@ def _mission(hover_s: float):
         {"type": "land", "duration": 2.0}]}, source="bench")
 
 
+def _jitter_excluding_stalls(t: np.ndarray | None, stalls: list[tuple[float, float]]
+                             ) -> tuple[float | None, int]:
+    """p99 of |period - median| [ms] over the loop periods that overlap no machine stall.
+
+    A period that overlaps a stall seen by the probe process (which only sleeps) measures the
+    machine, not the loop. The stall itself delays the next sample too, so the period right after
+    a stall is also left out. Returns (jitter, number of periods left out).
+    """
+    if t is None or len(t) < 3:
+        return None, 0
+    t0, t1 = t[:-1], t[1:]
+    bad = overlaps(t0, t1, stalls)
+    bad[1:] |= bad[:-1].copy()
+    dt = np.diff(t) * 1e3
+    med = float(np.median(dt))
+    keep = np.abs(dt - med)[~bad]
+    return (float(np.percentile(keep, 99)) if len(keep) else None), int(bad.sum())
+
+
 def run(args: argparse.Namespace) -> dict:
     from cfindi.link import Vehicle
     from cfindi.mission.runner import MissionRunner
@@ -61,6 +83,11 @@ def run(args: argparse.Namespace) -> dict:
 
         mock_cf = MockCrazyflie(port=0, seed=1)
         uri = mock_cf.uri
+    from cfindi.bench.stalls import read_stalls, start_probe
+
+    # a separate process that only sleeps: its gaps are machine stalls (cfindi/bench/stalls.py);
+    # it runs for about the flight (connect, take-off 4 s, hover, land 2 s) and is waited for
+    probe = start_probe(hover + 12.0, min_gap_s=0.015)
     try:
         v = Vehicle(uri, cache_dir=False)
         v.reconnect(timeout=90.0, attempt_timeout=2.0)  # the subprocess needs a few s to start
@@ -73,12 +100,17 @@ def run(args: argparse.Namespace) -> dict:
             proc.wait(10)
         if mock_cf is not None:
             mock_cf.stop()
+    stalls = read_stalls(probe, timeout=60.0)
     lp = rep.loop
+    own_jitter, n_excl = _jitter_excluding_stalls(runner.loop_step_times, stalls)
     hover_err = next((r.value for s in rep.steps if s.type == "hover" for r in s.results), None)
     return {
         "mock": kind, "gains": gains, "hover_s": hover, "status": rep.status,
         "loop_rate_hz": {"value": lp.get("rate_hz"), "target": 100.0},
         "jitter_p99_ms": {"value": lp.get("jitter_p99_ms"), "target": "< 2"},
+        "jitter_p99_ms_excluding_machine_stalls": {"value": own_jitter, "target": "< 2"},
+        "periods_overlapping_machine_stalls": n_excl,
+        "probe_process_stalls_over_15ms": len(stalls),
         "vehicle_log_jitter_p99_ms": {"value": lp.get("cf_jitter_p99_ms")},
         "latency_p50_ms": {"value": lp.get("latency_p50_ms")},
         "latency_p99_ms": {"value": lp.get("latency_p99_ms"), "target": "< 1"},

@@ -56,6 +56,8 @@ class MissionRunner:
         self._vehicle = vehicle
         self._owns_vehicle = vehicle is None
         self.out_dir = None if out_dir is None else Path(out_dir)
+        #: host times [s] of the offboard loop's steps of the last run (None: not flown offboard)
+        self.loop_step_times: np.ndarray | None = None
         #: offboard gain set: the explicit argument, else the mission's, else "firmware_like"
         self.gains_name = gains or self.mission.gains or "firmware_like"
         self.connect_timeout = connect_timeout
@@ -322,6 +324,7 @@ class MissionRunner:
                 rep.reason = ctrl.safety.reason
             if ctrl.mode == "offboard":
                 rep.loop = ctrl.metrics().to_dict()
+                self.loop_step_times = ctrl.step_times()
             ctrl.stop()
             if f.vehicle.streamer is not None and not f.vehicle.streamer.estopped:
                 f.vehicle.streamer.release()

@@ -169,6 +169,10 @@ class FlightController:
         self._estop_req.set()
         self.vehicle.emergency_stop()
 
+    def step_times(self) -> np.ndarray:
+        """Host monotonic times [s] of the recorded control steps (for timing analyses)."""
+        return np.array(self._t_steps)
+
     def reset_metrics(self) -> None:
         self._t_steps.clear()
         self._lat.clear()
