@@ -86,21 +86,27 @@ def _build(pg, panels: Sequence[Panel], title: str, width: int, panel_height: in
     if title:
         win.addLabel(title, row=0, col=0, size="13pt")
     for i, panel in enumerate(panels):
-        plot = win.addPlot(row=i + (1 if title else 0), col=0, title=panel.title or None)
-        plot.showGrid(x=True, y=True, alpha=0.3)
-        plot.setLabel("bottom", panel.xlabel)
-        if panel.ylabel:
-            plot.setLabel("left", panel.ylabel)
-        if any(c.name for c in panel.curves):
-            plot.addLegend(offset=(-10, 10))
-        for j, c in enumerate(panel.curves):
-            color = c.color or COLORS[j % len(COLORS)]
-            style = pg.QtCore.Qt.PenStyle.DashLine if c.dashed else pg.QtCore.Qt.PenStyle.SolidLine
-            pen = None if c.symbol and c.width == 0 else pg.mkPen(color, width=c.width, style=style)
-            x = np.asarray(c.x, dtype=float)
-            y = np.asarray(c.y, dtype=float)
-            plot.plot(x, y, pen=pen, name=c.name or None, symbol=c.symbol,
-                      symbolBrush=color if c.symbol else None, symbolPen=None, symbolSize=5)
-        for h in panel.hlines:
-            plot.addLine(y=h, pen=pg.mkPen("#888888", width=1, style=pg.QtCore.Qt.PenStyle.DotLine))
+        draw_panel(win.addPlot(row=i + (1 if title else 0), col=0, title=panel.title or None), panel)
     return win
+
+
+def draw_panel(plot, panel: Panel) -> None:
+    """Draw ``panel`` (grid, axis labels, legend, curves, horizontal lines) into a pyqtgraph
+    ``PlotItem``; used by the PNG figures and by the GUI's interactive figure view."""
+    import pyqtgraph as pg
+
+    plot.showGrid(x=True, y=True, alpha=0.3)
+    plot.setLabel("bottom", panel.xlabel)
+    if panel.ylabel:
+        plot.setLabel("left", panel.ylabel)
+    if any(c.name for c in panel.curves):
+        plot.addLegend(offset=(-10, 10))
+    for j, c in enumerate(panel.curves):
+        color = c.color or COLORS[j % len(COLORS)]
+        style = pg.QtCore.Qt.PenStyle.DashLine if c.dashed else pg.QtCore.Qt.PenStyle.SolidLine
+        pen = None if c.symbol and c.width == 0 else pg.mkPen(color, width=c.width, style=style)
+        plot.plot(np.asarray(c.x, dtype=float), np.asarray(c.y, dtype=float), pen=pen,
+                  name=c.name or None, symbol=c.symbol, symbolBrush=color if c.symbol else None,
+                  symbolPen=None, symbolSize=5)
+    for h in panel.hlines:
+        plot.addLine(y=h, pen=pg.mkPen("#888888", width=1, style=pg.QtCore.Qt.PenStyle.DotLine))

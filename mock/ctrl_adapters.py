@@ -9,6 +9,8 @@ tick while ``filt_cutoff`` only acts in ``fw_init_kernel`` (a controller switch)
 """
 from __future__ import annotations
 
+import abc
+
 import numpy as np
 
 from cfindi import frames
@@ -55,7 +57,7 @@ def fw_setpoint(sp, out: np.ndarray) -> np.ndarray:
     return out
 
 
-class _Adapter:
+class _Adapter(abc.ABC):
     """Common tick: setpoint vector cached per setpoint object, inputs, kernel, outputs."""
 
     N_STATE = L.N_FS
@@ -71,11 +73,13 @@ class _Adapter:
         self._sp_obj = None
         self.reset()
 
-    def reset(self) -> None:  # pragma: no cover - overridden
-        raise NotImplementedError
+    @abc.abstractmethod
+    def reset(self) -> None:
+        """(Re)initialise the controller state, as the firmware's controller init."""
 
-    def _tick(self) -> None:  # pragma: no cover - overridden
-        raise NotImplementedError
+    @abc.abstractmethod
+    def _tick(self) -> None:
+        """Run the controller kernel once on ``self.inp`` / ``self.sp``."""
 
     def step(self, sp, sensed) -> tuple[list[int], list[int]]:
         if sp is not self._sp_obj:

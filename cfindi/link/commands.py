@@ -4,6 +4,8 @@ high-level commander take-off / go_to / land, emergency stop. SI and NED in, fra
 """
 from __future__ import annotations
 
+import abc
+
 import logging
 import time
 from typing import TYPE_CHECKING
@@ -27,14 +29,15 @@ SUPERVISOR_BITS: dict[int, str] = {
 }
 
 
-class VehicleCommands:
+class VehicleCommands(abc.ABC):
     """Mixin: needs ``require_cf()``, ``cf`` and ``streamer`` from the Vehicle."""
 
     cf: Crazyflie | None
     streamer: SetpointStreamer | None
 
-    def require_cf(self) -> Crazyflie:  # pragma: no cover - provided by Vehicle
-        raise NotImplementedError
+    @abc.abstractmethod
+    def require_cf(self) -> Crazyflie:
+        """The connected cflib Crazyflie (raises LinkError when not connected)."""
 
     def supervisor_state(self) -> dict[str, bool]:
         """Supervisor state bits (cflib ``read_bitfield``, waits up to 0.2 s)."""

@@ -15,6 +15,8 @@ disconnect), ``names``, ``plan.blocks`` and ``latest()`` (a sample with ``t_cf``
 """
 from __future__ import annotations
 
+import abc
+
 import queue
 import threading
 from pathlib import Path
@@ -30,7 +32,7 @@ def stream_blocks(*streams: Any) -> list[LogBlock]:
             for st in streams if st is not None for b in st.plan.blocks]
 
 
-class QueuedLogRecorder:
+class QueuedLogRecorder(abc.ABC):
     """Queue + writer thread in front of ``writer`` (``None``: nothing is written to disk).
 
     Subclasses set up what ``_write`` needs, call ``super().__init__`` (which starts the thread),
@@ -46,8 +48,9 @@ class QueuedLogRecorder:
         self._thread = threading.Thread(target=self._drain, name=thread_name, daemon=True)
         self._thread.start()
 
+    @abc.abstractmethod
     def _write(self, item: Any) -> None:
-        raise NotImplementedError
+        """Write one queued item to the log (runs on the writer thread)."""
 
     def _drain(self) -> None:
         while True:

@@ -11,19 +11,12 @@ logging.getLogger("cflib").setLevel(logging.CRITICAL)
 
 
 @pytest.fixture
-def mocks():
-    made: list[MockCrazyflie] = []
-
+def mocks(mock_factory):
+    """Real-time in-process mocks: ``mocks(seed=1, **kw)``."""
     def make(seed: int = 1, **kw) -> MockCrazyflie:
-        m = MockCrazyflie(port=0, speed="realtime", seed=seed, **kw)
-        made.append(m)
-        return m
+        return mock_factory(speed="realtime", seed=seed, **kw)
 
-    yield make
-    for m in made:
-        errs = m.errors
-        m.stop()
-        assert not errs, errs[0]
+    return make
 
 
 #: The in-process mocks share the interpreter (GIL) with the ground station, and CI shares 2 cores

@@ -41,21 +41,6 @@ def recv_reply(sock) -> bytes:
             return d
 
 
-@pytest.fixture
-def mock_factory():
-    made: list[MockCrazyflie] = []
-
-    def make(**kw) -> MockCrazyflie:
-        kw.setdefault("port", 0)
-        m = MockCrazyflie(**kw)
-        made.append(m)
-        return m
-
-    yield make
-    for m in made:
-        errors = m.errors
-        m.stop()
-        assert not errors, errors[0]
 
 
 def connect(uri: str, cache: str | None = None, timeout: float = 5.0) -> Crazyflie:

@@ -86,8 +86,7 @@ def test_scan_lists_the_mock():
             break
         except LinkError:
             continue
-    if m is None:
-        pytest.skip("every port of cflib's scan range 19850-19859 is in use")
+    assert m is not None, "every port of cflib's scan range 19850-19859 is in use"
     try:
         found = [uri for uri, _ in cflib.crtp.scan_interfaces()]
         assert f"udp://127.0.0.1:{m.port}" in found
