@@ -1,4 +1,10 @@
-"""Thesis-form INDI gains: ``data/gains.toml`` -> frozen :class:`ThesisGains` (SI inside)."""
+"""Thesis-form INDI gains: ``data/gains.toml`` -> frozen :class:`ThesisGains` (SI inside).
+
+Offboard outer loop: :data:`OUTER_GAIN_RANGES` are the safe ranges of every gain the host outer
+loop uses (one row per vector component), :func:`check_outer_gains` refuses a set outside them,
+:func:`edit_outer_gains` makes a validated edited copy (the GUI's gain editor),
+:func:`resolve_gains` turns a set name *or* a :class:`ThesisGains` object into a checked set.
+"""
 from __future__ import annotations
 
 import math
@@ -8,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
+from cfindi import frames
 from cfindi.errors import ConfigError
 
 if sys.version_info >= (3, 11):
@@ -41,6 +48,8 @@ class ThesisGains:
     rotor_feedback: str = "model"  #: "model" (A'(z), Fig 3-6) or "measured"
     outer_thrust_feedback: str = "command"  #: "command" (T0 = A'H T_c, §3.3.4) or "rotor"
     sources: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
+    #: set name ("thesis", "firmware_like", "firmware_like (edited)"); "" when built in code
+    name: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -115,7 +124,7 @@ def gains_from_table(name: str, table: Mapping[str, Any]) -> ThesisGains:
         elif key not in _CHOICES and isinstance(v, int) and not isinstance(v, bool):
             v = float(v)
         kw[key] = v
-    return ThesisGains(sources=sources, **kw)
+    return ThesisGains(sources=sources, name=name, **kw)
 
 
 def load_gains(name: str = "thesis", path: str | Path | None = None) -> ThesisGains:
@@ -133,3 +142,174 @@ def load_gains(name: str = "thesis", path: str | Path | None = None) -> ThesisGa
     if name not in data:
         raise ConfigError(f"unknown gain set {name!r}; available: {sorted(data)}")
     return gains_from_table(name, data[name])
+
+
+def gain_set_names(path: str | Path | None = None) -> list[str]:
+    """Names of the gain sets in ``data/gains.toml`` (or ``path``), in file order."""
+    try:
+        if path is None:
+            text = resources.files("cfindi.control").joinpath("data/gains.toml").read_text("utf-8")
+        else:
+            text = Path(path).read_text(encoding="utf-8")
+        return list(tomllib.loads(text))
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"cannot read gain file {path or 'gains.toml'}: {exc}") from exc
+
+
+
+# ---- offboard outer loop: safe ranges and editing ----------------------------------------------
+#
+# The host outer loop (ThesisOuterLoop at 100 Hz, the firmware INDI tracking its attitude) is,
+# per horizontal axis and linearised: x'' = A(s) nu, nu = K_v (K_xi (x_ref - x) - x'), with
+# A(s) = K_eta K_omega / (s^2 + K_omega s + K_eta K_omega) e^{-s tau} the firmware attitude loop
+# (ctrlINDI.ref_err_p = 5, ref_rate_p = 24 by default) and tau = 15 ms (one 100 Hz period plus
+# transport). Every corner of the K_xi x K_v box below (with K_v >= K_xi) keeps a phase margin
+# >= 15 deg and a gain margin >= 6 dB in that model (tests/control/test_gain_ranges.py computes
+# it; worst corner K_v = 6, K_xi = 1.5: 17.7 deg, 6.4 dB); K_v = 10, K_xi = 3 is unstable.
+_LIN = ("[LIN] linearised outer loop on the firmware attitude loop, PM >= 15 deg, GM >= 6 dB at "
+        "every corner (docs/gui.md, tests/control/test_gain_ranges.py)")
+_DAMP = "[LIN] with K_v >= K_xi the ideal double-integrator loop has zeta = sqrt(K_v/K_xi)/2 >= 0.5"
+
+
+@dataclass(frozen=True)
+class GainRange:
+    """Safe range [lo, hi] of one outer-loop gain: component ``index`` (0..2 = N, E, D) of a
+    vector field, or the scalar ``field`` (index None). In the editor unit ``unit`` (``deg`` for
+    ``max_tilt``, SI otherwise); ``source`` says where the limits come from."""
+
+    field: str
+    index: int | None
+    lo: float
+    hi: float
+    unit: str
+    source: str
+
+    @property
+    def key(self) -> str:
+        """Editor key: ``k_xi.n`` / ``k_xi.e`` / ``k_xi.d`` for vectors, the field name else."""
+        return self.field if self.index is None else f"{self.field}.{'ned'[self.index]}"
+
+    def to_si(self, v: float) -> float:
+        return float(frames.deg2rad(v)) if self.unit == "deg" else float(v)
+
+    def from_si(self, v: float) -> float:
+        return float(frames.rad2deg(v)) if self.unit == "deg" else float(v)
+
+
+def _vec(field_: str, lo: float, hi: float, unit: str, source: str) -> tuple[GainRange, ...]:
+    return tuple(GainRange(field_, i, lo, hi, unit, source) for i in range(3))
+
+
+#: Every gain the offboard outer loop uses, with its safe range (editor units).
+OUTER_GAIN_RANGES: tuple[GainRange, ...] = (
+    *_vec("k_xi", 0.2, 1.5, "1/s", _LIN + "; >= 0.2: position held against drift"),
+    *_vec("k_v", 0.5, 6.0, "1/s", _LIN),
+    *_vec("max_vel", 0.1, 2.0, "m/s", "[ENG] <= 2 m/s: stopping distance v^2/(2 max_acc) stays "
+          "well inside the default 2 m geofence"),
+    *_vec("max_acc", 0.5, 6.0, "m/s^2", "[ENG] 6 m/s^2 ~ g tan(31 deg): beyond the tilt clamp "
+          "the horizontal command saturates anyway; vertically below thrust_max/m - g"),
+    GainRange("max_tilt", None, 2.0, 30.0, "deg", "[ENG] <= 30 deg (the thesis set's clamp; the "
+              "offboard safety clamps commands at SafetyConfig.tilt_max too)"),
+    GainRange("filter_wn", None, 20.0, 100.0, "rad/s", "[ENG] H(z) at the 100 Hz outer rate: "
+              "wn Ts <= 1 (discretisation), far below Nyquist 314 rad/s; >= 20 rad/s keeps its lag "
+              "at the loop crossover (<= 6 rad/s) small"),
+    GainRange("filter_zeta", None, 0.4, 1.2, "-", "[ENG] around the thesis 0.55 / firmware 0.707"),
+    GainRange("thrust_max_frac", None, 0.5, 0.95, "-", "[ENG] <= 0.95 (room for attitude "
+              "control); >= 0.5: enough to climb and recover"),
+)
+RANGE_BY_KEY: dict[str, GainRange] = {r.key: r for r in OUTER_GAIN_RANGES}
+
+
+def _get(g: ThesisGains, r: GainRange) -> float:
+    v = getattr(g, r.field)
+    return float(v if r.index is None else v[r.index])
+
+
+def outer_gain_values(g: ThesisGains) -> dict[str, float]:
+    """Every outer-loop gain of ``g`` by editor key, in editor units (``max_tilt`` in deg)."""
+    return {r.key: r.from_si(_get(g, r)) for r in OUTER_GAIN_RANGES}
+
+
+def _problems(values: Mapping[str, float]) -> list[str]:
+    bad = []
+    for key, v in values.items():
+        r = RANGE_BY_KEY[key]
+        if not math.isfinite(v):
+            bad.append(f"{key} = {v!r} is not a finite number")
+        elif not r.lo - 1e-9 * abs(r.lo) <= v <= r.hi + 1e-9 * abs(r.hi):
+            bad.append(f"{key} = {v:g} {r.unit} outside the safe range [{r.lo:g}, {r.hi:g}] ({r.source})")
+    for axis in "ned":
+        kxi, kv = values.get(f"k_xi.{axis}"), values.get(f"k_v.{axis}")
+        if kxi is not None and kv is not None and math.isfinite(kxi) and math.isfinite(kv) \
+                and kv < kxi:
+            bad.append(f"k_v.{axis} = {kv:g} < k_xi.{axis} = {kxi:g}: {_DAMP}")
+    return bad
+
+
+def check_outer_gains(g: ThesisGains) -> ThesisGains:
+    """``g`` if every outer-loop gain is inside :data:`OUTER_GAIN_RANGES`, else ConfigError
+    listing every problem."""
+    bad = _problems(outer_gain_values(g))
+    if bad:
+        raise ConfigError(f"offboard gain set {g.name or '(unnamed)'!r} refused:\n  " + "\n  ".join(bad))
+    return g
+
+
+def edit_outer_gains(base: ThesisGains, changes: Mapping[str, Any],
+                     name: str | None = None) -> ThesisGains:
+    """Copy of ``base`` with outer-loop gains replaced (``{"k_xi.n": 1.2, "max_tilt": 15}``,
+    editor units; text is parsed as numbers), checked against the safe ranges.
+
+    Raises:
+        ConfigError: unknown key, not a number, NaN/inf, outside its range (every problem listed).
+    """
+    values = outer_gain_values(base)
+    bad = []
+    for key, v in changes.items():
+        if key not in RANGE_BY_KEY:
+            bad.append(f"{key!r} is not an outer-loop gain (known: {', '.join(RANGE_BY_KEY)})")
+            continue
+        try:
+            if isinstance(v, bool):
+                raise ValueError
+            values[key] = float(v)
+        except (TypeError, ValueError):
+            bad.append(f"{key} = {v!r} is not a number")
+    bad += _problems(values)
+    if bad:
+        raise ConfigError("offboard gains refused, nothing changed:\n  " + "\n  ".join(bad))
+    kw: dict[str, Any] = {}
+    for r in OUTER_GAIN_RANGES:
+        si = r.to_si(values[r.key])
+        if r.index is None:
+            kw[r.field] = si
+        else:
+            vec = list(kw.get(r.field, getattr(base, r.field)))
+            vec[r.index] = si
+            kw[r.field] = tuple(vec)
+    old = outer_gain_values(base)
+    edited = [k for k in RANGE_BY_KEY if k in changes and values[k] != old[k]]
+    label = name or (base.name if not edited else f"{base.name or 'gains'} (edited: {', '.join(edited)})")
+    return base.with_(name=label, **kw)
+
+
+def describe_outer_gains(g: ThesisGains) -> str:
+    """One line: the set's name and every outer-loop gain (editor units)."""
+    vals = outer_gain_values(g)
+    parts = []
+    for field_ in dict.fromkeys(r.field for r in OUTER_GAIN_RANGES):
+        rs = [r for r in OUTER_GAIN_RANGES if r.field == field_]
+        num = "/".join(f"{vals[r.key]:.4g}" for r in rs)
+        parts.append(f"{field_}={num} {rs[0].unit}".rstrip(" -"))
+    return f"{g.name or '(unnamed)'}: " + ", ".join(parts)
+
+
+def resolve_gains(gains: str | ThesisGains | None, default: str = "firmware_like") -> ThesisGains:
+    """A checked offboard gain set from a set name, a :class:`ThesisGains`, or None (``default``)."""
+    if gains is None:
+        gains = default
+    if isinstance(gains, str):
+        gains = load_gains(gains)
+    if not isinstance(gains, ThesisGains):
+        raise ConfigError(f"gains must be a set name or a ThesisGains, got {type(gains).__name__}")
+    return check_outer_gains(gains)

@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from cfindi.errors import CfindiError, ConfigError, LinkError
+from cfindi.control.gains import ThesisGains, resolve_gains
+from cfindi.errors import ConfigError
 from cfindi.fw import link_names as N
 from cfindi.link.backend import budget_kind
 from cfindi.link.events import Signal
@@ -35,8 +36,9 @@ from cfindi.mission.flight import Flight, Progress
 from cfindi.mission.report import MissionReport, StepReport, save_plots, summarise
 from cfindi.mission.spec import Mission
 from cfindi.mission.steps import RUNNERS, Window, step_land
-from cfindi.offboard.controller import STATE_VARS, FlightController
-from cfindi.offboard.reference import ReferenceTrack
+from cfindi.offboard.control_loop import (ControlLoop, OuterLoopSetup, build_outer_loop,
+                                          reconnect_in_background, select_onboard_indi)
+from cfindi.offboard.controller import STATE_VARS
 from cfindi.offboard.safety import Mode
 
 _log = logging.getLogger(__name__)
@@ -47,7 +49,7 @@ class MissionRunner:
 
     def __init__(self, mission: Mission, *, uri: str | None = None, vehicle=None,
                  mode: str | None = None, out_dir: str | Path | None = None,
-                 gains: str | None = None, connect_timeout: float = 10.0,
+                 gains: str | ThesisGains | None = None, connect_timeout: float = 10.0,
                  clock: Callable[[], float] = time.monotonic) -> None:
         if (uri is None) == (vehicle is None):
             raise ValueError("give exactly one of uri= or vehicle=")
@@ -58,8 +60,12 @@ class MissionRunner:
         self.out_dir = None if out_dir is None else Path(out_dir)
         #: host times [s] of the offboard loop's steps of the last run (None: not flown offboard)
         self.loop_step_times: np.ndarray | None = None
-        #: offboard gain set: the explicit argument, else the mission's, else "firmware_like"
-        self.gains_name = gains or self.mission.gains or "firmware_like"
+        #: offboard gains: the explicit argument (a set name or a ThesisGains object), else the
+        #: mission's set, else "firmware_like"; checked against the safe ranges before flying
+        if gains is not None and not isinstance(gains, (str, ThesisGains)):
+            raise ValueError(f"gains must be a set name or a ThesisGains, got {gains!r}")
+        self.gains = gains if gains is not None else (self.mission.gains or "firmware_like")
+        self.gains_name = self.gains if isinstance(self.gains, str) else self.gains.name
         self.connect_timeout = connect_timeout
         self.clock = clock
         self.progress: Signal[Progress] = Signal("mission.progress")
@@ -154,9 +160,11 @@ class MissionRunner:
         self._emit(-1, "", "info", budget.summary())
         if not budget.ok:
             raise ConfigError(f"telemetry plan exceeds the link budget: {budget.summary()}")
+        if m.mode == "offboard":  # a bad gain set is refused before anything is sent
+            resolve_gains(self.gains)
         return names, upload_values
 
-    def _setup_controller(self, v, upload_values: dict):
+    def _setup_controller(self, v, upload_values: dict) -> OuterLoopSetup | None:
         from cfindi.params.indi_set import ParamSet
         from cfindi.params.upload import upload
 
@@ -165,40 +173,27 @@ class MissionRunner:
             rep = upload(v, ParamSet(upload_values, str(m.params)),
                          progress=lambda s: self._emit(-1, "", "info", "param " + s))
             self.report.upload = rep.to_dict()
-        # both modes fly on the firmware INDI (offboard: inner loop tracks our attitude setpoints)
-        v.params.set(N.OUTER_LOOP_ACTIVE, 1)
-        v.params.set(N.CONTROLLER, N.CONTROLLER_INDI)
+        select_onboard_indi(v)
         if m.mode == "onboard":
-            return None, None
-        from cfindi.control.gains import load_gains
-        from cfindi.control.indi_outer import ThesisOuterLoop
-        from cfindi.offboard.thrust import default_thrust_map, load_thrust_map
-        from cfindi.params.vehicle import load_vehicle
-
-        vp = load_vehicle(m.vehicle)
-        gains = load_gains(self.gains_name).with_(outer_rate_hz=m.telemetry_rate_hz,
-                                                  inner_rate_hz=500.0)
-        tmap = (load_thrust_map(m.thrust_map, vp.mass) if m.thrust_map is not None
-                else default_thrust_map(m.vehicle))
-        self.report.thrust_map = tmap.source
-        self.report.gains = f"{self.gains_name} (outer loop at {m.telemetry_rate_hz:g} Hz)"
-        outer = ThesisOuterLoop(gains, vp.mass, vp.max_thrust(), vp.motor_tau, vp.gravity)
-        return outer, tmap
+            return None
+        setup = build_outer_loop(self.gains, vehicle_name=m.vehicle, rate_hz=m.telemetry_rate_hz,
+                                 thrust_map=m.thrust_map)
+        self.report.thrust_map = setup.thrust_map.source
+        self.report.gains = setup.label
+        self._emit(-1, "", "info", f"offboard gains {setup.label}")
+        return setup
 
     def _run(self) -> None:
         m = self.mission
         v = self._connect()
         names, upload_values = self._preflight(v)
-        outer, tmap = self._setup_controller(v, upload_values)
-        stream = v.telemetry.subscribe(names, m.telemetry_rate_hz, name=f"mission-{m.name}")
-        if stream.wait_next(0, 2.0) is None:
-            raise LinkError("no telemetry within 2 s")
+        setup = self._setup_controller(v, upload_values)
+        loop = ControlLoop(v, mode=m.mode, setup=setup, safety=m.safety,
+                           rate_hz=m.telemetry_rate_hz, names=names, name=f"mission-{m.name}",
+                           clock=self.clock)
+        stream, ctrl = loop.stream, loop.ctrl
         extra = (v.telemetry.subscribe(m.log, m.telemetry_rate_hz, prefer_compact=False,
                                        name=f"mission-{m.name}-log") if m.log else None)
-        ref = ReferenceTrack()
-        ctrl = FlightController(v, stream, mode=m.mode, reference=ref, outer=outer, thrust_map=tmap,
-                                safety=m.safety, rate_hz=m.telemetry_rate_hz, clock=self.clock)
-        ctrl.ground_idle = True
         meta = LogMeta(source="cfindi fly", vehicle={"name": m.vehicle, "uri": self.uri},
                        controller={"mode": m.mode, "gains": self.report.gains,
                                    "thrust_map": self.report.thrust_map},
@@ -206,18 +201,14 @@ class MissionRunner:
                        rate_hz=m.telemetry_rate_hz, extra={"mission": m.name})
         path = None if self.out_dir is None else self.out_dir / f"{m.name}_{m.mode}.csv"
         rec = FlightRecorder(path, stream, ctrl, meta, extra)
-        self.flight = f = Flight(self, v, ctrl, ref, rec)
+        self.flight = f = Flight(self, v, ctrl, loop.reference, rec)
+        self._loop = loop
         ctrl.on_mode.connect(lambda mode: (self._emit(-1, "", "failsafe",
                                                       f"failsafe {mode.value}: {ctrl.safety.reason}"),
                                            rec.event(self.clock(), "failsafe", mode=mode.value,
                                                      reason=ctrl.safety.reason), self._wake.set()))
-        ctrl.start()
         v.link_lost.connect(self._on_link_lost)
-        deadline = self.clock() + 2.0
-        while ctrl.state is None and self.clock() < deadline:
-            self._wake.wait(0.01)
-        if ctrl.state is None:
-            raise LinkError("the flight controller received no state within 2 s")
+        loop.start()
         for step in m.steps:
             if f.stopping:
                 break
@@ -233,16 +224,8 @@ class MissionRunner:
         before the firmware's 2 s setpoint watchdog stops the motors."""
         self._emit(-1, "", "failsafe", f"link lost ({reason}): reconnecting")
         self._wake.set()
-
-        def _again() -> None:
-            try:
-                self._vehicle.reconnect(timeout=5.0, attempt_timeout=1.0)
-                self._emit(-1, "", "info", "link re-established: continuing the failsafe landing")
-            except CfindiError as exc:
-                self._emit(-1, "", "failsafe", f"reconnect failed: {exc}")
-
-        self._reconnect = threading.Thread(target=_again, name="cfindi-reconnect", daemon=True)
-        self._reconnect.start()
+        self._reconnect = reconnect_in_background(
+            self._vehicle, lambda kind, text: self._emit(-1, "", kind, text))
 
     def _emergency_land(self) -> None:
         """After an unexpected error while airborne: land on the reference (or estop if that
@@ -325,9 +308,11 @@ class MissionRunner:
             if ctrl.mode == "offboard":
                 rep.loop = ctrl.metrics().to_dict()
                 self.loop_step_times = ctrl.step_times()
-            ctrl.stop()
-            if f.vehicle.streamer is not None and not f.vehicle.streamer.estopped:
-                f.vehicle.streamer.release()
+            # a vehicle shared with others (the GUI's) gets its log blocks back after the mission
+            self._loop.close(stop_stream=not self._owns_vehicle)
+            if f.recorder.extra is not None and not self._owns_vehicle:
+                f.recorder.extra.stop()
+            f.vehicle.link_lost.disconnect(self._on_link_lost)
             path = f.recorder.close()
             rep.log = "" if path is None else str(path)
             rep.summary = summarise(rep)
