@@ -8,6 +8,7 @@ steps the socket is polled, so a request waits at most one step (~tens of µs).
 """
 from __future__ import annotations
 
+import collections
 import concurrent.futures
 import heapq
 import itertools
@@ -79,6 +80,9 @@ class MockServer:
         self._thread: threading.Thread | None = None
         self._waiters: list[tuple[int, concurrent.futures.Future]] = []
         self.cpu_time = 0.0
+        #: when not None: (block id, log timestamp [ms], CLOCK_MONOTONIC at sendto [s]) of each
+        #: log packet — the vehicle side of a timing analysis (:meth:`record_log_sends`)
+        self.log_sends: collections.deque[tuple[int, int, float]] | None = None
         self._later: list[tuple[float, int, bytes, tuple]] = []
         self._later_seq = itertools.count()
         core.attach(self)
@@ -247,11 +251,18 @@ class MockServer:
         if self.client is not None:
             self._send(bytes((crtp.header(port, ch),)) + payload[:crtp.MAX_PAYLOAD], self.client)
 
+    def record_log_sends(self, maxlen: int | None = 100_000) -> None:
+        """Start (clearing) or, with ``maxlen=None``, stop recording :attr:`log_sends`."""
+        self.log_sends = None if maxlen is None else collections.deque(maxlen=maxlen)
+
     def _emit_logs(self) -> None:
         logs = self.core.logs
         if self.clock.ms >= logs.next_due_ms:
             for _, payload in self._guard(logs.due, self.clock.ms) or ():
                 self.send_to_client(crtp.Port.LOG, 2, payload)
+                if self.log_sends is not None and len(payload) >= 4:
+                    self.log_sends.append((payload[0], int.from_bytes(payload[1:4], "little"),
+                                           time.monotonic()))
 
     def _send(self, datagram: bytes, addr: tuple) -> None:
         if self.faults.active:

@@ -5,35 +5,27 @@ jitter (p99 of |period - median|), the host latency from a complete telemetry sa
 setpoint handed to cflib (p50/p99), the outer-loop compute time and the hover error, each next to
 its target (issue 5: 100 Hz, p99 jitter < 2 ms, host latency < 1 ms, hover within 5 cm).
 
-``--offboard-mock subprocess`` (default) runs the mock in its own process, so the ground station
-process contains only what it contains on a real flight; ``inprocess`` shares the interpreter
-(and the GIL) with the mock, as ``cfindi demo`` does. Numbers are noisy while other jobs run.
+The mock records when it sent every log packet, so the loop period splits into the vehicle's
+pacing and what the link + ground station add (:mod:`cfindi.bench.offboard_timing`); one
+machine-stall probe per CPU (:mod:`cfindi.bench.stalls`) marks the periods a paused virtual CPU
+spoiled. ``--offboard-mock subprocess`` (default) runs the mock in its own process pinned to
+the first CPU and this process on the last (a vehicle and a ground station do not share a CPU);
+``inprocess`` shares the interpreter (and the GIL) with the mock, as ``cfindi demo`` does.
 """
 from __future__ import annotations
 
 import argparse
 import logging
-import socket
-import subprocess
-import sys
 
 import numpy as np
-
-from cfindi.bench.stalls import overlaps
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--offboard-duration", type=float, default=20.0, help="hover time [s]")
     p.add_argument("--offboard-mock", choices=("subprocess", "inprocess"), default="subprocess")
     p.add_argument("--offboard-gains", default="firmware_like", help="outer-loop gain set")
-
-
-def _free_port() -> int:
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
+    p.add_argument("--offboard-no-pin", action="store_true",
+                   help="do not pin the mock and the ground station to separate CPUs")
 
 
 def _mission(hover_s: float):
@@ -45,26 +37,9 @@ def _mission(hover_s: float):
         {"type": "land", "duration": 2.0}]}, source="bench")
 
 
-def _jitter_excluding_stalls(t: np.ndarray | None, stalls: list[tuple[float, float]]
-                             ) -> tuple[float | None, int]:
-    """p99 of |period - median| [ms] over the loop periods that overlap no machine stall.
-
-    A period that overlaps a stall seen by the probe process (which only sleeps) measures the
-    machine, not the loop. The stall itself delays the next sample too, so the period right after
-    a stall is also left out. Returns (jitter, number of periods left out).
-    """
-    if t is None or len(t) < 3:
-        return None, 0
-    t0, t1 = t[:-1], t[1:]
-    bad = overlaps(t0, t1, stalls)
-    bad[1:] |= bad[:-1].copy()
-    dt = np.diff(t) * 1e3
-    med = float(np.median(dt))
-    keep = np.abs(dt - med)[~bad]
-    return (float(np.percentile(keep, 99)) if len(keep) else None), int(bad.sum())
-
-
 def run(args: argparse.Namespace) -> dict:
+    from cfindi.bench.offboard_timing import breakdown, match_sends
+    from cfindi.bench.stalls import cpus, pin, read_report, start_probe
     from cfindi.link import Vehicle
     from cfindi.mission.runner import MissionRunner
 
@@ -72,52 +47,77 @@ def run(args: argparse.Namespace) -> dict:
     hover = 6.0 if getattr(args, "quick", False) else float(getattr(args, "offboard_duration", 20.0))
     kind = getattr(args, "offboard_mock", "subprocess")
     gains = getattr(args, "offboard_gains", "firmware_like")
-    proc = mock_cf = None
+    cpu_list = cpus()
+    pinned = (kind == "subprocess" and not getattr(args, "offboard_no_pin", False)
+              and len(cpu_list) >= 2 and cpu_list[0] >= 0)
+    host = mock_cf = None
     if kind == "subprocess":
-        port = _free_port()
-        proc = subprocess.Popen([sys.executable, "-m", "mock", "--port", str(port), "--seed", "1"],
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        uri = f"udp://127.0.0.1:{port}"
+        from cfindi.reliability.mockhost import MockHost
+
+        host = MockHost(seed=1)
+        uri = host.uri
+        if pinned:
+            pin(host.pid, cpu_list[0])
+        host.request("log_sends_start")
     else:
         from mock import MockCrazyflie
 
         mock_cf = MockCrazyflie(port=0, seed=1)
+        mock_cf.server.call(mock_cf.server.record_log_sends)
         uri = mock_cf.uri
-    from cfindi.bench.stalls import read_stalls, start_probe
-
-    # a separate process that only sleeps: its gaps are machine stalls (cfindi/bench/stalls.py);
+    if pinned:
+        pin(0, cpu_list[-1])
+    # one process per CPU that only sleeps: its gaps are machine stalls (cfindi/bench/stalls.py);
     # it runs for about the flight (connect, take-off 4 s, hover, land 2 s) and is waited for
-    probe = start_probe(hover + 12.0, min_gap_s=0.015)
+    probes = start_probe(hover + 12.0, cpu_list=cpu_list)
     try:
         v = Vehicle(uri, cache_dir=False)
-        v.reconnect(timeout=90.0, attempt_timeout=2.0)  # the subprocess needs a few s to start
+        v.reconnect(timeout=90.0, attempt_timeout=2.0)
         runner = MissionRunner(_mission(hover), vehicle=v, gains=gains)
         rep = runner.run()
+        timing = runner.flight.ctrl.timing() if runner.flight is not None else np.zeros((0, 4))
         v.close()
+        if host is not None:
+            sends = np.array(host.request("log_sends", timeout=60.0), dtype=float).reshape(-1, 3)
+        else:
+            sends = np.array(mock_cf.server.call(lambda: list(mock_cf.server.log_sends or ())),
+                             dtype=float).reshape(-1, 3)
     finally:
-        if proc is not None:
-            proc.terminate()
-            proc.wait(10)
+        if pinned:
+            pin(0, set(cpu_list))
+        if host is not None:
+            host.close()
         if mock_cf is not None:
             mock_cf.stop()
-    stalls = read_stalls(probe, timeout=60.0)
+    machine = read_report(probes, timeout=60.0)
     lp = rep.loop
-    own_jitter, n_excl = _jitter_excluding_stalls(runner.loop_step_times, stalls)
+    tb = breakdown(timing, match_sends(timing[:, 0], sends), machine.stalls)
     hover_err = next((r.value for s in rep.steps if s.type == "hover" for r in s.results), None)
     return {
         "mock": kind, "gains": gains, "hover_s": hover, "status": rep.status,
+        "pinned": ({"mock_cpu": cpu_list[0], "ground_station_cpu": cpu_list[-1]} if pinned
+                   else None),
         "loop_rate_hz": {"value": lp.get("rate_hz"), "target": 100.0},
-        "jitter_p99_ms": {"value": lp.get("jitter_p99_ms"), "target": "< 2"},
-        "jitter_p99_ms_excluding_machine_stalls": {"value": own_jitter, "target": "< 2"},
-        "periods_overlapping_machine_stalls": n_excl,
-        "probe_process_stalls_over_15ms": len(stalls),
-        "vehicle_log_jitter_p99_ms": {"value": lp.get("cf_jitter_p99_ms")},
-        "latency_p50_ms": {"value": lp.get("latency_p50_ms")},
-        "latency_p99_ms": {"value": lp.get("latency_p99_ms"), "target": "< 1"},
+        "jitter_p99_ms": {"value": tb.get("loop_jitter_p99_ms"), "target": "< 2"},
+        "jitter_p99_ms_excluding_machine_stalls": {
+            "value": tb.get("loop_jitter_p99_ms_excluding_machine_stalls"), "target": "< 2"},
+        "vehicle_pacing_jitter_p99_ms": {"value": tb.get("vehicle_pacing_jitter_p99_ms")},
+        "host_added_jitter_p99_ms": {"value": tb.get("host_added_jitter_p99_ms"), "target": "< 2"},
+        "host_added_jitter_p99_ms_excluding_machine_stalls": {
+            "value": tb.get("host_added_jitter_p99_ms_excluding_machine_stalls"), "target": "< 2"},
+        "latency_p50_ms": {"value": tb.get("latency_p50_ms"), "target": "< 1"},
+        "latency_p99_ms": {"value": tb.get("latency_p99_ms"), "target": "< 1"},
+        "latency_p99_ms_excluding_machine_stalls": {
+            "value": tb.get("latency_p99_ms_excluding_machine_stalls"), "target": "< 1"},
         "compute_p99_ms": {"value": lp.get("compute_p99_ms")},
+        "timing": tb,
+        "machine_stalls": machine.summary(),
+        "vehicle_log_jitter_p99_ms": {"value": lp.get("cf_jitter_p99_ms")},
         "missed_periods": lp.get("missed"), "steps": lp.get("steps"),
         "hover_max_error_m": {"value": hover_err, "target": "< 0.05"},
         "link": {k: rep.link.get(k) for k in ("rx_rate_hz", "tx_rate_hz", "latency_p95_ms")},
-        "note": "loop rate/jitter are paced by the mock's 100 Hz log stream as received; "
-                "latency = sample complete on the cflib thread -> setpoint handed to cflib",
+        "note": "loop steps are paced by the mock's 100 Hz log stream as received; host-added "
+                "jitter = variation of (step time - vehicle send time); latency = sample complete "
+                "on the cflib thread -> setpoint handed to cflib; 'excluding machine stalls' "
+                "drops samples whose window overlaps a gap of a per-CPU sleep probe",
     }

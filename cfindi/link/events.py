@@ -25,11 +25,14 @@ class Signal(Generic[T]):
         self._lock = threading.Lock()
         self._subs: tuple[Callable[..., Any], ...] = ()
 
-    def connect(self, callback: Callable[..., Any]) -> Callable[..., Any]:
-        """Add ``callback`` (idempotent); returns it so it can be used as a decorator."""
+    def connect(self, callback: Callable[..., Any], *, first: bool = False) -> Callable[..., Any]:
+        """Add ``callback`` (idempotent); returns it so it can be used as a decorator.
+
+        ``first=True`` puts it before the subscribers connected so far (a control loop that
+        must act on a sample before recorders and displays see it)."""
         with self._lock:
             if callback not in self._subs:
-                self._subs = (*self._subs, callback)
+                self._subs = (callback, *self._subs) if first else (*self._subs, callback)
         return callback
 
     def disconnect(self, callback: Callable[..., Any]) -> None:

@@ -222,11 +222,15 @@ class SetpointStreamer:
             with self._lock:
                 producer = self._producer
             slack = self.period * (1.5 if producer is not None else 1.0)
-            self._wake.wait(max(0.0, self._last_send + slack - self._clock()))
+            woken = self._wake.wait(max(0.0, self._last_send + slack - self._clock()))
             self._wake.clear()
             if self._closed.is_set():
                 break
             now = self._clock()
+            if not woken and now - self._last_send < slack - 1e-4:
+                # push() sent in the meantime: nothing is due. Do not call the producer here —
+                # it would contend for the controller's lock with the telemetry thread.
+                continue
             fresh = None
             if producer is not None and not self._estop:
                 try:

@@ -136,6 +136,8 @@ class FlightController:
         self._lat: deque[float] = deque(maxlen=20000)
         self._comp: deque[float] = deque(maxlen=20000)
         self._t_cf: deque[float] = deque(maxlen=20000)
+        #: per sample-driven step: (t_cf, t_sample, t_step, t_sent) [s] (see :meth:`timing`)
+        self._timing: deque[tuple[float, float, float, float]] = deque(maxlen=20000)
         self.last_command: dict[str, float] = {}
         self.airborne = True
         self.ground_idle = False  # True: on the ground, motors off (StopSetpoint) until takeoff
@@ -153,7 +155,8 @@ class FlightController:
         if self.outer is not None:
             self.outer.step_inplace(self.outer.init(), np.zeros(12), self._ref, np.zeros(8))
             self._state = self.outer.init(thrust=initial_thrust)
-        self.stream.on_sample.connect(self._on_sample)
+        # first: the setpoint goes out before recorders/displays get the sample
+        self.stream.on_sample.connect(self._on_sample, first=True)
         self.vehicle.streamer.set_producer(self.produce)
         self._running = True
 
@@ -173,7 +176,14 @@ class FlightController:
         """Host monotonic times [s] of the recorded control steps (for timing analyses)."""
         return np.array(self._t_steps)
 
+    def timing(self) -> np.ndarray:
+        """(n, 4) array of the sample-driven steps: Crazyflie time of the sample, host time the
+        sample was complete, host time the step started, host time the setpoint was handed to
+        cflib [s] (host times: ``time.monotonic``, common to every process of the machine)."""
+        return np.array(self._timing, dtype=float).reshape(-1, 4)
+
     def reset_metrics(self) -> None:
+        self._timing.clear()
         self._t_steps.clear()
         self._lat.clear()
         self._comp.clear()
@@ -190,9 +200,12 @@ class FlightController:
         streamer = self.vehicle.streamer
         if streamer is None or not self._running:
             return
-        sp = self.produce(self._clock())
+        t_step = self._clock()
+        sp = self.produce(t_step)
         if sp is not None and streamer.push(sp):
-            self._lat.append(self._clock() - sample.t_host)
+            t_sent = self._clock()
+            self._lat.append(t_sent - sample.t_host)
+            self._timing.append((sample.t_cf, sample.t_host, t_step, t_sent))
 
     # -- the producer (cflib thread per sample; streamer thread when samples are missing) --
     def produce(self, now: float) -> Setpoint | None:

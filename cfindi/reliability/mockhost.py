@@ -12,6 +12,8 @@ Child (``python -m cfindi.reliability.mockhost [--seed S] [--controller C]``) pr
   [s] of wall time (sampled on the mock's loop thread), returned and cleared by ``trace``;
 * ``{"cmd": "faults", "loss_in": 0.2, ...}`` (:class:`mock.faults.FaultConfig` fields),
   ``{"cmd": "silent", "s": 1.0}``;
+* ``{"cmd": "log_sends_start"}`` / ``{"cmd": "log_sends"}`` -> ``[[block, timestamp_ms,
+  t_send], ...]`` of every log packet since the start (:meth:`mock.server.MockServer.record_log_sends`);
 * ``{"cmd": "stats"}`` -> packets in/out, faults' drop counters, handler errors, RSS, threads;
 * ``{"cmd": "quit"}``.
 
@@ -109,6 +111,11 @@ def _child(argv: list[str] | None = None) -> int:
             elif cmd == "silent":
                 m.go_silent(float(req["s"]))
                 rep = {"ok": True}
+            elif cmd == "log_sends_start":
+                m.server.call(m.server.record_log_sends)
+                rep = {"ok": True}
+            elif cmd == "log_sends":
+                rep = m.server.call(lambda: [list(r) for r in (m.server.log_sends or ())])
             elif cmd == "stats":
                 srv = m.server
                 rep = m.server.call(lambda: {

@@ -71,3 +71,13 @@ def test_signal_survives_raising_subscriber_and_concurrent_disconnect():
         sig.emit(k)
     th.join()
     assert got == list(range(1000))
+
+
+def test_signal_first_subscriber_runs_before_earlier_ones():
+    sig: Signal[int] = Signal("t")
+    order: list[str] = []
+    sig.connect(lambda x: order.append("recorder"))
+    sig.connect(lambda x: order.append("display"))
+    sig.connect(lambda x: order.append("control"), first=True)
+    sig.emit(1)
+    assert order == ["control", "recorder", "display"]
