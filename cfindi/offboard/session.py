@@ -1,0 +1,387 @@
+"""Interactive flight on one vehicle: take off, go to, hold, land, emergency stop — onboard
+(firmware INDI outer loop tracks position setpoints) or offboard (the thesis outer loop on the
+host at the telemetry rate, the firmware INDI inner loop tracks its attitude setpoints).
+
+    s = FlightSession(vehicle, mode="offboard", gains="firmware_like")   # or a ThesisGains
+    s.events.connect(print)                    # SessionEvent (worker / link threads)
+    s.start()                                  # returns at once; a Command handle
+    s.takeoff(0.5, 2.0).wait(10)               # Command.done is a threading.Event
+    s.go_to((0.3, 0.0, -0.5), yaw=0.0, duration=2.0)    # world NED [m], yaw [rad NED]
+    s.land(2.0).wait(10); s.close()
+    s.emergency_stop()                         # any thread, never blocks, latched
+
+Every method returns quickly (the caller may be a UI thread): commands are queued to the
+session's worker thread, which runs the blocking parts (parameter writes, subscribing, arming)
+and watches each command until it completes (``Command.done``, an ``events`` "done"/"failed").
+A new motion command supersedes the one in progress. The failsafes of
+:class:`~cfindi.offboard.controller.FlightController` stay in charge (link loss, stale
+telemetry, geofence -> hover -> land -> stop; emergency stop wins over everything): a failsafe
+fails the command in progress and refuses further motion commands.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from cfindi.errors import CfindiError, ConfigError
+from cfindi.link.events import Signal
+from cfindi.offboard.control_loop import (ControlLoop, OuterLoopSetup, build_outer_loop,
+                                          reconnect_in_background, select_onboard_indi)
+from cfindi.offboard.safety import Mode, SafetyConfig, inside_fence
+from cfindi.offboard.session_steps import Arrival, Command, Landing, SessionEvent, Verdict
+
+_log = logging.getLogger(__name__)
+Vec3 = tuple[float, float, float]
+_CLOSE = object()
+
+
+class FlightSession:
+    """One interactive flight controller on a connected :class:`~cfindi.link.Vehicle`.
+
+    Args:
+        vehicle: connected vehicle (not closed by the session).
+        mode: "offboard" (host thesis outer loop) or "onboard" (firmware INDI outer loop).
+        gains: offboard gain-set name or :class:`~cfindi.control.gains.ThesisGains` (checked
+            against the safe ranges here, ConfigError), None = ``firmware_like``.
+        safety: failsafe limits (geofence, stale telemetry, ...).
+        rate_hz: telemetry and outer-loop rate [Hz].
+        settle_tol: distance [m] to the target at which a motion command counts as done;
+        settle_s: time [s] allowed after the ramp to get there (else the command fails; the
+            reference stays where it is).
+    """
+
+    def __init__(self, vehicle: Any, mode: str = "offboard", *, gains: Any = None,
+                 safety: SafetyConfig | None = None, rate_hz: float = 100.0,
+                 vehicle_name: str = "cf21", thrust_map: Any = None, settle_tol: float = 0.05,
+                 settle_s: float = 5.0, clock: Callable[[], float] = time.monotonic) -> None:
+        from cfindi.control.gains import resolve_gains
+
+        if mode not in ("offboard", "onboard"):
+            raise ValueError(f"mode must be offboard or onboard, got {mode!r}")
+        self.vehicle = vehicle
+        self.mode = mode
+        #: the checked gains requested (offboard); at the loop rate in ``setup.gains`` once started
+        self.gains = resolve_gains(gains) if mode == "offboard" else None
+        self.safety = safety or SafetyConfig()
+        self.rate_hz = float(rate_hz)
+        self.vehicle_name = vehicle_name
+        self.thrust_map = thrust_map
+        self.settle_tol, self.settle_s = float(settle_tol), float(settle_s)
+        self.clock = clock
+        self.events: Signal[SessionEvent] = Signal("session.events")
+        self.state = "idle"
+        self.setup: OuterLoopSetup | None = None
+        self.loop: ControlLoop | None = None
+        self.ground_z = 0.0
+        self.airborne = False
+        self._t0 = clock()
+        self._q: queue.Queue = queue.Queue()
+        #: the motion command in progress: (handle, completion check, what to do when it ends)
+        self._pending: tuple[Command, Callable[[float], Verdict], Callable[[bool], None]] | None = None
+        self._estop = threading.Event()
+        #: set when the controller stopped the motors (failsafe STOPPED or ESTOP)
+        self.stopped = threading.Event()
+        self._reconnect: threading.Thread | None = None
+        self._started = False
+        self._thread = threading.Thread(target=self._worker, name=f"flight-session-{mode}",
+                                        daemon=True)
+        self._thread.start()
+
+    # -- public API (any thread, returns at once) ------------------------------------------------
+    @property
+    def controller(self) -> Any:
+        """The running :class:`FlightController` (None before :meth:`start` completed)."""
+        return None if self.loop is None else self.loop.ctrl
+
+    @property
+    def gains_label(self) -> str:
+        """Which gains this session flies with ("onboard: firmware posCtrlIndi.*" in onboard)."""
+        if self.mode == "onboard":
+            return "onboard: the firmware's posCtrlIndi.* / ctrlINDI.* values"
+        from cfindi.control.gains import describe_outer_gains
+
+        return self.setup.label if self.setup is not None else describe_outer_gains(self.gains)
+
+    def start(self) -> Command:
+        """Select the firmware INDI, build the loop, subscribe telemetry, attach (queued)."""
+        return self._submit("start", self._do_start, need_ready=False)
+
+    def takeoff(self, height: float, duration: float, *, arm: bool = True) -> Command:
+        """Climb ``height`` [m] above the current position in ``duration`` [s] (arms first)."""
+        if not (0.05 <= height <= 3.0 and math.isfinite(duration) and duration > 0):
+            raise ConfigError(f"take-off height {height} m must be in [0.05, 3] m and the "
+                              f"duration {duration} s > 0")
+        if not self._started:
+            self.start()
+        return self._submit("takeoff", lambda c: self._do_takeoff(c, height, duration, arm))
+
+    def go_to(self, pos_ned: Vec3, yaw: float | None = None, duration: float = 2.0) -> Command:
+        """Ramp to ``pos_ned`` (world NED [m]) with heading ``yaw`` [rad NED] (None: keep) in
+        ``duration`` [s] (0 = step). Refused outside the geofence."""
+        p = np.asarray(pos_ned, float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)) or not (yaw is None or math.isfinite(yaw)) \
+                or not (math.isfinite(duration) and duration >= 0):
+            raise ConfigError(f"go-to needs 3 finite NED coordinates, a finite yaw and a duration "
+                              f">= 0, got {pos_ned}, {yaw}, {duration}")
+        if not inside_fence(p, self.safety):
+            raise ConfigError(f"go-to target {p.round(3).tolist()} m NED is outside the geofence "
+                              f"{self.safety.fence_min}..{self.safety.fence_max}")
+        return self._submit("go_to", lambda c: self._do_goto(c, p, yaw, duration))
+
+    def hold(self) -> Command:
+        """Stop where the reference is now and hold there."""
+        return self._submit("hold", self._do_hold)
+
+    def land(self, duration: float = 2.0) -> Command:
+        """Descend to the take-off altitude in ``duration`` [s], then motors off."""
+        return self._submit("land", lambda c: self._do_land(c, float(duration)))
+
+    def emergency_stop(self) -> None:
+        """Motors off now, latched (also when nothing was started). Never blocks or raises."""
+        self._estop.set()
+        ctrl = self.controller
+        if ctrl is not None:
+            ctrl.request_estop()
+        else:
+            self.vehicle.emergency_stop()
+        self._q.put(None)  # wake the worker: it fails the command in progress
+
+    request_estop = emergency_stop  #: the FlightController / GUI e-stop spelling
+
+    def cancel(self) -> Command:
+        """The MissionRunner spelling (window close, Ctrl-C): land if flying, else nothing."""
+        if self.airborne:
+            return self.land()
+        cmd = Command("cancel")
+        cmd.finish(True, "not flying")
+        return cmd
+
+    def close(self, timeout: float = 15.0) -> None:
+        """Land if airborne (nominal) or let a failsafe finish its landing, then detach, stop
+        the telemetry stream and the worker (blocking up to ``timeout`` [s] per phase; call it
+        from a worker, not a UI thread)."""
+        ctrl = self.controller
+        if ctrl is not None and ctrl.safety.mode in (Mode.HOVER, Mode.LAND):
+            self.stopped.wait(timeout)  # the failsafe is landing: do not take it away
+        elif self.airborne and self.state not in ("estop", "closed"):
+            self.land().wait(timeout)
+        self._q.put(_CLOSE)
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    # -- worker ------------------------------------------------------------------------------------
+    def _emit(self, kind: str, text: str) -> None:
+        self.events.emit(SessionEvent(kind, text, self.state, self.clock() - self._t0))
+
+    def _set_state(self, state: str, text: str = "") -> None:
+        if state != self.state:
+            self.state = state
+            self._emit("state", text or state)
+
+    def _submit(self, name: str, fn: Callable[[Command], None], need_ready: bool = True) -> Command:
+        cmd = Command(name)
+        if self.state == "closed" or not self._thread.is_alive():
+            cmd.finish(False, "session closed")
+        else:
+            self._q.put((cmd, fn, need_ready))
+        return cmd
+
+    def _worker(self) -> None:
+        while True:
+            try:
+                item = self._q.get(timeout=0.02)
+            except queue.Empty:
+                item = None
+            if item is _CLOSE:
+                break
+            if item is not None:
+                self._execute(*item)
+            self._watch()
+        self._teardown()
+
+    def _refusal(self, need_ready: bool) -> str:
+        if self._estop.is_set():
+            return "emergency stop is latched (reboot the vehicle, start a new session)"
+        ctrl = self.controller
+        if ctrl is not None and ctrl.safety.mode != Mode.NOMINAL:
+            return f"failsafe {ctrl.safety.mode.value} ({ctrl.safety.reason}): start a new session"
+        if need_ready and self.loop is None:
+            return "the session did not start" if self._started else "not started"
+        return ""
+
+    def _execute(self, cmd: Command, fn: Callable[[Command], None], need_ready: bool) -> None:
+        why = self._refusal(need_ready)
+        if why:
+            cmd.finish(False, why)
+            self._emit("failed", f"{cmd.name} refused: {why}")
+            return
+        if self._pending is not None and cmd.name != "start":
+            self._pending[0].finish(False, f"superseded by {cmd.name}")
+            self._pending = None
+        try:
+            fn(cmd)
+        except (CfindiError, ValueError) as exc:
+            cmd.finish(False, str(exc))
+            self._emit("failed", f"{cmd.name} failed: {exc}")
+        except Exception as exc:  # noqa: BLE001 - reported, the flight goes on under its failsafes
+            _log.exception("session command %s", cmd.name)
+            cmd.finish(False, f"{type(exc).__name__}: {exc}")
+            self._emit("error", f"{cmd.name}: {type(exc).__name__}: {exc}")
+        if cmd.done.is_set() and cmd.ok:
+            self._emit("done", f"{cmd.name}: {cmd.message or 'done'}")
+
+    def _watch(self) -> None:
+        """Advance the command in progress; failsafe / e-stop fail it."""
+        ctrl = self.controller
+        if ctrl is not None and (self._estop.is_set() or ctrl.safety.mode != Mode.NOMINAL):
+            mode = ctrl.safety.mode
+            if self._estop.is_set() or mode == Mode.ESTOP:
+                self._set_state("estop", f"emergency stop: {ctrl.safety.reason or 'requested'}")
+            else:
+                self._set_state("failsafe", f"failsafe {mode.value}: {ctrl.safety.reason}")
+            if mode in (Mode.STOPPED, Mode.ESTOP):
+                self.airborne = False
+            if self._pending is not None:
+                cmd = self._pending[0]
+                self._pending = None
+                cmd.finish(False, f"{self.state}: {ctrl.safety.reason}")
+                self._emit("failed", f"{cmd.name}: {cmd.message}")
+            return
+        if self._estop.is_set() and self._pending is not None:
+            self._pending[0].finish(False, "emergency stop")
+            self._pending = None
+        if self._pending is None:
+            return
+        cmd, check, after = self._pending
+        verdict = check(self.clock())
+        if verdict is None:
+            return
+        self._pending = None
+        after(verdict is True)
+        cmd.finish(verdict is True, "" if verdict is True else str(verdict))
+        self._emit("done" if verdict is True else "failed", f"{cmd.name}: {cmd.message or 'done'}")
+
+    def _teardown(self) -> None:
+        loop = self.loop  # kept: the controller's metrics stay readable after close
+        if loop is not None:
+            loop.ctrl.on_mode.disconnect(self._on_mode)
+            self.vehicle.link_lost.disconnect(self._on_link_lost)
+            try:
+                loop.close(stop_stream=True)
+            except Exception:  # noqa: BLE001 - the link may be gone; nothing else to undo
+                _log.exception("closing the control loop")
+        if self._reconnect is not None:
+            self._reconnect.join(timeout=10.0)
+        if self._pending is not None:
+            self._pending[0].finish(False, "session closed")
+        self._set_state("closed")
+
+    # -- callbacks (link / streamer threads) --------------------------------------------------------
+    def _on_mode(self, mode: Mode) -> None:
+        ctrl = self.controller
+        self._emit("failsafe", f"failsafe {mode.value}: {'' if ctrl is None else ctrl.safety.reason}")
+        if mode in (Mode.STOPPED, Mode.ESTOP):
+            self.stopped.set()
+        self._q.put(None)
+
+    def _on_link_lost(self, reason: str) -> None:
+        self._emit("failsafe", f"link lost ({reason}): reconnecting")
+        self._reconnect = reconnect_in_background(self.vehicle, self._emit)
+
+    # -- command bodies (worker thread) -------------------------------------------------------------
+    def _do_start(self, cmd: Command) -> None:
+        if self._started:
+            cmd.finish(True, "already started")
+            return
+        self._started = True
+        self._set_state("starting", f"starting {self.mode} session")
+        select_onboard_indi(self.vehicle)
+        if self.mode == "offboard":
+            self.setup = build_outer_loop(self.gains, vehicle_name=self.vehicle_name,
+                                          rate_hz=self.rate_hz, thrust_map=self.thrust_map)
+            self._emit("info", f"offboard gains {self.setup.label}")
+        loop = ControlLoop(self.vehicle, mode=self.mode, setup=self.setup, safety=self.safety,
+                           rate_hz=self.rate_hz, name=f"session-{self.mode}", clock=self.clock)
+        loop.ctrl.on_mode.connect(self._on_mode)
+        self.vehicle.link_lost.connect(self._on_link_lost)
+        try:
+            loop.start()
+        except CfindiError:
+            loop.ctrl.on_mode.disconnect(self._on_mode)
+            self.vehicle.link_lost.disconnect(self._on_link_lost)
+            loop.close(stop_stream=True)
+            self._set_state("error", "no state from the vehicle")
+            raise
+        self.loop = loop
+        self._set_state("ground", f"{self.mode} session ready (motors off)")
+        cmd.finish(True, f"{self.mode} session ready")
+
+    def _pos(self) -> np.ndarray:
+        st = self.loop.ctrl.state
+        return st.pos.copy()
+
+    def _arrival(self, target: np.ndarray, t_end: float) -> Arrival:
+        return Arrival(self._pos, target, t_end, self.settle_tol, self.settle_s)
+
+    def _do_takeoff(self, cmd: Command, height: float, duration: float, arm: bool) -> None:
+        if self.airborne:
+            raise ConfigError("already flying: use go-to or land")
+        if arm:
+            self.vehicle.arm()
+        ctrl, ref = self.loop.ctrl, self.loop.reference
+        p0 = self._pos()
+        self.ground_z = float(p0[2])
+        target = np.array([p0[0], p0[1], self.ground_z - height])
+        now = self.clock()
+        ref.hold(tuple(p0), now=now)
+        ctrl.reset_metrics()
+        ctrl.ground_idle = False
+        ref.ramp_to(tuple(target), duration, now)
+        self.airborne = True
+        self._set_state("takeoff", f"take-off to {height:g} m in {duration:g} s")
+        self._pending = (cmd, self._arrival(target, now + duration), self._hovering)
+
+    def _need_airborne(self) -> None:
+        if not self.airborne:
+            raise ConfigError("not flying: take off first")
+
+    def _do_goto(self, cmd: Command, target: np.ndarray, yaw: float | None, duration: float) -> None:
+        self._need_airborne()
+        now = self.clock()
+        self.loop.reference.ramp_to(tuple(target), duration, now, yaw=yaw)
+        self._set_state("moving", f"go to {target.round(3).tolist()} m NED in {duration:g} s")
+        self._pending = (cmd, self._arrival(target, now + duration), self._hovering)
+
+    def _do_hold(self, cmd: Command) -> None:
+        self._need_airborne()
+        now = self.clock()
+        p, _ = self.loop.reference.at(now)
+        self.loop.reference.hold(tuple(p), now=now)
+        self._set_state("flying", f"holding {np.round(p, 3).tolist()} m NED")
+        cmd.finish(True, "holding")
+
+    def _do_land(self, cmd: Command, duration: float) -> None:
+        self._need_airborne()
+        if not (math.isfinite(duration) and duration > 0):
+            raise ConfigError(f"landing duration must be > 0, got {duration}")
+        ref, ctrl = self.loop.reference, self.loop.ctrl
+        p = ref.target()
+        ground = np.array([p[0], p[1], self.ground_z])
+        now = self.clock()
+        ref.ramp_to(tuple(ground), duration, now)
+        self._set_state("landing", f"landing in {duration:g} s")
+        self._pending = (cmd, Landing(self._pos, self.ground_z, now + duration, ctrl), self._landed)
+
+    def _hovering(self, ok: bool) -> None:
+        self._set_state("flying", "holding the target" + ("" if ok else " (not reached)"))
+
+    def _landed(self, ok: bool) -> None:
+        self.airborne = False
+        self._set_state("landed", "landed, motors off")

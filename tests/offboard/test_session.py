@@ -1,0 +1,151 @@
+"""Interactive FlightSession against the mock through real cflib over UDP: offboard take-off,
+hover (the mock's true state), go-to, land with motors off; the emergency stop wins; link loss
+hands over to the failsafe."""
+from __future__ import annotations
+
+import logging
+import threading
+
+import numpy as np
+import pytest
+
+from cfindi.errors import ConfigError
+from cfindi.link import Vehicle
+from cfindi.link.commands import SUPERVISOR_BITS
+from cfindi.offboard.safety import SafetyConfig
+from cfindi.offboard.session import FlightSession
+
+logging.getLogger("cflib").setLevel(logging.CRITICAL)
+
+#: in-process mock + ground station + another test worker on 2 cores (tests/mission/conftest.py)
+SAFETY = SafetyConfig(stale_s=0.45)
+
+
+@pytest.fixture
+def vehicle(mock_factory, tmp_path, monkeypatch):
+    monkeypatch.setenv("CFINDI_CACHE", str(tmp_path / "cache"))
+    m = mock_factory(speed="realtime", seed=3)
+    v = Vehicle(m.uri)
+    v.connect(10.0)
+    yield m, v
+    v.close()
+
+
+def _truth(m) -> np.ndarray:
+    """The mock's true position, world NED [m]."""
+    return m.read(lambda veh: veh.x[0, 0:3].copy())
+
+
+def _truth_errors(m, stream, target, n: int) -> np.ndarray:
+    """|truth - target| [m] at each of the next ``n`` telemetry samples (paced by the stream)."""
+    errs, seq = [], stream.sequence
+    for _ in range(n):
+        assert stream.wait_next(seq, 1.0) is not None, "telemetry stopped"
+        seq = stream.sequence
+        errs.append(float(np.linalg.norm(_truth(m) - target)))
+    return np.array(errs)
+
+
+def _supervisor_locked(v, samples: int = 40) -> bool:
+    """Wait (up to ``samples`` samples of ``supervisor.info`` at 20 Hz) for the locked bit."""
+    bit = next(b for b, name in SUPERVISOR_BITS.items() if name == "is_locked")
+    stream = v.telemetry.subscribe(["supervisor.info"], 20.0)
+    try:
+        seq = 0
+        for _ in range(samples):
+            sample = stream.wait_next(seq, 1.0)
+            assert sample is not None, "no supervisor.info telemetry"
+            seq = stream.sequence
+            if int(sample.values["supervisor.info"]) >> bit & 1:
+                return True
+        return False
+    finally:
+        stream.stop()
+
+
+def test_offboard_takeoff_hover_goto_land(vehicle):
+    m, v = vehicle
+    s = FlightSession(v, "offboard", gains="firmware_like", safety=SAFETY)
+    events = []
+    s.events.connect(events.append)
+    assert s.start().wait(10.0), [e.text for e in events]
+    assert s.state == "ground" and s.setup.gains.name == "firmware_like"
+    assert s.setup.gains.outer_rate_hz == 100.0 and "k_xi=1/1/1" in s.gains_label
+    z0 = float(_truth(m)[2])
+    take = s.takeoff(0.5, 1.5)
+    assert not take.done.is_set()  # returns at once; the worker flies it
+    assert take.wait(15.0), take.message
+    target = np.array([0.0, 0.0, z0 - 0.5])
+    hover = _truth_errors(m, s.loop.stream, target, 250)[100:]  # 1.5 s of hover after 1 s
+    print(f"offboard hover 1.5 s, true error: max {hover.max():.4f} m, rms "
+          f"{np.sqrt(np.mean(hover ** 2)):.4f} m")
+    assert hover.max() < 0.05, f"hover error (truth) {hover.max():.3f} m"
+    assert m.read(lambda veh: veh.active_setpoint.source) == "rpyt"  # host outer loop: RPYT
+    go = s.go_to((0.3, 0.0, z0 - 0.5), yaw=0.0, duration=1.5)
+    assert go.wait(15.0), go.message
+    after = _truth_errors(m, s.loop.stream, target + [0.3, 0, 0], 150)[100:]  # 0.5 s after 1 s
+    print(f"after the 0.3 m go-to, true error: max {after.max():.4f} m")
+    assert after.max() < 0.05, f"go-to error (truth) {after.max():.3f} m"
+    land = s.land(1.5)
+    assert land.wait(15.0), land.message
+    assert s.state == "landed" and not s.airborne
+    ctrl = s.controller
+    met = ctrl.metrics()
+    print(f"host loop: {met.steps} steps, {met.rate_hz:.1f} Hz, latency p50 {met.latency_p50_ms:.2f} ms")
+    assert met.steps > 300 and met.rate_hz > 70, met  # the host loop really ran
+    s.close()
+    assert s.state == "closed" and not s._thread.is_alive()
+    assert _truth(m)[2] > z0 - 0.05  # on the ground (NED z up to 5 cm above it)
+    seq = v.telemetry.subscribe(["motor.m1", "motor.m2", "motor.m3", "motor.m4"], 20.0)
+    sample = seq.wait_next(0, 2.0)
+    assert sample is not None and all(val == 0 for val in sample.values.values())  # motors off
+    seq.stop()
+    kinds = [e.kind for e in events]
+    assert "done" in kinds and "failed" not in kinds and "error" not in kinds, \
+        [e.text for e in events]
+    assert s.takeoff(0.5, 1.0).done.is_set()  # a closed session refuses at once
+
+
+def test_estop_wins_and_bad_targets_are_refused(vehicle):
+    m, v = vehicle
+    s = FlightSession(v, "offboard", safety=SAFETY)
+    with pytest.raises(ConfigError, match="geofence"):
+        s.go_to((5.0, 0.0, -0.5))  # refused before anything is queued
+    with pytest.raises(ConfigError):
+        s.go_to((float("nan"), 0.0, -0.5))
+    assert s.start().wait(10.0)
+    refused = s.go_to((0.2, 0.0, -0.5))
+    assert not refused.wait(3.0) and "take off first" in refused.message
+    climbing = threading.Event()
+    s.events.connect(lambda e: climbing.set() if e.state == "takeoff" else None)
+    z0 = float(_truth(m)[2])
+    take = s.takeoff(0.5, 2.0)
+    assert climbing.wait(5.0)
+    stream, seq = s.loop.stream, s.loop.stream.sequence
+    while float(_truth(m)[2]) > z0 - 0.15:  # e-stop during the climb
+        assert stream.wait_next(seq, 2.0) is not None
+        seq = stream.sequence
+    s.emergency_stop()
+    assert take.done.wait(3.0) and not take.ok  # the command in progress fails
+    assert s.stopped.wait(2.0)  # the controller latched ESTOP at its next step
+    assert s.state == "estop" and s.controller.safety.mode.value == "estop"
+    later = s.go_to((0.0, 0.0, -0.5))
+    assert not later.wait(3.0) and "emergency stop" in later.message
+    assert _supervisor_locked(v)  # the supervisor latched the stop: motors off
+    s.close()
+    assert s.controller.safety.mode.value == "estop"  # still latched after close
+
+
+def test_link_loss_hands_over_to_the_failsafe(vehicle):
+    m, v = vehicle
+    s = FlightSession(v, "offboard", safety=SAFETY)
+    z0 = float(_truth(m)[2])
+    assert s.takeoff(0.4, 1.0).wait(15.0)
+    moving = s.go_to((0.3, 0.0, z0 - 0.4), duration=3.0)
+    m.go_silent(1.0)
+    assert moving.done.wait(5.0) and not moving.ok
+    assert s.state == "failsafe" and ("link lost" in moving.message or "stale" in moving.message)
+    assert not s.go_to((0.0, 0.0, -0.4)).wait(3.0)  # refused while the failsafe lands
+    s.close()  # waits for the failsafe's landing, then detaches
+    assert s.controller.safety.mode.value == "stopped"
+    assert float(_truth(m)[2]) > z0 - 0.1, "not on the ground after the failsafe landing"
