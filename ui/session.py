@@ -48,7 +48,9 @@ class Session:
         self.streams: list[Any] = []
         self.subscribed: set[str] = set()
         self.offboard: Any = None   #: running cfindi.offboard.FlightController, if any
-        self.mission: Any = None    #: running mission runner, if any
+        #: the flight in progress: a running mission runner or the flight panel's interactive
+        #: cfindi.offboard.session.FlightSession (both have cancel() / emergency_stop())
+        self.mission: Any = None
         bridge.forward(self.vehicle.state_changed,
                        lambda s: bridge.state_changed.emit(LinkState(s).value, ""))
         bridge.forward(self.vehicle.link_lost,

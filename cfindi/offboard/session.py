@@ -114,7 +114,8 @@ class FlightSession:
         return self._submit("start", self._do_start, need_ready=False)
 
     def takeoff(self, height: float, duration: float, *, arm: bool = True) -> Command:
-        """Climb ``height`` [m] above the current position in ``duration`` [s] (arms first)."""
+        """Climb to ``height`` [m] above the take-off point in ``duration`` [s] (arms first);
+        during a landing: climb back from where the descent is."""
         if not (0.05 <= height <= 3.0 and math.isfinite(duration) and duration > 0):
             raise ConfigError(f"take-off height {height} m must be in [0.05, 3] m and the "
                               f"duration {duration} s > 0")
@@ -242,16 +243,17 @@ class FlightSession:
         ctrl = self.controller
         if ctrl is not None and (self._estop.is_set() or ctrl.safety.mode != Mode.NOMINAL):
             mode = ctrl.safety.mode
+            why = ctrl.safety.reason if mode != Mode.NOMINAL else "emergency stop requested"
             if self._estop.is_set() or mode == Mode.ESTOP:
-                self._set_state("estop", f"emergency stop: {ctrl.safety.reason or 'requested'}")
+                self._set_state("estop", f"emergency stop: {why}")
             else:
-                self._set_state("failsafe", f"failsafe {mode.value}: {ctrl.safety.reason}")
-            if mode in (Mode.STOPPED, Mode.ESTOP):
+                self._set_state("failsafe", f"failsafe {mode.value}: {why}")
+            if mode in (Mode.STOPPED, Mode.ESTOP) or self._estop.is_set():
                 self.airborne = False
             if self._pending is not None:
                 cmd = self._pending[0]
                 self._pending = None
-                cmd.finish(False, f"{self.state}: {ctrl.safety.reason}")
+                cmd.finish(False, f"{self.state}: {why}")
                 self._emit("failed", f"{cmd.name}: {cmd.message}")
             return
         if self._estop.is_set() and self._pending is not None:
@@ -331,17 +333,21 @@ class FlightSession:
         return Arrival(self._pos, target, t_end, self.settle_tol, self.settle_s)
 
     def _do_takeoff(self, cmd: Command, height: float, duration: float, arm: bool) -> None:
-        if self.airborne:
+        relanding = self.airborne and self.state == "landing"  # climb again from the descent
+        if self.airborne and not relanding:
             raise ConfigError("already flying: use go-to or land")
         if arm:
             self.vehicle.arm()
         ctrl, ref = self.loop.ctrl, self.loop.reference
-        p0 = self._pos()
-        self.ground_z = float(p0[2])
-        target = np.array([p0[0], p0[1], self.ground_z - height])
         now = self.clock()
-        ref.hold(tuple(p0), now=now)
-        ctrl.reset_metrics()
+        if relanding:
+            p0 = ref.at(now)[0]
+        else:
+            p0 = self._pos()
+            self.ground_z = float(p0[2])
+            ref.hold(tuple(p0), now=now)
+            ctrl.reset_metrics()
+        target = np.array([p0[0], p0[1], self.ground_z - height])
         ctrl.ground_idle = False
         ref.ramp_to(tuple(target), duration, now)
         self.airborne = True

@@ -1,20 +1,28 @@
 """Flight panel: arm, take-off, land, go-to and position steps, INDI mode, missions.
 
-Every button calls `cfindi.link.Vehicle` (high-level commander, firmware onboard INDI) in a
-worker; positions are typed in the firmware world frame shown by the vehicle view (x, y, z up)
-and converted to the link's NED with ``cfindi.frames.enu_to_ned``. Missions are loaded with
-``cfindi.mission.load_mission`` (validated before anything is sent) and run by the mission
-runner in a worker with progress; see :mod:`ui.panels.mission_box`.
+Take-off / go-to / steps / land fly through a :class:`cfindi.offboard.session.FlightSession` in
+the mode of the mode box: **offboard** = the thesis outer loop on the host (100 Hz, the offboard
+gains applied in the INDI panel), **onboard** = position setpoints to the firmware INDI outer
+loop. Session methods return at once (its worker thread does the flying); its events reach the
+UI thread through the bridge. One flight session per flight: created at take-off, closed (in a
+worker) once landed, e-stopped or finished by a failsafe; the mode box is locked meanwhile and
+missions are refused. While it flies it is the UI session's ``mission`` (disconnect refused,
+e-stop and window close handled as for a mission). Arm / disarm / select INDI call
+`cfindi.link.Vehicle` in a worker. Positions are typed in the firmware world frame shown by the
+vehicle view (x, y, z up) and converted to the link's NED with ``cfindi.frames.enu_to_ned``.
+Missions: :mod:`ui.panels.mission_box`.
 """
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
-from PySide6 import QtWidgets
+from PySide6 import QtCore, QtWidgets
 
 from cfindi import frames
+from cfindi.errors import CfindiError
 from cfindi.fw import link_names as N
+from cfindi.offboard.safety import SafetyConfig
 from ui.context import AppContext
 
 
@@ -29,11 +37,20 @@ def _spin(lo: float, hi: float, val: float, suffix: str, step: float = 0.1) -> Q
 
 
 class FlightPanel(QtWidgets.QWidget):
-    """Manual flight commands and the mission runner box."""
+    """Manual flight commands (a flight session) and the mission runner box."""
+
+    session_event = QtCore.Signal(object)    #: cfindi.offboard.session.SessionEvent (UI thread)
+    flight_finished = QtCore.Signal(object)  #: the FlightSession, after it was closed
 
     def __init__(self, ctx: AppContext, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
         self.ctx = ctx
+        self.flight: Any = None   #: the FlightSession of the flight in progress (or closing)
+        self.last_flight: Any = None  #: the last closed one (its controller keeps its metrics)
+        self._closing = False
+        self._after_close: Any = None  #: a take-off clicked while the last flight was closing
+        #: failsafe limits of interactive flights (cfindi.offboard.safety defaults)
+        self.safety = SafetyConfig()
         self.arm_btn = QtWidgets.QPushButton("Arm")
         self.disarm_btn = QtWidgets.QPushButton("Disarm")
         self.height = _spin(0.1, 3.0, 0.5, " m")
@@ -53,7 +70,7 @@ class FlightPanel(QtWidgets.QWidget):
         self.status = QtWidgets.QLabel("")
         self.status.setWordWrap(True)
 
-        basic = QtWidgets.QGroupBox("Commands (high-level commander)")
+        basic = QtWidgets.QGroupBox("Commands (flight session in the INDI mode below)")
         g = QtWidgets.QGridLayout(basic)
         g.addWidget(self.arm_btn, 0, 0)
         g.addWidget(self.disarm_btn, 0, 1)
@@ -86,12 +103,16 @@ class FlightPanel(QtWidgets.QWidget):
         mode = QtWidgets.QGroupBox("INDI mode")
         m = QtWidgets.QVBoxLayout(mode)
         m.addWidget(self.mode)
-        note = QtWidgets.QLabel("The mode applies to missions and to the take-off → go-to flight. "
-                                "Take off / Land / Go to / steps fly the firmware INDI through "
-                                "the high-level commander (onboard).")
+        note = QtWidgets.QLabel("Take off / Go to / steps / Land and missions fly in this mode: "
+                                "offboard = host outer loop with the INDI panel's offboard gains, "
+                                "onboard = the firmware INDI outer loop. Locked while flying.")
         note.setWordWrap(True)
         m.addWidget(note)
         m.addWidget(self.select_indi_btn)
+        self.gains_used = QtWidgets.QLabel("")
+        self.gains_used.setObjectName("gainsUsed")
+        self.gains_used.setWordWrap(True)
+        m.addWidget(self.gains_used)
         lay = QtWidgets.QVBoxLayout(self)
         lay.addWidget(basic)
         lay.addWidget(goto)
@@ -114,6 +135,9 @@ class FlightPanel(QtWidgets.QWidget):
         self.goto_btn.clicked.connect(self.goto_clicked)
         self.select_indi_btn.clicked.connect(self.select_indi_clicked)
         self.quick_btn.clicked.connect(self.quick_flight_clicked)
+        self.session_event.connect(self._on_session_event)
+        if self.mission_box is not None:
+            self.mission_box.finished.connect(self._mission_finished)
 
     # ---- helpers ----------------------------------------------------------------------------
     def _run(self, name: str, fn: Any, setpoint: tuple[float, float, float] | None = None) -> None:
@@ -139,21 +163,122 @@ class FlightPanel(QtWidgets.QWidget):
         vals = self.ctx.store.latest_many(N.POS)
         return tuple(vals.get(n, 0.0) for n in N.POS)  # type: ignore[return-value]
 
+    # ---- the flight session ------------------------------------------------------------------
+    def _flight(self, name: str, create: bool = False) -> Any:
+        """The flight session for a command (a new one in the box's mode if ``create``), or
+        None after telling the user why not."""
+        from cfindi.offboard.session import FlightSession
+
+        try:
+            session = self.ctx.require_session()
+            if session.mission is not None and session.mission is not self.flight:
+                raise CfindiError("a mission is running: cancel it first")
+            if self._closing:
+                raise CfindiError("the last flight is still being closed: try again")
+            if self.flight is None:
+                if not create:
+                    raise CfindiError("not flying: take off first")
+                mode = self.mode.currentData()
+                gains = self.ctx.extras.get("offboard_gains") if mode == "offboard" else None
+                fs = FlightSession(session.vehicle, mode, gains=gains, safety=self.safety)
+                self.ctx.bridge.forward(fs.events, self.session_event.emit)
+                self.flight = session.mission = fs
+                self._lock_controls(True)
+                self.gains_used.setText(f"flying {mode}: {fs.gains_label}")
+            return self.flight
+        except (CfindiError, ValueError) as exc:
+            self.ctx.bridge.report_error(name, str(exc))
+            self.status.setText(f"{name} refused: {exc}")
+            return None
+
+    def _command(self, name: str, call: Any, setpoint: tuple[float, float, float] | None = None,
+                 create: bool = False) -> Any:
+        """Queue ``call(flight_session)`` (returns a Command at once); show refusals."""
+        fs = self._flight(name, create)
+        if fs is None:
+            return None
+        try:
+            cmd = call(fs)
+        except (CfindiError, ValueError) as exc:  # argument checks: nothing was queued
+            self.ctx.bridge.report_error(name, str(exc))
+            self.status.setText(f"{name} refused: {exc}")
+            return None
+        if setpoint is not None:
+            self.ctx.extras["setpoint_fw"] = setpoint
+        self.status.setText(f"{name} ({fs.mode}) …")
+        return cmd
+
+    def _lock_controls(self, flying: bool) -> None:
+        self.mode.setEnabled(not flying)
+        self.quick_btn.setEnabled(not flying)
+        if self.mission_box is not None:
+            self.mission_box.run_btn.setEnabled(not flying)
+
+    def _on_session_event(self, ev: Any) -> None:
+        """UI thread: show a flight-session event; close the session when the flight is over."""
+        self.status.setText(f"{ev.state}: {ev.text}")
+        self.ctx.bridge.log(f"flight [{ev.t:6.2f} s] {ev.kind}: {ev.text}")
+        expected = "superseded" in ev.text or "emergency stop requested" in ev.text  # user's doing
+        if ev.kind in ("failsafe", "error", "failed") and not expected:
+            self.ctx.bridge.report_error("flight", ev.text)
+        if ev.kind == "state" and ev.state in ("landed", "estop", "failsafe", "error"):
+            self._end_flight()
+
+    def _end_flight(self) -> None:
+        """Close the flight session in a worker (a failsafe first finishes its landing)."""
+        fs = self.flight
+        if fs is None or self._closing:
+            return
+        self._closing = True
+        self.ctx.tasks.run("flight-close", lambda p: (fs.close(), fs)[1], on_done=self._closed,
+                           on_error=lambda m: self._closed(fs))
+
+    def _closed(self, fs: Any) -> None:
+        session = self.ctx.session
+        if session is not None and session.mission is fs:
+            session.mission = None
+        self.flight, self.last_flight, self._closing = None, fs, False
+        self._lock_controls(False)
+        ctrl = fs.controller
+        loop = "" if ctrl is None or fs.mode != "offboard" else \
+            f"; host loop {ctrl.metrics().steps} steps at {ctrl.metrics().rate_hz:.0f} Hz"
+        self.gains_used.setText(f"last flight ({fs.mode}, {fs.state}): {fs.gains_label}{loop}")
+        self.flight_finished.emit(fs)
+        again, self._after_close = self._after_close, None
+        if again is not None:
+            again()
+
+    def _mission_finished(self, report: Any) -> None:
+        gains = report.gains if report.mode == "offboard" else "the firmware's posCtrlIndi.*"
+        self.gains_used.setText(f"last mission ({report.mode}, {report.status}): {gains}")
+
+    def shutdown(self) -> None:
+        """Window close: land a flight in progress and close its session (blocking)."""
+        fs, self.flight = self.flight, None
+        if fs is not None:
+            fs.close(timeout=10.0)
+            if self.ctx.session is not None and self.ctx.session.mission is fs:
+                self.ctx.session.mission = None
+
     # ---- commands ---------------------------------------------------------------------------
     def takeoff_clicked(self) -> None:
-        """HL take-off to the height field in the duration field."""
+        """Take off to the height field in the duration field (a new flight session)."""
+        if self._closing:  # the landed flight's session is closing (milliseconds): then take off
+            self._after_close = self.takeoff_clicked
+            self.status.setText("take-off: after the last flight is closed …")
+            return
         h, d = self.height.value(), self.duration.value()
         x, y, _ = self.current_position()
-        self._run("takeoff", lambda v: v.takeoff(h, d), setpoint=(x, y, h))
+        self._command("takeoff", lambda fs: fs.takeoff(h, d), setpoint=(x, y, h), create=True)
 
     def land_clicked(self) -> None:
-        """HL landing in the duration field."""
+        """Land in the duration field (motors off at the end; the session then closes)."""
         d = self.duration.value()
         x, y, _ = self.current_position()
-        self._run("land", lambda v: v.land(d), setpoint=(x, y, 0.0))
+        self._command("land", lambda fs: fs.land(d), setpoint=(x, y, 0.0))
 
     def goto_clicked(self) -> None:
-        """HL go_to the (x, y, z, yaw) fields."""
+        """Go to the (x, y, z, yaw) fields in the duration field."""
         target = (self.gx.value(), self.gy.value(), self.gz.value())
         self._goto(target)
 
@@ -162,7 +287,7 @@ class FlightPanel(QtWidgets.QWidget):
         # the yaw field is in the firmware's convention (stateEstimate.yaw, deg, CCW) -> NED rad
         yaw_ned = float(frames.fw_attitude_to_ned(0.0, 0.0, self.gyaw.value())[2])
         d = self.duration.value()
-        self._run("go_to", lambda v: v.go_to(tuple(pos_ned), yaw_ned, d), setpoint=target_fw)
+        self._command("go_to", lambda fs: fs.go_to(tuple(pos_ned), yaw_ned, d), setpoint=target_fw)
 
     def step_clicked(self, key: str) -> None:
         """Position step of the step size along one axis from the last setpoint."""

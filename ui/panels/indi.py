@@ -1,9 +1,10 @@
 """INDI parameter panel: onboard ``ctrlINDI.*`` / ``posCtrlIndi.*`` (read, edit, validate, upload
-with read-back, persist, load/save a parameter file) and the offboard gain set.
+with read-back, persist, load/save a parameter file) and the offboard outer-loop gain editor
+(:mod:`ui.panels.offboard_gains`).
 
 Binds to ``cfindi.params`` (``ParamSet``, ``validate``, ``upload`` in firmware order with
 ``stabilizer.controller = 3`` last, ``show``, ``load_param_set``), ``cfindi.ident.paramfile``
-(writing) and ``cfindi.control.gains`` (offboard gain sets). Names, units and defaults come from
+(writing). Names, units and defaults come from
 ``cfindi.fw.names``. Nothing is validated or uploaded by code in this file.
 """
 from __future__ import annotations
@@ -55,27 +56,21 @@ class IndiPanel(QtWidgets.QWidget):
         self.message = QtWidgets.QPlainTextEdit()
         self.message.setReadOnly(True)
         self.message.setMaximumHeight(110)
-        self.gain_set = QtWidgets.QComboBox()
-        self.gain_set.addItems(["thesis", "firmware_like"])
-        self.gain_view = QtWidgets.QLabel("")
-        self.gain_view.setWordWrap(True)
-        self.gain_set.currentTextChanged.connect(self.show_gains)
+        from ui.panels.offboard_gains import OffboardGainsEditor
+
+        self.offboard = OffboardGainsEditor(ctx)  #: per-gain offboard editor (ctx.extras)
 
         buttons = QtWidgets.QGridLayout()
         for i, b in enumerate((self.read_btn, self.defaults_btn, self.load_btn, self.save_btn,
                                self.validate_btn, self.upload_btn)):
             buttons.addWidget(b, i // 3, i % 3)
-        off = QtWidgets.QGroupBox("Offboard INDI outer loop gains (cfindi.control.gains)")
-        ol = QtWidgets.QFormLayout(off)
-        ol.addRow("gain set", self.gain_set)
-        ol.addRow(self.gain_view)
         lay = QtWidgets.QVBoxLayout(self)
         lay.addWidget(QtWidgets.QLabel("Onboard firmware INDI (ctrlINDI.*, posCtrlIndi.*)"))
         lay.addWidget(self.table, 1)
         lay.addLayout(buttons)
         lay.addWidget(self.persist)
         lay.addWidget(self.message)
-        lay.addWidget(off)
+        lay.addWidget(self.offboard)
 
         self.read_btn.clicked.connect(self.read_clicked)
         self.defaults_btn.clicked.connect(self.fill_defaults)
@@ -85,7 +80,6 @@ class IndiPanel(QtWidgets.QWidget):
         self.upload_btn.clicked.connect(self.upload_clicked)
         self.last_report: Any = None
         ctx.extras["indi_panel"] = self
-        self.show_gains(self.gain_set.currentText())
 
     # ---- table helpers ------------------------------------------------------------------------
     def row_of(self, name: str) -> int:
@@ -281,17 +275,3 @@ class IndiPanel(QtWidgets.QWidget):
                                                         "TOML (*.toml)")
         if path:
             self.save_file(path)
-
-    # ---- offboard gains ---------------------------------------------------------------------------
-    def show_gains(self, name: str) -> None:
-        """Show the offboard gain set ``name`` (the mission box flies offboard with it)."""
-        from cfindi.control.gains import load_gains
-
-        try:
-            g = load_gains(name)
-        except CfindiError as exc:
-            self.ctx.bridge.report_error("offboard gains", str(exc))
-            return
-        self.ctx.extras["offboard_gains"] = name
-        keys = ("k_xi", "k_v", "k_eta", "k_omega", "filter_wn", "filter_zeta", "max_tilt")
-        self.gain_view.setText("  ".join(f"{k}={getattr(g, k, '?')}" for k in keys))
