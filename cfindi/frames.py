@@ -347,3 +347,17 @@ try:  # numba fast path for the simulator's per-tick conversion (same formulas a
     ned_state_to_fw_rows = _nb.njit(cache=True)(_ned_state_to_fw_rows_py)
 except ImportError:  # pragma: no cover
     ned_state_to_fw_rows = _ned_state_to_fw_rows_py
+
+
+# =============================== 12. state-estimate vector (offboard hot path) ================
+#: multiply the 13 ``stateEstimate`` values (x, y, z, vx, vy, vz, ax, ay, az, qx, qy, qz, qw) in
+#: firmware units by this to get NED position [m], velocity [m/s], kinematic acceleration
+#: [m/s^2] and the body FRD -> NED quaternion: the conversions of sections 2, 3 and
+#: :func:`fw_world_acc_to_ned` in one vector operation (one step per telemetry sample).
+FW_STATE_TO_NED = np.r_[_FLIP, _FLIP, _FLIP * _G_FW, [1.0, -1.0, -1.0, 1.0]]
+
+
+def fw_state_to_ned(values13):
+    """``stateEstimate`` x..az, qx..qw (13,) in firmware units -> (13,) NED/FRD SI values
+    (pos 0:3, vel 3:6, acc 6:9, quaternion 9:13), as the separate conversions give."""
+    return np.asarray(values13, dtype=float) * FW_STATE_TO_NED

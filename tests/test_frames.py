@@ -137,3 +137,16 @@ def test_compressed_quaternion_known_values_and_cflib():
     err = np.minimum(np.linalg.norm(dq - q, axis=1), np.linalg.norm(dq + q, axis=1))
     assert err.max() < 4e-3
     assert np.linalg.norm(dq, axis=1) == pytest.approx(1.0)
+
+
+def test_fw_state_to_ned_equals_the_separate_conversions():
+    rng = np.random.default_rng(7)
+    v = rng.normal(size=13)
+    out = F.fw_state_to_ned(v)
+    np.testing.assert_allclose(out[0:3], F.enu_to_ned(v[0:3]))
+    np.testing.assert_allclose(out[3:6], F.enu_to_ned(v[3:6]))
+    np.testing.assert_allclose(out[6:9], F.fw_world_acc_to_ned(v[6:9]))
+    np.testing.assert_allclose(out[9:13], F.quat_enu_to_ned(v[9:13]))
+    # 1 m up (ENU z) is -1 m in NED; 0.1 g forward acceleration is 0.981 m/s^2 north
+    e = F.fw_state_to_ned([0, 0, 1, 0, 0, 0, 0.1, 0, 0, 0, 0, 0, 1])
+    assert e[2] == -1.0 and abs(e[6] - 0.981) < 1e-12 and e[12] == 1.0

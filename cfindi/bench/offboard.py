@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 
 import numpy as np
 
@@ -26,6 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--offboard-gains", default="firmware_like", help="outer-loop gain set")
     p.add_argument("--offboard-no-pin", action="store_true",
                    help="do not pin the mock and the ground station to separate CPUs")
+    p.add_argument("--offboard-rt", type=int, default=20, metavar="PRIO",
+                   help="SCHED_FIFO priority for the mock and the ground station where "
+                        "permitted (0: normal scheduling)")
 
 
 def _mission(hover_s: float):
@@ -39,7 +43,7 @@ def _mission(hover_s: float):
 
 def run(args: argparse.Namespace) -> dict:
     from cfindi.bench.offboard_timing import breakdown, match_sends
-    from cfindi.bench.stalls import cpus, pin, read_report, start_probe
+    from cfindi.bench.stalls import cpus, pin, read_report, set_realtime, start_probe
     from cfindi.link import Vehicle
     from cfindi.mission.runner import MissionRunner
 
@@ -48,6 +52,8 @@ def run(args: argparse.Namespace) -> dict:
     kind = getattr(args, "offboard_mock", "subprocess")
     gains = getattr(args, "offboard_gains", "firmware_like")
     cpu_list = cpus()
+    rt = int(getattr(args, "offboard_rt", 0) or 0)
+    rt_ok = True
     pinned = (kind == "subprocess" and not getattr(args, "offboard_no_pin", False)
               and len(cpu_list) >= 2 and cpu_list[0] >= 0)
     host = mock_cf = None
@@ -58,6 +64,8 @@ def run(args: argparse.Namespace) -> dict:
         uri = host.uri
         if pinned:
             pin(host.pid, cpu_list[0])
+        if rt:
+            rt_ok = set_realtime(host.pid, rt)
         host.request("log_sends_start")
     else:
         from mock import MockCrazyflie
@@ -67,6 +75,8 @@ def run(args: argparse.Namespace) -> dict:
         uri = mock_cf.uri
     if pinned:
         pin(0, cpu_list[-1])
+    if rt and os.environ.get("CFINDI_RT_HOST"):
+        rt_ok = set_realtime(0, rt) and rt_ok
     # one process per CPU that only sleeps: its gaps are machine stalls (cfindi/bench/stalls.py);
     # it runs for about the flight (connect, take-off 4 s, hover, land 2 s) and is waited for
     probes = start_probe(hover + 12.0, cpu_list=cpu_list)
@@ -85,6 +95,8 @@ def run(args: argparse.Namespace) -> dict:
     finally:
         if pinned:
             pin(0, set(cpu_list))
+        if rt:
+            set_realtime(0, None)
         if host is not None:
             host.close()
         if mock_cf is not None:
@@ -97,6 +109,7 @@ def run(args: argparse.Namespace) -> dict:
         "mock": kind, "gains": gains, "hover_s": hover, "status": rep.status,
         "pinned": ({"mock_cpu": cpu_list[0], "ground_station_cpu": cpu_list[-1]} if pinned
                    else None),
+        "realtime_priority": rt if rt and rt_ok else None,
         "loop_rate_hz": {"value": lp.get("rate_hz"), "target": 100.0},
         "jitter_p99_ms": {"value": tb.get("loop_jitter_p99_ms"), "target": "< 2"},
         "jitter_p99_ms_excluding_machine_stalls": {

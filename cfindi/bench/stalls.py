@@ -83,6 +83,22 @@ def pin(pid: int, cpu: int | set[int]) -> bool:
         return False
 
 
+def set_realtime(pid: int, priority: int | None = 20) -> bool:
+    """Give every thread of process ``pid`` (0: this one) the real-time ``SCHED_FIFO`` policy at
+    ``priority`` (None: back to ``SCHED_OTHER``); threads started later inherit it. Work of other
+    processes then cannot delay it (a paused vCPU still can). False where not permitted."""
+    try:
+        if priority is None:
+            policy, param = os.SCHED_OTHER, os.sched_param(0)
+        else:
+            policy, param = os.SCHED_FIFO, os.sched_param(int(priority))
+        for tid in (int(t) for t in os.listdir(f"/proc/{pid or 'self'}/task")):
+            os.sched_setscheduler(tid, policy, param)
+        return True
+    except (AttributeError, OSError, ValueError):
+        return False
+
+
 def start_probe(seconds: float, min_gap_s: float = 0.002,
                 cpu_list: list[int] | None = None) -> list[subprocess.Popen]:
     """Start one probe per CPU (default: every CPU this process may use) for ``seconds``.

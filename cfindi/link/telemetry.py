@@ -77,12 +77,12 @@ class TelemetryStream:
         t_frame, merged = out
         now = time.monotonic()
         sample = Sample(t_frame, now, merged)
-        self.buffer.append(t_frame, now, [merged.get(n, np.nan) for n in self.names])
         with self._new:
             self._latest = sample
             self._seq += 1
             self._new.notify_all()
-        self.on_sample.emit(sample)
+        self.on_sample.emit(sample)  # first: a control loop's setpoint goes out before the copy
+        self.buffer.append(t_frame, now, [merged.get(n, np.nan) for n in self.names])
 
     def _on_error(self, conf: LogConfig, msg: str) -> None:
         self.errors.append(f"{conf.name}: {msg}")

@@ -58,17 +58,20 @@ class NedState:
 
 
 def decode_state(values: dict[str, float]) -> NedState:
-    """``stateEstimate.*`` (firmware units) -> :class:`NedState` through cfindi.frames."""
+    """``stateEstimate.*`` (firmware units) -> :class:`NedState` through cfindi.frames.
+
+    One vector conversion (:func:`cfindi.frames.fw_state_to_ned`) and scalar math: this runs
+    once per telemetry sample between the sample's arrival and its setpoint."""
     from cfindi.control.mathutil import quat_to_euler
 
-    pos = frames.enu_to_ned([values[n] for n in N.POS])
-    vel = frames.enu_to_ned([values[n] for n in N.VEL])
-    acc = frames.fw_world_acc_to_ned([values[n] for n in N.ACC])
-    q = frames.quat_enu_to_ned([values[n] for n in N.QUAT])
-    q = q / max(1e-9, float(np.linalg.norm(q)))
-    eul = np.array(quat_to_euler(float(q[0]), float(q[1]), float(q[2]), float(q[3])))
-    tilt = math.acos(max(-1.0, min(1.0, math.cos(eul[0]) * math.cos(eul[1]))))
-    return NedState(pos, vel, acc, q, eul, tilt)
+    v = frames.fw_state_to_ned([values[n] for n in STATE_VARS])
+    qx, qy, qz, qw = v[9:13].tolist()
+    norm = max(1e-9, math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw))
+    qx, qy, qz, qw = qx / norm, qy / norm, qz / norm, qw / norm
+    roll, pitch, yaw = quat_to_euler(qx, qy, qz, qw)
+    tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
+    return NedState(v[0:3], v[3:6], v[6:9], np.array((qx, qy, qz, qw)),
+                    np.array((roll, pitch, yaw)), tilt)
 
 
 @dataclass(frozen=True)

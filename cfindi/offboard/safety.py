@@ -90,7 +90,9 @@ class SafetyState:
 
 
 def inside_fence(pos: NDArray[np.float64], cfg: SafetyConfig) -> bool:
-    return bool(np.all(pos >= cfg.fence_min) and np.all(pos <= cfg.fence_max))
+    """Position NED [m] within the geofence box (bounds included; NaN is outside)."""
+    return all(lo <= p <= hi for p, lo, hi in zip(np.asarray(pos, float).tolist(),
+                                                   cfg.fence_min, cfg.fence_max))
 
 
 def clamp_to_fence(pos: NDArray[np.float64], cfg: SafetyConfig) -> NDArray[np.float64]:
