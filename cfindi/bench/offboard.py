@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import os
 
 import numpy as np
 
@@ -28,8 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--offboard-no-pin", action="store_true",
                    help="do not pin the mock and the ground station to separate CPUs")
     p.add_argument("--offboard-rt", type=int, default=20, metavar="PRIO",
-                   help="SCHED_FIFO priority for the mock and the ground station where "
-                        "permitted (0: normal scheduling)")
+                   help="SCHED_FIFO priority of the mock process where permitted, as a "
+                        "vehicle's firmware is hard real-time (0: normal scheduling). The ground "
+                        "station stays SCHED_OTHER: FIFO threads of one priority starve cflib's")
 
 
 def _mission(hover_s: float):
@@ -71,12 +71,11 @@ def run(args: argparse.Namespace) -> dict:
         from mock import MockCrazyflie
 
         mock_cf = MockCrazyflie(port=0, seed=1)
+        rt_ok = False  # the mock shares this process
         mock_cf.server.call(mock_cf.server.record_log_sends)
         uri = mock_cf.uri
     if pinned:
         pin(0, cpu_list[-1])
-    if rt and os.environ.get("CFINDI_RT_HOST"):
-        rt_ok = set_realtime(0, rt) and rt_ok
     # one process per CPU that only sleeps: its gaps are machine stalls (cfindi/bench/stalls.py);
     # it runs for about the flight (connect, take-off 4 s, hover, land 2 s) and is waited for
     probes = start_probe(hover + 12.0, cpu_list=cpu_list)
@@ -95,8 +94,6 @@ def run(args: argparse.Namespace) -> dict:
     finally:
         if pinned:
             pin(0, set(cpu_list))
-        if rt:
-            set_realtime(0, None)
         if host is not None:
             host.close()
         if mock_cf is not None:
