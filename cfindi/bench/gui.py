@@ -7,12 +7,11 @@ them (4 curves per plot) and redraws on its ``QTimer``. Measured on the UI threa
 * frames actually painted per second, per plot (paint events on each plot's viewport);
 * the longest gap between ticks of a 5 ms heartbeat ``QTimer`` (wall clock: the longest time the
   UI could not react, whatever the cause), and the UI thread's own CPU time inside that gap
-  (``time.thread_time``: the part our code was busy). On this 2-vCPU VM a process is sometimes
-  descheduled for 100-200 ms when anything else runs (a plain ``sleep(5 ms)`` loop shows the same
-  spikes next to one busy process, and the stolen time is charged to whatever thread was
-  running), so a *probe* process runs the same 5 ms sleep loop during the measurement: a UI gap
-  > 50 ms that overlaps a probe gap > 30 ms is counted as a machine stall, not a UI block. An idle
-  baseline (same window, no data) is measured in the same run too;
+  (``time.thread_time``: the part our code was busy). On this 2-vCPU VM the hypervisor pauses
+  a virtual CPU for up to ~200 ms without the guest seeing it (cfindi/bench/stalls.py), so the UI
+  thread is pinned to one CPU during the measurement and a probe per CPU marks those pauses; each
+  gap is also given minus the part of it the UI CPU's probe saw paused ("excluding machine
+  stalls"). An idle baseline (same window, no data) is measured in the same run too;
 * the duration of each redraw tick;
 * the age of the newest sample shown when a frame is painted.
 
@@ -28,7 +27,7 @@ import time
 
 import numpy as np
 
-from cfindi.bench.stalls import read_stalls, start_probe
+from cfindi.bench.stalls import cpus, overlap_time, read_report, start_probe
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -203,7 +202,12 @@ def run(args: argparse.Namespace) -> dict:
     load_before = os.getloadavg()[0]
     if source == "mock":
         feeder.start()  # connect + subscribe before the clock starts
-    probe = start_probe(duration + warmup + 0.5)
+    cpu_list = cpus()
+    ui_cpu = cpu_list[-1]
+    affinity = os.sched_getaffinity(0) if ui_cpu >= 0 else None
+    if affinity is not None:
+        os.sched_setaffinity(0, {ui_cpu})  # this (the UI) thread only: stalls of its CPU
+    probe = start_probe(duration + warmup + 0.5, cpu_list=cpu_list)
     t_start = time.monotonic()
     if source != "mock":
         feeder.t0 = t_start
@@ -230,10 +234,16 @@ def run(args: argparse.Namespace) -> dict:
     b = b[b[:, 0] >= t_cut]
     gaps_ms = (np.diff(b[:, 0]) * 1e3).tolist() if len(b) > 1 else []
     busy_ms = (np.diff(b[:, 1]) * 1e3).tolist() if len(b) > 1 else []
-    stalls = read_stalls(probe)
+    if affinity is not None:
+        os.sched_setaffinity(0, affinity)
+    machine = read_report(probe)
+    stalls = machine.by_cpu.get(ui_cpu, machine.stalls)
+    # each heartbeat gap minus the part the UI CPU was paused by the host
+    own_gaps = [1e3 * ((g1 - g0) - overlap_time(g0, g1, stalls))
+                for g0, g1 in zip(b[:-1, 0], b[1:, 0])]
     big = [(b[i, 0], b[i + 1, 0]) for i in range(len(b) - 1) if b[i + 1, 0] - b[i, 0] > 0.05]
-    machine = [g for g in big if any(s0 < g[1] and g[0] < s1 for s0, s1 in stalls)]
-    own = [1e3 * (g1 - g0) for g0, g1 in big if (g0, g1) not in machine]
+    machine_big = [g for g in big if overlap_time(g[0], g[1], stalls) > 0.0]
+    own = [g for g in own_gaps if g > 50.0]
     win.close()
     app.processEvents()
     fps_min = min(fps) if fps else 0.0
@@ -256,10 +266,15 @@ def run(args: argparse.Namespace) -> dict:
         "ui_busy_max_ms": round(busy_max, 2),
         "ui_busy_p99_ms": round(_pct(busy_ms, 99), 2),
         "gaps_over_50ms": len(big),
-        "gaps_over_50ms_during_machine_stall": len(machine),
-        "ui_block_max_ms_excluding_machine_stalls": round(max(own), 2) if own else
-        round(float(max((g for g in gaps_ms if g <= 50.0), default=float("nan"))), 2),
-        "probe_process_stalls_over_30ms": len(stalls),
+        "gaps_over_50ms_during_machine_stall": len(machine_big),
+        "gaps_over_50ms_at": [{"t_s": round(g0 - t_start, 3), "ms": round(1e3 * (g1 - g0), 1),
+                               "paused_ms": round(1e3 * overlap_time(g0, g1, stalls), 1)}
+                              for g0, g1 in big],
+        "ui_block_max_ms_excluding_machine_stalls": round(max(own_gaps), 2) if own_gaps else None,
+        "ui_block_p99_ms_excluding_machine_stalls": round(_pct(own_gaps, 99), 2),
+        "ui_cpu": ui_cpu,
+        "machine_stalls": machine.summary(),
+        "machine_stalls_on_ui_cpu": len(stalls),
         "target_ui_block_max_ms": 50.0,
         "ui_thread_cpu_share": round((b[-1, 1] - b[0, 1]) / max(b[-1, 0] - b[0, 0], 1e-9), 3)
         if len(b) > 1 else None,
@@ -272,6 +287,6 @@ def run(args: argparse.Namespace) -> dict:
         "load_avg_1min_before_after": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "pass": bool(fps_min >= 30.0 and not own),
         "note": "2 vCPUs shared with other work; offscreen platform renders into a raster "
-                "backing store (no GPU, no compositor). Machine stalls are identified with a "
-                "probe process (see module docstring).",
+                "backing store (no GPU, no compositor). Machine stalls: host pauses of the UI "
+                "thread's CPU seen by a per-CPU probe (see module docstring).",
     }

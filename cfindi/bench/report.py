@@ -51,8 +51,9 @@ FIGURES: dict[str, list[tuple[str, Path, Any, str, Path | None, str]]] = {
          ("ui_block_max_ms_idle_baseline",), "baseline: idle window, same run"),
     ],
     "offboard": [
-        ("offboard loop jitter p99 [ms]", ("jitter_p99_ms", "value"), ("jitter_p99_ms", "target"),
-         "", ("vehicle_log_jitter_p99_ms", "value"), "issue 5; baseline: jitter of the incoming log"),
+        ("offboard loop jitter p99, raw [ms]", ("jitter_p99_ms", "value"), ("jitter_p99_ms", "target"),
+         "", ("vehicle_pacing_jitter_p99_ms", "value"),
+         "issue 5; baseline: the vehicle's (mock process') own log send pacing, same run"),
     ],
 }
 _OPS = {"<": lambda v, t: v < t, "<=": lambda v, t: v <= t, ">=": lambda v, t: v >= t,
