@@ -152,6 +152,7 @@ class FlightSession:
             ctrl.request_estop()
         else:
             self.vehicle.emergency_stop()
+            self.stopped.set()  # no controller of ours: the vehicle's stop is all there is
         self._q.put(None)  # wake the worker: it fails the command in progress
 
     request_estop = emergency_stop  #: the FlightController / GUI e-stop spelling
@@ -241,9 +242,10 @@ class FlightSession:
     def _watch(self) -> None:
         """Advance the command in progress; failsafe / e-stop fail it."""
         ctrl = self.controller
-        if ctrl is not None and (self._estop.is_set() or ctrl.safety.mode != Mode.NOMINAL):
-            mode = ctrl.safety.mode
-            why = ctrl.safety.reason if mode != Mode.NOMINAL else "emergency stop requested"
+        if self._estop.is_set() or (ctrl is not None and ctrl.safety.mode != Mode.NOMINAL):
+            mode = Mode.ESTOP if ctrl is None else ctrl.safety.mode
+            why = ctrl.safety.reason if ctrl is not None and mode != Mode.NOMINAL \
+                else "emergency stop requested"
             if self._estop.is_set() or mode == Mode.ESTOP:
                 self._set_state("estop", f"emergency stop: {why}")
             else:
@@ -256,9 +258,6 @@ class FlightSession:
                 cmd.finish(False, f"{self.state}: {why}")
                 self._emit("failed", f"{cmd.name}: {cmd.message}")
             return
-        if self._estop.is_set() and self._pending is not None:
-            self._pending[0].finish(False, "emergency stop")
-            self._pending = None
         if self._pending is None:
             return
         cmd, check, after = self._pending
@@ -304,6 +303,15 @@ class FlightSession:
             return
         self._started = True
         self._set_state("starting", f"starting {self.mode} session")
+        try:
+            self._build_loop()
+        except Exception:
+            self._set_state("error", "the session could not start")
+            raise
+        self._set_state("ground", f"{self.mode} session ready (motors off)")
+        cmd.finish(True, f"{self.mode} session ready")
+
+    def _build_loop(self) -> None:
         select_onboard_indi(self.vehicle)
         if self.mode == "offboard":
             self.setup = build_outer_loop(self.gains, vehicle_name=self.vehicle_name,
@@ -319,11 +327,8 @@ class FlightSession:
             loop.ctrl.on_mode.disconnect(self._on_mode)
             self.vehicle.link_lost.disconnect(self._on_link_lost)
             loop.close(stop_stream=True)
-            self._set_state("error", "no state from the vehicle")
             raise
         self.loop = loop
-        self._set_state("ground", f"{self.mode} session ready (motors off)")
-        cmd.finish(True, f"{self.mode} session ready")
 
     def _pos(self) -> np.ndarray:
         st = self.loop.ctrl.state

@@ -53,6 +53,9 @@ def test_offboard_takeoff_and_land_through_the_buttons(qtbot, window, mock_cf):
     fp.height.setValue(0.5)
     fp.duration.setValue(1.5)
     z0 = mock_cf.read(lambda v: float(v.x[0, 2]))  # true NED z on the ground
+    qtbot.mouseClick(fp.goto_btn, LEFT)  # before a take-off: refused, nothing created
+    assert fp.flight is None and any("take off first" in e for e in win.test_errors)
+    win.test_errors.clear()
     qtbot.mouseClick(fp.takeoff_btn, LEFT)
     fs = fp.flight
     assert fs is not None and fs.mode == "offboard"
