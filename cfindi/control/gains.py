@@ -167,7 +167,7 @@ def gain_set_names(path: str | Path | None = None) -> list[str]:
 # >= 15 deg and a gain margin >= 6 dB in that model (tests/control/test_gain_ranges.py computes
 # it; worst corner K_v = 6, K_xi = 1.5: 17.7 deg, 6.4 dB); K_v = 10, K_xi = 3 is unstable.
 _LIN = ("[LIN] linearised outer loop on the firmware attitude loop, PM >= 15 deg, GM >= 6 dB at "
-        "every corner (docs/gui.md, tests/control/test_gain_ranges.py)")
+        "every corner (docs/link-missions.md, tests/control/test_gain_ranges.py)")
 _DAMP = "[LIN] with K_v >= K_xi the ideal double-integrator loop has zeta = sqrt(K_v/K_xi)/2 >= 0.5"
 
 
