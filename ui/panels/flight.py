@@ -49,6 +49,7 @@ class FlightPanel(QtWidgets.QWidget):
         self.last_flight: Any = None  #: the last closed one (its controller keeps its metrics)
         self._closing = False
         self._after_close: Any = None  #: a take-off clicked while the last flight was closing
+        self._last_cmd: Any = None  #: the last Command queued to the flight session
         #: failsafe limits of interactive flights (cfindi.offboard.safety defaults)
         self.safety = SafetyConfig()
         self.arm_btn = QtWidgets.QPushButton("Arm")
@@ -206,6 +207,7 @@ class FlightPanel(QtWidgets.QWidget):
         if setpoint is not None:
             self.ctx.extras["setpoint_fw"] = setpoint
         self.status.setText(f"{name} ({fs.mode}) …")
+        self._last_cmd = cmd
         return cmd
 
     def _lock_controls(self, flying: bool) -> None:
@@ -221,7 +223,11 @@ class FlightPanel(QtWidgets.QWidget):
         expected = "superseded" in ev.text or "emergency stop requested" in ev.text  # user's doing
         if ev.kind in ("failsafe", "error", "failed") and not expected:
             self.ctx.bridge.report_error("flight", ev.text)
-        if ev.kind == "state" and ev.state in ("landed", "estop", "failsafe", "error"):
+        fs, last = self.flight, self._last_cmd
+        # over when the session is (now) landed/stopped and no command of ours is still queued
+        # (a take-off clicked just as it landed flies on in the same session)
+        if fs is not None and fs.state in ("landed", "estop", "failsafe", "error") \
+                and (last is None or last.done.is_set()):
             self._end_flight()
 
     def _end_flight(self) -> None:
@@ -237,7 +243,7 @@ class FlightPanel(QtWidgets.QWidget):
         session = self.ctx.session
         if session is not None and session.mission is fs:
             session.mission = None
-        self.flight, self.last_flight, self._closing = None, fs, False
+        self.flight, self.last_flight, self._closing, self._last_cmd = None, fs, False, None
         self._lock_controls(False)
         ctrl = fs.controller
         loop = "" if ctrl is None or fs.mode != "offboard" else \
