@@ -95,3 +95,23 @@ def test_offboard_takeoff_and_land_through_the_buttons(qtbot, window, mock_cf):
     assert "last flight (offboard, closed)" in fp.gains_used.text()
     assert "host loop" in fp.gains_used.text()
     assert not win.test_errors, win.test_errors
+
+
+def test_closing_the_window_mid_flight_lands_first(qtbot, window, mock_cf):
+    win = window
+    connect(qtbot, win, mock_cf.uri)
+    fp = win.panels["FlightPanel"]
+    fp.safety = SafetyConfig(stale_s=0.45)
+    fp.mode.setCurrentIndex(fp.mode.findData("offboard"))
+    fp.height.setValue(0.4)
+    fp.duration.setValue(1.0)
+    z0 = mock_cf.read(lambda v: float(v.x[0, 2]))
+    qtbot.mouseClick(fp.takeoff_btn, LEFT)
+    fs = fp.flight
+    qtbot.waitUntil(lambda: fs.state == "flying", timeout=15000)
+    qtbot.mouseClick(win.connect_bar.connect_btn, LEFT)  # disconnect refused while flying
+    assert any("mission is running" in e for e in win.test_errors)
+    win.close()  # lands (cancel), closes the flight session, then the link
+    assert fs.state == "closed" and fs.controller.safety.mode.value == "nominal"
+    assert mock_cf.read(lambda v: float(v.x[0, 2])) > z0 - 0.05  # on the ground
+    assert mock_cf.read(lambda v: list(v.pwm)) == [0, 0, 0, 0]  # motors off
