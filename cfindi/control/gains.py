@@ -237,7 +237,8 @@ def _problems(values: Mapping[str, float]) -> list[str]:
         if not math.isfinite(v):
             bad.append(f"{key} = {v!r} is not a finite number")
         elif not r.lo - 1e-9 * abs(r.lo) <= v <= r.hi + 1e-9 * abs(r.hi):
-            bad.append(f"{key} = {v:g} {r.unit} outside the safe range [{r.lo:g}, {r.hi:g}] ({r.source})")
+            bad.append(f"{key} = {v:g} {r.unit} outside the safe range [{r.lo:g}, {r.hi:g}] "
+                       f"({r.source})")
     for axis in "ned":
         kxi, kv = values.get(f"k_xi.{axis}"), values.get(f"k_v.{axis}")
         if kxi is not None and kv is not None and math.isfinite(kxi) and math.isfinite(kv) \
@@ -251,7 +252,8 @@ def check_outer_gains(g: ThesisGains) -> ThesisGains:
     listing every problem."""
     bad = _problems(outer_gain_values(g))
     if bad:
-        raise ConfigError(f"offboard gain set {g.name or '(unnamed)'!r} refused:\n  " + "\n  ".join(bad))
+        raise ConfigError(f"offboard gain set {g.name or '(unnamed)'!r} refused:\n  "
+                          + "\n  ".join(bad))
     return g
 
 
@@ -289,7 +291,8 @@ def edit_outer_gains(base: ThesisGains, changes: Mapping[str, Any],
             kw[r.field] = tuple(vec)
     old = outer_gain_values(base)
     edited = [k for k in RANGE_BY_KEY if k in changes and values[k] != old[k]]
-    label = name or (base.name if not edited else f"{base.name or 'gains'} (edited: {', '.join(edited)})")
+    label = name or (f"{base.name or 'gains'} (edited: {', '.join(edited)})" if edited
+                     else base.name)
     return base.with_(name=label, **kw)
 
 
@@ -305,7 +308,7 @@ def describe_outer_gains(g: ThesisGains) -> str:
 
 
 def resolve_gains(gains: str | ThesisGains | None, default: str = "firmware_like") -> ThesisGains:
-    """A checked offboard gain set from a set name, a :class:`ThesisGains`, or None (``default``)."""
+    """A checked offboard gain set from a set name, a :class:`ThesisGains` or None (default)."""
     if gains is None:
         gains = default
     if isinstance(gains, str):

@@ -55,7 +55,8 @@ def build_outer_loop(gains: Any, *, vehicle_name: str = "cf21", rate_hz: float =
     tmap = (load_thrust_map(thrust_map, vp.mass) if thrust_map is not None
             else default_thrust_map(vehicle_name))
     outer = ThesisOuterLoop(g, vp.mass, vp.max_thrust(), vp.motor_tau, vp.gravity)
-    return OuterLoopSetup(outer, tmap, g, f"{describe_outer_gains(g)} (outer loop at {rate_hz:g} Hz)")
+    label = f"{describe_outer_gains(g)} (outer loop at {rate_hz:g} Hz)"
+    return OuterLoopSetup(outer, tmap, g, label)
 
 
 def select_onboard_indi(vehicle: Any) -> None:

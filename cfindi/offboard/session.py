@@ -84,7 +84,8 @@ class FlightSession:
         self._t0 = clock()
         self._q: queue.Queue = queue.Queue()
         #: the motion command in progress: (handle, completion check, what to do when it ends)
-        self._pending: tuple[Command, Callable[[float], Verdict], Callable[[bool], None]] | None = None
+        self._pending: (tuple[Command, Callable[[float], Verdict], Callable[[bool], None]]
+                        | None) = None
         self._estop = threading.Event()
         #: set when the controller stopped the motors (failsafe STOPPED or ESTOP)
         self.stopped = threading.Event()
@@ -127,7 +128,8 @@ class FlightSession:
         """Ramp to ``pos_ned`` (world NED [m]) with heading ``yaw`` [rad NED] (None: keep) in
         ``duration`` [s] (0 = step). Refused outside the geofence."""
         p = np.asarray(pos_ned, float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)) or not (yaw is None or math.isfinite(yaw)) \
+        bad_yaw = yaw is not None and not math.isfinite(yaw)
+        if p.shape != (3,) or not np.all(np.isfinite(p)) or bad_yaw \
                 or not (math.isfinite(duration) and duration >= 0):
             raise ConfigError(f"go-to needs 3 finite NED coordinates, a finite yaw and a duration "
                               f">= 0, got {pos_ned}, {yaw}, {duration}")
@@ -284,10 +286,11 @@ class FlightSession:
             self._pending[0].finish(False, "session closed")
         self._set_state("closed")
 
-    # -- callbacks (link / streamer threads) --------------------------------------------------------
+    # -- callbacks (link / streamer threads) ---------------------------------------------------
     def _on_mode(self, mode: Mode) -> None:
         ctrl = self.controller
-        self._emit("failsafe", f"failsafe {mode.value}: {'' if ctrl is None else ctrl.safety.reason}")
+        why = "" if ctrl is None else ctrl.safety.reason
+        self._emit("failsafe", f"failsafe {mode.value}: {why}")
         if mode in (Mode.STOPPED, Mode.ESTOP):
             self.stopped.set()
         self._q.put(None)
@@ -296,7 +299,7 @@ class FlightSession:
         self._emit("failsafe", f"link lost ({reason}): reconnecting")
         self._reconnect = reconnect_in_background(self.vehicle, self._emit)
 
-    # -- command bodies (worker thread) -------------------------------------------------------------
+    # -- command bodies (worker thread) ----------------------------------------------------------
     def _do_start(self, cmd: Command) -> None:
         if self._started:
             cmd.finish(True, "already started")
@@ -363,7 +366,8 @@ class FlightSession:
         if not self.airborne:
             raise ConfigError("not flying: take off first")
 
-    def _do_goto(self, cmd: Command, target: np.ndarray, yaw: float | None, duration: float) -> None:
+    def _do_goto(self, cmd: Command, target: np.ndarray, yaw: float | None,
+                 duration: float) -> None:
         self._need_airborne()
         now = self.clock()
         self.loop.reference.ramp_to(tuple(target), duration, now, yaw=yaw)
