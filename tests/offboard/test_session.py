@@ -63,36 +63,46 @@ def _supervisor_locked(v, samples: int = 40) -> bool:
         stream.stop()
 
 
-def test_offboard_takeoff_hover_goto_land(vehicle):
+#: what the vehicle's commander holds while flying: RPYT from the host outer loop (offboard) or
+#: position setpoints (generic commander type 7) for the firmware outer loop (onboard)
+SETPOINT_SOURCE = {"offboard": "rpyt", "onboard": "generic7"}
+
+
+@pytest.mark.parametrize("mode", ["offboard", "onboard"])
+def test_takeoff_hover_goto_land(vehicle, mode):
     m, v = vehicle
-    s = FlightSession(v, "offboard", gains="firmware_like", safety=SAFETY)
+    s = FlightSession(v, mode, gains="firmware_like", safety=SAFETY)
     events = []
     s.events.connect(events.append)
     assert s.start().wait(10.0), [e.text for e in events]
-    assert s.state == "ground" and s.setup.gains.name == "firmware_like"
-    assert s.setup.gains.outer_rate_hz == 100.0 and "k_xi=1/1/1" in s.gains_label
+    assert s.state == "ground"
+    if mode == "offboard":
+        assert s.setup.gains.name == "firmware_like" and s.setup.gains.outer_rate_hz == 100.0
+        assert "k_xi=1/1/1" in s.gains_label
+    else:
+        assert s.setup is None and s.gains is None and "posCtrlIndi" in s.gains_label
     z0 = float(_truth(m)[2])
-    take = s.takeoff(0.5, 1.5)
+    take = s.takeoff(0.5, 1.0)
     assert not take.done.is_set()  # returns at once; the worker flies it
     assert take.wait(15.0), take.message
     target = np.array([0.0, 0.0, z0 - 0.5])
-    hover = _truth_errors(m, s.loop.stream, target, 250)[100:]  # 1.5 s of hover after 1 s
-    print(f"offboard hover 1.5 s, true error: max {hover.max():.4f} m, rms "
+    hover = _truth_errors(m, s.loop.stream, target, 200)[100:]  # 1 s of hover after 1 s
+    print(f"{mode} hover 1 s, true error: max {hover.max():.4f} m, rms "
           f"{np.sqrt(np.mean(hover ** 2)):.4f} m")
     assert hover.max() < 0.05, f"hover error (truth) {hover.max():.3f} m"
-    assert m.read(lambda veh: veh.active_setpoint.source) == "rpyt"  # host outer loop: RPYT
-    go = s.go_to((0.3, 0.0, z0 - 0.5), yaw=0.0, duration=1.5)
+    assert m.read(lambda veh: veh.active_setpoint.source) == SETPOINT_SOURCE[mode]
+    go = s.go_to((0.3, 0.0, z0 - 0.5), yaw=0.0, duration=1.0)
     assert go.wait(15.0), go.message
     after = _truth_errors(m, s.loop.stream, target + [0.3, 0, 0], 150)[100:]  # 0.5 s after 1 s
-    print(f"after the 0.3 m go-to, true error: max {after.max():.4f} m")
+    print(f"{mode}: after the 0.3 m go-to, true error: max {after.max():.4f} m")
     assert after.max() < 0.05, f"go-to error (truth) {after.max():.3f} m"
-    land = s.land(1.5)
+    land = s.land(1.0)
     assert land.wait(15.0), land.message
     assert s.state == "landed" and not s.airborne
     ctrl = s.controller
     met = ctrl.metrics()
-    print(f"host loop: {met.steps} steps, {met.rate_hz:.1f} Hz, latency p50 {met.latency_p50_ms:.2f} ms")
-    assert met.steps > 300 and met.rate_hz > 70, met  # the host loop really ran
+    print(f"{mode} host loop: {met.steps} steps, {met.rate_hz:.1f} Hz, latency p50 {met.latency_p50_ms:.2f} ms")
+    assert met.steps > 300 and met.rate_hz > 70, met  # the host loop / setpoints really ran
     s.close()
     assert s.state == "closed" and not s._thread.is_alive()
     assert _truth(m)[2] > z0 - 0.05  # on the ground (NED z up to 5 cm above it)
