@@ -33,6 +33,10 @@ def test_offboard_gain_editor_refuses_bad_values_and_applies_good_ones(qtbot, wi
     assert isinstance(g, ThesisGains) and g.k_xi == (1.2, 1.0, 1.0)
     assert g.max_tilt == np.radians(12.0)
     assert ed.status_of("k_xi.n") == "applied" and "edited: k_xi.n, max_tilt" in ed.in_force.text()
+    ip = win.panels["IndiPanel"]
+    win.show_dock("INDI parameters")
+    ip.tabs.setCurrentWidget(ed)
+    grab(ip, "indi_panel_offboard_gains")
     ed.gain_set.setCurrentText("thesis")  # another set: edits cleared, the set itself applies
     assert win.ctx.extras["offboard_gains"] == "thesis" and not ed.edits()
 

@@ -64,13 +64,17 @@ class IndiPanel(QtWidgets.QWidget):
         for i, b in enumerate((self.read_btn, self.defaults_btn, self.load_btn, self.save_btn,
                                self.validate_btn, self.upload_btn)):
             buttons.addWidget(b, i // 3, i % 3)
+        onboard = QtWidgets.QWidget()
+        ob = QtWidgets.QVBoxLayout(onboard)
+        ob.addWidget(self.table, 1)
+        ob.addLayout(buttons)
+        ob.addWidget(self.persist)
+        ob.addWidget(self.message)
+        self.tabs = QtWidgets.QTabWidget()
+        self.tabs.addTab(onboard, "Onboard (ctrlINDI.*, posCtrlIndi.*)")
+        self.tabs.addTab(self.offboard, "Offboard gains (host)")
         lay = QtWidgets.QVBoxLayout(self)
-        lay.addWidget(QtWidgets.QLabel("Onboard firmware INDI (ctrlINDI.*, posCtrlIndi.*)"))
-        lay.addWidget(self.table, 1)
-        lay.addLayout(buttons)
-        lay.addWidget(self.persist)
-        lay.addWidget(self.message)
-        lay.addWidget(self.offboard)
+        lay.addWidget(self.tabs)
 
         self.read_btn.clicked.connect(self.read_clicked)
         self.defaults_btn.clicked.connect(self.fill_defaults)

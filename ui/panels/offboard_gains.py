@@ -48,6 +48,7 @@ class OffboardGainsEditor(QtWidgets.QGroupBox):
                     item.setToolTip(rng.source)
                 self.table.setItem(r, c, item)
             self.table.setItem(r, COL_NEW, QtWidgets.QTableWidgetItem(""))
+        self.table.resizeColumnsToContents()
         self.table.setMinimumHeight(200)
         self.apply_btn = QtWidgets.QPushButton("Apply to the next offboard flight")
         self.reset_btn = QtWidgets.QPushButton("Reset to the set")
