@@ -227,7 +227,9 @@ class FlightSession:
             self._emit("failed", f"{cmd.name} refused: {why}")
             return
         if self._pending is not None and cmd.name != "start":
-            self._pending[0].finish(False, f"superseded by {cmd.name}")
+            old = self._pending[0]
+            old.finish(False, f"superseded by {cmd.name}")
+            self._emit("failed", f"{old.name}: {old.message}")
             self._pending = None
         try:
             fn(cmd)

@@ -96,6 +96,15 @@ def test_takeoff_hover_goto_land(vehicle, mode):
     after = _truth_errors(m, s.loop.stream, target + [0.3, 0, 0], 150)[100:]  # 0.5 s after 1 s
     print(f"{mode}: after the 0.3 m go-to, true error: max {after.max():.4f} m")
     assert after.max() < 0.05, f"go-to error (truth) {after.max():.3f} m"
+    # a go-to back, stopped half-way by hold(): the go-to is superseded, the reference frozen
+    back = s.go_to((0.0, 0.0, z0 - 0.5), duration=2.0)
+    _truth_errors(m, s.loop.stream, target, 60)  # ~0.6 s of the ramp
+    held = s.hold()
+    assert held.wait(3.0) and back.done.is_set() and not back.ok and "superseded" in back.message
+    x_held = float(s.loop.reference.target()[0])
+    assert 0.05 < x_held < 0.28, x_held
+    _truth_errors(m, s.loop.stream, target, 30)
+    assert float(s.loop.reference.target()[0]) == x_held  # it stays there
     land = s.land(1.0)
     assert land.wait(15.0), land.message
     assert s.state == "landed" and not s.airborne
@@ -111,8 +120,8 @@ def test_takeoff_hover_goto_land(vehicle, mode):
     assert sample is not None and all(val == 0 for val in sample.values.values())  # motors off
     seq.stop()
     kinds = [e.kind for e in events]
-    assert "done" in kinds and "failed" not in kinds and "error" not in kinds, \
-        [e.text for e in events]
+    failed = [e.text for e in events if e.kind in ("failed", "error")]
+    assert "done" in kinds and failed == ["go_to: superseded by hold"], failed
     assert s.takeoff(0.5, 1.0).done.is_set()  # a closed session refuses at once
 
 

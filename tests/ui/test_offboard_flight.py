@@ -85,6 +85,8 @@ def test_offboard_takeoff_and_land_through_the_buttons(qtbot, window, mock_cf):
     steps_hover = fs.controller.metrics().steps
     assert steps_hover > 200  # the host outer loop ran at every telemetry sample
     grab(fp, "flight_panel_offboard_hover")
+    qtbot.mouseClick(fp.hold_btn, LEFT)  # hold where the reference is
+    qtbot.waitUntil(lambda: fp.status.text().startswith("flying: hold: holding"), timeout=3000)
     with qtbot.waitSignal(fp.flight_finished, timeout=15000) as blocker:
         qtbot.mouseClick(fp.land_btn, LEFT)
     assert blocker.args[0] is fs and fs.state == "closed" and fp.flight is None

@@ -62,6 +62,8 @@ class FlightPanel(QtWidgets.QWidget):
         self.gz = _spin(0.1, 3.0, 0.5, " m")
         self.gyaw = _spin(-180, 180, 0.0, " °", 5.0)
         self.goto_btn = QtWidgets.QPushButton("Go to")
+        self.hold_btn = QtWidgets.QPushButton("Hold here")
+        self.hold_btn.setToolTip("stop a go-to where the reference is now and hold there")
         self.step = _spin(0.05, 2.0, 0.25, " m", 0.05)
         self.mode = QtWidgets.QComboBox()
         self.mode.addItem("onboard INDI (firmware outer loop)", "onboard")
@@ -86,7 +88,8 @@ class FlightPanel(QtWidgets.QWidget):
         for i, (lbl, w) in enumerate((("x", self.gx), ("y", self.gy), ("z", self.gz), ("yaw", self.gyaw))):
             f.addWidget(QtWidgets.QLabel(lbl), i // 2, 2 * (i % 2))
             f.addWidget(w, i // 2, 2 * (i % 2) + 1)
-        f.addWidget(self.goto_btn, 2, 0, 1, 4)
+        f.addWidget(self.goto_btn, 2, 0, 1, 3)
+        f.addWidget(self.hold_btn, 2, 3)
         self.quick_btn = QtWidgets.QPushButton("Fly take-off → go-to → hover → land (INDI mode below)")
         self.quick_btn.setToolTip("a mission built from these fields, flown by the mission runner in "
                                   "the selected mode (the way to fly offboard INDI by hand)")
@@ -134,6 +137,7 @@ class FlightPanel(QtWidgets.QWidget):
         self.takeoff_btn.clicked.connect(self.takeoff_clicked)
         self.land_btn.clicked.connect(self.land_clicked)
         self.goto_btn.clicked.connect(self.goto_clicked)
+        self.hold_btn.clicked.connect(lambda: self._command("hold", lambda fs: fs.hold()))
         self.select_indi_btn.clicked.connect(self.select_indi_clicked)
         self.quick_btn.clicked.connect(self.quick_flight_clicked)
         self.session_event.connect(self._on_session_event)
