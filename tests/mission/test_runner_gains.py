@@ -13,8 +13,10 @@ from .conftest import hover_only
 
 def test_runner_flies_an_edited_gain_object(mocks, tmp_path):
     g = edit_outer_gains(load_gains("firmware_like"), {"k_xi.n": 1.2, "k_xi.e": 1.2})
-    runner = MissionRunner(mission_from_dict(hover_only("offboard", 1.0)), uri=mocks().uri,
-                           gains=g, out_dir=tmp_path)
+    short = hover_only("offboard", 0.5)
+    short["steps"][1].update(duration=1.0, hold=0.2)
+    short["steps"][-1]["duration"] = 1.0
+    runner = MissionRunner(mission_from_dict(short), uri=mocks().uri, gains=g, out_dir=tmp_path)
     rep = runner.run()
     assert rep.status == "completed", rep.reason
     assert runner.flight.ctrl.outer.gains.k_xi == (1.2, 1.2, 1.0)  # the loop flew these gains
