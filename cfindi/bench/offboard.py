@@ -26,6 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--offboard-gains", default="firmware_like", help="outer-loop gain set")
     p.add_argument("--offboard-no-pin", action="store_true",
                    help="do not pin the mock and the ground station to separate CPUs")
+    p.add_argument("--offboard-dump", metavar="NPZ", default=None,
+                   help="also save the raw timing (steps, vehicle sends, machine stalls) to NPZ")
     p.add_argument("--offboard-rt", type=int, default=20, metavar="PRIO",
                    help="SCHED_FIFO priority of the mock process where permitted, as a "
                         "vehicle's firmware is hard real-time (0: normal scheduling). The ground "
@@ -100,7 +102,12 @@ def run(args: argparse.Namespace) -> dict:
             mock_cf.stop()
     machine = read_report(probes, timeout=60.0)
     lp = rep.loop
-    tb = breakdown(timing, match_sends(timing[:, 0], sends), machine.stalls)
+    t_send = match_sends(timing[:, 0], sends)
+    tb = breakdown(timing, t_send, machine.stalls)
+    dump = getattr(args, "offboard_dump", None)
+    if dump:
+        np.savez(dump, timing=timing, t_send=t_send, sends=sends,
+                 stalls=np.asarray(machine.stalls, dtype=float).reshape(-1, 2))
     hover_err = next((r.value for s in rep.steps if s.type == "hover" for r in s.results), None)
     return {
         "mock": kind, "gains": gains, "hover_s": hover, "status": rep.status,

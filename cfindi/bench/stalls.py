@@ -30,9 +30,10 @@ _PROBE = (
     "end=time.monotonic()+float(sys.argv[1]); lim=float(sys.argv[2]); g=[]; q=0.0\n"
     "last=time.monotonic(); e0,r0=rd()\n"
     "while last<end:\n"
-    "    time.sleep(0.001); t=time.monotonic(); e,r=rd()\n"
-    "    if t-last-0.001-(r-r0)-(e-e0)>lim: g.append((last,t))\n"
-    "    elif t-last>lim: q+=t-last\n"
+    "    time.sleep(0.001); t=time.monotonic(); e,r=rd(); late=t-last-0.001\n"
+    "    if late>lim:\n"
+    "        if late-(r-r0)-(e-e0)>lim: g.append((last,t))\n"
+    "        else: q+=late\n"
     "    last,e0,r0=t,e,r\n"
     "print(json.dumps({'stalls':g,'cpu':cpu,'queued_s':q}))\n"
 )
@@ -99,11 +100,11 @@ def set_realtime(pid: int, priority: int | None = 20) -> bool:
         return False
 
 
-def start_probe(seconds: float, min_gap_s: float = 0.002,
+def start_probe(seconds: float, min_gap_s: float = 0.001,
                 cpu_list: list[int] | None = None) -> list[subprocess.Popen]:
     """Start one probe per CPU (default: every CPU this process may use) for ``seconds``.
 
-    Each sleeps 1 ms at a time and reports the gaps in which it was late by more than
+    Each sleeps 1 ms at a time and reports the gaps in which it woke late by more than
     ``min_gap_s`` [s] for reasons the guest kernel does not account for: the lateness minus the
     probe's own run-queue wait and run time (``/proc/thread-self/schedstat``) — a vCPU paused by
     the host, not other work of this machine competing for the CPU.

@@ -31,6 +31,7 @@ from cfindi.fw import link_names as N
 from cfindi.link.events import Signal
 from cfindi.link.setpoints import AttitudeSetpoint, PositionSetpoint, Setpoint, StopSetpoint
 from cfindi.link.state import LinkState
+from cfindi.offboard import gcfreeze
 from cfindi.offboard.reference import ReferenceTrack
 from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, land_target,
                                     limit_command, safety_step)
@@ -162,9 +163,12 @@ class FlightController:
         self.stream.on_sample.connect(self._on_sample, first=True)
         self.vehicle.streamer.set_producer(self.produce)
         self._running = True
+        gcfreeze.acquire()  # full GC passes would hold the GIL for tens of ms in flight
 
     def stop(self) -> None:
         """Detach (the streamer keeps the last setpoint until released or replaced)."""
+        if self._running:
+            gcfreeze.release()
         self._running = False
         self.stream.on_sample.disconnect(self._on_sample)
         if self.vehicle.streamer is not None:

@@ -1,0 +1,42 @@
+"""Keep the garbage collector's full passes short while a control loop flies.
+
+CPython's cyclic collector scans every tracked object in a generation-2 pass while holding the
+GIL: in the ground-station process after connecting (cflib, numba, numpy, the TOCs) one pass
+took up to 40 ms here (measured with ``gc.callbacks`` during `cfindi bench offboard`), i.e. four
+lost 100 Hz periods for every thread. :func:`gc.freeze` moves the objects that exist at take-off
+into a permanent generation that the collector no longer scans; objects created during the
+flight are still collected. Reference counted, so several controllers in one process can fly.
+"""
+from __future__ import annotations
+
+import gc
+import threading
+
+_lock = threading.Lock()
+_users = 0
+
+
+def acquire() -> None:
+    """Freeze the current heap (first user) — call when a control loop starts."""
+    global _users
+    with _lock:
+        _users += 1
+        if _users == 1:
+            gc.collect()  # collect what is garbage now, then freeze the survivors
+            gc.freeze()
+
+
+def release() -> None:
+    """Undo :func:`acquire` (last user unfreezes); extra calls are ignored."""
+    global _users
+    with _lock:
+        if _users == 0:
+            return
+        _users -= 1
+        if _users == 0:
+            gc.unfreeze()
+
+
+def users() -> int:
+    """Control loops currently holding the freeze."""
+    return _users
