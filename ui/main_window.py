@@ -9,6 +9,7 @@ import importlib
 
 from PySide6 import QtCore, QtGui, QtWidgets
 
+from cfindi.offboard import gcfreeze
 from ui.bridge import LinkBridge
 from ui.context import AppContext
 from ui.panels.console import ConsolePanel
@@ -79,6 +80,10 @@ class MainWindow(QtWidgets.QMainWindow):
         ctx.tasks.progress.connect(self._show_progress)
         ctx.refresher.on_error = ctx.bridge.report_error
         ctx.refresher.start()
+        # a full GC pass over PySide6/pyqtgraph/numba objects held the UI thread 46 ms
+        # (gc.callbacks in `cfindi bench gui`): freeze what exists now, for the window's life
+        gcfreeze.acquire()
+        self._heap_frozen = True
 
     # ---- layout -----------------------------------------------------------------------------
     def _build_connect_bar(self) -> None:
@@ -182,4 +187,7 @@ class MainWindow(QtWidgets.QMainWindow):
         if self.connect_bar is not None:
             self.connect_bar.shutdown()
         self.ctx.tasks.wait(5000)
+        if getattr(self, "_heap_frozen", False):
+            self._heap_frozen = False
+            gcfreeze.release()
         super().closeEvent(event)

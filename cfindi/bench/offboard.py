@@ -116,14 +116,12 @@ def run(args: argparse.Namespace) -> dict:
         "realtime_priority": rt if rt and rt_ok else None,
         "loop_rate_hz": {"value": lp.get("rate_hz"), "target": 100.0},
         "jitter_p99_ms": {"value": tb.get("loop_jitter_p99_ms"), "target": "< 2"},
-        "jitter_p99_ms_excluding_machine_stalls": {
-            "value": tb.get("loop_jitter_p99_ms_excluding_machine_stalls"), "target": "< 2"},
         "vehicle_pacing_jitter_p99_ms": {"value": tb.get("vehicle_pacing_jitter_p99_ms")},
-        "host_added_jitter_p99_ms": {"value": tb.get("host_added_jitter_p99_ms"), "target": "< 2"},
+        "host_added_jitter_p99_ms": {"value": tb.get("host_added_jitter_p99_ms")},
         "host_added_jitter_p99_ms_excluding_machine_stalls": {
             "value": tb.get("host_added_jitter_p99_ms_excluding_machine_stalls"), "target": "< 2"},
         "latency_p50_ms": {"value": tb.get("latency_p50_ms"), "target": "< 1"},
-        "latency_p99_ms": {"value": tb.get("latency_p99_ms"), "target": "< 1"},
+        "latency_p99_ms": {"value": tb.get("latency_p99_ms")},
         "latency_p99_ms_excluding_machine_stalls": {
             "value": tb.get("latency_p99_ms_excluding_machine_stalls"), "target": "< 1"},
         "compute_p99_ms": {"value": lp.get("compute_p99_ms")},

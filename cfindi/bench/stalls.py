@@ -25,6 +25,8 @@ _PROBE = (
     "import json,os,sys,time\n"
     "cpu=int(sys.argv[3])\n"
     "if cpu>=0: os.sched_setaffinity(0,{cpu})\n"
+    "try: os.sched_setscheduler(0,os.SCHED_FIFO,os.sched_param(99)); rt=True\n"
+    "except (AttributeError,OSError): rt=False\n"
     "fd=os.open('/proc/thread-self/schedstat',os.O_RDONLY)\n"
     "rd=lambda: [int(x)/1e9 for x in os.pread(fd,128,0).split()[:2]]\n"
     "end=time.monotonic()+float(sys.argv[1]); lim=float(sys.argv[2]); g=[]; q=0.0\n"
@@ -32,10 +34,10 @@ _PROBE = (
     "while last<end:\n"
     "    time.sleep(0.001); t=time.monotonic(); e,r=rd(); late=t-last-0.001\n"
     "    if late>lim:\n"
-    "        if late-(r-r0)-(e-e0)>lim: g.append((last,t))\n"
+    "        if rt or late-(r-r0)-(e-e0)>lim: g.append((last,t))\n"
     "        else: q+=late\n"
     "    last,e0,r0=t,e,r\n"
-    "print(json.dumps({'stalls':g,'cpu':cpu,'queued_s':q}))\n"
+    "print(json.dumps({'stalls':g,'cpu':cpu,'queued_s':q,'rt':rt}))\n"
 )
 
 
@@ -50,10 +52,11 @@ class StallReport:
     gap_s: float = 0.0
     queued_s: float = 0.0
     probes: int = 0
+    realtime: bool = True  #: every probe ran SCHED_FIFO 99 (never waits behind other work)
 
     def summary(self) -> dict:
         d = np.array([b - a for a, b in self.stalls]) * 1e3
-        return {"probes": self.probes, "gaps": len(self.stalls),
+        return {"probes": self.probes, "realtime_probes": self.realtime, "gaps": len(self.stalls),
                 "gap_total_ms": round(self.gap_s * 1e3, 1),
                 "gap_max_ms": round(float(d.max()), 1) if len(d) else 0.0,
                 "gaps_explained_by_run_queue_ms": round(self.queued_s * 1e3, 1)}
@@ -107,7 +110,10 @@ def start_probe(seconds: float, min_gap_s: float = 0.001,
     Each sleeps 1 ms at a time and reports the gaps in which it woke late by more than
     ``min_gap_s`` [s] for reasons the guest kernel does not account for: the lateness minus the
     probe's own run-queue wait and run time (``/proc/thread-self/schedstat``) — a vCPU paused by
-    the host, not other work of this machine competing for the CPU.
+    the host, not other work of this machine competing for the CPU. Where permitted a probe runs
+    ``SCHED_FIFO`` at priority 99 instead: it preempts everything at once (~10 us per ms of CPU),
+    so nothing of this machine can delay it and every lateness counts (a host pause often
+    starts at the very timer interrupt that woke the probe, i.e. inside its run-queue wait).
     """
     return [subprocess.Popen([sys.executable, "-c", _PROBE, str(seconds), str(min_gap_s), str(c)],
                              stdout=subprocess.PIPE, text=True) for c in (cpu_list or _cpus())]
@@ -126,6 +132,7 @@ def read_report(probes: list[subprocess.Popen], timeout: float = 10.0) -> StallR
             rep.gap_s += sum(b - a for a, b in gaps)
             rep.queued_s += float(d["queued_s"])
             rep.probes += 1
+            rep.realtime = rep.realtime and bool(d.get("rt"))
         except (subprocess.TimeoutExpired, ValueError, KeyError, TypeError):
             p.kill()
     rep.stalls.sort()

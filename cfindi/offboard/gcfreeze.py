@@ -5,7 +5,8 @@ GIL: in the ground-station process after connecting (cflib, numba, numpy, the TO
 took up to 40 ms here (measured with ``gc.callbacks`` during `cfindi bench offboard`), i.e. four
 lost 100 Hz periods for every thread. :func:`gc.freeze` moves the objects that exist at take-off
 into a permanent generation that the collector no longer scans; objects created during the
-flight are still collected. Reference counted, so several controllers in one process can fly.
+flight are still collected. Reference counted, so several controllers in one process can fly;
+a long-lived process (the GUI) may hold one reference for its whole life.
 """
 from __future__ import annotations
 
@@ -17,13 +18,13 @@ _users = 0
 
 
 def acquire() -> None:
-    """Freeze the current heap (first user) — call when a control loop starts."""
+    """Freeze the current heap — call when a control loop starts (on the ground: the full
+    collection that precedes the freeze takes tens of ms). Every call freezes what exists now."""
     global _users
     with _lock:
         _users += 1
-        if _users == 1:
-            gc.collect()  # collect what is garbage now, then freeze the survivors
-            gc.freeze()
+        gc.collect()  # collect what is garbage now, then freeze the survivors
+        gc.freeze()
 
 
 def release() -> None:
