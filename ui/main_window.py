@@ -43,6 +43,7 @@ class MainWindow(QtWidgets.QMainWindow):
                  default_plots: bool = True, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
         self.setWindowTitle("cfindi ground station")
+        self._subs_pending: set[str] = set()  # names whose subscribe task is still running
         if ctx is None:
             store = TelemetryStore(seconds=60.0, rate_hz=100.0)
             ctx = AppContext(store=store, bridge=LinkBridge(store, self), tasks=TaskRunner(self),
@@ -143,10 +144,17 @@ class MainWindow(QtWidgets.QMainWindow):
         unknown = [n for n in names if n not in toc]
         if unknown:
             self.ctx.bridge.report_error("plots", f"not in the vehicle's log TOC: {', '.join(unknown)}")
-        known = [n for n in names if n in toc and n not in session.subscribed]
+        pending = self._subs_pending  # names whose subscribe task is still running
+        known = [n for n in names if n in toc and n not in session.subscribed and n not in pending]
         if known:
             key = "subscribe:" + ",".join(known)
-            self.ctx.tasks.run(key, lambda p: session.subscribe(known, rate_hz))
+            pending.update(known)
+
+            def settle(_: object) -> None:
+                pending.difference_update(known)
+
+            self.ctx.tasks.run(key, lambda p: session.subscribe(known, rate_hz),
+                               on_done=settle, on_error=settle)
 
     def _subscribe_plotted(self, session: object) -> None:
         chans = self.plots_panel.channels()

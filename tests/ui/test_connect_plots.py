@@ -159,3 +159,22 @@ def test_closing_while_connecting_leaves_no_link_running(qtbot, window, mock_cf)
     assert win.ctx.session is None
     qtbot.waitUntil(lambda: not any(t.name == "cfindi-link-monitor" and t.is_alive()
                                     for t in threading.enumerate()), timeout=3000)
+
+
+def test_adding_variables_quickly_subscribes_each_once_without_errors(qtbot, window, mock_cf):
+    win = window
+    session = connect(qtbot, win, mock_cf.uri)
+    plot = win.plots_panel.plots[0]
+    # the second add re-announces the first while its subscribe task still runs
+    plot.add_channel("motor.m1")
+    plot.add_channel("motor.m2")
+    plot.add_channel("motor.m3")
+    qtbot.waitUntil(lambda: all(n in session.subscribed for n in ("motor.m1", "motor.m2", "motor.m3")),
+                    timeout=6000)
+    qtbot.waitUntil(lambda: store_has(win, "motor.m3"), timeout=3000)
+    qtbot.waitUntil(lambda: not win._subs_pending, timeout=3000)  # task results reach the UI
+    assert not win.test_errors, win.test_errors
+
+
+def store_has(win, name: str) -> bool:
+    return win.ctx.store.latest(name) is not None
