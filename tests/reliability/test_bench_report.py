@@ -18,7 +18,9 @@ def _raw():
                  "mock_cpu_share_pct": 12.0, "mock_cpu_target_pct": 30.0},
         "offboard": {"loop_rate_hz": {"value": 99.0, "target": 100.0},
                      "jitter_p99_ms": {"value": 3.0, "target": "< 2"},
-                     "vehicle_log_jitter_p99_ms": {"value": 2.0}},
+                     "vehicle_pacing_jitter_p99_ms": {"value": 2.0},
+                     "host_added_jitter_p99_ms_excluding_machine_stalls": {"value": 1.2,
+                                                                            "target": "< 2"}},
         "gui": {"error": "RuntimeError: no display"},
         "ident": {"limits_percent": {"tau_fit": 3.0, "G2": 20.0},
                   "vehicles": {"cf21": {"worst_abs_error_percent": {"tau_fit": 0.6, "G2": 25.0}}}},
@@ -38,8 +40,10 @@ def test_figures_carry_targets_verdicts_and_same_run_ratios():
     assert rows[("link", "echo round trip p99 [ms]")]["ratio"] == 30.0
     assert rows[("link", "connect cached [s]")]["ratio"] == 0.03 / 0.05
     assert rows[("link", "sim-time drift vs wall clock [%]")]["meets"] is True  # |-0.5| < 1
-    jit = rows[("offboard", "offboard loop jitter p99 [ms]")]
+    jit = rows[("offboard", "offboard loop jitter p99, raw [ms]")]
     assert jit["target"] == 2.0 and jit["meets"] is False and jit["ratio"] == 1.5
+    host = rows[("offboard", "host_added_jitter_p99_ms_excluding_machine_stalls")]
+    assert host["target"] == 2.0 and host["op"] == "<" and host["meets"] is True
     assert rows[("offboard", "loop_rate_hz")]["meets"] is False  # generic {"value","target"}
     assert rows[("ident", "cf21: tau_fit worst |error| [%]")]["meets"] is True
     assert rows[("ident", "cf21: G2 worst |error| [%]")]["meets"] is False
