@@ -62,7 +62,8 @@ def main(argv: list[str]) -> int:
         rc = subprocess.call([str(PY), "-m", "cfindi.warmup"], cwd=ROOT, env=env)
         if rc != 0:
             return rc
-        args = [str(PY), "-m", "pytest", "-q", "-n", "2", "--reruns", "1", *rest]
+        # -rR: name every test that needed its rerun in the summary
+        args = [str(PY), "-m", "pytest", "-q", "-rR", "-n", "2", "--reruns", "1", *rest]
     else:
         if not rest:
             print("usage: python3 dev.py run CMD [ARGS...]")

@@ -124,11 +124,13 @@ def run_abort(mode: str, case: str, seed: int = 1) -> dict:
         def on_step(name, runner) -> None:
             if name != "abort":
                 return
+            # the fault starts between this instant and the mock's reply: timing from here is
+            # the conservative bound (a slow pipe round trip cannot hide a failsafe before it)
+            inject.append(time.monotonic())
             if case == "silence1s":
                 host.request("silent", s=1.0)
             else:
                 host.faults(loss_in=1.0, loss_out=1.0)
-            inject.append(time.monotonic())
 
         t_start = time.monotonic()
         rep, runner = _fly(host, _mission(mode, [], 0.0, True), on_step)
