@@ -83,6 +83,7 @@ class MainWindow(QtWidgets.QMainWindow):
         ctx.refresher.start()
         # a full GC pass over PySide6/pyqtgraph/numba objects held the UI thread 46 ms
         # (gc.callbacks in `cfindi bench gui`): freeze what exists now, for the window's life
+        # (each flight's controller freezes again what exists at its take-off)
         gcfreeze.acquire()
         self._heap_frozen = True
 

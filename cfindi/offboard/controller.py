@@ -159,11 +159,11 @@ class FlightController:
         if self.outer is not None:
             self.outer.step_inplace(self.outer.init(), np.zeros(12), self._ref, np.zeros(8))
             self._state = self.outer.init(thrust=initial_thrust)
+        gcfreeze.acquire()  # full GC passes would hold the GIL for tens of ms in flight
         # first: the setpoint goes out before recorders/displays get the sample
         self.stream.on_sample.connect(self._on_sample, first=True)
         self.vehicle.streamer.set_producer(self.produce)
         self._running = True
-        gcfreeze.acquire()  # full GC passes would hold the GIL for tens of ms in flight
 
     def stop(self) -> None:
         """Detach (the streamer keeps the last setpoint until released or replaced)."""

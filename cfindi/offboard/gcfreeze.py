@@ -18,12 +18,13 @@ _users = 0
 
 
 def acquire() -> None:
-    """Freeze the current heap — call when a control loop starts (on the ground: the full
-    collection that precedes the freeze takes tens of ms). Every call freezes what exists now."""
+    """Freeze the current heap — call when a control loop starts. Every call freezes what
+    exists now. No collection first: ``gc.freeze`` only moves lists (O(1)), while a full pass
+    over a long-running process' heap took hundreds of ms and, mid-flight, tripped the 0.3 s
+    stale-telemetry failsafe (garbage frozen now is collected after the last release)."""
     global _users
     with _lock:
         _users += 1
-        gc.collect()  # collect what is garbage now, then freeze the survivors
         gc.freeze()
 
 
