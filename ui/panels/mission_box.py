@@ -91,7 +91,7 @@ class MissionBox(QtWidgets.QGroupBox):
         try:
             session = self.ctx.require_session()
             runner = MissionRunner(mission, vehicle=session.vehicle, mode=self.mode_box.currentData(),
-                                   gains=self.ctx.extras.get("offboard_gains", "thesis"),
+                                   gains=self.ctx.extras.get("offboard_gains"),  # None: the mission's set
                                    out_dir=self.out_dir)
         except (CfindiError, ValueError) as exc:
             self.ctx.bridge.report_error("mission", str(exc))
