@@ -11,12 +11,12 @@ host at the telemetry rate, the firmware INDI inner loop tracks its attitude set
     s.emergency_stop()                         # any thread, never blocks, latched
 
 Every method returns quickly (the caller may be a UI thread): commands are queued to the
-session's worker thread, which runs the blocking parts (parameter writes, subscribing, arming)
-and watches each command until it completes (``Command.done``, an ``events`` "done"/"failed").
-A new motion command supersedes the one in progress. The failsafes of
-:class:`~cfindi.offboard.controller.FlightController` stay in charge (link loss, stale
-telemetry, geofence -> hover -> land -> stop; emergency stop wins over everything): a failsafe
-fails the command in progress and refuses further motion commands.
+session's worker thread, which runs the blocking parts (parameter writes, subscribing, arming) and
+watches each command until it completes (``Command.done``, an ``events`` "done"/"failed"). A new
+motion command supersedes the one in progress. The failsafes of :class:`~cfindi.offboard.
+controller.FlightController` stay in charge (link loss, stale telemetry, geofence -> hover ->
+land -> stop; e-stop wins over everything): a failsafe fails the command in progress and refuses
+further motion commands.
 """
 from __future__ import annotations
 
@@ -35,7 +35,8 @@ from cfindi.link.events import Signal
 from cfindi.offboard.control_loop import (ControlLoop, OuterLoopSetup, build_outer_loop,
                                           reconnect_in_background, select_onboard_indi)
 from cfindi.offboard.safety import Mode, SafetyConfig, inside_fence
-from cfindi.offboard.session_steps import Arrival, Command, Landing, SessionEvent, Verdict
+from cfindi.offboard.session_steps import (Arrival, Command, Landing, SessionEvent, Verdict,
+                                           refusal)
 
 _log = logging.getLogger(__name__)
 Vec3 = tuple[float, float, float]
@@ -210,18 +211,9 @@ class FlightSession:
             self._watch()
         self._teardown()
 
-    def _refusal(self, need_ready: bool) -> str:
-        if self._estop.is_set():
-            return "emergency stop is latched (reboot the vehicle, start a new session)"
-        ctrl = self.controller
-        if ctrl is not None and ctrl.safety.mode != Mode.NOMINAL:
-            return f"failsafe {ctrl.safety.mode.value} ({ctrl.safety.reason}): start a new session"
-        if need_ready and self.loop is None:
-            return "the session did not start" if self._started else "not started"
-        return ""
-
     def _execute(self, cmd: Command, fn: Callable[[Command], None], need_ready: bool) -> None:
-        why = self._refusal(need_ready)
+        why = refusal(self._estop.is_set(), self.controller, need_ready=need_ready,
+                      ready=self.loop is not None, started=self._started)
         if why:
             cmd.finish(False, why)
             self._emit("failed", f"{cmd.name} refused: {why}")
@@ -336,8 +328,7 @@ class FlightSession:
         self.loop = loop
 
     def _pos(self) -> np.ndarray:
-        st = self.loop.ctrl.state
-        return st.pos.copy()
+        return self.loop.ctrl.state.pos.copy()
 
     def _arrival(self, target: np.ndarray, t_end: float) -> Arrival:
         return Arrival(self._pos, target, t_end, self.settle_tol, self.settle_s)

@@ -1,5 +1,6 @@
-"""Pieces of :class:`cfindi.offboard.session.FlightSession`: its event and command-handle types
-and the completion checks of its motion commands (pure: position getter and time injected)."""
+"""Pieces of :class:`cfindi.offboard.session.FlightSession`: its event and command-handle types,
+its command admission and the completion checks of its motion commands (pure: position getter
+and time injected)."""
 from __future__ import annotations
 
 import math
@@ -87,3 +88,17 @@ class Landing:
             self.ctrl.ground_idle = True
             self.t_idle = now
         return True if now >= self.t_idle + IDLE_S else None
+
+
+def refusal(estop: bool, ctrl: Any, *, need_ready: bool, ready: bool, started: bool) -> str:
+    """Why a command may not run now ("" if it may): a latched e-stop, a failsafe of the
+    controller ``ctrl`` (None before the loop exists), or a session that is not ready."""
+    from cfindi.offboard.safety import Mode
+
+    if estop:
+        return "emergency stop is latched (reboot the vehicle, start a new session)"
+    if ctrl is not None and ctrl.safety.mode != Mode.NOMINAL:
+        return f"failsafe {ctrl.safety.mode.value} ({ctrl.safety.reason}): start a new session"
+    if need_ready and not ready:
+        return "the session did not start" if started else "not started"
+    return ""
