@@ -11,6 +11,8 @@ from typing import Any
 
 import numpy as np
 
+from cfindi.offboard.safety import Mode
+
 Verdict = bool | str | None  #: None: not yet; True: done; str: failed (why)
 LAND_ALT_DONE = 0.03  #: altitude [m] below which a landing counts as on the ground
 LAND_EXTRA_S = 2.0  #: time [s] after the descent ramp allowed to get there
@@ -93,8 +95,6 @@ class Landing:
 def refusal(estop: bool, ctrl: Any, *, need_ready: bool, ready: bool, started: bool) -> str:
     """Why a command may not run now ("" if it may): a latched e-stop, a failsafe of the
     controller ``ctrl`` (None before the loop exists), or a session that is not ready."""
-    from cfindi.offboard.safety import Mode
-
     if estop:
         return "emergency stop is latched (reboot the vehicle, start a new session)"
     if ctrl is not None and ctrl.safety.mode != Mode.NOMINAL:
