@@ -139,11 +139,6 @@ def read_report(probes: list[subprocess.Popen], timeout: float = 10.0) -> StallR
     return rep
 
 
-def read_stalls(probes: list[subprocess.Popen], timeout: float = 10.0) -> list[tuple[float, float]]:
-    """Wait for the probes and return the merged stall intervals ``[(t0, t1), ...]``."""
-    return read_report(probes, timeout).stalls
-
-
 def overlaps(t0: np.ndarray, t1: np.ndarray, stalls: list[tuple[float, float]]) -> np.ndarray:
     """Boolean mask: interval ``[t0[i], t1[i]]`` overlaps any stall interval."""
     t0, t1 = np.asarray(t0, dtype=float), np.asarray(t1, dtype=float)

@@ -59,7 +59,6 @@ class MissionRunner:
         self._owns_vehicle = vehicle is None
         self.out_dir = None if out_dir is None else Path(out_dir)
         #: host times [s] of the offboard loop's steps of the last run (None: not flown offboard)
-        self.loop_step_times: np.ndarray | None = None
         #: offboard gains: the explicit argument (a set name or a ThesisGains object), else the
         #: mission's set, else "firmware_like"; checked against the safe ranges before flying
         if gains is not None and not isinstance(gains, (str, ThesisGains)):
@@ -307,7 +306,6 @@ class MissionRunner:
                 rep.reason = ctrl.safety.reason
             if ctrl.mode == "offboard":
                 rep.loop = ctrl.metrics().to_dict()
-                self.loop_step_times = ctrl.step_times()
             # a vehicle shared with others (the GUI's) gets its log blocks back after the mission
             self._loop.close(stop_stream=not self._owns_vehicle)
             if f.recorder.extra is not None and not self._owns_vehicle:

@@ -137,7 +137,6 @@ class FlightController:
         self._last = None  # last decoded NedState
         self._last_sample_t = -math.inf
         self._t_steps: deque[float] = deque(maxlen=20000)
-        self._lat: deque[float] = deque(maxlen=20000)
         self._comp: deque[float] = deque(maxlen=20000)
         self._t_cf: deque[float] = deque(maxlen=20000)
         #: per sample-driven step: (t_cf, t_sample, t_step, t_sent) [s] (see :meth:`timing`)
@@ -179,10 +178,6 @@ class FlightController:
         self._estop_req.set()
         self.vehicle.emergency_stop()
 
-    def step_times(self) -> np.ndarray:
-        """Host monotonic times [s] of the recorded control steps (for timing analyses)."""
-        return np.array(self._t_steps)
-
     def timing(self) -> np.ndarray:
         """(n, 4) array of the sample-driven steps: Crazyflie time of the sample, host time the
         sample was complete, host time the step started, host time the setpoint was handed to
@@ -192,7 +187,6 @@ class FlightController:
     def reset_metrics(self) -> None:
         self._timing.clear()
         self._t_steps.clear()
-        self._lat.clear()
         self._comp.clear()
         self._t_cf.clear()
 
@@ -211,7 +205,6 @@ class FlightController:
         sp = self.produce(t_step)
         if sp is not None and streamer.push(sp):
             t_sent = self._clock()
-            self._lat.append(t_sent - sample.t_host)
             self._timing.append((sample.t_cf, sample.t_host, t_step, t_sent))
 
     # -- the producer (cflib thread per sample; streamer thread when samples are missing) --
@@ -285,7 +278,8 @@ class FlightController:
     # -- metrics ----------------------------------------------------------------------------
     def metrics(self) -> LoopMetrics:
         t = np.array(self._t_steps)
-        lat = np.array(self._lat) * 1e3
+        tm = self.timing()
+        lat = (tm[:, 3] - tm[:, 1]) * 1e3  # sample complete -> setpoint handed to cflib
         comp = np.array(self._comp) * 1e3
         if len(t) < 3:
             nan = math.nan

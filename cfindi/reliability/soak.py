@@ -35,9 +35,9 @@ DEQUE_FLOAT_BYTES = sys.getsizeof(1.0) + 8
 
 def _bounded_len(f) -> int:
     """Entries in the bounded (maxlen) deques that fill during the first ~200 s of a flight:
-    FlightController timing (3 x 20 000), Vehicle rx/tx times (2 x 4 000), streamer (2 000)."""
+    FlightController steps, timing, compute (3 x 20 000), Vehicle rx/tx times (2 x 4 000), streamer (2 000)."""
     c, v = f.ctrl, f.vehicle
-    n = len(c._t_steps) + len(c._lat) + len(c._comp) + len(v._rx_times) + len(v._tx_times)
+    n = len(c._t_steps) + len(c._timing) + len(c._comp) + len(v._rx_times) + len(v._tx_times)
     return n + (len(v.streamer._send_times) if v.streamer is not None else 0)
 
 
