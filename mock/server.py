@@ -80,8 +80,8 @@ class MockServer:
         self._thread: threading.Thread | None = None
         self._waiters: list[tuple[int, concurrent.futures.Future]] = []
         self.cpu_time = 0.0
-        #: when not None: (block id, log timestamp [ms], CLOCK_MONOTONIC at sendto [s]) of each
-        #: log packet — the vehicle side of a timing analysis (:meth:`record_log_sends`)
+        #: when not None: (block id, log timestamp [ms], CLOCK_MONOTONIC before sendto [s]) of
+        #: each log packet — the vehicle side of a timing analysis (:meth:`record_log_sends`)
         self.log_sends: collections.deque[tuple[int, int, float]] | None = None
         self._later: list[tuple[float, int, bytes, tuple]] = []
         self._later_seq = itertools.count()
@@ -259,10 +259,12 @@ class MockServer:
         logs = self.core.logs
         if self.clock.ms >= logs.next_due_ms:
             for _, payload in self._guard(logs.due, self.clock.ms) or ():
-                self.send_to_client(crtp.Port.LOG, 2, payload)
                 if self.log_sends is not None and len(payload) >= 4:
+                    # stamped BEFORE sendto: once the datagram is in the kernel the host can
+                    # receive and act on it before this process runs again
                     self.log_sends.append((payload[0], int.from_bytes(payload[1:4], "little"),
                                            time.monotonic()))
+                self.send_to_client(crtp.Port.LOG, 2, payload)
 
     def _send(self, datagram: bytes, addr: tuple) -> None:
         if self.faults.active:
