@@ -15,6 +15,9 @@ class MockCrazyflie:
     """Start/stop one instance. ``port=0`` picks an ephemeral port; see :attr:`uri`.
 
     ``speed``: "realtime", "max", "stepped" (advance only via :meth:`advance`) or a factor.
+    A "max" mock keeps its thread busy: a cflib client in the same process then gets the GIL
+    only every switch interval (its connect measured 2-3 s instead of 0.25 s); run it in its
+    own process (``python -m mock``) or use "stepped" for fast in-process simulation.
     ``faults``: a :class:`FaultConfig` (changeable later via :meth:`set_faults`).
     ``persist``: JSON file of the persistent-param store (None = in memory).
     Extra keyword arguments go to :class:`VehicleOptions` (vehicle, seed, start, controller,

@@ -12,7 +12,7 @@ from mock import crtp
 from mock.core import Core
 from mock.logblocks import LOG_MAX_BLOCKS, LOG_MAX_OPS
 from mock.vehicle import VehicleOptions
-from tests.mock.conftest import close, connect
+from tests.mock.conftest import close, connect, wait_until
 
 _PORTS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)
 
@@ -71,7 +71,9 @@ def test_param_reads_exact_length_one_reply_each():
 
 
 def test_udp_garbage_then_cflib_still_connects(mock_factory):
-    m = mock_factory(speed="max")
+    # real-time clock: a "max" mock in this process holds the GIL between its 50-step chunks and
+    # slows an in-process cflib connect ~10x (2-3 s measured), past the timeout under CI load
+    m = mock_factory()
     rng = random.Random(7)
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
@@ -86,6 +88,8 @@ def test_udp_garbage_then_cflib_still_connects(mock_factory):
             sent += 1
     finally:
         s.close()
+    # the garbage reached the vehicle (localhost UDP may drop part of a 3000-datagram burst)
+    assert wait_until(lambda: m.server.rx_count >= 300)
     cf = connect(m.uri)
     try:
         assert cf.param.get_value("deck.bcFlow2") == "1"
