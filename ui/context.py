@@ -1,13 +1,33 @@
 """What every panel binds to: the store, the bridge, the task runner and the live session."""
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from ui.bridge import LinkBridge
 from ui.tasks import TaskRunner
 from ui.viewmodels import TelemetryStore
 from ui.widgets.scrolling_plot import PlotRefresher
+
+
+def default_out_dir(kind: str) -> Path:
+    """Where the GUI writes ``kind`` files (``flights``, ``missions``, ``gui`` recordings):
+    ``$CFINDI_OUT/kind``, else ``./out/kind`` (created when first written)."""
+    return Path(os.environ.get("CFINDI_OUT") or Path.cwd() / "out") / kind
+
+
+def fresh_path(folder: str | Path, prefix: str, suffix: str = "") -> Path:
+    """``folder/prefix-YYYYmmdd-HHMMSS[-k]suffix`` that does not exist yet (never overwrites
+    an earlier flight's file)."""
+    import time
+
+    base = Path(folder) / time.strftime(f"{prefix}-%Y%m%d-%H%M%S")
+    path, k = Path(f"{base}{suffix}"), 2
+    while path.exists():
+        path, k = Path(f"{base}-{k}{suffix}"), k + 1
+    return path
 
 
 @dataclass

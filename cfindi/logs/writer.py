@@ -196,7 +196,7 @@ class LogWriter:
         """Record a time-stamped event (e.g. ``mass_attach``) in the sidecar (written at once)."""
         with self._lock:
             self.meta.events.append({"t": float(t), "kind": str(kind), **fields})
-            self._write_meta(complete=False)
+            self._write_meta(complete=self._fh is None)  # after close: still complete
 
     def update_meta(self, **fields: Any) -> None:
         """Replace sidecar fields (e.g. ``params=...`` after a parameter upload) and rewrite it."""
@@ -205,7 +205,7 @@ class LogWriter:
                 if not hasattr(self.meta, k):
                     raise LogFormatError(f"unknown log metadata field {k!r}")
                 setattr(self.meta, k, v)
-            self._write_meta(complete=False)
+            self._write_meta(complete=self._fh is None)
 
     def _write_meta(self, complete: bool) -> None:
         write_sidecar(sidecar_path(self.path),

@@ -34,11 +34,15 @@ class FlightRecorder(QueuedLogRecorder):
         stream: the telemetry stream (``stateEstimate.*`` and optionally ``sim.*``).
         controller: the :class:`~cfindi.offboard.controller.FlightController` (reference, mode).
         meta: sidecar metadata.
+        extra: a second stream whose samples are written as their own rows.
+        keep_arrays: keep the rows :meth:`arrays` returns in memory (~100 B/sample; a mission's
+            criteria need them, an open-ended interactive flight only writes the log).
     """
 
     def __init__(self, path: str | Path | None, stream, controller, meta: LogMeta,
-                 extra=None) -> None:
+                 extra=None, *, keep_arrays: bool = True) -> None:
         self.extra = extra
+        self.keep_arrays = keep_arrays
         self.ctrl = controller
         self.names = list(stream.names) + ([n for n in extra.names if n not in stream.names]
                                            if extra is not None else [])
@@ -70,8 +74,9 @@ class FlightRecorder(QueuedLogRecorder):
         v = s.values
         pos = frames.enu_to_ned([v[n] for n in N.POS])
         truth = frames.enu_to_ned([v[n] for n in N.SIM_POS]) if self.has_truth else np.full(3, np.nan)
-        with self._lock:
-            self._rows.append(np.r_[s.t_cf, s.t_host, pos, ref, truth, mode])
+        if self.keep_arrays:
+            with self._lock:
+                self._rows.append(np.r_[s.t_cf, s.t_host, pos, ref, truth, mode])
         if self.writer is not None:
             row: dict[str, Any] = dict(v)
             row.update({"host.t": s.t_host, "host.ref_n": ref[0], "host.ref_e": ref[1],

@@ -26,6 +26,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,9 +35,9 @@ from cfindi.errors import CfindiError, ConfigError
 from cfindi.link.events import Signal
 from cfindi.offboard.control_loop import (ControlLoop, OuterLoopSetup, build_outer_loop,
                                           reconnect_in_background, select_onboard_indi)
-from cfindi.offboard.safety import Mode, SafetyConfig, inside_fence
+from cfindi.offboard.safety import Mode, SafetyConfig
 from cfindi.offboard.session_steps import (Arrival, Command, Landing, SessionEvent, Verdict,
-                                           refusal)
+                                           checked_goto, failsafe_state, open_flight_log, refusal)
 
 _log = logging.getLogger(__name__)
 Vec3 = tuple[float, float, float]
@@ -56,12 +57,15 @@ class FlightSession:
         settle_tol: distance [m] to the target at which a motion command counts as done;
         settle_s: time [s] allowed after the ramp to get there (else the command fails; the
             reference stays where it is).
+        log_path: CSV path of the flight log (crash-safe, sidecar JSON with every session
+            event), written from :meth:`start` until :meth:`close`; None = no log.
     """
 
     def __init__(self, vehicle: Any, mode: str = "offboard", *, gains: Any = None,
                  safety: SafetyConfig | None = None, rate_hz: float = 100.0,
                  vehicle_name: str = "cf21", thrust_map: Any = None, settle_tol: float = 0.05,
-                 settle_s: float = 5.0, clock: Callable[[], float] = time.monotonic) -> None:
+                 settle_s: float = 5.0, log_path: str | Path | None = None,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         from cfindi.control.gains import resolve_gains
 
         if mode not in ("offboard", "onboard"):
@@ -76,6 +80,8 @@ class FlightSession:
         self.thrust_map = thrust_map
         self.settle_tol, self.settle_s = float(settle_tol), float(settle_s)
         self.clock = clock
+        self.log_path = None if log_path is None else Path(log_path)
+        self._rec: Any = None  #: the flight log's FlightRecorder while the session runs
         self.events: Signal[SessionEvent] = Signal("session.events")
         self.state = "idle"
         self.setup: OuterLoopSetup | None = None
@@ -128,15 +134,7 @@ class FlightSession:
     def go_to(self, pos_ned: Vec3, yaw: float | None = None, duration: float = 2.0) -> Command:
         """Ramp to ``pos_ned`` (world NED [m]) with heading ``yaw`` [rad NED] (None: keep) in
         ``duration`` [s] (0 = step). Refused outside the geofence."""
-        p = np.asarray(pos_ned, float)
-        bad_yaw = yaw is not None and not math.isfinite(yaw)
-        if p.shape != (3,) or not np.all(np.isfinite(p)) or bad_yaw \
-                or not (math.isfinite(duration) and duration >= 0):
-            raise ConfigError(f"go-to needs 3 finite NED coordinates, a finite yaw and a duration "
-                              f">= 0, got {pos_ned}, {yaw}, {duration}")
-        if not inside_fence(p, self.safety):
-            raise ConfigError(f"go-to target {p.round(3).tolist()} m NED is outside the geofence "
-                              f"{self.safety.fence_min}..{self.safety.fence_max}")
+        p = checked_goto(pos_ned, yaw, duration, self.safety)
         return self._submit("go_to", lambda c: self._do_goto(c, p, yaw, duration))
 
     def hold(self) -> Command:
@@ -183,7 +181,10 @@ class FlightSession:
 
     # -- worker ------------------------------------------------------------------------------------
     def _emit(self, kind: str, text: str) -> None:
-        self.events.emit(SessionEvent(kind, text, self.state, self.clock() - self._t0))
+        now, rec = self.clock(), self._rec
+        if rec is not None:
+            rec.event(now, kind, text=text, state=self.state)
+        self.events.emit(SessionEvent(kind, text, self.state, now - self._t0))
 
     def _set_state(self, state: str, text: str = "") -> None:
         if state != self.state:
@@ -237,16 +238,11 @@ class FlightSession:
 
     def _watch(self) -> None:
         """Advance the command in progress; failsafe / e-stop fail it."""
-        ctrl = self.controller
-        if self._estop.is_set() or (ctrl is not None and ctrl.safety.mode != Mode.NOMINAL):
-            mode = Mode.ESTOP if ctrl is None else ctrl.safety.mode
-            why = ctrl.safety.reason if ctrl is not None and mode != Mode.NOMINAL \
-                else "emergency stop requested"
-            if self._estop.is_set() or mode == Mode.ESTOP:
-                self._set_state("estop", f"emergency stop: {why}")
-            else:
-                self._set_state("failsafe", f"failsafe {mode.value}: {why}")
-            if mode in (Mode.STOPPED, Mode.ESTOP) or self._estop.is_set():
+        forced = failsafe_state(self._estop.is_set(), self.controller)
+        if forced is not None:
+            state, text, why, motors_stopped = forced
+            self._set_state(state, text)
+            if motors_stopped:
                 self.airborne = False
             if self._pending is not None:
                 cmd = self._pending[0]
@@ -274,6 +270,7 @@ class FlightSession:
                 loop.close(stop_stream=True)
             except Exception:  # noqa: BLE001 - the link may be gone; nothing else to undo
                 _log.exception("closing the control loop")
+        self._close_log()
         if self._reconnect is not None:
             self._reconnect.join(timeout=10.0)
         if self._pending is not None:
@@ -319,13 +316,22 @@ class FlightSession:
         loop.ctrl.on_mode.connect(self._on_mode)
         self.vehicle.link_lost.connect(self._on_link_lost)
         try:
+            if self.log_path is not None:
+                self._rec = open_flight_log(self.log_path, loop, self)
             loop.start()
         except CfindiError:
             loop.ctrl.on_mode.disconnect(self._on_mode)
             self.vehicle.link_lost.disconnect(self._on_link_lost)
             loop.close(stop_stream=True)
+            self._close_log()
             raise
         self.loop = loop
+        self._emit("info", f"flight log: {self.log_path}" if self._rec else "no flight log")
+
+    def _close_log(self) -> None:
+        rec, self._rec = self._rec, None
+        if rec is not None:
+            self._emit("info", f"flight log written: {rec.close()}")
 
     def _pos(self) -> np.ndarray:
         return self.loop.ctrl.state.pos.copy()

@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from cfindi.offboard.safety import Mode
+from cfindi.errors import ConfigError
+from cfindi.offboard.safety import Mode, SafetyConfig, inside_fence
 
 Verdict = bool | str | None  #: None: not yet; True: done; str: failed (why)
 LAND_ALT_DONE = 0.03  #: altitude [m] below which a landing counts as on the ground
@@ -102,3 +103,53 @@ def refusal(estop: bool, ctrl: Any, *, need_ready: bool, ready: bool, started: b
     if need_ready and not ready:
         return "the session did not start" if started else "not started"
     return ""
+
+
+
+
+def checked_goto(pos_ned: Any, yaw: float | None, duration: float,
+                 safety: SafetyConfig) -> np.ndarray:
+    """A go-to's target as a (3,) NED [m] array; ConfigError for non-finite coordinates, yaw
+    [rad] or duration [s] (< 0), or a target outside the geofence."""
+    p = np.asarray(pos_ned, float)
+    bad_yaw = yaw is not None and not math.isfinite(yaw)
+    if p.shape != (3,) or not np.all(np.isfinite(p)) or bad_yaw \
+            or not (math.isfinite(duration) and duration >= 0):
+        raise ConfigError(f"go-to needs 3 finite NED coordinates, a finite yaw and a duration "
+                          f">= 0, got {pos_ned}, {yaw}, {duration}")
+    if not inside_fence(p, safety):
+        raise ConfigError(f"go-to target {p.round(3).tolist()} m NED is outside the geofence "
+                          f"{safety.fence_min}..{safety.fence_max}")
+    return p
+
+def failsafe_state(estop: bool, ctrl: Any) -> tuple[str, str, str, bool] | None:
+    """The session state a latched e-stop or a controller failsafe forces: ``(state, text, why,
+    motors_stopped)``, or None while the controller (None before the loop exists) is nominal."""
+    if not estop and (ctrl is None or ctrl.safety.mode == Mode.NOMINAL):
+        return None
+    mode = Mode.ESTOP if ctrl is None else ctrl.safety.mode
+    why = ctrl.safety.reason if ctrl is not None and mode != Mode.NOMINAL \
+        else "emergency stop requested"
+    stopped = estop or mode in (Mode.STOPPED, Mode.ESTOP)
+    if estop or mode == Mode.ESTOP:
+        return "estop", f"emergency stop: {why}", why, stopped
+    return "failsafe", f"failsafe {mode.value}: {why}", why, stopped
+
+
+def open_flight_log(path: Any, loop: Any, session: Any) -> Any:
+    """The crash-safe flight log of an interactive flight: a :class:`cfindi.mission.recorder.
+    FlightRecorder` on the loop's stream and controller, rows written, not kept in memory
+    (``session``: the :class:`~cfindi.offboard.session.FlightSession`, for the sidecar).
+    ConfigError when ``path`` cannot be written."""
+    from cfindi.logs.meta import LogMeta
+    from cfindi.mission.recorder import FlightRecorder
+
+    meta = LogMeta(source="cfindi session",
+                   vehicle={"name": session.vehicle_name,
+                            "uri": str(getattr(session.vehicle, "uri", ""))},
+                   controller={"mode": session.mode, "gains": session.gains_label},
+                   rate_hz=session.rate_hz)
+    try:
+        return FlightRecorder(path, loop.stream, loop.ctrl, meta, keep_arrays=False)
+    except OSError as exc:
+        raise ConfigError(f"cannot write the flight log {path}: {exc}") from exc

@@ -57,6 +57,16 @@ def test_sparse_rows_and_uniform_resampling(tmp_path):
     assert log.events("mass_attach")[0]["mass_kg"] == 0.005
 
 
+def test_event_after_close_keeps_the_log_complete(tmp_path):
+    # an interactive session's last state change can arrive after its recorder closed the log
+    with LogWriter(tmp_path / "e.csv", ["a"]) as w:
+        w.append(0.0, {"a": 1.0})
+    w.add_event(0.5, "state", text="closed")
+    side = json.loads(sidecar_path(tmp_path / "e.csv").read_text())
+    assert side["complete"] is True and side["events"][-1]["text"] == "closed"
+    assert not read_log(tmp_path / "e.csv").truncated
+
+
 def test_missing_and_empty_columns_are_named(tmp_path):
     write_log(tmp_path / "m.csv", np.arange(5) * 0.1, {"a": np.ones(5), "b": np.full(5, np.nan)})
     log = read_log(tmp_path / "m.csv")

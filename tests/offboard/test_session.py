@@ -12,6 +12,7 @@ import pytest
 from cfindi.errors import ConfigError
 from cfindi.link import Vehicle
 from cfindi.link.commands import SUPERVISOR_BITS
+from cfindi.logs import read_log
 from cfindi.offboard.safety import SafetyConfig
 from cfindi.offboard.session import FlightSession
 
@@ -69,9 +70,10 @@ SETPOINT_SOURCE = {"offboard": "rpyt", "onboard": "generic7"}
 
 
 @pytest.mark.parametrize("mode", ["offboard", "onboard"])
-def test_takeoff_hover_goto_land(vehicle, mode):
+def test_takeoff_hover_goto_land(vehicle, mode, tmp_path):
     m, v = vehicle
-    s = FlightSession(v, mode, gains="firmware_like", safety=SAFETY)
+    s = FlightSession(v, mode, gains="firmware_like", safety=SAFETY,
+                      log_path=tmp_path / f"{mode}.csv")
     events = []
     s.events.connect(events.append)
     assert s.start().wait(10.0), [e.text for e in events]
@@ -123,10 +125,29 @@ def test_takeoff_hover_goto_land(vehicle, mode):
     failed = [e.text for e in events if e.kind in ("failed", "error")]
     assert "done" in kinds and failed == ["go_to: superseded by hold"], failed
     assert s.takeoff(0.5, 1.0).done.is_set()  # a closed session refuses at once
+    # the flight log: complete, the climb to 0.5 m in it, every session event in its sidecar
+    log = read_log(tmp_path / f"{mode}.csv")
+    assert not log.truncated and log.meta.source == "cfindi session"
+    assert log.meta.controller["mode"] == mode and log.meta.vehicle["uri"] == m.uri
+    t, z = log.series("stateEstimate.z")
+    z_ground = -z0  # ENU up [m] of the take-off point
+    assert len(t) > 300 and abs(z.max() - z_ground - 0.5) < 0.06 and z[-1] < z_ground + 0.05, \
+        (len(t), z_ground, z.max(), z[-1])
+    _, ref_d = log.series("host.ref_d")
+    assert abs(ref_d.min() - (z0 - 0.5)) < 1e-6  # the reference flown, NED [m]
+    states = [e["state"] for e in log.meta.events if e["kind"] == "state"]
+    assert {"takeoff", "moving", "flying", "landing", "landed"} <= set(states), states
+    assert any("superseded by hold" in e["text"] for e in log.meta.events)
 
 
-def test_estop_wins_and_bad_targets_are_refused(vehicle):
+def test_estop_wins_and_bad_targets_are_refused(vehicle, tmp_path):
     m, v = vehicle
+    (tmp_path / "file").write_text("")  # a flight log that cannot be written: nothing flies
+    bad = FlightSession(v, "offboard", safety=SAFETY, log_path=tmp_path / "file" / "f.csv")
+    start = bad.start()
+    assert not start.wait(10.0) and "cannot write the flight log" in start.message
+    assert not bad.takeoff(0.5, 1.0).wait(3.0) and bad.state == "error"
+    bad.close()
     s = FlightSession(v, "offboard", safety=SAFETY)
     with pytest.raises(ConfigError, match="geofence"):
         s.go_to((5.0, 0.0, -0.5))  # refused before anything is queued
@@ -155,9 +176,9 @@ def test_estop_wins_and_bad_targets_are_refused(vehicle):
     assert s.controller.safety.mode.value == "estop"  # still latched after close
 
 
-def test_link_loss_hands_over_to_the_failsafe(vehicle):
+def test_link_loss_hands_over_to_the_failsafe(vehicle, tmp_path):
     m, v = vehicle
-    s = FlightSession(v, "offboard", safety=SAFETY)
+    s = FlightSession(v, "offboard", safety=SAFETY, log_path=tmp_path / "loss.csv")
     z0 = float(_truth(m)[2])
     assert s.takeoff(0.4, 1.0).wait(15.0)
     moving = s.go_to((0.3, 0.0, z0 - 0.4), duration=3.0)
@@ -167,4 +188,7 @@ def test_link_loss_hands_over_to_the_failsafe(vehicle):
     assert not s.go_to((0.0, 0.0, -0.4)).wait(3.0)  # refused while the failsafe lands
     s.close()  # waits for the failsafe's landing, then detaches
     assert s.controller.safety.mode.value == "stopped"
+    # the failsafe is in the flight log with its reason
+    fs = [e for e in read_log(tmp_path / "loss.csv").meta.events if e["kind"] == "failsafe"]
+    assert fs and any("link lost" in e["text"] or "stale" in e["text"] for e in fs), fs
     assert float(_truth(m)[2]) > z0 - 0.1, "not on the ground after the failsafe landing"

@@ -33,6 +33,7 @@ def window(request, qtbot, tmp_path, monkeypatch):
     if "mock_cf" in request.fixturenames:
         request.getfixturevalue("mock_cf")
     monkeypatch.setenv("CFINDI_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("CFINDI_OUT", str(tmp_path / "out"))  # flight logs, missions, recordings
     win = MainWindow()
     qtbot.addWidget(win)
     win.resize(1500, 950)

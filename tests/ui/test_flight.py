@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from PySide6 import QtCore
 
+from cfindi.logs import read_log
 from tests.ui.conftest import connect
 from tests.ui.pixels import color_mask, grab
 from ui.session import supervisor_flags
@@ -14,7 +15,7 @@ def _z(win):
     return win.ctx.store.latest("stateEstimate.z") or 0.0
 
 
-def test_takeoff_step_land_then_estop(qtbot, window, mock_cf):
+def test_takeoff_step_land_then_estop(qtbot, window, mock_cf, tmp_path):
     win = window
     session = connect(qtbot, win, mock_cf.uri)
     win.plots_panel.plots[0].add_channel("motor.m1")
@@ -42,6 +43,14 @@ def test_takeoff_step_land_then_estop(qtbot, window, mock_cf):
     assert color_mask(img, "#D55E00").sum() > 5, "setpoint not drawn"
     qtbot.mouseClick(fp.land_btn, LEFT)
     qtbot.waitUntil(lambda: _z(win) < 0.05, timeout=6000)
+    # the flight's log: written to $CFINDI_OUT/flights, complete, the climb and the step in it
+    qtbot.waitUntil(lambda: fp.flight is None and fp.last_flight is not None, timeout=8000)
+    first = fp.last_flight.log_path
+    assert first.parent == tmp_path / "out" / "flights" and first.name.startswith("flight-onboard")
+    log = read_log(first)
+    assert not log.truncated and log["stateEstimate.z"].max() > 0.4
+    assert log["stateEstimate.x"].max() > x0 + 0.25
+    assert "landed" in [e["state"] for e in log.meta.events if e["kind"] == "state"]
     # fly again and stop with the Esc key: motors off, supervisor locked, vehicle falls
     qtbot.mouseClick(fp.takeoff_btn, LEFT)
     qtbot.waitUntil(lambda: _z(win) > 0.3, timeout=6000)
@@ -54,6 +63,9 @@ def test_takeoff_step_land_then_estop(qtbot, window, mock_cf):
     t_stop = win.ctx.store.t_last
     qtbot.waitUntil(lambda: win.ctx.store.t_last > t_stop + 0.3, timeout=2000)
     assert max(win.ctx.store.window("motor.m1", seconds=0.3)[1]) == 0.0
+    qtbot.waitUntil(lambda: fp.flight is None and fp.last_flight.log_path != first, timeout=8000)
+    stopped = read_log(fp.last_flight.log_path)  # the e-stopped flight has its own log
+    assert not stopped.truncated and stopped.meta.events[-1]["state"] == "estop"
     assert "EMERGENCY STOP" in win.console.plain_text()
     assert "SUP: " in win.console.plain_text()  # the vehicle's console text (supervisor lines)
     assert not win.test_errors, win.test_errors

@@ -23,7 +23,7 @@ from cfindi import frames
 from cfindi.errors import CfindiError
 from cfindi.fw import link_names as N
 from cfindi.offboard.safety import SafetyConfig
-from ui.context import AppContext
+from ui.context import AppContext, default_out_dir, fresh_path
 
 
 def _spin(lo: float, hi: float, val: float, suffix: str, step: float = 0.1) -> QtWidgets.QDoubleSpinBox:
@@ -113,6 +113,15 @@ class FlightPanel(QtWidgets.QWidget):
         note.setWordWrap(True)
         m.addWidget(note)
         m.addWidget(self.select_indi_btn)
+        self.log_box = QtWidgets.QCheckBox("flight log to")
+        self.log_box.setChecked(True)
+        self.log_box.setToolTip("every take-off .. landing writes a crash-safe flight log "
+                                "(CSV + JSON sidecar with the session's events)")
+        self.log_dir = QtWidgets.QLineEdit(str(default_out_dir("flights")))
+        log_row = QtWidgets.QHBoxLayout()
+        log_row.addWidget(self.log_box)
+        log_row.addWidget(self.log_dir, 1)
+        m.addLayout(log_row)
         self.gains_used = QtWidgets.QLabel("")
         self.gains_used.setObjectName("gainsUsed")
         self.gains_used.setWordWrap(True)
@@ -185,7 +194,10 @@ class FlightPanel(QtWidgets.QWidget):
                     raise CfindiError("not flying: take off first")
                 mode = self.mode.currentData()
                 gains = self.ctx.extras.get("offboard_gains") if mode == "offboard" else None
-                fs = FlightSession(session.vehicle, mode, gains=gains, safety=self.safety)
+                log = (fresh_path(self.log_dir.text().strip(), f"flight-{mode}", ".csv")
+                       if self.log_box.isChecked() else None)
+                fs = FlightSession(session.vehicle, mode, gains=gains, safety=self.safety,
+                                   log_path=log)
                 self.ctx.bridge.forward(fs.events, self.session_event.emit)
                 self.flight = session.mission = fs
                 self._lock_controls(True)
@@ -252,7 +264,8 @@ class FlightPanel(QtWidgets.QWidget):
         ctrl = fs.controller
         loop = "" if ctrl is None or fs.mode != "offboard" else \
             f"; host loop {ctrl.metrics().steps} steps at {ctrl.metrics().rate_hz:.0f} Hz"
-        self.gains_used.setText(f"last flight ({fs.mode}, {fs.state}): {fs.gains_label}{loop}")
+        log = "" if fs.log_path is None else f"; log {fs.log_path}"
+        self.gains_used.setText(f"last flight ({fs.mode}, {fs.state}): {fs.gains_label}{loop}{log}")
         self.flight_finished.emit(fs)
         again, self._after_close = self._after_close, None
         if again is not None:

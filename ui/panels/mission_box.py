@@ -7,14 +7,12 @@ Binds to ``cfindi.mission``: ``load_mission`` (validated before anything is sent
 """
 from __future__ import annotations
 
-import tempfile
-from pathlib import Path
 from typing import Any
 
 from PySide6 import QtCore, QtWidgets
 
 from cfindi.errors import CfindiError
-from ui.context import AppContext
+from ui.context import AppContext, default_out_dir, fresh_path
 from ui.widgets.browse_button import browse_button
 
 
@@ -67,7 +65,7 @@ class MissionBox(QtWidgets.QGroupBox):
         self.progress_event.connect(self._on_progress)
         self.runner: Any = None
         self.report: Any = None
-        self.out_dir = Path(tempfile.mkdtemp(prefix="cfindi-gui-missions-"))
+        self.out_dir = default_out_dir("missions")  #: a folder per run: log, report, plots
 
     def run_clicked(self) -> None:
         """Validate the file, then fly it in a worker; progress arrives through a signal."""
@@ -92,7 +90,7 @@ class MissionBox(QtWidgets.QGroupBox):
             session = self.ctx.require_session()
             runner = MissionRunner(mission, vehicle=session.vehicle, mode=self.mode_box.currentData(),
                                    gains=self.ctx.extras.get("offboard_gains"),  # None: the mission's set
-                                   out_dir=self.out_dir)
+                                   out_dir=fresh_path(self.out_dir, "run"))
         except (CfindiError, ValueError) as exc:
             self.ctx.bridge.report_error("mission", str(exc))
             self.result_lbl.setText("refused: " + str(exc).splitlines()[0])

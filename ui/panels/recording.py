@@ -8,7 +8,6 @@ Disturbance injections from the disturbance panel are written as events.
 from __future__ import annotations
 
 import dataclasses
-import time
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +16,7 @@ from PySide6 import QtCore, QtWidgets
 from cfindi.errors import CfindiError
 from cfindi.fw import link_names as N
 from cfindi.fw import names as fwn
-from ui.context import AppContext
+from ui.context import AppContext, default_out_dir, fresh_path
 
 #: what identification and the disturbance analysis need, plus pose and motors
 DEFAULT_VARS: tuple[str, ...] = (N.POS + N.RPY + N.GYRO + N.ACC_BODY + N.MOTOR
@@ -43,7 +42,7 @@ class RecordingPanel(QtWidgets.QWidget):
         self.rate.setSuffix(" Hz")
         self.vehicle = QtWidgets.QLineEdit("cf21")
         self.vehicle.setToolTip("vehicle model for the sidecar (cfindi/params/data/vehicles.toml)")
-        self.dir = QtWidgets.QLineEdit(str(Path.cwd() / "out" / "gui"))
+        self.dir = QtWidgets.QLineEdit(str(default_out_dir("gui")))
         self.start_btn = QtWidgets.QPushButton("Start recording")
         self.stop_btn = QtWidgets.QPushButton("Stop")
         self.stop_btn.setEnabled(False)
@@ -88,7 +87,7 @@ class RecordingPanel(QtWidgets.QWidget):
         missing = [n for n in self.names() if n not in toc]
         if missing:
             self.ctx.bridge.log("recording: not in the log TOC, skipped: " + ", ".join(missing))
-        path = Path(self.dir.text()) / time.strftime("gui-%Y%m%d-%H%M%S.csv")
+        path = fresh_path(self.dir.text(), "gui", ".csv")
         rate = self.rate.value()
         self.start_btn.setEnabled(False)
 
