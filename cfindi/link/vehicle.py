@@ -215,20 +215,37 @@ class Vehicle(VehicleCommands):
         self.telemetry.restart_all()
         return self
 
-    def close(self) -> None:
-        """Stop streaming (no handover), close the link and the threads. Idempotent."""
+    def close(self, timeout: float = 3.0) -> None:
+        """Stop streaming (no handover), close the link and the threads. Idempotent.
+
+        Returns within about ``timeout`` [s] even when cflib's ``close_link`` does not (it joins
+        its receive thread, which can wait forever on a peer that vanished mid-close): the link
+        is then abandoned to a daemon thread, with a warning.
+        """
         self._stop_monitor()
         if self.streamer is not None:
             self.streamer.close()
             self.streamer = None
         for s in self.telemetry.streams():
             s.stop()
-        if self.cf is not None:
-            try:
-                if self.cf.link is not None:
-                    self.cf.close_link()
-            except Exception as exc:  # noqa: BLE001
-                _log.debug("close_link: %s", exc)
+        cf = self.cf
+        if cf is not None and cf.link is not None:
+            done = threading.Event()
+
+            def _close() -> None:
+                try:
+                    cf.link_statistics.stop()  # else its ping thread may join itself on the error
+                    cf.close_link()
+                except Exception as exc:  # noqa: BLE001
+                    _log.debug("close_link: %s", exc)
+                finally:
+                    done.set()
+
+            threading.Thread(target=_close, name="cfindi-close-link", daemon=True).start()
+            if not done.wait(timeout):
+                _log.warning("%s: cflib close_link did not return within %.1f s; link abandoned",
+                             self.uri, timeout)
+                _release_cflib_fetchers(cf)
         self._set_state(LinkState.CLOSED)
 
     def __enter__(self) -> Vehicle:

@@ -143,3 +143,28 @@ def test_toc_cache_is_written_and_reused(mock_cf, tmp_path):
     v2.connect(5.0)
     assert v2.connect_time_s if hasattr(v2, "connect_time_s") else True
     v2.close()
+
+
+def test_close_returns_on_time_when_cflib_close_link_hangs(vehicle, caplog):
+    # cflib's close_link joins its receive thread, which can wait forever on a peer that
+    # vanished mid-close: hold the real close_link back and check close() still returns
+    release = threading.Event()
+    real_close = vehicle.cf.close_link
+    vehicle.cf.close_link = lambda: (release.wait(10.0), real_close())
+    t0 = time.monotonic()
+    vehicle.close(timeout=0.5)
+    assert time.monotonic() - t0 < 1.5 and vehicle.state == LinkState.CLOSED
+    assert "close_link did not return" in caplog.text
+    release.set()  # the abandoned close then completes on its daemon thread
+    closer = next(t for t in threading.enumerate() if t.name == "cfindi-close-link")
+    closer.join(5.0)
+    assert not closer.is_alive() and vehicle.cf.link is None
+
+
+def test_close_after_the_vehicle_vanished_is_quick(vehicle, mock_cf):
+    vehicle.telemetry.subscribe(list(N.POS), rate_hz=100)
+    mock_cf.stop()  # the peer is gone (port closed): cflib's receive thread sees errors
+    t0 = time.monotonic()
+    vehicle.close()
+    assert time.monotonic() - t0 < 3.5 and vehicle.state == LinkState.CLOSED
+    assert not [t for t in threading.enumerate() if t.name == "cfindi-close-link"]
