@@ -27,3 +27,23 @@ def mock_factory():
         errors = m.errors
         m.stop()
         assert not errors, errors[0]
+
+
+_RERUNS: list[tuple[str, str]] = []
+
+
+def pytest_runtest_logreport(report) -> None:
+    """Keep why a test needed its rerun (pytest-rerunfailures only names it)."""
+    if report.outcome == "rerun":
+        _RERUNS.append((report.nodeid, report.longreprtext))
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """Print the first failure of every rerun test: flaky tests get diagnosed, not ignored."""
+    if not _RERUNS:
+        return
+    terminalreporter.section("why tests were rerun (first failure, tail)")
+    for nodeid, text in _RERUNS:
+        terminalreporter.write_line(f"--- {nodeid}")
+        for line in text.strip().splitlines()[-25:]:
+            terminalreporter.write_line("    " + line)
