@@ -56,6 +56,38 @@ def _release_cflib_fetchers(cf: Crazyflie) -> None:
                 _log.debug("extended-type fetcher close: %s", exc)
 
 
+def _defer_link_errors(cf: Crazyflie) -> None:
+    """Run cflib's link-error handler on its own thread, once per link.
+
+    cflib 0.1.34 calls it inside ``Crazyflie.send_packet`` with the send lock held when a send
+    fails (the peer is gone: UDP port unreachable); the handler fires ``disconnected``, whose
+    ``link_statistics.stop()`` joins the ping thread — which waits for that same send lock: any
+    send on a dead link (a log-block delete, a setpoint) deadlocked the sending thread. Deferred,
+    the send returns and the handler runs unchanged (close the driver, connection_lost/failed).
+    Later errors of a link already being handled are dropped (its receive thread repeats them
+    until the handler stops it).
+    """
+    handler = cf._link_error_cb  # noqa: SLF001 - open_link() passes this to the driver
+    seen_lock, run_lock = threading.Lock(), threading.Lock()
+    handled: list[Any] = []  # the driver whose error is (being) handled
+
+    def deferred(errmsg: str) -> None:
+        link = cf.link
+        with seen_lock:
+            if handled and handled[0] is link:
+                return
+            handled[:] = [link]
+
+        def run() -> None:
+            with run_lock:  # one handler at a time (a later link's error waits for this one)
+                if cf.link is link:  # not already closed by close_link()
+                    handler(errmsg)
+
+        threading.Thread(target=run, name="cfindi-cflib-link-error", daemon=True).start()
+
+    cf._link_error_cb = deferred  # noqa: SLF001
+
+
 def default_cache_dir() -> Path:
     """TOC cache directory (``$CFINDI_CACHE`` or ``~/.cache/cfindi/toc``)."""
     base = os.environ.get("CFINDI_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "cfindi")
@@ -258,6 +290,7 @@ class Vehicle(VehicleCommands):
 
     # -- cflib callbacks (cflib threads) ------------------------------------------------------
     def _wire(self, cf: Crazyflie) -> None:
+        _defer_link_errors(cf)
         cf.fully_connected.add_callback(lambda uri: self._connected_ev.set())
         cf.connection_failed.add_callback(self._on_failed)
         cf.connection_lost.add_callback(lambda uri, msg: self._on_lost(f"cflib: {msg}"))
