@@ -34,8 +34,9 @@ def short_demo(mode: str, **safety) -> dict:
         {"type": "arm"},
         # onboard, the firmware outer loop drops velocity feed-forward (v_ref = K_xi (p_ref - p),
         # K_xi = 1/s): a 0.33 m/s ramp lags ~0.3 m and needs ~1.4-1.5 s after the ramp to be
-        # inside 5 cm (measured 2.92-3.00 s from the start, idle): 3.5 s, as the demo allows
-        {"type": "takeoff", "height": 0.5, "duration": 1.5, "hold": 2.0,
+        # inside 5 cm (measured 2.92-3.00 s from the start, idle): 3.5 s as in the demo, checked
+        # over the last 0.5 s of the step
+        {"type": "takeoff", "height": 0.5, "duration": 1.5, "hold": 2.5,
          "criteria": {"settle": {"tol": 0.05, "within": 3.5}}},
         {"type": "hover", "duration": 1.5, "criteria": {"max_error": 0.05}},
         {"type": "steps", "targets": [[0.5, 0.0, -0.5]], "hold": 4.0,
