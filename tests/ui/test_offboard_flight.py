@@ -7,6 +7,7 @@ import numpy as np
 from PySide6 import QtCore
 
 from cfindi.control.gains import ThesisGains
+from cfindi.fw import link_names as N
 from cfindi.offboard.safety import SafetyConfig
 from tests.ui.conftest import connect
 from tests.ui.pixels import grab
@@ -44,8 +45,9 @@ def test_offboard_gain_editor_refuses_bad_values_and_applies_good_ones(qtbot, wi
 def test_offboard_takeoff_and_land_through_the_buttons(qtbot, window, mock_cf):
     win = window
     session = connect(qtbot, win, mock_cf.uri)
-    win.plots_panel.plots[0].add_channel("motor.m1")
-    qtbot.waitUntil(lambda: "motor.m1" in session.subscribed, timeout=4000)
+    for name in ("motor.m1", *N.SIM_POS):  # sim.*: the mock's true position, over the link
+        win.plots_panel.plots[0].add_channel(name)
+    qtbot.waitUntil(lambda: {"motor.m1", *N.SIM_POS} <= set(session.subscribed), timeout=4000)
     ed = win.panels["IndiPanel"].offboard
     ed.set_new_value("k_xi.n", "1.2")
     ed.set_new_value("k_xi.e", "1.2")
@@ -67,20 +69,18 @@ def test_offboard_takeoff_and_land_through_the_buttons(qtbot, window, mock_cf):
     qtbot.waitUntil(lambda: fs.state == "flying", timeout=15000)
     assert fs.controller.outer.gains.k_xi == (1.2, 1.2, 1.0)  # the editor's gains are flown
     assert "edited: k_xi.n, k_xi.e" in fp.gains_used.text()
-    # hover: the mock's true position over 1.5 s of simulated time after 1 s of settling
-    target = np.array([0.0, 0.0, z0 - 0.5])
-    t_start = mock_cf.sim_time + 1.0
-    errs: list[float] = []
-
-    def sample() -> bool:
-        t = mock_cf.sim_time
-        if t >= t_start:
-            errs.append(float(np.linalg.norm(mock_cf.read(lambda v: v.x[0, 0:3].copy()) - target)))
-        return t >= t_start + 1.5
-
-    qtbot.waitUntil(sample, timeout=8000)
-    print(f"GUI offboard hover, true error over 1.5 s: max {max(errs):.4f} m ({len(errs)} samples)")
-    assert len(errs) > 20 and max(errs) < 0.05, max(errs)
+    # hover: the mock's true position (sim.* telemetry, ENU) over 1.5 s after 1 s of settling
+    # (store time axis) — every 100 Hz sample, however often this (busy) UI thread gets to poll
+    target = np.array([0.0, 0.0, -z0 + 0.5])
+    store = win.ctx.store
+    t_start = store.t_last + 1.0
+    qtbot.waitUntil(lambda: store.t_last >= t_start + 1.5, timeout=8000)
+    t, x = store.window("sim.x", seconds=1.5, t_end=t_start + 1.5)
+    truth = np.column_stack([x] + [np.interp(t, *store.window(n, seconds=1.6, t_end=t_start + 1.5))
+                                   for n in N.SIM_POS[1:]])
+    errs = np.linalg.norm(truth - target, axis=1)
+    print(f"GUI offboard hover, true error over 1.5 s: max {errs.max():.4f} m ({len(errs)} samples)")
+    assert len(errs) > 100 and errs.max() < 0.05, (len(errs), errs.max())
     assert mock_cf.read(lambda v: v.active_setpoint.source) == "rpyt"  # attitude, not HL/position
     steps_hover = fs.controller.metrics().steps
     assert steps_hover > 200  # the host outer loop ran at every telemetry sample
