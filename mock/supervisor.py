@@ -51,6 +51,8 @@ class Supervisor:
 
     def reset(self) -> None:
         self.state = State.PRE_FLIGHT_NOT_PASSED
+        self._now_ms: float = getattr(self, "_now_ms", 0.0)  #: vehicle time [ms], last update
+        self.since_ms = self._now_ms  #: vehicle time [ms] at which ``state`` was entered
         self.armed = not self.require_arming
         self.estop = False
         self.estop_wdt_kicked_ms: float | None = None
@@ -128,6 +130,7 @@ class Supervisor:
                setpoint_age_ms: float, setpoint_is_null: bool, now_ms: float) -> str:
         """Conditions -> transition table of fw supervisor_state_machine.c (+ Crashed, landed
         and preflight timeouts); returns 'run', 'level' (level-out) or 'off' (null setpoint)."""
+        self._now_ms = now_ms
         self._tumble(dt_ms, acc_g)
         kicked = self.estop_wdt_kicked_ms
         if kicked is not None and now_ms - kicked > ESTOP_WDT_MS:
@@ -188,6 +191,7 @@ class Supervisor:
         if s == self.state:
             return
         self.state = s
+        self.since_ms = self._now_ms
         if s == State.READY_TO_FLY:
             self._ready_ms = 0.0
         if s == State.LANDED:

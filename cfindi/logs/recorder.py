@@ -19,6 +19,7 @@ import abc
 
 import queue
 import threading
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,16 @@ def stream_blocks(*streams: Any) -> list[LogBlock]:
     """The sidecar's log blocks of every stream's plan (``None`` streams skipped)."""
     return [LogBlock(b.name, b.period_ms, tuple(v for v, _ in b.variables))
             for st in streams if st is not None for b in st.plan.blocks]
+
+
+@dataclass(frozen=True)
+class _Event:
+    """A queued sidecar event (:meth:`QueuedLogRecorder.event`)."""
+
+    t_cf: float
+    t_host: float
+    kind: str
+    fields: dict[str, Any]
 
 
 class QueuedLogRecorder(abc.ABC):
@@ -60,16 +71,23 @@ class QueuedLogRecorder(abc.ABC):
                 if self._stop.is_set():
                     return
                 continue
+            self._dispatch(item)
+
+    def _dispatch(self, item: Any) -> None:
+        if isinstance(item, _Event):
+            self.writer.add_event(item.t_cf, item.kind, host_t=item.t_host, **item.fields)
+        else:
             self._write(item)
 
     def event(self, t_host: float, kind: str, **fields: Any) -> None:
         """Add an event (step start, disturbance, ``mass_attach`` with ``mass_kg``, ...) at host
-        time ``t_host`` [s], mapped onto the Crazyflie clock with the newest sample."""
+        time ``t_host`` [s], mapped onto the Crazyflie clock with the newest sample. Any thread,
+        no I/O: the writer thread rewrites the sidecar (fsync'ed) in order with the rows."""
         if self.writer is None:
             return
         latest = self.stream.latest()
         t_cf = latest.t_cf + (t_host - latest.t_host) if latest is not None else 0.0
-        self.writer.add_event(t_cf, kind, host_t=t_host, **fields)
+        self._q.put(_Event(t_cf, t_host, kind, fields))
 
     def _finish(self) -> Path | None:
         """Stop the thread, write what is still queued, finalise the log (sidecar complete).
@@ -77,7 +95,7 @@ class QueuedLogRecorder(abc.ABC):
         self._stop.set()
         self._thread.join(timeout=5.0)
         while not self._q.empty():
-            self._write(self._q.get_nowait())
+            self._dispatch(self._q.get_nowait())
         if self.writer is not None:
             self.writer.close()
             return self.writer.path

@@ -270,12 +270,12 @@ class FlightSession:
                 loop.close(stop_stream=True)
             except Exception:  # noqa: BLE001 - the link may be gone; nothing else to undo
                 _log.exception("closing the control loop")
-        self._close_log()
         if self._reconnect is not None:
             self._reconnect.join(timeout=10.0)
         if self._pending is not None:
             self._pending[0].finish(False, "session closed")
         self._set_state("closed")
+        self._close_log()
 
     # -- callbacks (link / streamer threads) ---------------------------------------------------
     def _on_mode(self, mode: Mode) -> None:
@@ -326,7 +326,6 @@ class FlightSession:
             self._close_log()
             raise
         self.loop = loop
-        self._emit("info", f"flight log: {self.log_path}" if self._rec else "no flight log")
 
     def _close_log(self) -> None:
         rec, self._rec = self._rec, None

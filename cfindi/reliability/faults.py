@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from cfindi.reliability.mockhost import MockHost
+from cfindi.reliability.mockhost import MockHost, watchdog_times
 from cfindi.reliability.runtime import socket_fds, thread_names, wait_threads_gone
 
 #: fault settings of the degraded-link windows (mock FaultConfig fields)
@@ -150,13 +150,9 @@ def run_abort(mode: str, case: str, seed: int = 1) -> dict:
     # the vehicle's watchdog runs on its own (sim) clock: measure it there, so a stalled mock
     # process (its clock catches up afterwards) does not distort the figures
     sim_i = after[0]["sim_t"] if after else math.nan
-    last_sp = max((s["sim_t"] - (s["setpoint_age_ms"] or 0.0) / 1e3 for s in after),
-                  default=math.nan)
-    first = (lambda pred: next((s["sim_t"] for s in after if pred(s)), math.nan))
-    t_level = first(lambda s: s["sup"] == "WARNING_LEVEL_OUT")
-    t_off = first(lambda s: not any(s["pwm"]))
-    t_locked = first(lambda s: s["locked"])
-    t_ground = first(lambda s: s["pos"][2] > -0.03)  # within 3 cm of the ground
+    wd = watchdog_times(after)
+    last_sp = wd["last_setpoint"]
+    t_ground = next((s["sim_t"] for s in after if s["pos"][2] > -0.03), math.nan)  # within 3 cm
     vz_touch = max((s["vel"][2] for s in after if s["sim_t"] <= t_ground + 0.02), default=math.nan)
     fs = [e for e in rep.failsafe_events if e[0] >= ti] if inject else []
     return {
@@ -165,9 +161,9 @@ def run_abort(mode: str, case: str, seed: int = 1) -> dict:
         "failsafe_events": [[round(e[0] - ti, 3), e[1], e[2]] for e in fs],
         "detect_s": (fs[0][0] - ti) if fs else None,
         "last_setpoint_after_inject_s": last_sp - sim_i,
-        "level_out_after_last_setpoint_s": t_level - last_sp,
-        "motors_off_after_last_setpoint_s": t_off - last_sp,
-        "locked_after_last_setpoint_s": t_locked - last_sp,
+        "level_out_after_last_setpoint_s": wd["level_out"] - last_sp,
+        "motors_off_after_last_setpoint_s": wd["motors_off"] - last_sp,
+        "locked_after_last_setpoint_s": wd["locked"] - last_sp,
         "touchdown_after_inject_s": t_ground - sim_i,
         "touchdown_speed_m_s": vz_touch,
         "final": {k: final[k] for k in ("pos", "pwm", "sup", "locked")},

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cfindi.reliability.mockhost import MockHost
+from cfindi.reliability.mockhost import MockHost, watchdog_times
 
 MISSION = """[mission]
 name = "killme"
@@ -104,14 +104,14 @@ def run_kill(out_dir: str | Path, mode: str = "offboard", airborne_s: float = 2.
     after = [s for s in trace if s["t"] >= t_kill]
     # the watchdog runs on the vehicle's (sim) clock: measure it there
     sim_k = after[0]["sim_t"]
-    last_sp = max(s["sim_t"] - (s["setpoint_age_ms"] or 0.0) / 1e3 for s in after)
-    first = (lambda pred: next((s["sim_t"] for s in after if pred(s)), math.nan))
+    wd = watchdog_times(after)
+    last_sp = wd["last_setpoint"]
     res.update(
         kill_airborne_logged_s=air,
         last_setpoint_before_kill_s=sim_k - last_sp,
-        level_out_after_last_setpoint_s=first(lambda s: s["sup"] == "WARNING_LEVEL_OUT") - last_sp,
-        motors_off_after_last_setpoint_s=first(lambda s: not any(s["pwm"])) - last_sp,
-        locked_after_last_setpoint_s=first(lambda s: s["locked"]) - last_sp,
+        level_out_after_last_setpoint_s=wd["level_out"] - last_sp,
+        motors_off_after_last_setpoint_s=wd["motors_off"] - last_sp,
+        locked_after_last_setpoint_s=wd["locked"] - last_sp,
         roll_pitch_max_during_level_out_deg=max(
             (max(abs(s["roll"]), abs(s["pitch"])) for s in after if s["sup"] == "WARNING_LEVEL_OUT"),
             default=math.nan),

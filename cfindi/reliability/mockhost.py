@@ -48,8 +48,32 @@ def _snapshot(m: Any) -> dict:
     return {"t": time.monotonic(), "sim_t": now / 1e3, "pos": [float(a) for a in x[0:3]],
             "vel": [float(a) for a in x[3:6]], "roll": roll, "pitch": pitch,
             "pwm": [int(p) for p in v.pwm], "sup": v.supervisor.state.name,
+            "sup_since_t": v.supervisor.since_ms / 1e3,
             "sup_mode": v.sup_mode, "locked": bool(v.supervisor.is_locked),
             "setpoint_age_ms": None if not math.isfinite(age) else float(age)}
+
+
+def watchdog_times(after: list[dict]) -> dict[str, float]:
+    """When the vehicle's own watchdog acted, on its (sim) clock [s], from trace snapshots taken
+    after the ground station went silent: the last setpoint it got, level-out, motors off and
+    locked. Supervisor states are timed by their transition (``sup_since_t``), not by the
+    snapshot that first saw them, so a late snapshot (a paused mock process) does not shift them.
+    """
+    def first(pred: Any, exact: Any = None) -> float:
+        s = next((s for s in after if pred(s)), None)
+        if s is None:
+            return math.nan
+        return s["sup_since_t"] if exact is not None and exact(s) else s["sim_t"]
+
+    level = lambda s: s["sup"] == "WARNING_LEVEL_OUT"  # noqa: E731
+    locked = lambda s: s["sup"] == "LOCKED"  # noqa: E731 - the transition that cut the motors
+    return {
+        "last_setpoint": max((s["sim_t"] - (s["setpoint_age_ms"] or 0.0) / 1e3 for s in after),
+                             default=math.nan),
+        "level_out": first(level, level),
+        "motors_off": first(lambda s: not any(s["pwm"]), locked),
+        "locked": first(lambda s: s["locked"], locked),
+    }
 
 
 def _rss_kib(pid: int | str = "self") -> int:

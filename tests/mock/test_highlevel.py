@@ -59,13 +59,17 @@ def test_watchdog_level_out_then_lock(mock_factory, cflib_connect):
     _stream(m, lambda: cf.commander.send_zdistance_setpoint(6.0, 0, 0, 0.5), 0.6)
     t = _truth(m)
     assert t["roll"] > 3.0  # commanded roll
+    last_sp = m.read(lambda v: v.now_ms() - v.commander.age_ms(v.now_ms()))  # [ms]
     m.advance(1.2)  # > 500 ms without a setpoint: level out, altitude kept
     t = _truth(m)
     assert t["state"] == "WARNING_LEVEL_OUT"
     assert abs(t["roll"]) < 1.0 and t["z"] == pytest.approx(0.5, abs=0.1)
+    # entered at the first 25 Hz supervisor tick after 500 ms (the transition time is kept)
+    assert 500.0 < m.read(lambda v: v.supervisor.since_ms) - last_sp <= 540.0
     m.advance(1.0)  # > 2 s: motors off, locked
     t = _truth(m)
     assert t["state"] == "LOCKED" and m.read(lambda v: v.pwm) == [0, 0, 0, 0]
+    assert 2000.0 < m.read(lambda v: v.supervisor.since_ms) - last_sp <= 2040.0
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 1.0)
     assert _truth(m)["z"] < 0.02  # stays locked until reboot
     cf.param.set_value("sim.reboot", 1)

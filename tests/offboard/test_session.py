@@ -136,7 +136,7 @@ def test_takeoff_hover_goto_land(vehicle, mode, tmp_path):
     _, ref_d = log.series("host.ref_d")
     assert abs(ref_d.min() - (z0 - 0.5)) < 1e-6  # the reference flown, NED [m]
     states = [e["state"] for e in log.meta.events if e["kind"] == "state"]
-    assert {"takeoff", "moving", "flying", "landing", "landed"} <= set(states), states
+    assert {"takeoff", "moving", "flying", "landing", "landed", "closed"} <= set(states), states
     assert any("superseded by hold" in e["text"] for e in log.meta.events)
 
 

@@ -65,7 +65,8 @@ def test_takeoff_step_land_then_estop(qtbot, window, mock_cf, tmp_path):
     assert max(win.ctx.store.window("motor.m1", seconds=0.3)[1]) == 0.0
     qtbot.waitUntil(lambda: fp.flight is None and fp.last_flight.log_path != first, timeout=8000)
     stopped = read_log(fp.last_flight.log_path)  # the e-stopped flight has its own log
-    assert not stopped.truncated and stopped.meta.events[-1]["state"] == "estop"
+    states = [e["state"] for e in stopped.meta.events if e["kind"] == "state"]
+    assert not stopped.truncated and states[-2:] == ["estop", "closed"], states
     assert "EMERGENCY STOP" in win.console.plain_text()
     assert "SUP: " in win.console.plain_text()  # the vehicle's console text (supervisor lines)
     assert not win.test_errors, win.test_errors
