@@ -16,7 +16,7 @@ disconnect), ``names``, ``plan.blocks`` and ``latest()`` (a sample with ``t_cf``
 from __future__ import annotations
 
 import abc
-
+import logging
 import queue
 import threading
 from dataclasses import dataclass
@@ -25,6 +25,8 @@ from typing import Any
 
 from cfindi.logs.meta import LogBlock, LogMeta
 from cfindi.logs.writer import LogWriter
+
+_log = logging.getLogger(__name__)
 
 
 def stream_blocks(*streams: Any) -> list[LogBlock]:
@@ -74,10 +76,13 @@ class QueuedLogRecorder(abc.ABC):
             self._dispatch(item)
 
     def _dispatch(self, item: Any) -> None:
-        if isinstance(item, _Event):
-            self.writer.add_event(item.t_cf, item.kind, host_t=item.t_host, **item.fields)
-        else:
-            self._write(item)
+        try:
+            if isinstance(item, _Event):
+                self.writer.add_event(item.t_cf, item.kind, host_t=item.t_host, **item.fields)
+            else:
+                self._write(item)
+        except Exception:  # noqa: BLE001 - one bad row/event must not end the recording
+            _log.exception("flight log %s: writing failed", getattr(self.writer, "path", None))
 
     def event(self, t_host: float, kind: str, **fields: Any) -> None:
         """Add an event (step start, disturbance, ``mass_attach`` with ``mass_kg``, ...) at host

@@ -35,7 +35,7 @@ class FlightRecorder(QueuedLogRecorder):
         controller: the :class:`~cfindi.offboard.controller.FlightController` (reference, mode).
         meta: sidecar metadata.
         extra: a second stream whose samples are written as their own rows.
-        keep_arrays: keep the rows :meth:`arrays` returns in memory (~100 B/sample; a mission's
+        keep_arrays: keep the rows :meth:`arrays` returns in memory (~216 B/sample; a mission's
             criteria need them, an open-ended interactive flight only writes the log).
     """
 

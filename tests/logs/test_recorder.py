@@ -13,6 +13,8 @@ from cfindi.link.planner import BlockPlan
 from cfindi.link.telemetry import Sample
 from cfindi.logs import LogMeta, read_log, sidecar_path
 from cfindi.logs.recorder import StreamRecorder
+from cfindi.mission.recorder import FlightRecorder
+from cfindi.offboard.safety import Mode
 
 
 class _Stream:
@@ -59,3 +61,27 @@ def test_samples_from_a_link_thread_events_and_close(tmp_path):
     side = json.loads(sidecar_path(path).read_text())
     assert side["complete"] is True
     assert log.meta.blocks[0].name == "imu" and log.meta.blocks[0].variables == ("gyro.x", "acc.z")
+
+
+def test_events_are_written_by_the_writer_thread_and_a_failing_item_does_not_stop_it(tmp_path):
+    stream = _Stream()
+    stream.names = ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z")
+    ctrl = SimpleNamespace(reference=SimpleNamespace(at=lambda t: (np.zeros(3), None)),
+                           last_command={}, safety=SimpleNamespace(mode=Mode.NOMINAL))
+    rec = FlightRecorder(tmp_path / "f.csv", stream, ctrl, LogMeta(source="test"),
+                         keep_arrays=False)
+    caller = threading.current_thread()
+    writers: list[threading.Thread] = []
+    add_event = rec.writer.add_event
+    rec.writer.add_event = lambda *a, **k: (writers.append(threading.current_thread()),
+                                            add_event(*a, **k))
+    pos = {"stateEstimate.x": 0.0, "stateEstimate.y": 0.0, "stateEstimate.z": 0.5}
+    stream.emit(Sample(1.0, 101.0, pos))
+    rec.event(101.0, "failsafe", mode="hover", reason="link lost")  # e.g. from the link thread
+    stream.emit(Sample(1.01, 101.01, {"stateEstimate.x": 0.0}))  # a broken row: KeyError
+    stream.emit(Sample(1.02, 101.02, pos))
+    log = read_log(rec.close())
+    assert writers and caller not in writers  # the sidecar was rewritten off the caller thread
+    assert log.events("failsafe")[0]["reason"] == "link lost"
+    np.testing.assert_allclose(log.time, [1.0, 1.02])  # the row after the broken one is there
+    assert rec.arrays()["t_cf"].size == 0  # keep_arrays=False: nothing held in memory
