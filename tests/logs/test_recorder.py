@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import threading
+import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -80,8 +81,13 @@ def test_events_are_written_by_the_writer_thread_and_a_failing_item_does_not_sto
     rec.event(101.0, "failsafe", mode="hover", reason="link lost")  # e.g. from the link thread
     stream.emit(Sample(1.01, 101.01, {"stateEstimate.x": 0.0}))  # a broken row: KeyError
     stream.emit(Sample(1.02, 101.02, pos))
+    stream.emit(Sample(3.0, 103.0, pos))  # past the writer's reorder window: 1.0, 1.02 written
+    deadline = time.monotonic() + 5.0
+    while rec.writer.n_samples < 2 and time.monotonic() < deadline:  # the writer thread's work
+        time.sleep(0.01)
+    assert rec.writer.n_samples == 2 and rec._thread.is_alive()  # it survived the broken row
     log = read_log(rec.close())
     assert writers and caller not in writers  # the sidecar was rewritten off the caller thread
     assert log.events("failsafe")[0]["reason"] == "link lost"
-    np.testing.assert_allclose(log.time, [1.0, 1.02])  # the row after the broken one is there
+    np.testing.assert_allclose(log.time, [1.0, 1.02, 3.0])  # rows after the broken one are there
     assert rec.arrays()["t_cf"].size == 0  # keep_arrays=False: nothing held in memory
