@@ -53,3 +53,18 @@ def connect(qtbot, win, uri: str, timeout_ms: int = 8000):
     qtbot.waitUntil(lambda: win.ctx.session is not None or bool(win.test_errors), timeout=timeout_ms)
     assert win.ctx.session is not None, win.test_errors
     return win.ctx.session
+
+
+def wait_for(qtbot, win, pred, timeout_ms: int, what: str) -> None:
+    """``qtbot.waitUntil`` that, on timeout, says what the GUI showed (flight status, errors,
+    the last console lines) instead of only that it timed out."""
+    import pytestqt.exceptions
+
+    try:
+        qtbot.waitUntil(pred, timeout=timeout_ms)
+    except pytestqt.exceptions.TimeoutError:
+        fp = win.panels.get("FlightPanel")
+        status = fp.status.text() if fp is not None else ""
+        tail = win.console.plain_text().splitlines()[-8:]
+        raise AssertionError(f"{what}: not within {timeout_ms} ms; flight status {status!r}; "
+                             f"errors {win.test_errors}; console tail {tail}") from None

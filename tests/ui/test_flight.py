@@ -4,7 +4,7 @@ from __future__ import annotations
 from PySide6 import QtCore
 
 from cfindi.logs import read_log
-from tests.ui.conftest import connect
+from tests.ui.conftest import connect, wait_for
 from tests.ui.pixels import color_mask, grab
 from ui.session import supervisor_flags
 
@@ -27,7 +27,7 @@ def test_takeoff_step_land_then_estop(qtbot, window, mock_cf, tmp_path):
     fp.height.setValue(0.5)
     fp.duration.setValue(1.0)
     qtbot.mouseClick(fp.takeoff_btn, LEFT)
-    qtbot.waitUntil(lambda: _z(win) > 0.4, timeout=8000)
+    wait_for(qtbot, win, lambda: _z(win) > 0.4, 8000, "take-off to 0.4 m")
     qtbot.waitUntil(lambda: supervisor_flags(win.ctx.store.latest("supervisor.info")).get("is_flying"),
                     timeout=3000)
     # +x position step of 0.3 m from the take-off setpoint
@@ -53,7 +53,7 @@ def test_takeoff_step_land_then_estop(qtbot, window, mock_cf, tmp_path):
     assert "landed" in [e["state"] for e in log.meta.events if e["kind"] == "state"]
     # fly again and stop with the Esc key: motors off, supervisor locked, vehicle falls
     qtbot.mouseClick(fp.takeoff_btn, LEFT)
-    qtbot.waitUntil(lambda: _z(win) > 0.3, timeout=6000)
+    wait_for(qtbot, win, lambda: _z(win) > 0.3, 6000, "second take-off to 0.3 m")
     qtbot.keyClick(win.plots_panel.window, QtCore.Qt.Key.Key_Escape)  # focus anywhere: app shortcut
     assert win.connect_bar.estop_count == 1
     qtbot.waitUntil(lambda: supervisor_flags(win.ctx.store.latest("supervisor.info")).get("is_locked"),

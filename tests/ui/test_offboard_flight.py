@@ -9,7 +9,7 @@ from PySide6 import QtCore
 from cfindi.control.gains import ThesisGains
 from cfindi.fw import link_names as N
 from cfindi.offboard.safety import SafetyConfig
-from tests.ui.conftest import connect
+from tests.ui.conftest import connect, wait_for
 from tests.ui.pixels import grab
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
@@ -66,7 +66,7 @@ def test_offboard_takeoff_and_land_through_the_buttons(qtbot, window, mock_cf):
     fs = fp.flight
     assert fs is not None and fs.mode == "offboard"
     assert not fp.mode.isEnabled() and not fp.mission_box.run_btn.isEnabled()  # locked in flight
-    qtbot.waitUntil(lambda: fs.state == "flying", timeout=15000)
+    wait_for(qtbot, win, lambda: fs.state == "flying", 15000, "offboard take-off")
     assert fs.controller.outer.gains.k_xi == (1.2, 1.2, 1.0)  # the editor's gains are flown
     assert "edited: k_xi.n, k_xi.e" in fp.gains_used.text()
     # hover: the mock's true position (sim.* telemetry, ENU) over 1.5 s after 1 s of settling
@@ -114,7 +114,7 @@ def test_closing_the_window_mid_flight_lands_first(qtbot, window, mock_cf):
     z0 = mock_cf.read(lambda v: float(v.x[0, 2]))
     qtbot.mouseClick(fp.takeoff_btn, LEFT)
     fs = fp.flight
-    qtbot.waitUntil(lambda: fs.state == "flying", timeout=15000)
+    wait_for(qtbot, win, lambda: fs.state == "flying", 15000, "offboard take-off")
     qtbot.mouseClick(win.connect_bar.connect_btn, LEFT)  # disconnect refused while flying
     assert any("mission is running" in e for e in win.test_errors)
     win.close()  # lands (cancel), closes the flight session, then the link
