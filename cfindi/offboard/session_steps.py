@@ -105,8 +105,6 @@ def refusal(estop: bool, ctrl: Any, *, need_ready: bool, ready: bool, started: b
     return ""
 
 
-
-
 def checked_goto(pos_ned: Any, yaw: float | None, duration: float,
                  safety: SafetyConfig) -> np.ndarray:
     """A go-to's target as a (3,) NED [m] array; ConfigError for non-finite coordinates, yaw
@@ -121,6 +119,7 @@ def checked_goto(pos_ned: Any, yaw: float | None, duration: float,
         raise ConfigError(f"go-to target {p.round(3).tolist()} m NED is outside the geofence "
                           f"{safety.fence_min}..{safety.fence_max}")
     return p
+
 
 def failsafe_state(estop: bool, ctrl: Any) -> tuple[str, str, str, bool] | None:
     """The session state a latched e-stop or a controller failsafe forces: ``(state, text, why,
