@@ -72,9 +72,9 @@ def test_watchdog_level_out_then_lock(mock_factory, cflib_connect):
     assert 2000.0 < m.read(lambda v: v.supervisor.since_ms) - last_sp <= 2040.0
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 1.0)
     assert _truth(m)["z"] < 0.02  # stays locked until reboot
-    cf.param.set_value("sim.reboot", 1)
-    m.advance(0.2)
-    assert _truth(m)["state"] != "LOCKED"
+    cf.param.set_value("sim.reboot", 1)  # queued by cflib: sent when its param thread runs
+    # the stepped clock only moves on advance(): step it until the write has arrived
+    assert wait_until(lambda: (m.advance(0.02), _truth(m)["state"] != "LOCKED")[1], timeout=5.0)
 
 
 def test_supervisor_bitfield_arming_and_emergency_stop(mock_factory, cflib_connect):
