@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,8 +22,6 @@ def default_out_dir(kind: str) -> Path:
 def fresh_path(folder: str | Path, prefix: str, suffix: str = "") -> Path:
     """``folder/prefix-YYYYmmdd-HHMMSS[-k]suffix`` that does not exist yet (never overwrites
     an earlier flight's file)."""
-    import time
-
     base = Path(folder) / time.strftime(f"{prefix}-%Y%m%d-%H%M%S")
     path, k = Path(f"{base}{suffix}"), 2
     while path.exists():

@@ -88,6 +88,32 @@ def _defer_link_errors(cf: Crazyflie) -> None:
     cf._link_error_cb = deferred  # noqa: SLF001
 
 
+def _close_in_background(cf: Crazyflie, *, silent: bool) -> threading.Event:
+    """``cf.close_link()`` on a daemon thread (it joins cflib's receive thread: up to ~1.5 s, or
+    forever on a peer that vanished mid-close); the returned event is set when it returned.
+    Stops the ping thread first (else it may join itself on the link error). ``silent``: a
+    discarded link whose commander must not send cflib's closing zero setpoint; its
+    extended-type fetcher is released afterwards."""
+    done = threading.Event()
+
+    def _close() -> None:
+        try:
+            cf.link_statistics.stop()
+            if silent:
+                cf.commander.send_setpoint = lambda *a, **k: None
+            cf.close_link()
+            if silent:
+                _release_cflib_fetchers(cf)
+        except Exception as exc:  # noqa: BLE001 - the link may be half gone already
+            _log.debug("close_link: %s", exc)
+        finally:
+            done.set()
+
+    name = "cfindi-abort-connect" if silent else "cfindi-close-link"
+    threading.Thread(target=_close, name=name, daemon=True).start()
+    return done
+
+
 def default_cache_dir() -> Path:
     """TOC cache directory (``$CFINDI_CACHE`` or ``~/.cache/cfindi/toc``)."""
     base = os.environ.get("CFINDI_CACHE") or os.path.join(os.path.expanduser("~"), ".cache", "cfindi")
@@ -204,20 +230,10 @@ class Vehicle(VehicleCommands):
         # cflib's close_link joins its receive thread (up to ~1.5 s): do it in the background on
         # a discarded Crazyflie so a timeout returns on time; the next connect makes a new one.
         cf, self.cf = self.cf, None
-
-        def _close() -> None:
-            try:
-                if cf is not None:
-                    cf.link_statistics.stop()  # else cflib's ping thread joins itself on the error
-                    # close_link() first sends a zero RPYT setpoint: from a discarded link it can
-                    # reach the vehicle once the radio recovers and cut the motors mid-air
-                    cf.commander.send_setpoint = lambda *a, **k: None
-                    cf.close_link()
-                    _release_cflib_fetchers(cf)
-            except Exception as exc:  # noqa: BLE001
-                _log.debug("close after failed connect: %s", exc)
-
-        threading.Thread(target=_close, name="cfindi-abort-connect", daemon=True).start()
+        if cf is not None:
+            # close_link() first sends a zero RPYT setpoint: from a discarded link it can reach
+            # the vehicle once the radio recovers and cut the motors mid-air
+            _close_in_background(cf, silent=True)
         self._set_state(state)
 
     def reconnect(self, timeout: float = 10.0, *, attempt_timeout: float = 1.5) -> Vehicle:
@@ -262,19 +278,7 @@ class Vehicle(VehicleCommands):
             s.stop()
         cf = self.cf
         if cf is not None and cf.link is not None:
-            done = threading.Event()
-
-            def _close() -> None:
-                try:
-                    cf.link_statistics.stop()  # else its ping thread may join itself on the error
-                    cf.close_link()
-                except Exception as exc:  # noqa: BLE001
-                    _log.debug("close_link: %s", exc)
-                finally:
-                    done.set()
-
-            threading.Thread(target=_close, name="cfindi-close-link", daemon=True).start()
-            if not done.wait(timeout):
+            if not _close_in_background(cf, silent=False).wait(timeout):
                 _log.warning("%s: cflib close_link did not return within %.1f s; link abandoned",
                              self.uri, timeout)
                 _release_cflib_fetchers(cf)
