@@ -26,18 +26,23 @@ def _pid_available() -> bool:
     return _available("cfindi.fw.pid", "pid_tick_kernel")
 
 
-def make_controller(value: int, vehicle):
-    """Adapter for ``stabilizer.controller = value`` and the value the firmware reports."""
+def make_controller(value: int, vehicle, adapters: dict | None = None):
+    """Adapter for ``stabilizer.controller = value`` and the value the firmware reports.
+
+    ``adapters`` (kind -> adapter) holds the ones already built: a controller's state is
+    created once per power-on, as the firmware's static variables.
+    """
     if value == CONTROLLER_AUTO:
         value = CONTROLLER_PID if _pid_available() else CONTROLLER_INDI
-    if value == CONTROLLER_PID and _pid_available():
-        from mock.ctrl_adapters import PidAdapter
-        return PidAdapter(vehicle, vehicle.pid_prm.vec), CONTROLLER_PID
-    if value != CONTROLLER_INDI and _pid_available():  # unknown: the firmware's default (PID)
-        from mock.ctrl_adapters import PidAdapter
-        return PidAdapter(vehicle, vehicle.pid_prm.vec), CONTROLLER_PID
-    from mock.ctrl_adapters import IndiAdapter
-    return IndiAdapter(vehicle, vehicle.indi_prm.vec), CONTROLLER_INDI
+    kind = CONTROLLER_INDI
+    if value != CONTROLLER_INDI and _pid_available():  # PID, or unknown: the fw default (PID)
+        kind = CONTROLLER_PID
+    adapters = {} if adapters is None else adapters
+    if kind not in adapters:
+        from mock.ctrl_adapters import IndiAdapter, PidAdapter
+        adapters[kind] = (PidAdapter(vehicle, vehicle.pid_prm.vec) if kind == CONTROLLER_PID
+                          else IndiAdapter(vehicle, vehicle.indi_prm.vec))
+    return adapters[kind], kind
 
 
 def indi_params() -> list[tuple[str, str, float | int, bool]]:

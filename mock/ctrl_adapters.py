@@ -61,7 +61,7 @@ class _Adapter(abc.ABC):
     """Common tick: setpoint vector cached per setpoint object, inputs, kernel, outputs."""
 
     N_STATE = L.N_FS
-    PWM, MREQ, CTRL = L.FS_PWM, L.FS_MREQ, L.FS_CTRL
+    PWM, MREQ, CTRL, STEP, VBATF = L.FS_PWM, L.FS_MREQ, L.FS_CTRL, L.FS_STEP, L.FS_VBATF
 
     def __init__(self, vehicle, prm: np.ndarray) -> None:
         self.v = vehicle
@@ -75,13 +75,28 @@ class _Adapter(abc.ABC):
 
     @abc.abstractmethod
     def reset(self) -> None:
-        """(Re)initialise the controller state, as the firmware's controller init."""
+        """Power-on state (every static variable of the controller zero) + its init."""
+
+    @abc.abstractmethod
+    def switch_init(self, vbat_f: float) -> None:
+        """The firmware's controller init on a ``stabilizer.controller`` switch: only what that
+        init resets; the controller's other static variables keep their values. ``vbat_f`` is
+        the stabilizer's supply-voltage filter (one on board, carried over from the last
+        controller)."""
+
+    @property
+    def vbat_f(self) -> float:
+        """The filtered supply voltage this state holds [V]."""
+        return float(self.st[self.VBATF])
 
     @abc.abstractmethod
     def _tick(self) -> None:
         """Run the controller kernel once on ``self.inp`` / ``self.sp``."""
 
-    def step(self, sp, sensed) -> tuple[list[int], list[int]]:
+    def step(self, sp, sensed, tick: int) -> tuple[list[int], list[int]]:
+        """One controller call at stabilizer tick ``tick`` (1, 2, ... since boot; the kernels
+        count it themselves, so it is handed over as the count before this call)."""
+        self.st[self.STEP] = tick - 1
         if sp is not self._sp_obj:
             fw_setpoint(sp, self.sp)
             self._sp_obj = sp
@@ -105,9 +120,16 @@ class IndiAdapter(_Adapter):
     """stabilizer.controller = 3."""
 
     def reset(self) -> None:
-        """controllerINDIInit (the supply-voltage filter restarts at 4.2 V as at boot)."""
+        """Boot: zero state + controllerINDIInit (the supply-voltage filter starts at 4.2 V)."""
         self.st[:] = 0.0
         fw_init_kernel(self.st, self.prm, N.VBAT_INIT)
+        self._sp_obj = None
+
+    def switch_init(self, vbat_f: float) -> None:
+        """controllerINDIInit: ν, u_act, u_in, the filters and the position PID only;
+        T_inner, actuatorThrust, attitudeDesired, du keep their values."""
+        self.st[L.FS_VBATF] = vbat_f
+        fw_init_kernel(self.st, self.prm, vbat_f)
         self._sp_obj = None
 
     def _tick(self) -> None:
@@ -122,10 +144,18 @@ class PidAdapter(_Adapter):
     """stabilizer.controller = 1 (the firmware's default controller)."""
 
     N_STATE = P.N_PS
-    PWM, MREQ, CTRL = P.PS_PWM, P.PS_MREQ, P.PS_CTRL
+    PWM, MREQ, CTRL, STEP, VBATF = P.PS_PWM, P.PS_MREQ, P.PS_CTRL, P.PS_STEP, P.PS_VBATF
 
     def reset(self) -> None:
+        """Boot: zero state + controllerPidInit."""
         P.pid_init_kernel(self.st, N.VBAT_INIT)
+        self._sp_obj = None
+
+    def switch_init(self, vbat_f: float) -> None:
+        """controllerPidInit = attitudeControllerInit + positionControllerInit: the PIDs'
+        integrals and memories; attitudeDesired, rateDesired, actuatorThrust are kept."""
+        self.st[P.PS_POS:P.PS_ATTDES] = 0.0
+        self.st[P.PS_VBATF] = vbat_f
         self._sp_obj = None
 
     def _tick(self) -> None:
@@ -145,3 +175,4 @@ def warm_kernels(vehicle) -> None:
     for cls, prm in ((IndiAdapter, vehicle.indi_prm.vec), (PidAdapter, vehicle.pid_prm.vec)):
         scratch = cls(vehicle, prm.copy())
         scratch._tick()
+        scratch.switch_init(scratch.vbat_f)

@@ -90,6 +90,7 @@ class Vehicle:
         self.io = VehicleIO(self)
         self.controller = None
         self.controller_kind = 0
+        self._adapters: dict = {}  #: controller kind -> adapter (static state while powered)
         self._want_controller = options.controller
         self.pending: list[Callable[[], None]] = []  # run at the next step (fw: next iteration)
         self.link_actions: list[Callable[[], None]] = []  # run after the reply has been sent
@@ -140,8 +141,8 @@ class Vehicle:
         self.gust_until = -1.0
         self.gust_t0 = 0.0
         self._sense(self.sf)
-        if self.controller is not None:
-            self.controller.reset()
+        for adapter in self._adapters.values():  # power-on: every controller's state zero
+            adapter.reset()
 
     def bind_params(self, store) -> None:
         """Hook firmware params (controller select, stop, ...) and the sim.* group."""
@@ -157,8 +158,14 @@ class Vehicle:
         self._select_controller(int(store.get("stabilizer.controller")))
 
     def _select_controller(self, value: int) -> None:
-        """fw controllerInit(): switching (re)initialises the controller with current params."""
-        ctrl, kind = make_controller(value, self)
+        """fw controllerInit(): switching runs the new controller's init with the current
+        params. Each controller's static state lives as long as the vehicle is powered (one
+        adapter per kind, kept across switches); the stabilizer tick (``self.k``) keeps
+        counting and the supply-voltage filter carries over."""
+        ctrl, kind = make_controller(value, self, self._adapters)
+        if ctrl is not self.controller:
+            vbat_f = self.controller.vbat_f if self.controller is not None else ctrl.vbat_f
+            ctrl.switch_init(vbat_f)
         self.controller, self.controller_kind = ctrl, kind
         if self.params is not None and int(self.params.get("stabilizer.controller")) != kind:
             self.params.toc.by_name["stabilizer.controller"].value = kind  # fw: no notification
@@ -279,8 +286,12 @@ class Vehicle:
         elif mode == "level":
             sp = _level_out(sp)
         self.active_setpoint = sp
+        fault: Exception | None = None
         if self.controller is not None:
-            self.pwm, self.motor_req = self.controller.step(sp, self.sensed)
+            try:
+                self.pwm, self.motor_req = self.controller.step(sp, self.sensed, self.k)
+            except Exception as exc:  # noqa: BLE001 - re-raised after the physics step
+                fault = exc  # the plant must never skip a step: last motor command held
         if mode == "off":
             self.pwm = [0, 0, 0, 0]
         if self.params.get("motorPowerSet.enable"):
@@ -296,6 +307,8 @@ class Vehicle:
         vp, w = self.vp, self.x[0, 13:17].tolist()
         self.battery.step([vp.thrust_lin * wi + vp.thrust_quad * wi * wi for wi in w], SIM_DT)
         self._sense(sf[0])
+        if fault is not None:
+            raise fault  # recorded by the server loop, which keeps stepping
 
     def _hl_tick(self, now: float) -> None:
         """fw crtpCommanderHighLevelGetSetpoint: follow the estimate while disabled/stopped

@@ -28,7 +28,10 @@ from cfindi.fw.pid import (
     N_PIDP, N_POSPID_STATE, cap_angle, pos_pid_reset_kernel, pos_pid_step_kernel,
 )
 
-_J = dict(cache=True, fastmath=False)
+#: error_model="numpy": a division by zero gives ±inf/NaN as the firmware's float32 code does
+#: (a poisoned ``g1_p = 0``, ``g1_r + g2 = 0``, a singular outer-loop matrix, ``filt_cutoff = 0``)
+#: instead of numba's default ZeroDivisionError, which would abort the whole 1 kHz step.
+_J = dict(cache=True, fastmath=False, error_model="numpy")
 
 # parameter vector indices (order of names.INDI_PARAM_NAMES, checked in cfindi.fw.indi)
 IP_THR_THRESHOLD, IP_BOUND, IP_G1P, IP_G1Q, IP_G1R, IP_G2 = 0, 1, 2, 3, 4, 5
@@ -257,8 +260,8 @@ def fw_tick_kernel(st: np.ndarray, prm: np.ndarray, inp: np.ndarray, sp: np.ndar
         b = prm[IP_BOUND]
         for i in range(3):  # 11, 12
             v = st[FS_U_H + N_HIST * i + 2] + st[FS_DU + i]
-            if not math.isfinite(v):
-                v = 0.0  # safety: a zero g1 would give inf/NaN (undefined behaviour on board)
+            # as the firmware's clamp(): ±inf -> ±bound_ctrl_input, NaN passes (comparisons
+            # false) and becomes 0 only at the int16 conversion (power.trunc_int16)
             st[FS_UIN + i] = _clamp(v, -b, b)
             st[FS_UACT + i] = st[FS_UACT + i] + prm[IP_ACT + i] * (st[FS_UIN + i] - st[FS_UACT + i])
     st[FS_THRUST] = st[FS_ACTTHRUST]  # 13

@@ -25,7 +25,7 @@ from cfindi.fw.names import (
     VMOTOR2THRUST,
 )
 
-_J = dict(cache=True, fastmath=False)
+_J = dict(cache=True, fastmath=False, error_model="numpy")
 _C0, _C1, _C2, _C3 = VMOTOR2THRUST
 _P = -_C2 / (3.0 * _C3)
 _R = _C1 / (3.0 * _C3)
@@ -33,9 +33,23 @@ _R = _C1 / (3.0 * _C3)
 
 @nb.njit(**_J, inline="always")
 def trunc_int16(x: float) -> float:
-    """C float -> int16_t conversion: truncation toward zero, saturated (value kept as float)."""
-    t = math.trunc(x)
-    return -32768.0 if t < -32768.0 else (32767.0 if t > 32767.0 else t)
+    """C float -> int16_t conversion: truncation toward zero, saturated (value kept as float);
+    NaN -> 0 as the Cortex-M4's VCVT gives it."""
+    if x != x:
+        return 0.0
+    if x >= 32767.0 or x <= -32768.0:  # before math.trunc (int64 in numba: inf would wrap)
+        return 32767.0 if x > 0.0 else -32768.0
+    return float(math.trunc(x))
+
+
+@nb.njit(**_J, inline="always")
+def to_int32(x: float) -> float:
+    """C float -> int32_t on the Cortex-M4 (VCVT): truncation toward zero, saturated, NaN -> 0."""
+    if x != x:
+        return 0.0
+    if x >= 2147483647.0 or x <= -2147483648.0:
+        return 2147483647.0 if x > 0.0 else -2147483648.0
+    return float(math.trunc(x))
 
 
 @nb.njit(**_J)
@@ -43,10 +57,10 @@ def mix_legacy_kernel(thrust: float, roll: float, pitch: float, yaw: float, out:
     """Legacy mixer; roll/pitch/yaw are int16 values (as floats); out (4,) int32 values as floats."""
     r = math.trunc(roll / 2.0)
     p = math.trunc(pitch / 2.0)
-    out[0] = math.trunc(thrust - r + p + yaw)
-    out[1] = math.trunc(thrust - r - p - yaw)
-    out[2] = math.trunc(thrust + r - p + yaw)
-    out[3] = math.trunc(thrust + r + p - yaw)
+    out[0] = to_int32(thrust - r + p + yaw)
+    out[1] = to_int32(thrust - r - p - yaw)
+    out[2] = to_int32(thrust + r - p + yaw)
+    out[3] = to_int32(thrust + r + p - yaw)
 
 
 @nb.njit(**_J)
