@@ -32,6 +32,9 @@ def run(args: argparse.Namespace) -> int:
     from PySide6 import QtCore
 
     from ui.main_window import MainWindow
+    from cfindi.warmup import ensure_kernels
+
+    ensure_kernels("gui")  # numba kernels ready before the window and any link (cold: a line)
 
     app = pg.mkQApp("cfindi")
     win = MainWindow(fps=args.fps)

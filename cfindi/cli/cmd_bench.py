@@ -30,6 +30,9 @@ def _cmd(args: argparse.Namespace) -> int:
     from cfindi.bench.machine import describe_machine
 
     names = list(BENCHMARKS) if args.name == "all" else [args.name]
+    from cfindi.warmup import ensure_kernels
+
+    ensure_kernels("bench")  # no benchmark may time a numba compilation
     report: dict = {"machine": describe_machine(), "benchmarks": {}}
     for name in names:
         try:

@@ -1,6 +1,8 @@
 """`cfindi demo`: the whole project in one command.
 
-Starts the embedded mock Crazyflie in-process (an ephemeral UDP port, real CRTP through cflib),
+Loads (or, on a cold cache, compiles) the numba kernels first, then starts the mock Crazyflie in
+its own process (``python -m mock``: an ephemeral UDP port, real CRTP through cflib; a real
+vehicle never shares the ground station's GIL) for each mode,
 flies the demo mission (take-off, the thesis' position steps, the 5 g mass drop, landing) first
 with the firmware INDI onboard, then with the thesis INDI outer loop on this computer (offboard),
 and writes flight logs, JSON reports and plots into ``--out`` (default ``out/demo``), plus
@@ -30,19 +32,25 @@ def load_demo_mission():
     return mission_from_dict(tomllib.loads(text), source="demo.toml")
 
 
+#: a mock process loads its (already cached) kernels and binds within seconds; generous for load
+MOCK_START_TIMEOUT_S = 60.0
+
+
 def run_demo(out: Path, modes: tuple[str, ...], *, seed: int = 1, quiet: bool = False) -> dict:
-    """Fly the demo in each mode on a fresh embedded mock; returns the combined report."""
+    """Fly the demo in each mode on a fresh mock process; returns the combined report."""
     from cfindi.cli.cmd_fly import fly
-    from mock import MockCrazyflie
+    from cfindi.warmup import ensure_kernels
+    from mock.process import MockProcess
 
     mission = load_demo_mission()
     combined: dict = {"mission": mission.name, "modes": {}}
+    combined["kernels"] = ensure_kernels("demo")  # before any timed operation
     t0 = time.monotonic()
     for mode in modes:
-        with MockCrazyflie(port=0, speed="realtime", seed=seed) as mock_cf:
+        with MockProcess(controller=0, seed=seed, timeout=MOCK_START_TIMEOUT_S) as proc:
             if not quiet:
-                print(f"\n=== {mode} INDI on the embedded mock {mock_cf.uri} ===", flush=True)
-            rep = fly(mission, uri=mock_cf.uri, mode=mode, out=str(out), quiet=quiet)
+                print(f"\n=== {mode} INDI on the mock process {proc.uri} ===", flush=True)
+            rep = fly(mission, uri=proc.uri, mode=mode, out=str(out), quiet=quiet)
         if not quiet:
             print("\n".join(rep.lines()), flush=True)
         combined["modes"][mode] = {

@@ -62,6 +62,9 @@ def _cmd(args: argparse.Namespace) -> int:
     from cfindi.link.backend import scheme_of
 
     scheme_of(args.uri)  # an unsupported URI: one clear LinkError (exit 2), not a traceback
+    from cfindi.warmup import ensure_kernels
+
+    ensure_kernels("fly")  # numba kernels loaded/compiled before the link opens
     out = args.out or str(Path("out") / mission.name)
     report = fly(mission, uri=args.uri, mode=args.mode, out=out, gains=args.gains)
     print("\n".join(report.lines()))

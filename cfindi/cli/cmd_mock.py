@@ -51,6 +51,9 @@ def run_mock(args: argparse.Namespace) -> int:
         raise ConfigError("--speed stepped is for in-process tests (MockCrazyflie.advance)")
     faults = FaultConfig(args.loss_in, args.loss_out, args.latency_ms, args.jitter_ms,
                          args.dup_in, args.dup_out).validate()
+    from cfindi.warmup import ensure_kernels
+
+    ensure_kernels("mock")  # before the first instance serves its link
     mocks = []
     try:
         for i in range(args.count):
