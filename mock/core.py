@@ -40,9 +40,12 @@ class Core:
         self.console = ConsoleService(self._send)
         self.vehicle = Vehicle(self.options, now_ms=lambda: self._now_ms(),
                                console=self.console.write)
+        self.mem = MemService()
+        own = {"memTst.errCntW": lambda: self.mem.tester.error_count}
         # TOC order: the firmware's general groups, the INDI groups, then the vehicle's extras
         for spec in fwtoc.LOG_VARS:
-            self.log_toc.add(spec.name, spec.ctype, self.vehicle.getter(spec.name))
+            self.log_toc.add(spec.name, spec.ctype,
+                             own.get(spec.name) or self.vehicle.getter(spec.name))
         for spec in fwtoc.PARAMS:
             self.param_toc.add(spec.name, spec.ctype, spec.default, readonly=spec.readonly,
                                persistent=spec.persistent, core=spec.core)
@@ -51,13 +54,16 @@ class Core:
         for name, ctype, default, ro, persistent in self.vehicle.extra_params():
             self.param_toc.add(name, ctype, default, readonly=ro, persistent=persistent)
         self.params = ParamStore(self.param_toc, persist_path)
+        self.params.on_change("memTst.resetW",
+                              lambda e: setattr(self.mem.tester, "reset_requested", int(e.value)))
+        self.mem.tester.on_reset = lambda: setattr(self.param_toc.by_name["memTst.resetW"],
+                                                   "value", 0)
         self.logs = LogBlocks(self.log_toc)
         self.vehicle.bind_params(self.params)
         self.params.apply_stored()
         self.vehicle.step()  # warm-up: load/compile the numba kernels before the first client
         warm_kernels(self.vehicle)  # ... of the controller that is not active too
         self.vehicle.reboot()
-        self.mem = MemService()
         self.vehicle.memory = self.mem.trajectory
         services = [
             LinkService(lambda: self.params.get("crtpsrv.echoDelay")),

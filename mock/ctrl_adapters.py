@@ -10,6 +10,7 @@ tick while ``filt_cutoff`` only acts in ``fw_init_kernel`` (a controller switch)
 from __future__ import annotations
 
 import abc
+import math
 
 import numpy as np
 
@@ -163,6 +164,20 @@ class PidAdapter(_Adapter):
 
     def log_value(self, name: str) -> float:
         return 0.0  # the INDI groups are not updated while PID flies (as in the firmware)
+
+    _LOG_SLOTS = {"cmd_thrust": P.PS_CTRL, "cmd_roll": P.PS_CTRL + 1, "cmd_pitch": P.PS_CTRL + 2,
+                  "cmd_yaw": P.PS_CTRL + 3, "actuatorThrust": P.PS_ACTTHRUST,
+                  "roll": P.PS_ATTDES, "pitch": P.PS_ATTDES + 1, "yaw": P.PS_ATTDES + 2,
+                  "rollRate": P.PS_RATEDES, "pitchRate": P.PS_RATEDES + 1,
+                  "yawRate": P.PS_RATEDES + 2}
+
+    def controller_log(self, var: str) -> float:
+        """controller_pid.c ``controller.*`` log group from this state and the last inputs."""
+        if var in self._LOG_SLOTS:
+            return float(self.st[self._LOG_SLOTS[var]])
+        g = self.inp[L.FI_GYRO:L.FI_GYRO + 3]  # deg/s FLU as sensorData.gyro
+        return {"r_roll": math.radians(g[0]), "r_pitch": -math.radians(g[1]),
+                "r_yaw": math.radians(g[2]), "accelz": float(self.inp[L.FI_ACC + 2])}[var]
 
 
 def warm_kernels(vehicle) -> None:

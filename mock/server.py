@@ -28,6 +28,10 @@ from mock.clock import SimClock
 from mock.faults import Faults
 
 CLIENT_TIMEOUT_S = 1.0  #: fw RADIO_ACTIVITY_TIMEOUT_MS: client gone after 1 s of silence
+#: requested socket buffers [bytes] (Linux caps them at net.core.rmem_max/wmem_max and doubles
+#: them for bookkeeping): a back-to-back burst of 5000 CRTP datagrams (≈ 1 KiB of kernel memory
+#: each) must fit while the loop thread is busy with a simulation chunk
+SOCKET_BUFFER_BYTES = 8 << 20
 TICK_S = 0.005  #: wall time between loop wake-ups when nothing else is due (chunk size)
 POLL_EVERY = 8  #: steps between socket polls while catching up
 
@@ -63,8 +67,16 @@ class MockServer:
         except (OSError, OverflowError) as exc:  # OverflowError: port outside 0..65535
             self.sock.close()
             raise LinkError(f"cannot bind udp://{host}:{port}: {exc}") from exc
+        for opt in (socket.SO_RCVBUF, socket.SO_SNDBUF):
+            try:
+                self.sock.setsockopt(socket.SOL_SOCKET, opt, SOCKET_BUFFER_BYTES)
+            except OSError:  # pragma: no cover - the default buffer then
+                pass
         self.sock.setblocking(False)
         self.host, self.port = self.sock.getsockname()[:2]
+        #: datagrams read by the receiver thread, with their arrival time (perf_counter)
+        self._rxq: collections.deque[tuple[bytes, tuple, float]] = collections.deque()
+        self._rx_thread: threading.Thread | None = None
         self.client: tuple | None = None
         self.last_rx = 0.0
         self.rx_count = 0
@@ -97,15 +109,19 @@ class MockServer:
             self.clock.restart()
             self._thread = threading.Thread(target=self._run, name=f"mock-{self.port}",
                                             daemon=True)
+            self._rx_thread = threading.Thread(target=self._rx_loop, name=f"mock-rx-{self.port}",
+                                               daemon=True)
+            self._rx_thread.start()
             self._thread.start()
         return self
 
     def stop(self, timeout: float = 5.0) -> None:
         self._stop.set()
         self._wake()
-        if self._thread is not None:
-            self._thread.join(timeout)
-        self._thread = None
+        for t in (self._thread, self._rx_thread):
+            if t is not None:
+                t.join(timeout)
+        self._thread = self._rx_thread = None
         for s in (self.sock, self._wake_r, self._wake_w):
             try:
                 s.close()
@@ -178,8 +194,8 @@ class MockServer:
             if clock.wall_until_next(now) == 0.0 and clock.pending(now):
                 timeout = 0.0
             if timeout > 0:
-                try:
-                    select.select([self.sock, self._wake_r], [], [], timeout)
+                try:  # the receiver thread wakes the loop when datagrams arrive
+                    select.select([self._wake_r], [], [], timeout)
                 except (OSError, ValueError):
                     break
             self.cpu_time = time.thread_time() - cpu0
@@ -213,16 +229,39 @@ class MockServer:
         while self._later and self._later[0][0] <= now:
             _, _, datagram, addr = heapq.heappop(self._later)
             self._send(datagram, addr)
-        for _ in range(256):
+        if self._rx_thread is None:  # not serving (synchronous stepping): read directly
+            self._read_socket(self._rxq)
+        q = self._rxq
+        for _ in range(len(q)):  # what has arrived so far; later ones at the next poll
+            datagram, addr, t_rx = q.popleft()
+            self._receive(datagram, addr, t_rx)
+
+    def _read_socket(self, q: collections.deque) -> int:
+        """Move every datagram waiting in the socket to ``q``; returns how many."""
+        n = 0
+        while True:
             try:
                 datagram, addr = self.sock.recvfrom(64)
             except (BlockingIOError, InterruptedError):
-                return
+                return n
             except ConnectionResetError:  # Windows: ICMP from a closed client (Pitfall 12)
                 continue
             except OSError:
+                return n
+            q.append((datagram, addr, time.perf_counter()))
+            n += 1
+
+    def _rx_loop(self) -> None:
+        """Receiver thread: empties the socket as datagrams arrive (the loop thread may be in a
+        simulation chunk) and wakes the loop. The deque is the only shared state (its append
+        and popleft are atomic)."""
+        while not self._stop.is_set():
+            try:
+                ready, _, _ = select.select([self.sock], [], [], 0.2)
+            except (OSError, ValueError):
                 return
-            self._receive(datagram, addr, now)
+            if ready and self._read_socket(self._rxq):
+                self._wake()
 
     def _receive(self, datagram: bytes, addr: tuple, now: float) -> None:
         times = self.faults.incoming(now)

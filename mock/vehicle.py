@@ -21,6 +21,7 @@ from cfindi.dynamics import actuators
 from cfindi.dynamics.plant import PlantStepper
 from cfindi.dynamics.sensors import SensorConfig
 from cfindi.dynamics.state import NDIST, NX
+from cfindi.fw.toc import CONTROLLER_PID, FLOW_DECK_PARAM
 from cfindi.params.vehicle import load_vehicle
 from mock.battery import Battery
 from mock.clock import SIM_DT
@@ -50,6 +51,7 @@ class VehicleOptions:
     noise: float = 1.0  #: scale of every sensor/estimate noise (0 = ideal)
     require_arming: bool = False  #: CONFIG_MOTORS_REQUIRE_ARMING (CF2.1 default: n)
     battery_soc: float = 1.0
+    flow_deck: bool = True  #: a Flow deck v2 is fitted (deck.bcFlow2 = 1), as the thesis flew
     name: str = field(default="cf")
 
 
@@ -109,6 +111,12 @@ class Vehicle:
     def extra_params(self):
         return indi_params() + self.io.extra_params()
 
+    def pid_log(self, var: str) -> float:
+        """``controller.<var>`` of controller_pid.c: the PID's static variables (0 until the
+        PID has run since power-on; frozen while another controller flies)."""
+        pid = self._adapters.get(CONTROLLER_PID)
+        return 0.0 if pid is None else pid.controller_log(var)
+
     # -- lifecycle --------------------------------------------------------------------------
     def reboot(self) -> None:
         """Vehicle at rest at the start position; supervisor, planner, filters reset."""
@@ -151,6 +159,8 @@ class Vehicle:
         from mock.ctrl_adapters import PID_PRM_NAMES, PRM_NAMES, LiveParams
         self.indi_prm = LiveParams(store, PRM_NAMES)
         self.pid_prm = LiveParams(store, PID_PRM_NAMES)
+        if self.opt.flow_deck:  # deck flags are read-only: set at boot by the deck driver
+            store.toc.by_name[FLOW_DECK_PARAM].value = 1
         if int(store.get("stabilizer.estimator")) == 0:  # fw: auto -> the Kalman filter (2)
             store.toc.by_name["stabilizer.estimator"].value = 2  # with a flow deck, silently
         if self._want_controller:

@@ -134,9 +134,20 @@ class VehicleIO:
                 return lambda: v.motor_req[i]
             return lambda: v.pwm[i]
         if group == "controller":
-            return lambda: v.controller.output(var) if v.controller else 0.0
+            if var == "ctr_yaw":  # stabilizer.c: control.yaw of the active controller
+                return lambda: v.controller.output("cmd_yaw") if v.controller else 0
+            return lambda: v.pid_log(var)
         if group == "ctrltarget":
             return lambda: _target(v.active_setpoint, var)
+        if name == "stabilizer.intToOut":
+            # the mock samples and commands in one step: no interrupt-to-output latency
+            return lambda: 0
+        if name == "supervisor.accNorm":
+            return lambda: math.sqrt(sum(a * a for a in self.acc_g()))
+        if name == "sys.testLogParam":  # int8 view of the u8 param, as the firmware's log
+            return lambda: _int8(self.store.get("system.testLogParam")) if self.store else 0
+        if name in ("pm.extVbat", "pm.extVbatMV", "pm.extCurr", "pm.chargeCurrent"):
+            return lambda: 0  # no external voltage/current sensing deck, not charging
         return lambda: self._fw()[name]
 
     def _pm_state(self) -> int:
@@ -255,11 +266,20 @@ def _kin_acc(quat: np.ndarray, f_frd: np.ndarray, g: float) -> np.ndarray:
     return a
 
 
+def _int8(value: float) -> int:
+    v = int(value) & 0xFF
+    return v - 256 if v > 127 else v
+
+
 def _target(sp, var: str) -> float:
-    """fw stabilizer.c ctrltarget.*: position, velocity, acceleration, attitude.roll/pitch and
-    attitudeRate.yaw of the setpoint the controller sees."""
+    """fw stabilizer.c ctrltarget.*: position, velocity, acceleration, attitude.roll/pitch,
+    attitudeRate.yaw, thrust and the modes of the setpoint the controller sees."""
     if sp is None:
         return 0.0
+    if var.startswith("mode_"):
+        return 0 if var == "mode_quat" else int(getattr(sp, var))
+    if var == "thrust":
+        return sp.thrust
     idx = {"x": 0, "y": 1, "z": 2}
     if var in idx:
         return sp.position[idx[var]]

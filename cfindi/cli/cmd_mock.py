@@ -28,6 +28,8 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
                    help="sensor/estimate noise scale (0 = ideal)")
     p.add_argument("--persist", help="JSON file of the persistent-parameter store "
                                      "(instance i: FILE.i when --count > 1)")
+    p.add_argument("--no-flow-deck", action="store_true",
+                   help="no Flow deck v2 fitted (deck.bcFlow2 = 0; default: fitted)")
     p.add_argument("--require-arming", action="store_true",
                    help="motors need an arming command (CONFIG_MOTORS_REQUIRE_ARMING=y)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
@@ -65,7 +67,8 @@ def run_mock(args: argparse.Namespace) -> int:
                 faults=faults,
                 persist=persist, vehicle=args.vehicle, seed=args.seed + i,
                 start=(i * args.spacing, 0.0, 0.0), controller=args.controller,
-                noise=args.noise, require_arming=args.require_arming))
+                noise=args.noise, require_arming=args.require_arming,
+                flow_deck=not args.no_flow_deck))
         for m in mocks:
             print(m.uri, flush=True)
         stop = threading.Event()

@@ -14,17 +14,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-#: Log TOC type codes (fw ``log.h``; cflib ``LogTocElement.types``).
-LOG_TYPE_CODES: dict[str, int] = {
-    "uint8_t": 1, "uint16_t": 2, "uint32_t": 3, "int8_t": 4,
-    "int16_t": 5, "int32_t": 6, "float": 7, "FP16": 8,
-}
-#: Param TOC low-nibble type codes (fw ``param.h``; cflib ``ParamTocElement.types``).
-PARAM_TYPE_CODES: dict[str, int] = {
-    "int8_t": 0x00, "int16_t": 0x01, "int32_t": 0x02, "int64_t": 0x03, "FP16": 0x05,
-    "float": 0x06, "double": 0x07, "uint8_t": 0x08, "uint16_t": 0x09, "uint32_t": 0x0A,
-    "uint64_t": 0x0B,
-}
+from cflib.crazyflie.log import LogTocElement
+from cflib.crazyflie.param import ParamTocElement
+
+def _cflib_type_codes(table: dict) -> dict[str, int]:
+    """cflib's TOC type table ``{code: (name, struct format, size)}`` as ``{name: code}``."""
+    return {name: code for code, (name, *_rest) in table.items()}
+
+
+#: Log TOC type codes (fw ``log.h``), from cflib's own table (``LogTocElement.types``).
+LOG_TYPE_CODES: dict[str, int] = _cflib_type_codes(LogTocElement.types)
+#: Param TOC low-nibble type codes (fw ``param.h``), from cflib's ``ParamTocElement.types``.
+PARAM_TYPE_CODES: dict[str, int] = _cflib_type_codes(ParamTocElement.types)
 PARAM_EXTENDED = 0x10  #: type flag: extended type follows (persistent)
 PARAM_CORE = 0x20  #: type flag: core parameter (stable API)
 PARAM_RO = 0x40  #: type flag: read-only
@@ -80,14 +81,33 @@ LOG_VARS: tuple[LogVarSpec, ...] = tuple(
     + _f("motor", "m1 m2 m3 m4", "0..65535", "final PWM ratio", "uint16_t")
     + _f("motor", "m1req m2req m3req m4req", "", "after battery compensation, before cap",
          "int32_t")
-    + _f("controller", "cmd_thrust cmd_roll cmd_pitch cmd_yaw", "motor units", "controller output")
+    + [LogVarSpec("stabilizer.intToOut", "uint32_t", "us",
+                  "sensor interrupt to motor output latency (stabilizer.c inToOutLatency)")]
+    # controller_pid.c: updated only while the PID controller runs (static variables)
+    + _f("controller", "cmd_thrust cmd_roll cmd_pitch cmd_yaw", "motor units",
+         "PID controller output")
+    + _f("controller", "r_roll r_pitch r_yaw", "rad/s", "gyro as the PID uses it")
+    + _f("controller", "accelz", "g", "acc.z") + _f("controller", "actuatorThrust", "motor units")
+    + _f("controller", "roll pitch yaw", "deg", "PID attitudeDesired")
+    + _f("controller", "rollRate pitchRate yawRate", "deg/s", "PID rateDesired")
+    + [LogVarSpec("controller.ctr_yaw", "int16_t", "", "control.yaw (stabilizer.c)")]
     + _f("ctrltarget", "x y z", "m", "setpoint position")
     + _f("ctrltarget", "vx vy vz", "m/s", "setpoint velocity")
     + _f("ctrltarget", "ax ay az", "m/s^2", "setpoint acceleration")
     + _f("ctrltarget", "roll pitch", "deg", "setpoint.attitude.roll/pitch")
     + _f("ctrltarget", "yaw", "deg/s", "setpoint.attitudeRate.yaw (as the firmware logs it)")
+    + _f("ctrltarget", "thrust", "motor units", "setpoint.thrust")
+    + _f("ctrltarget", "mode_x mode_y mode_z mode_roll mode_pitch mode_yaw mode_quat", "",
+         "setpoint.mode.* (0 disable, 1 abs, 2 velocity)", "uint8_t")
     + [LogVarSpec("pm.vbat", "float", "V", "battery voltage"),
        LogVarSpec("pm.vbatMV", "uint16_t", "mV", "battery voltage"),
+       LogVarSpec("pm.extVbat", "float", "V", "external battery voltage (no sensor: 0)"),
+       LogVarSpec("pm.extVbatMV", "uint16_t", "mV", "external battery voltage"),
+       LogVarSpec("pm.extCurr", "float", "A", "external current sensor (no sensor: 0)"),
+       LogVarSpec("pm.chargeCurrent", "float", "A", "charge current (not charging: 0)"),
+       LogVarSpec("sys.testLogParam", "int8_t", "", "value of the system.testLogParam param"),
+       LogVarSpec("supervisor.accNorm", "float", "g", "norm of the accelerometer reading"),
+       LogVarSpec("memTst.errCntW", "uint32_t", "", "memory-tester write verification errors"),
        LogVarSpec("pm.state", "int8_t", "",
                   "0 battery, 1 charging, 2 charged, 3 low power, 4 shutdown"),
        LogVarSpec("pm.batteryLevel", "uint8_t", "%", "charge estimate"),
@@ -101,6 +121,21 @@ LOG_VARS: tuple[LogVarSpec, ...] = tuple(
 )
 
 _u8 = "uint8_t"
+
+#: ``deck.bc*`` (u8, read-only; 1 when the deck is attached): one per deck driver in
+#: ``src/deck/drivers/src/`` (bcLoadcell once), core flag as each driver declares it — the
+#: list the firmware's simulation deck backend (``deck.c`` for CONFIG_PLATFORM_SIM) mirrors.
+DECK_PARAMS: tuple[tuple[str, bool], ...] = (
+    ("bcACS37800", False), ("bcActiveMarker", True), ("bcAI", True), ("bcBigQuad", True),
+    ("bcBuzzer", True), ("bcCam", True), ("bcCamLink", False), ("bcColorLedBot", True),
+    ("bcColorLedTop", True), ("bcCPPM", False), ("bcDWM1000", True), ("bcFlapperDeck", True),
+    ("bcFlow", True), ("bcFlow2", True), ("bcGTGPS", False), ("bcLedRing", True),
+    ("bcLhTester", False), ("bcLighthouse4", True), ("bcLoadcell", False), ("bcLoco", True),
+    ("bcMultiranger", True), ("bcOA", False), ("bcServo", True), ("bcUSD", True),
+    ("bcZRanger", True), ("bcZRanger2", True),
+)
+#: the deck flag the mock's flow deck sets (the thesis flew a Flow deck v2)
+FLOW_DECK_PARAM = "deck.bcFlow2"
 
 #: General param TOC (everything but the INDI groups and sim.*).
 PARAMS: tuple[ParamSpec, ...] = (
@@ -134,14 +169,20 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("motorPowerSet.m2", "uint16_t", 0),
     ParamSpec("motorPowerSet.m3", "uint16_t", 0),
     ParamSpec("motorPowerSet.m4", "uint16_t", 0),
-    ParamSpec("pm.lowVoltage", "float", 3.2, persistent=True, unit="V"),
-    ParamSpec("pm.criticalLowVoltage", "float", 3.0, persistent=True, unit="V"),
+    ParamSpec("pm.lowVoltage", "float", 3.2, persistent=True, core=True, unit="V"),
+    ParamSpec("pm.criticalLowVoltage", "float", 3.0, persistent=True, core=True, unit="V"),
     ParamSpec("supervisor.infdmp", _u8, 0, doc="1: dump the supervisor state to the console"),
     ParamSpec("supervisor.prefltTimeout", "uint16_t", 30000, persistent=True, unit="ms",
               doc="armed time allowed before flying (fw supervisor.c)"),
     ParamSpec("supervisor.landedTimeout", "uint16_t", 3000, persistent=True, unit="ms"),
     ParamSpec("supervisor.tmblChckEn", _u8, 1, persistent=True, doc="tumble check enable"),
+    ParamSpec("supervisor.spinupTimeout", "uint16_t", 2000, persistent=True, unit="ms",
+              doc="arming spin-up time (ARMING_SPINUP_TIMEOUT_MS)"),
+    ParamSpec("supervisor.crashDetectGs", "float", 0.0, persistent=True, unit="g",
+              doc="crash detection threshold on |acc| - 1 g (0: off)"),
+    ParamSpec("system.selftestPassed", "int8_t", 1, readonly=True, core=True),
     ParamSpec("system.forceArm", _u8, 0),
+    ParamSpec("system.testLogParam", _u8, 0, doc="sets the sys.testLogParam log variable"),
     ParamSpec("system.taskDump", _u8, 0),
     ParamSpec("system.storageStats", _u8, 0),
     ParamSpec("health.startPropTest", _u8, 0),
@@ -151,14 +192,8 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("ring.effect", _u8, 6, persistent=True),
     ParamSpec("ring.neffect", "uint32_t", 20, readonly=True),
     ParamSpec("ring.headlightEnable", _u8, 0, doc="LED-ring headlight (read by cfclient)"),
-    ParamSpec("deck.bcFlow", _u8, 0, readonly=True, core=True),
-    ParamSpec("deck.bcFlow2", _u8, 1, readonly=True, core=True, doc="a flow deck v2 is fitted"),
-    ParamSpec("deck.bcZRanger", _u8, 0, readonly=True, core=True),
-    ParamSpec("deck.bcZRanger2", _u8, 0, readonly=True, core=True),
-    ParamSpec("deck.bcLighthouse4", _u8, 0, readonly=True, core=True),
-    ParamSpec("deck.bcLoco", _u8, 0, readonly=True, core=True),
-    ParamSpec("deck.bcDWM1000", _u8, 0, readonly=True, core=True),
-    ParamSpec("deck.bcLedRing", _u8, 0, readonly=True, core=True),
+    ParamSpec("memTst.resetW", _u8, 0, doc="1: zero memTst.errCntW at the next tester write"),
+    *(ParamSpec(f"deck.{n}", _u8, 0, readonly=True, core=core) for n, core in DECK_PARAMS),
     ParamSpec("firmware.revision0", "uint32_t", 0x2A18FC29, readonly=True, core=True,
               doc="first 8 hex digits of the git revision (2a18fc29 = 2026.08)"),
     ParamSpec("firmware.revision1", "uint16_t", 0, readonly=True, core=True),

@@ -49,4 +49,7 @@ def init_drivers() -> None:
             import cflib.crtp
 
             cflib.crtp.init_drivers()
+            from cfindi.link import udp_buffer
+
+            udp_buffer.install()  # bursts from the vehicle must not overflow cflib's socket
             _initialised = True

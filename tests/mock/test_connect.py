@@ -57,12 +57,13 @@ def test_param_defaults_match_catalogue(mock_factory, cflib_connect):
     m = mock_factory()
     cf = cflib_connect(m)
     for spec in fwtoc.PARAMS:
-        if spec.name in ("stabilizer.controller", "stabilizer.estimator"):
-            continue  # auto-select resolves 0 to the firmware's choice (PID, Kalman)
+        if spec.name in ("stabilizer.controller", "stabilizer.estimator", "deck.bcFlow2"):
+            continue  # auto-select resolves 0 to the firmware's choice (PID, Kalman); the deck
         got = float(cf.param.get_value(spec.name))
         assert got == pytest.approx(float(spec.default), rel=1e-6), spec.name
     assert cf.param.get_value("stabilizer.controller") == "1"
     assert cf.param.get_value("stabilizer.estimator") == "2"
+    assert cf.param.get_value("deck.bcFlow2") == "1"  # the default mock has a flow deck
 
 
 def test_reconnect_same_object(mock_factory):
