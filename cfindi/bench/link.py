@@ -97,6 +97,44 @@ def _echo(cf, n: int) -> tuple[list[float], float]:
     return rtts, rate
 
 
+BURST_PACKETS = 5000  #: back-to-back echoes, as cflib's own link bandwidth test sends them
+
+
+def _burst(cf, n: int = BURST_PACKETS, settle_s: float = 2.0) -> dict:
+    """Send ``n`` echo packets back to back through cflib (no window) and count the echoes.
+
+    Over the radio none is lost (the Crazyradio's send queue blocks the sender); over UDP a
+    receive buffer that overflows on either side loses them."""
+    from cflib.crtp.crtpstack import CRTPPacket
+
+    got: set[int] = set()
+    cond = threading.Condition()
+    base = 2 * 10**6
+
+    def cb(pk):
+        if pk.channel == 0 and len(pk.data) == 9 and pk.data[0] == _TAG:
+            with cond:
+                got.add(struct.unpack_from("<I", pk.data, 1)[0] - base)
+                cond.notify_all()
+
+    cf.add_port_callback(15, cb)
+    try:
+        t0 = time.perf_counter()
+        for i in range(n):
+            pk = CRTPPacket()
+            pk.set_header(15, 0)
+            pk.data = struct.pack("<BIxxxx", _TAG, base + i)
+            cf.send_packet(pk)
+        with cond:
+            cond.wait_for(lambda: len(got) >= n, timeout=settle_s + n * 1e-3)
+        dt = time.perf_counter() - t0
+    finally:
+        cf.remove_port_callback(15, cb)
+    return {"burst_sent": n, "burst_received": len(got),
+            "burst_delivery_pct": 100.0 * len(got) / n, "burst_delivery_target_pct": 100.0,
+            "burst_s": dt}
+
+
 class _InProcess:
     """The mock in this process (cflib shares the GIL with it)."""
 
@@ -245,9 +283,9 @@ def _logs_and_pacing(host, cf, duration: float) -> dict:
 
 
 def run(args: argparse.Namespace) -> dict:
-    import cflib.crtp
+    from cfindi.link.backend import init_drivers
 
-    cflib.crtp.init_drivers()
+    init_drivers()  # as the ground station opens links (with its UDP receive-buffer patch)
     duration = getattr(args, "link_duration", 60.0)
     if getattr(args, "quick", False):
         duration = min(duration, 10.0)
@@ -269,6 +307,7 @@ def run(args: argparse.Namespace) -> dict:
                            echo_p50_target_ms=0.2, echo_p99_ms=1e3 * _pct(rtts, 0.99),
                            echo_p99_target_ms=1.0, echo_mean_ms=1e3 * statistics.fmean(rtts),
                            packets_per_s=rate, packets_per_s_target=10000)
+                out.update(_burst(cf))
                 out.update(_logs_and_pacing(host, cf, duration))
             finally:
                 cf.close_link()
@@ -281,6 +320,7 @@ def run(args: argparse.Namespace) -> dict:
         out["connect_cold_s"] < 0.5 and out["connect_cached_s"] < 0.2
         and out["echo_p50_ms"] < 0.2 and out["echo_p99_ms"] < 1.0
         and out["packets_per_s"] >= 10000 and out["log_samples_lost"] == 0
+        and out["burst_received"] == out["burst_sent"]
         and abs(out["pacing_drift_pct"]) < 1.0 and (cpu is None or cpu < 30.0)
         and out["vehicle_flying_during_pacing"])
     return out
