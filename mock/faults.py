@@ -5,6 +5,13 @@
 the round trip grows by the same amount); ``dup_in``/``dup_out``: probability that a datagram is
 processed/sent twice; ``silent_until``: wall time until which the link is dead in both directions
 (:meth:`Faults.go_silent`). Null/scan probes are subject to the same faults. Seeded.
+
+``link``: how the loss and latency figures act. ``"raw"``: on single UDP datagrams (a stress
+test: cflib never resends over UDP, so one lost handshake packet stalls the connection);
+``"radio"``: through :class:`mock.radio.RadioLink`, where ``loss_in``/``loss_out`` are the
+packet error rates of the uplink packet and of its ack per radio attempt (retried, so they
+become latency), ``latency_ms``/``jitter_ms`` are added per delivered packet, and one radio's
+packet budget applies; ``dup_*`` do not apply (safelink discards duplicates on board).
 """
 from __future__ import annotations
 
@@ -15,6 +22,10 @@ import time
 from dataclasses import dataclass, fields
 
 from cfindi.errors import ConfigError
+from mock.radio import RadioLink
+
+
+LINK_MODELS = ("raw", "radio")
 
 
 @dataclass
@@ -27,9 +38,14 @@ class FaultConfig:
     jitter_ms: float = 0.0
     dup_in: float = 0.0
     dup_out: float = 0.0
+    link: str = "raw"  #: "raw" (datagram faults) or "radio" (:mod:`mock.radio`)
 
     def validate(self) -> FaultConfig:
+        if self.link not in LINK_MODELS:
+            raise ConfigError(f"link model {self.link!r}: use one of {', '.join(LINK_MODELS)}")
         for f in fields(self):
+            if f.name == "link":
+                continue
             v = getattr(self, f.name)
             if not isinstance(v, (int, float)) or math.isnan(v) or v < 0:
                 raise ConfigError(f"fault {f.name}={v!r} must be a number >= 0")
@@ -48,6 +64,19 @@ class Faults:
         self._seq = 0
         self.silent_until = 0.0
         self.dropped_in = self.dropped_out = 0
+        self._seed = seed
+        self.radio: RadioLink | None = None
+        self._radio_up: list[tuple[bytes, tuple, float]] = []
+        self._apply_link()
+
+    def _apply_link(self) -> None:
+        c = self.config
+        if c.link != "radio":
+            self.radio = None
+            return
+        if self.radio is None:
+            self.radio = RadioLink(seed=self._seed)
+        self.radio.configure(c.loss_in, c.loss_out, c.latency_ms * 1e-3, c.jitter_ms * 1e-3)
 
     def update(self, **changes: float) -> None:
         """Change fault settings at run time (unknown names raise ConfigError)."""
@@ -57,6 +86,7 @@ class Faults:
             raise ConfigError(f"unknown fault option(s) {sorted(bad)}")
         cfg = FaultConfig(**{**{n: getattr(self.config, n) for n in names}, **changes})
         self.config = cfg.validate()
+        self._apply_link()
 
     def go_silent(self, duration_s: float) -> None:
         """Drop everything in both directions for ``duration_s`` of wall time from now."""
@@ -66,7 +96,22 @@ class Faults:
     def active(self) -> bool:
         c = self.config
         return bool(c.loss_in or c.loss_out or c.latency_ms or c.jitter_ms or c.dup_in
-                    or c.dup_out or self.silent_until or self._queue)
+                    or c.dup_out or self.silent_until or self._queue or self.radio is not None)
+
+    def radio_uplink(self, datagram: bytes, addr: tuple, now: float) -> bool:
+        """Radio model: queue a received datagram (True), or False when the link is raw."""
+        if self.radio is None:
+            return False
+        if now < self.silent_until:
+            self.dropped_in += 1
+        else:
+            self.radio.uplink(datagram, addr, now)
+        return True
+
+    def take_uplink(self) -> list[tuple[bytes, tuple, float]]:
+        """Radio model: datagrams that reached the vehicle (with their arrival time)."""
+        out, self._radio_up = self._radio_up, []
+        return out
 
     def incoming(self, now: float) -> int:
         """How many times to process a received datagram (0 = dropped)."""
@@ -78,6 +123,12 @@ class Faults:
     def outgoing(self, now: float, datagram: bytes, addr: tuple) -> list[bytes]:
         """Datagrams to send now; delayed ones are queued and come back from :meth:`release`."""
         c = self.config
+        if self.radio is not None:
+            if now < self.silent_until:
+                self.dropped_out += 1
+            else:
+                self.radio.downlink(datagram, addr, now)
+            return []
         if now < self.silent_until or self._rng.random() < c.loss_out:
             self.dropped_out += 1
             return []
@@ -96,7 +147,12 @@ class Faults:
         while self._queue and self._queue[0][0] <= now:
             _, _, d, a = heapq.heappop(self._queue)
             out.append((d, a))
+        if self.radio is not None:
+            ups, downs = self.radio.run(now)
+            self._radio_up += ups
+            out += downs
         return out
 
     def next_release(self) -> float:
-        return self._queue[0][0] if self._queue else math.inf
+        t = self._queue[0][0] if self._queue else math.inf
+        return t if self.radio is None else min(t, self.radio.next_event())

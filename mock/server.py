@@ -226,6 +226,8 @@ class MockServer:
                     fut.set_exception(exc)
         for datagram, addr in self.faults.release(now):
             self._sendto(datagram, addr)
+        for datagram, addr, t_rx in self.faults.take_uplink():
+            self._process(datagram, addr, t_rx)
         while self._later and self._later[0][0] <= now:
             _, _, datagram, addr = heapq.heappop(self._later)
             self._send(datagram, addr)
@@ -235,6 +237,11 @@ class MockServer:
         for _ in range(len(q)):  # what has arrived so far; later ones at the next poll
             datagram, addr, t_rx = q.popleft()
             self._receive(datagram, addr, t_rx)
+        if self.faults.radio is not None:  # exchanges for what just arrived
+            for datagram, addr in self.faults.release(time.perf_counter()):
+                self._sendto(datagram, addr)
+            for datagram, addr, t_rx in self.faults.take_uplink():
+                self._process(datagram, addr, t_rx)
 
     def _read_socket(self, q: collections.deque) -> int:
         """Move every datagram waiting in the socket to ``q``; returns how many."""
@@ -264,7 +271,11 @@ class MockServer:
                 self._wake()
 
     def _receive(self, datagram: bytes, addr: tuple, now: float) -> None:
-        times = self.faults.incoming(now)
+        if self.faults.radio_uplink(datagram, addr, now):
+            return  # the radio model delivers it later (take_uplink)
+        self._process(datagram, addr, now, self.faults.incoming(now))
+
+    def _process(self, datagram: bytes, addr: tuple, now: float, times: int = 1) -> None:
         for _ in range(times):
             self.rx_count += 1
             if crtp.is_null(datagram):

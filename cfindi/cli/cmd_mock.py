@@ -33,13 +33,37 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--require-arming", action="store_true",
                    help="motors need an arming command (CONFIG_MOTORS_REQUIRE_ARMING=y)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
-    g = p.add_argument_group("fault injection (changeable at run time through sim.* params)")
-    g.add_argument("--loss-in", type=float, default=0.0, help="P(drop a datagram from the client)")
-    g.add_argument("--loss-out", type=float, default=0.0, help="P(drop a datagram to the client)")
-    g.add_argument("--latency-ms", type=float, default=0.0, help="delay of every outgoing datagram")
+    g = p.add_argument_group(
+        "link faults (changeable at run time through sim.* params)",
+        "With the radio model (default when a loss or latency is given) --loss-in/--loss-out are "
+        "packet error rates per radio attempt of the uplink packet and of its ack: retried as "
+        "the Crazyradio does (mock/radio.py), they cost latency and rarely a packet. "
+        "--link-model raw drops single UDP datagrams instead (a stress test: cflib never resends "
+        "over UDP). Without any fault option the link is ideal.")
+    g.add_argument("--link-model", choices=("auto", "radio", "raw"), default="auto",
+                   help="auto (default): radio if a loss/latency/jitter is given, else ideal")
+    g.add_argument("--loss-in", type=float, default=0.0,
+                   help="radio: PER of the uplink packet per attempt; raw: P(drop a datagram "
+                        "from the client)")
+    g.add_argument("--loss-out", type=float, default=0.0,
+                   help="radio: PER of the ack (downlink) per attempt; raw: P(drop a datagram "
+                        "to the client)")
+    g.add_argument("--latency-ms", type=float, default=0.0,
+                   help="added delay of every packet (radio: both ways; raw: outgoing)")
     g.add_argument("--jitter-ms", type=float, default=0.0, help="extra uniform 0..J ms delay")
-    g.add_argument("--dup-in", type=float, default=0.0, help="P(process a received datagram twice)")
-    g.add_argument("--dup-out", type=float, default=0.0, help="P(send a datagram twice)")
+    g.add_argument("--dup-in", type=float, default=0.0,
+                   help="raw only: P(process a received datagram twice)")
+    g.add_argument("--dup-out", type=float, default=0.0, help="raw only: P(send a datagram twice)")
+
+
+def link_model(args: argparse.Namespace) -> str:
+    """The FaultConfig link model for the options: "auto" -> radio when any loss, latency or
+    jitter is given (their default meaning), else raw (an ideal link when all are 0)."""
+    mode = getattr(args, "link_model", "auto")
+    if mode != "auto":
+        return mode
+    lossy = any(getattr(args, n, 0.0) for n in ("loss_in", "loss_out", "latency_ms", "jitter_ms"))
+    return "radio" if lossy else "raw"
 
 
 def run_mock(args: argparse.Namespace) -> int:
@@ -52,7 +76,7 @@ def run_mock(args: argparse.Namespace) -> int:
     if args.speed == "stepped":
         raise ConfigError("--speed stepped is for in-process tests (MockCrazyflie.advance)")
     faults = FaultConfig(args.loss_in, args.loss_out, args.latency_ms, args.jitter_ms,
-                         args.dup_in, args.dup_out).validate()
+                         args.dup_in, args.dup_out, link=link_model(args)).validate()
     from cfindi.warmup import ensure_kernels
 
     ensure_kernels("mock")  # before the first instance serves its link
