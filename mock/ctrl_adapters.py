@@ -1,16 +1,19 @@
-"""Drive the control engineer's firmware-form kernels from the mock's setpoint and estimate.
+"""The mock's onboard controllers: :class:`cfindi.fw.indi.FirmwareINDI` (INDI) and
+:class:`cfindi.fw.pid_controller.FirmwarePID` (PID), driven from the mock's setpoint and estimate.
 
-``IndiAdapter``: ``cfindi.fw.indi_kernel`` (controllerINDI + positionControllerINDI + the output
-chain of ``cfindi.fw.power``); ``PidAdapter``: ``cfindi.fw.pid.pid_tick_kernel`` (controllerPid
-with the position/velocity/attitude/rate PIDs and the same output chain). Both are called once
-per 1 kHz tick with the firmware-unit inputs (:mod:`cfindi.fw.indi_layout`). Their parameter
-vectors are live (:class:`LiveParams`, updated by every param write), so gains act at the next
-tick while ``filt_cutoff`` only acts in ``fw_init_kernel`` (a controller switch), as on board.
+``make_controller(value, vehicle, adapters) -> (adapter, kind)``: ``value`` is the requested
+``stabilizer.controller``; 0 (auto) and unknown values select PID, as the firmware does. An
+adapter runs its firmware-form controller's ``tick`` once per 1 kHz stabilizer step on a state
+vector that lives as long as the vehicle is powered; ``switch_init`` is the firmware's controller
+init on a switch. The parameters are a live view of the mock's :class:`mock.params.ParamStore`
+(:class:`LiveParams`, updated by every param write), so gains act at the next tick while
+``filt_cutoff`` only acts in the init (a controller switch), as on board.
 """
 from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -18,22 +21,33 @@ from cfindi import frames
 from cfindi.fw import indi_layout as L
 from cfindi.fw import names as N
 from cfindi.fw import pid as P
-from cfindi.fw.indi_kernel import N_PRM, fw_init_kernel, fw_tick_kernel
-
-#: Names of the INDI kernel's parameter vector (INDI params, then PID position params).
-PRM_NAMES: tuple[str, ...] = N.INDI_PARAM_NAMES + tuple(p.name for p in N.PID_POS_PARAMS)
-#: Names of the PID kernel's parameter vector.
-PID_PRM_NAMES: tuple[str, ...] = tuple(p.name for p in N.PID_PARAMS)
-assert len(PRM_NAMES) == N_PRM
+from cfindi.fw.indi import PARAM_ORDER, FirmwareINDI
+from cfindi.fw.pid_controller import PID_PARAM_ORDER, FirmwarePID
+from cfindi.fw.toc import CONTROLLER_INDI, CONTROLLER_PID
 
 
 class LiveParams:
-    """A float64 vector of params (in ``names`` order) kept equal to the store's values."""
+    """The kernel parameter vector (``names`` order) kept equal to the mock's store values.
+
+    Presents the part of :class:`cfindi.fw.params.FwParams` the firmware-form controllers use
+    (``in``, ``vector``): the values themselves stay in the one store of the mock, with the
+    firmware's semantics (a NaN or a 0 is stored as written; see :mod:`mock.params`).
+    """
 
     def __init__(self, store, names: tuple[str, ...]) -> None:
+        self.names = names
         self.vec = np.array([float(store.get(n)) for n in names])
         for i, n in enumerate(names):
             store.on_change(n, lambda e, i=i: self.vec.__setitem__(i, float(e.value)))
+
+    def __contains__(self, name: object) -> bool:
+        return name in self.names
+
+    def vector(self, names: tuple[str, ...]) -> np.ndarray:
+        """The live vector (only for the order it was built with)."""
+        if names != self.names:
+            raise KeyError(f"LiveParams holds {len(self.names)} names in another order")
+        return self.vec
 
 
 def fw_inputs(sensed, out: np.ndarray) -> np.ndarray:
@@ -59,14 +73,14 @@ def fw_setpoint(sp, out: np.ndarray) -> np.ndarray:
 
 
 class _Adapter(abc.ABC):
-    """Common tick: setpoint vector cached per setpoint object, inputs, kernel, outputs."""
+    """Common tick: setpoint vector cached per setpoint object, inputs, controller, outputs."""
 
     N_STATE = L.N_FS
     PWM, MREQ, CTRL, STEP, VBATF = L.FS_PWM, L.FS_MREQ, L.FS_CTRL, L.FS_STEP, L.FS_VBATF
 
-    def __init__(self, vehicle, prm: np.ndarray) -> None:
+    def __init__(self, vehicle, ctrl) -> None:
         self.v = vehicle
-        self.prm = prm
+        self.ctrl = ctrl  #: the firmware-form controller (cfindi.fw)
         self.st = np.zeros(self.N_STATE)
         self.inp2 = np.zeros((1, L.N_FI))
         self.inp = self.inp2[0]
@@ -90,10 +104,6 @@ class _Adapter(abc.ABC):
         """The filtered supply voltage this state holds [V]."""
         return float(self.st[self.VBATF])
 
-    @abc.abstractmethod
-    def _tick(self) -> None:
-        """Run the controller kernel once on ``self.inp`` / ``self.sp``."""
-
     def step(self, sp, sensed, tick: int) -> tuple[list[int], list[int]]:
         """One controller call at stabilizer tick ``tick`` (1, 2, ... since boot; the kernels
         count it themselves, so it is handed over as the count before this call)."""
@@ -102,7 +112,7 @@ class _Adapter(abc.ABC):
             fw_setpoint(sp, self.sp)
             self._sp_obj = sp
         fw_inputs(sensed, self.inp2)
-        self._tick()
+        self.ctrl.tick(self.st, self.inp, self.sp)
         st = self.st
         p, r = self.PWM, self.MREQ
         return ([int(st[p]), int(st[p + 1]), int(st[p + 2]), int(st[p + 3])],
@@ -120,25 +130,25 @@ class _Adapter(abc.ABC):
 class IndiAdapter(_Adapter):
     """stabilizer.controller = 3."""
 
+    def __init__(self, vehicle, params: LiveParams) -> None:
+        super().__init__(vehicle, FirmwareINDI(params))
+
     def reset(self) -> None:
         """Boot: zero state + controllerINDIInit (the supply-voltage filter starts at 4.2 V)."""
         self.st[:] = 0.0
-        fw_init_kernel(self.st, self.prm, N.VBAT_INIT)
+        self.ctrl.reinit(self.st, N.VBAT_INIT)
         self._sp_obj = None
 
     def switch_init(self, vbat_f: float) -> None:
         """controllerINDIInit: ν, u_act, u_in, the filters and the position PID only;
         T_inner, actuatorThrust, attitudeDesired, du keep their values."""
         self.st[L.FS_VBATF] = vbat_f
-        fw_init_kernel(self.st, self.prm, vbat_f)
+        self.ctrl.reinit(self.st, vbat_f)
         self._sp_obj = None
 
-    def _tick(self) -> None:
-        fw_tick_kernel(self.st, self.prm, self.inp, self.sp)
-
     def log_value(self, name: str) -> float:
-        slot = L.LOG_SLOT.get(name)
-        return 0.0 if slot is None else float(self.st[slot])
+        """A ``ctrlINDI.*``/``posCtrlIndi.*`` log."""
+        return float(self.ctrl.log_value(self.st, name))
 
 
 class PidAdapter(_Adapter):
@@ -147,9 +157,12 @@ class PidAdapter(_Adapter):
     N_STATE = P.N_PS
     PWM, MREQ, CTRL, STEP, VBATF = P.PS_PWM, P.PS_MREQ, P.PS_CTRL, P.PS_STEP, P.PS_VBATF
 
+    def __init__(self, vehicle, params: LiveParams) -> None:
+        super().__init__(vehicle, FirmwarePID(params))
+
     def reset(self) -> None:
         """Boot: zero state + controllerPidInit."""
-        P.pid_init_kernel(self.st, N.VBAT_INIT)
+        self.st[:] = self.ctrl.init(vbat=N.VBAT_INIT)
         self._sp_obj = None
 
     def switch_init(self, vbat_f: float) -> None:
@@ -159,35 +172,58 @@ class PidAdapter(_Adapter):
         self.st[P.PS_VBATF] = vbat_f
         self._sp_obj = None
 
-    def _tick(self) -> None:
-        P.pid_tick_kernel(self.st, self.prm, self.inp, self.sp)
-
     def log_value(self, name: str) -> float:
         return 0.0  # the INDI groups are not updated while PID flies (as in the firmware)
 
-    _LOG_SLOTS = {"cmd_thrust": P.PS_CTRL, "cmd_roll": P.PS_CTRL + 1, "cmd_pitch": P.PS_CTRL + 2,
-                  "cmd_yaw": P.PS_CTRL + 3, "actuatorThrust": P.PS_ACTTHRUST,
-                  "roll": P.PS_ATTDES, "pitch": P.PS_ATTDES + 1, "yaw": P.PS_ATTDES + 2,
-                  "rollRate": P.PS_RATEDES, "pitchRate": P.PS_RATEDES + 1,
-                  "yawRate": P.PS_RATEDES + 2}
-
     def controller_log(self, var: str) -> float:
         """controller_pid.c ``controller.*`` log group from this state and the last inputs."""
-        if var in self._LOG_SLOTS:
-            return float(self.st[self._LOG_SLOTS[var]])
-        g = self.inp[L.FI_GYRO:L.FI_GYRO + 3]  # deg/s FLU as sensorData.gyro
-        return {"r_roll": math.radians(g[0]), "r_pitch": -math.radians(g[1]),
-                "r_yaw": math.radians(g[2]), "accelz": float(self.inp[L.FI_ACC + 2])}[var]
+        if var in ("r_roll", "r_pitch", "r_yaw", "accelz"):
+            g = self.inp[L.FI_GYRO:L.FI_GYRO + 3]  # deg/s FLU as sensorData.gyro
+            return {"r_roll": math.radians(g[0]), "r_pitch": -math.radians(g[1]),
+                    "r_yaw": math.radians(g[2]), "accelz": float(self.inp[L.FI_ACC + 2])}[var]
+        return float(self.ctrl.log_value(self.st, "controller." + var))
 
 
-def warm_kernels(vehicle) -> None:
+def make_controller(value: int, vehicle, adapters: dict | None = None):
+    """Adapter for ``stabilizer.controller = value`` and the value the firmware reports.
+
+    ``adapters`` (kind -> adapter) holds the ones already built: a controller's state is
+    created once per power-on, as the firmware's static variables.
+    """
+    kind = CONTROLLER_INDI if value == CONTROLLER_INDI else CONTROLLER_PID  # auto/unknown: PID
+    adapters = {} if adapters is None else adapters
+    if kind not in adapters:
+        adapters[kind] = (PidAdapter(vehicle, vehicle.pid_prm) if kind == CONTROLLER_PID
+                          else IndiAdapter(vehicle, vehicle.indi_prm))
+    return adapters[kind], kind
+
+
+def live_params(store) -> tuple[LiveParams, LiveParams]:
+    """(INDI kernel params, PID kernel params) as live views of ``store``."""
+    return LiveParams(store, PARAM_ORDER), LiveParams(store, PID_PARAM_ORDER)
+
+
+def indi_params() -> list[tuple[str, str, float | int, bool, bool]]:
+    """(name, ctype, default, readonly, persistent) of the INDI and PID params (fw/names.py)."""
+    return [(p.name, p.ctype, p.default, False, p.persistent)
+            for p in N.INDI_PARAMS + N.PID_PARAMS]
+
+
+def indi_log_vars(vehicle) -> list[tuple[str, str, object]]:
+    """(name, ctype, getter) of every ctrlINDI.*/posCtrlIndi.* log variable (fw/names.py)."""
+    return [(lv.name, lv.ctype, (lambda n: lambda: vehicle.controller.log_value(n)
+                                 if vehicle.controller else 0.0)(lv.name))
+            for lv in N.INDI_LOGS]
+
+
+def warm_kernels(vehicle, kinds: Iterable[int] = (CONTROLLER_INDI, CONTROLLER_PID)) -> None:
     """Load/compile BOTH onboard controllers' kernels on scratch state (no effect on ``vehicle``).
 
     Without it the first ``stabilizer.controller`` switch compiles the other kernel on the
     server's loop thread (seconds on a cold numba cache), and the param write that caused it
     times out at the client.
     """
-    for cls, prm in ((IndiAdapter, vehicle.indi_prm.vec), (PidAdapter, vehicle.pid_prm.vec)):
-        scratch = cls(vehicle, prm.copy())
-        scratch._tick()
+    for kind in kinds:
+        scratch, _ = make_controller(kind, vehicle, {})
+        scratch.ctrl.tick(scratch.st, scratch.inp, scratch.sp)
         scratch.switch_init(scratch.vbat_f)

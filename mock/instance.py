@@ -95,15 +95,19 @@ class MockCrazyflie:
 
 
 def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
-               spacing: float = 0.5, **kwargs: Any) -> list[MockCrazyflie]:
+               spacing: float = 0.5, persist: str | None = None,
+               **kwargs: Any) -> list[MockCrazyflie]:
     """``count`` instances on consecutive ports (or ephemeral ones if base_port == 0), placed
-    ``spacing`` m apart along x. Seeds are ``seed + i``."""
+    ``spacing`` m apart along x. Seeds are ``seed + i``; with ``persist`` the persistent-param
+    store of instance i is ``persist`` (one instance) or ``persist.i``."""
     seed = kwargs.pop("seed", 0)
     out: list[MockCrazyflie] = []
     try:
         for i in range(count):
+            store = None if not persist else (persist if count == 1 else f"{persist}.{i}")
             out.append(MockCrazyflie(port=base_port + i if base_port else 0, host=host,
-                                     seed=seed + i, start=(i * spacing, 0.0, 0.0), **kwargs))
+                                     seed=seed + i, start=(i * spacing, 0.0, 0.0),
+                                     persist=store, **kwargs))
     except Exception:
         for m in out:
             m.stop()

@@ -77,6 +77,7 @@ class MockServer:
         #: datagrams read by the receiver thread, with their arrival time (perf_counter)
         self._rxq: collections.deque[tuple[bytes, tuple, float]] = collections.deque()
         self._rx_thread: threading.Thread | None = None
+        self._rx_lock = threading.Lock()
         self.client: tuple | None = None
         self.last_rx = 0.0
         self.rx_count = 0
@@ -231,8 +232,9 @@ class MockServer:
         while self._later and self._later[0][0] <= now:
             _, _, datagram, addr = heapq.heappop(self._later)
             self._send(datagram, addr)
-        if self._rx_thread is None:  # not serving (synchronous stepping): read directly
-            self._read_socket(self._rxq)
+        # what is already in the socket is served at this poll, as without the receiver thread
+        # (stepped tests rely on it); the thread only keeps the buffer empty in between
+        self._read_socket(self._rxq)
         q = self._rxq
         for _ in range(len(q)):  # what has arrived so far; later ones at the next poll
             datagram, addr, t_rx = q.popleft()
@@ -244,7 +246,12 @@ class MockServer:
                 self._process(datagram, addr, t_rx)
 
     def _read_socket(self, q: collections.deque) -> int:
-        """Move every datagram waiting in the socket to ``q``; returns how many."""
+        """Move every datagram waiting in the socket to ``q``; returns how many. Both threads
+        read: the lock keeps each recv + append atomic, so arrival order is kept."""
+        with self._rx_lock:
+            return self._read_socket_locked(q)
+
+    def _read_socket_locked(self, q: collections.deque) -> int:
         n = 0
         while True:
             try:

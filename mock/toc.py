@@ -13,15 +13,9 @@ from dataclasses import dataclass, field
 
 from cfindi.errors import ConfigError
 from cfindi.fw.toc import (
-    LOG_TYPE_CODES, PARAM_CORE, PARAM_EXTENDED, PARAM_RO, PARAM_TYPE_CODES,
+    LOG_TYPE_CODES, PARAM_CORE, PARAM_EXTENDED, PARAM_RO, PARAM_TYPE_CODES, STRUCT_FMT, c_value,
 )
 
-#: struct format per cflib type name.
-STRUCT_FMT: dict[str, str] = {
-    "uint8_t": "<B", "uint16_t": "<H", "uint32_t": "<I", "uint64_t": "<Q",
-    "int8_t": "<b", "int16_t": "<h", "int32_t": "<i", "int64_t": "<q",
-    "float": "<f", "double": "<d", "FP16": "<e",
-}
 LOG_CODE_TYPES: dict[int, str] = {v: k for k, v in LOG_TYPE_CODES.items()}
 
 
@@ -89,20 +83,8 @@ class ParamEntry:
 
 
 def coerce(ctype: str, value: float | int) -> float | int:
-    """Convert ``value`` as C would store it in ``ctype`` (ints wrap, floats round to width)."""
-    fmt = STRUCT_FMT[ctype]
-    if ctype in ("float", "double", "FP16"):
-        v = float(value)
-        try:
-            return struct.unpack(fmt, struct.pack(fmt, v))[0]
-        except (OverflowError, struct.error):
-            return float("inf") if v > 0 else float("-inf")
-    v = int(value)
-    size = struct.calcsize(fmt)
-    v &= (1 << (8 * size)) - 1
-    if ctype.startswith("int") and v >= 1 << (8 * size - 1):
-        v -= 1 << (8 * size)
-    return v
+    """Convert ``value`` as C would store it in ``ctype`` (:func:`cfindi.fw.toc.c_value`)."""
+    return c_value(ctype, value)
 
 
 class LogToc:

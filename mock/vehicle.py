@@ -1,11 +1,12 @@
-"""The vehicle behind the mock: the plant engineer's plant at 1 kHz with the firmware's loop.
+"""The vehicle behind the mock: the plant (:mod:`cfindi.dynamics`) at 1 kHz with the firmware's loop.
 
 Per 1 kHz step (fw ``stabilizer.c`` order): sensors (gyro 80 Hz / accel 30 Hz lpf2p on the
 plant's specific force and rates + BMI088-like noise) -> estimate (truth + flow-deck-like
 Gauss-Markov errors) -> high-level commander (100 Hz) -> supervisor (watchdog, arming, tumble,
-emergency stop) -> controller (the control engineer's firmware-form INDI/PID through
-:mod:`mock.controllers`; they count their own 500 Hz sub-rate) -> PWM -> rotor-speed command
-(``pwm_to_rotor_speed`` at the battery voltage) -> plant step (RK4, 1 ms) -> battery.
+emergency stop) -> controller (the firmware-form INDI/PID of :mod:`cfindi.fw` through
+:mod:`mock.ctrl_adapters`; they count the stabilizer tick for their 500 Hz sub-rate) -> PWM
+-> rotor-speed command (``pwm_to_rotor_speed`` at the battery voltage) -> plant step (RK4,
+1 ms) -> battery. A controller exception never skips the plant step.
 Internally SI, NED/FRD; firmware-unit views are in :mod:`mock.vehicle_io`.
 """
 from __future__ import annotations
@@ -26,7 +27,7 @@ from cfindi.params.vehicle import load_vehicle
 from mock.battery import Battery
 from mock.clock import SIM_DT
 from mock.faults import Faults
-from mock.controllers import indi_log_vars, indi_params, make_controller
+from mock.ctrl_adapters import indi_log_vars, indi_params, live_params, make_controller
 from mock.hlcommander import HighLevelCommander
 from mock.imu import EstimateNoise, Lpf2p, WhiteNoise
 from mock.setpoint import (
@@ -156,9 +157,7 @@ class Vehicle:
         """Hook firmware params (controller select, stop, ...) and the sim.* group."""
         self.params = store
         self.io.bind(store)
-        from mock.ctrl_adapters import PID_PRM_NAMES, PRM_NAMES, LiveParams
-        self.indi_prm = LiveParams(store, PRM_NAMES)
-        self.pid_prm = LiveParams(store, PID_PRM_NAMES)
+        self.indi_prm, self.pid_prm = live_params(store)
         if self.opt.flow_deck:  # deck flags are read-only: set at boot by the deck driver
             store.toc.by_name[FLOW_DECK_PARAM].value = 1
         if int(store.get("stabilizer.estimator")) == 0:  # fw: auto -> the Kalman filter (2)

@@ -68,8 +68,8 @@ def link_model(args: argparse.Namespace) -> str:
 
 def run_mock(args: argparse.Namespace) -> int:
     """Start the instances, print their URIs, serve until SIGINT/SIGTERM or --duration."""
-    from mock import MockCrazyflie
     from mock.faults import FaultConfig
+    from mock.instance import start_many
 
     if args.count < 1 or args.count > 64:
         raise ConfigError(f"--count {args.count}: use 1..64")
@@ -82,17 +82,11 @@ def run_mock(args: argparse.Namespace) -> int:
     ensure_kernels("mock")  # before the first instance serves its link
     mocks = []
     try:
-        for i in range(args.count):
-            persist = None
-            if args.persist:
-                persist = args.persist if args.count == 1 else f"{args.persist}.{i}"
-            mocks.append(MockCrazyflie(
-                port=args.port + i if args.port else 0, host=args.host, speed=args.speed,
-                faults=faults,
-                persist=persist, vehicle=args.vehicle, seed=args.seed + i,
-                start=(i * args.spacing, 0.0, 0.0), controller=args.controller,
-                noise=args.noise, require_arming=args.require_arming,
-                flow_deck=not args.no_flow_deck))
+        mocks = start_many(
+            args.count, args.port, args.host, args.spacing, persist=args.persist,
+            speed=args.speed, faults=faults, vehicle=args.vehicle, seed=args.seed,
+            controller=args.controller, noise=args.noise, require_arming=args.require_arming,
+            flow_deck=not args.no_flow_deck)
         for m in mocks:
             print(m.uri, flush=True)
         stop = threading.Event()

@@ -1,9 +1,11 @@
-"""Parameter store by firmware name (what the mock's CRTP param port reads and writes).
+"""Parameter store by firmware name for the firmware-form controllers in simulations.
 
-Values are held as the firmware holds them: float params rounded to float32, integer params as
-ints within their C type's range. Bad writes (unknown name, NaN/inf, out of range, non-number)
-raise :class:`cfindi.errors.ParamError` and leave the store unchanged (the real firmware would
-store a NaN; we refuse it so nothing unsafe reaches the controller).
+Values are held as the firmware holds them (:func:`cfindi.fw.toc.c_value`: float params
+rounded to float32, integer params as ints of their C type). Unlike the mock's store
+(:mod:`mock.params`, which stores what the firmware would store, NaN included, and feeds the
+same controllers through ``mock.ctrl_adapters.LiveParams``), bad writes here (unknown name,
+NaN/inf, out of range, non-number) raise :class:`cfindi.errors.ParamError` and leave the store
+unchanged: a simulation must not run on a value no one could have meant.
 """
 from __future__ import annotations
 
@@ -14,13 +16,10 @@ import numpy as np
 
 from cfindi.errors import ParamError
 from cfindi.fw.names import ALL_PARAMS, PID_PARAMS, FwParam
-
-_INT_RANGE = {"uint8_t": (0, 255), "int8_t": (-128, 127), "uint16_t": (0, 65535),
-              "int16_t": (-32768, 32767), "uint32_t": (0, 2**32 - 1), "int32_t": (-2**31, 2**31 - 1)}
-
+from cfindi.fw.toc import FLOAT_TYPES, c_value, int_range
 
 def _stored(spec: FwParam, value: float | int) -> float | int:
-    return float(np.float32(value)) if spec.ctype in ("float", "double", "FP16") else int(value)
+    return c_value(spec.ctype, value)
 
 
 class FwParams:
@@ -71,13 +70,11 @@ class FwParams:
             raise ParamError(f"{name}: {value!r} is not a number")
         if not math.isfinite(float(value)):
             raise ParamError(f"{name}: refusing non-finite value {value!r}")
-        if s.ctype in ("float", "double", "FP16"):
-            stored: float | int = float(np.float32(value))
-        else:
-            lo, hi = _INT_RANGE[s.ctype]
+        if s.ctype not in FLOAT_TYPES:
+            lo, hi = int_range(s.ctype)
             if float(value) != int(value) or not lo <= int(value) <= hi:
                 raise ParamError(f"{name}: {value!r} is not a valid {s.ctype}")
-            stored = int(value)
+        stored = c_value(s.ctype, value)
         if s.readonly:
             raise ParamError(f"{name} is read-only")
         self._val[name] = stored

@@ -26,6 +26,46 @@ def _cflib_type_codes(table: dict) -> dict[str, int]:
 LOG_TYPE_CODES: dict[str, int] = _cflib_type_codes(LogTocElement.types)
 #: Param TOC low-nibble type codes (fw ``param.h``), from cflib's ``ParamTocElement.types``.
 PARAM_TYPE_CODES: dict[str, int] = _cflib_type_codes(ParamTocElement.types)
+#: struct format per C type name, from cflib's tables (log and param types together).
+STRUCT_FMT: dict[str, str] = {name: fmt for table in (LogTocElement.types, ParamTocElement.types)
+                              for name, fmt, *_ in table.values()}
+FLOAT_TYPES = ("float", "double", "FP16")
+
+
+def c_value(ctype: str, value: float | int) -> float | int:
+    """``value`` as C stores it in ``ctype``: floats rounded to the type's width (out of range
+    -> ±inf), integers truncated and wrapped to the type's size (two's complement).
+
+    The one C-type conversion of the project: the mock's param store (firmware semantics) and
+    :class:`cfindi.fw.params.FwParams` (which first refuses non-finite and out-of-range values)
+    both use it.
+    """
+    import struct
+
+    fmt = STRUCT_FMT[ctype]
+    if ctype in FLOAT_TYPES:
+        v = float(value)
+        try:
+            return struct.unpack(fmt, struct.pack(fmt, v))[0]
+        except (OverflowError, struct.error):
+            return float("inf") if v > 0 else float("-inf")
+    v = int(value)
+    size = struct.calcsize(fmt)
+    v &= (1 << (8 * size)) - 1
+    if ctype.startswith("int") and v >= 1 << (8 * size - 1):
+        v -= 1 << (8 * size)
+    return v
+
+
+def int_range(ctype: str) -> tuple[int, int]:
+    """(min, max) of an integer C type."""
+    import struct
+
+    bits = 8 * struct.calcsize(STRUCT_FMT[ctype])
+    return (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if ctype.startswith("int") else (
+        0, (1 << bits) - 1)
+
+
 PARAM_EXTENDED = 0x10  #: type flag: extended type follows (persistent)
 PARAM_CORE = 0x20  #: type flag: core parameter (stable API)
 PARAM_RO = 0x40  #: type flag: read-only
