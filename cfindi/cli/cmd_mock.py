@@ -35,13 +35,13 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
     g = p.add_argument_group(
         "link faults (changeable at run time through sim.* params)",
-        "With the radio model (default when a loss or latency is given) --loss-in/--loss-out are "
+        "With the radio model (default when a loss is given) --loss-in/--loss-out are "
         "packet error rates per radio attempt of the uplink packet and of its ack: retried as "
         "the Crazyradio does (mock/radio.py), they cost latency and rarely a packet. "
         "--link-model raw drops single UDP datagrams instead (a stress test: cflib never resends "
         "over UDP). Without any fault option the link is ideal.")
     g.add_argument("--link-model", choices=("auto", "radio", "raw"), default="auto",
-                   help="auto (default): radio if a loss/latency/jitter is given, else ideal")
+                   help="auto (default): radio if a loss is given, else raw (delays only)")
     g.add_argument("--loss-in", type=float, default=0.0,
                    help="radio: PER of the uplink packet per attempt; raw: P(drop a datagram "
                         "from the client)")
@@ -57,12 +57,12 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def link_model(args: argparse.Namespace) -> str:
-    """The FaultConfig link model for the options: "auto" -> radio when any loss, latency or
-    jitter is given (their default meaning), else raw (an ideal link when all are 0)."""
+    """The FaultConfig link model for the options: "auto" -> radio when a loss is given (the
+    default meaning of --loss-*), else raw (a pure delay, or an ideal link when all are 0)."""
     mode = getattr(args, "link_model", "auto")
     if mode != "auto":
         return mode
-    lossy = any(getattr(args, n, 0.0) for n in ("loss_in", "loss_out", "latency_ms", "jitter_ms"))
+    lossy = any(getattr(args, n, 0.0) for n in ("loss_in", "loss_out"))
     return "radio" if lossy else "raw"
 
 

@@ -92,3 +92,17 @@ def test_raw_datagram_loss_stalls_cflib_and_the_connect_is_refused():
                 veh.connect(timeout=8.0)
         finally:
             veh.close()
+
+
+@pytest.mark.parametrize("argv, expect", [
+    ([], "raw"), (["--latency-ms", "2"], "raw"), (["--loss-in", "0.2"], "radio"),
+    (["--loss-out", "0.1", "--link-model", "raw"], "raw"), (["--link-model", "radio"], "radio"),
+])
+def test_cli_link_model_default_meaning_of_loss(argv, expect):
+    import argparse
+
+    from cfindi.cli.cmd_mock import add_mock_arguments, link_model
+
+    p = argparse.ArgumentParser()
+    add_mock_arguments(p)
+    assert link_model(p.parse_args(argv)) == expect
