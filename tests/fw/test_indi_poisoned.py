@@ -63,3 +63,14 @@ def test_filt_cutoff_zero_gives_a_dead_filter_not_an_exception() -> None:
                                        (-3.7, -3.0)])
 def test_trunc_int16_as_the_cortex_m4(x: float, expect: float) -> None:
     assert power.trunc_int16(x) == expect
+
+
+@pytest.mark.parametrize("bad", [{"ctrlINDI.g1_p": 0.0}, {"ctrlINDI.g1_r": 0.0},
+                                 {"ctrlINDI.filt_cutoff": 0.0}, {"ctrlINDI.filt_cutoff_r": 0.0}])
+def test_params_upload_still_refuses_the_poisoned_values(bad) -> None:
+    """The mock emulates what the firmware does with them; the ground station never sends them."""
+    from cfindi.errors import ConfigError
+    from cfindi.params.indi_set import param_set_from_dict, validate
+
+    with pytest.raises(ConfigError, match="unsafe"):
+        validate(param_set_from_dict(bad))
