@@ -1,7 +1,9 @@
 """UDP server and event loop of one simulated Crazyflie.
 
-One thread owns the socket, the simulation and the log scheduler, so no state is shared
+One loop thread owns the simulation, the log scheduler and the replies, so no state is shared
 between threads without the loop: other threads talk to it through :meth:`MockServer.call`.
+A receiver thread only moves arriving datagrams from the socket into a queue (so a burst never
+overflows the socket buffer while the loop is busy) and wakes the loop.
 Replies go out with ``sendto`` on the bound socket (cflib's connected socket filters on the
 source address). The simulation advances in 1 kHz steps up to the clock's target; between
 steps the socket is polled, so a request waits at most one step (~tens of µs).
