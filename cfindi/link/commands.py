@@ -5,8 +5,8 @@ high-level commander take-off / go_to / land, emergency stop. SI and NED in, fra
 from __future__ import annotations
 
 import abc
-
 import logging
+import threading
 import time
 from typing import TYPE_CHECKING
 
@@ -29,6 +29,45 @@ SUPERVISOR_BITS: dict[int, str] = {
 }
 
 
+SUPERVISOR_TIMEOUT_S = 0.2  #: wait for one supervisor bitfield answer [s] (as cflib's read)
+SUPERVISOR_MIN_PROTOCOL = 12  #: CRTP protocol version with the supervisor port (cflib)
+
+
+def read_supervisor_bits(cf: Crazyflie, timeout: float = SUPERVISOR_TIMEOUT_S) -> int:
+    """One fresh supervisor bitfield read over the link (request -> answer within ``timeout``).
+
+    Raises:
+        LinkError: the firmware reports no supervisor port, or no answer arrived in time.
+    """
+    from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
+    from cflib.crazyflie import supervisor as sv
+
+    version = cf.platform.get_protocol_version()
+    if version < SUPERVISOR_MIN_PROTOCOL:
+        raise LinkError(f"the firmware (CRTP protocol {version}) has no supervisor port: "
+                        "its arming/flying state is unknown")
+    got = threading.Event()
+    bits: list[int] = []
+    answer = 0x80 | sv.CMD_GET_STATE_BITFIELD
+
+    def on_packet(pk: CRTPPacket) -> None:
+        if pk.channel == sv.SUPERVISOR_CH_INFO and len(pk.data) >= 2 and pk.data[0] == answer:
+            bits.append(int.from_bytes(bytes(pk.data[1:]), byteorder="little"))
+            got.set()
+
+    cf.add_port_callback(CRTPPort.SUPERVISOR, on_packet)
+    try:
+        pk = CRTPPacket()
+        pk.set_header(CRTPPort.SUPERVISOR, sv.SUPERVISOR_CH_INFO)
+        pk.data = [sv.CMD_GET_STATE_BITFIELD]
+        cf.send_packet(pk)
+        if not got.wait(timeout):
+            raise LinkError(f"no supervisor state within {timeout:.2f} s (state unknown)")
+    finally:
+        cf.remove_port_callback(CRTPPort.SUPERVISOR, on_packet)
+    return bits[-1]
+
+
 class VehicleCommands(abc.ABC):
     """Mixin: needs ``require_cf()``, ``cf`` and ``streamer`` from the Vehicle."""
 
@@ -39,9 +78,17 @@ class VehicleCommands(abc.ABC):
     def require_cf(self) -> Crazyflie:
         """The connected cflib Crazyflie (raises LinkError when not connected)."""
 
-    def supervisor_state(self) -> dict[str, bool]:
-        """Supervisor state bits (cflib ``read_bitfield``, waits up to 0.2 s)."""
-        bits = int(self.require_cf().supervisor.read_bitfield() or 0)
+    def supervisor_state(self, timeout: float = SUPERVISOR_TIMEOUT_S) -> dict[str, bool]:
+        """Supervisor state bits, freshly read (one request, waits up to ``timeout`` [s]).
+
+        Unknown is never "all clear": cflib's ``read_bitfield`` answers 0 ("not flying") on a
+        timed-out read and on firmware without the supervisor port, so the request is sent
+        and its answer awaited here (cflib's public port-callback API).
+
+        Raises:
+            LinkError: no answer within ``timeout``, or the firmware has no supervisor port.
+        """
+        bits = read_supervisor_bits(self.require_cf(), timeout)
         return {name: bool(bits >> b & 1) for b, name in SUPERVISOR_BITS.items()}
 
     def arm(self, *, timeout: float = 1.0) -> None:
@@ -54,7 +101,11 @@ class VehicleCommands(abc.ABC):
         cf.supervisor.send_arming_request(True)
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            state = self.supervisor_state()
+            try:
+                state = self.supervisor_state(min(SUPERVISOR_TIMEOUT_S,
+                                                  max(0.01, deadline - time.monotonic())))
+            except LinkError:
+                continue  # one lost answer: ask again until the deadline
             if state["is_armed"]:
                 return
             if state["is_locked"] or state["is_crashed"]:

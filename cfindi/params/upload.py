@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
-from cfindi.errors import ParamError
+from cfindi.errors import LinkError, ParamError
 from cfindi.fw import link_names as N
 from cfindi.params.indi_set import INIT_ONLY, ParamSet, upload_order, validate
 
@@ -40,10 +40,13 @@ class UploadReport:
 
 
 def _flying(vehicle: Vehicle) -> bool:
+    """True when the supervisor says flying; an unknown state (no answer, no supervisor
+    port) raises ParamError: an unknown state never counts as "on the ground"."""
     try:
         return bool(vehicle.supervisor_state()["is_flying"])
-    except Exception:  # noqa: BLE001 - a vehicle without supervisor port: assume on the ground
-        return False
+    except LinkError as exc:
+        raise ParamError(f"refusing to (re)initialise the controller: cannot tell whether the "
+                         f"vehicle is flying ({exc}); nothing written") from exc
 
 
 def upload(vehicle: Vehicle, pset: ParamSet, *, persist: bool = False,

@@ -137,3 +137,26 @@ def test_identified_physical_g2_of_cf21_is_accepted_but_absurd_g2_refused(tmp_pa
     assert validate(load_param_set(path))["ctrlINDI.g2"] == pytest.approx(0.0155)
     with pytest.raises(ConfigError, match="unsafe"):
         validate(param_set_from_dict({"ctrlINDI.g2": 0.5}))
+
+
+def test_unknown_flying_state_refuses_the_controller_switch(vehicle):
+    """Regression (issue 13 item 2): a supervisor read that gets no answer used to count as
+    "not flying" (cflib answers 0 on a timeout; the guard swallowed every exception), so an
+    upload on a lossy link could switch the controller of a flying vehicle."""
+    from cfindi.errors import LinkError, ParamError
+
+    v, m = vehicle
+    assert v.supervisor_state()["is_flying"] is False  # answered: known, on the ground
+    ctrl_before = m.read(lambda veh: veh.controller_kind)
+    assert ctrl_before != N.CONTROLLER_INDI  # so the upload must switch (and ask the supervisor)
+    m.set_faults(loss_out=1.0)  # every answer of the vehicle is lost (commands still arrive)
+    try:
+        with pytest.raises(LinkError, match="unknown"):
+            v.supervisor_state()
+        with pytest.raises(ParamError, match="cannot tell whether the vehicle is flying"):
+            upload(v, param_set_from_dict(GOOD, "lossy"))
+    finally:
+        m.set_faults(loss_out=0.0)
+    assert m.read(lambda veh: veh.controller_kind) == ctrl_before  # nothing was switched
+    g1p = m.server.call(lambda: m.core.params.get("ctrlINDI.g1_p"))
+    assert g1p != pytest.approx(GOOD["ctrlINDI.g1_p"])  # and no value was written
