@@ -49,6 +49,29 @@ def fly(mission, *, uri: str, mode: str | None, out: str | None, gains: str | No
     return runner.report
 
 
+LOG_NAME = "fly.log"  #: the command's Python log in the output directory (tracebacks go here)
+
+
+def _log_to_file(path: Path) -> logging.Handler:
+    """Send the ``cfindi`` loggers (INFO and up, tracebacks included) to ``path`` only: the
+    terminal gets the progress lines and one clear line per error."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path, encoding="utf-8")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    log = logging.getLogger("cfindi")
+    handler.previous_level = log.level  # type: ignore[attr-defined]
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    return handler
+
+
+def _stop_log(handler: logging.Handler) -> None:
+    log = logging.getLogger("cfindi")
+    log.removeHandler(handler)
+    log.setLevel(getattr(handler, "previous_level", logging.NOTSET))
+    handler.close()
+
+
 def exit_code(report) -> int:
     if report.status in ("refused",):
         return 2
@@ -58,17 +81,22 @@ def exit_code(report) -> int:
 def _cmd(args: argparse.Namespace) -> int:
     from cfindi.mission.spec import load_mission
 
-    mission = load_mission(args.mission)  # refused here (exit 2) before anything is sent
+    mission = load_mission(args.mission, mode=args.mode)  # refused here (exit 2) before anything is sent
     from cfindi.link.backend import scheme_of
 
     scheme_of(args.uri)  # an unsupported URI: one clear LinkError (exit 2), not a traceback
     out = args.out or str(Path("out") / mission.name)
-    report = fly(mission, uri=args.uri, mode=args.mode, out=out, gains=args.gains)
+    handler = _log_to_file(Path(out) / LOG_NAME)
+    try:
+        report = fly(mission, uri=args.uri, mode=args.mode, out=out, gains=args.gains)
+    finally:
+        _stop_log(handler)
     print("\n".join(report.lines()))
     if report.status == "refused":
         print(f"cfindi fly: refused: {report.reason}", file=sys.stderr)
     if report.log:
         print(f"flight log: {report.log}")
+    print(f"details (warnings, tracebacks): {Path(out) / LOG_NAME}")
     print(f"report: {Path(out) / (mission.name + '_' + report.mode + '_report.json')}")
     return exit_code(report)
 

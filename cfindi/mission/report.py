@@ -39,7 +39,7 @@ class MissionReport:
     mission: str
     mode: str
     uri: str
-    status: str = "running"  #: completed | aborted | cancelled | error
+    status: str = "running"  #: completed | aborted | cancelled | error | refused (nothing flown)
     reason: str = ""
     steps: list[StepReport] = field(default_factory=list)
     loop: dict[str, Any] = field(default_factory=dict)

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from cfindi.control.gains import ThesisGains, resolve_gains
-from cfindi.errors import ConfigError
+from cfindi.errors import ConfigError, LinkError
 from cfindi.fw import link_names as N
 from cfindi.link.backend import budget_kind
 from cfindi.link.events import Signal
@@ -116,6 +116,13 @@ class MissionRunner:
                 rep.status = "completed"
         except ConfigError as exc:
             rep.status, rep.reason = "refused", str(exc)
+        except LinkError as exc:
+            if self.flight is None:  # not reached / refused before anything was flown
+                rep.status, rep.reason = "refused", f"nothing flown: {exc}"
+            else:
+                rep.status, rep.reason = "error", f"link: {exc}"
+            _log.info("mission %s: %s", rep.status, exc, exc_info=True)  # traceback: the log
+            self._emergency_land()
         except Exception as exc:  # noqa: BLE001 - any failure ends in the report, and lands
             rep.status, rep.reason = "error", f"{type(exc).__name__}: {exc}"
             _log.exception("mission error")

@@ -4,7 +4,7 @@ Format (every position in the world NED frame [m]: altitude is ``-z``; heights a
 
     [mission]
     name = "demo"
-    mode = "offboard"              # "onboard" (firmware INDI outer loop) or "offboard" (host loop)
+    mode = "offboard"              # required: "onboard" (firmware INDI outer loop) or "offboard"
     params = "indi.toml"           # optional INDI parameter set uploaded before flight (onboard)
     vehicle = "cf21"               # vehicle parameters for the default thrust mapping (offboard)
     thrust_map = "ident.toml"      # optional identification output with K_cmd (offboard)
@@ -229,20 +229,32 @@ def _flight_order(steps: tuple[Step, ...], src: str) -> None:
         raise ConfigError(f"{src}: the mission ends airborne; add a land step")
 
 
-def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: Path | None = None) -> Mission:
-    """Validate a mission given as a dict (the TOML structure); paths relative to ``base``."""
+def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: Path | None = None,
+                      mode: str | None = None) -> Mission:
+    """Validate a mission given as a dict (the TOML structure); paths relative to ``base``.
+
+    The flight mode comes from ``[mission] mode`` or from ``mode`` (the caller's explicit
+    choice, e.g. ``cfindi fly --mode``, which wins); with neither the mission is refused."""
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: mission must be a table")
     unknown = sorted(set(data) - {"mission", "steps"})
     if unknown:
         raise ConfigError(f"{source}: unknown top-level key(s) {unknown}")
+    if "mission" in data and not isinstance(data["mission"], dict):
+        raise ConfigError(f"{source}: 'mission' must be the [mission] table")
+    if "mission" not in data and mode is None:
+        raise ConfigError(f"{source}: no [mission] table: a mission must state its mode "
+                          "(mode = \"onboard\" or \"offboard\", or --mode); nothing is assumed")
     head = dict(data.get("mission", {}))
     allowed = {"name", "mode", "params", "thrust_map", "vehicle", "telemetry_rate_hz", "safety",
                "gains", "log"}
     bad = sorted(set(head) - allowed)
     if bad:
         raise ConfigError(f"{source}: [mission] unknown key(s) {bad}; allowed {sorted(allowed)}")
-    mode = head.get("mode", "offboard")
+    if "mode" not in head and mode is None:
+        raise ConfigError(f"{source}: [mission] has no mode: say mode = \"onboard\" or "
+                          "\"offboard\" (or give --mode); a flight mode is never a silent default")
+    mode = head["mode"] if mode is None else mode
     if mode not in MODES:
         raise ConfigError(f"{source}: [mission] mode must be one of {MODES}, got {mode!r}")
     try:
@@ -295,8 +307,9 @@ def _log_names(v: Any, source: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(v))
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission TOML file (raises ConfigError, never sends anything)."""
+def load_mission(path: str | Path, *, mode: str | None = None) -> Mission:
+    """Read and validate a mission TOML file (raises ConfigError, never sends anything);
+    ``mode``: an explicit flight mode that overrides (or supplies) ``[mission] mode``."""
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
@@ -304,4 +317,11 @@ def load_mission(path: str | Path) -> Mission:
         raise ConfigError(f"mission file not found: {p}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
-    return mission_from_dict(data, source=str(p), base=p.parent)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not a text file (byte {exc.start} is not UTF-8): a mission is "
+                          "a TOML text file") from exc
+    except IsADirectoryError as exc:
+        raise ConfigError(f"{p}: is a directory, not a mission file") from exc
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the mission file: {exc.strerror or exc}") from exc
+    return mission_from_dict(data, source=str(p), base=p.parent, mode=mode)

@@ -101,3 +101,36 @@ def test_ctrl_c_lands_and_exits_1(mocks, tmp_path):
     rep = json.loads((out / "hover_onboard_report.json").read_text())
     assert rep["status"] == "cancelled"
     assert m.read(lambda v: -float(v.x[0, 2])) < 0.05 and m.read(lambda v: max(v.pwm)) == 0
+
+
+def test_unreachable_vehicle_is_one_clear_line_and_exit_2(tmp_path, capsys):
+    """Regression (issue 13 item 10): the LinkError of an unreachable vehicle was printed as a
+    Python traceback before the summary (exit 1). Now: one error line on stderr, exit 2
+    (nothing flown), the traceback in the command's log file."""
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "out"
+    rc = main(["fly", str(ROOT / "missions" / "hover.toml"), "--uri", f"udp://127.0.0.1:{port}",
+               "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert "Traceback" not in err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "refused: nothing flown" in lines[0], err
+    assert "Traceback" in (out / "fly.log").read_text()  # the details are kept
+
+
+def test_mode_from_the_command_line_supplies_a_missing_mode(tmp_path):
+    """A mission without a mode is refused, unless the caller names the mode explicitly."""
+    from cfindi.errors import ConfigError
+    from cfindi.mission.spec import load_mission
+
+    p = tmp_path / "m.toml"
+    p.write_text('[[steps]]\ntype = "arm"\n[[steps]]\ntype = "takeoff"\nheight = 0.5\n'
+                 '[[steps]]\ntype = "land"\n')
+    with pytest.raises(ConfigError, match="no \\[mission\\] table"):
+        load_mission(p)
+    assert load_mission(p, mode="onboard").mode == "onboard"

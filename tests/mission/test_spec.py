@@ -116,12 +116,12 @@ def test_packaged_demo_mission_is_the_shipped_file():
 
 
 def test_log_preset_and_list():
-    m = mission_from_dict(base(mission={"name": "t", "log": "identification"}))
+    m = mission_from_dict(base(mission={"name": "t", "mode": "onboard", "log": "identification"}))
     assert "gyro.x" in m.log and "ctrlINDI.cmd_thrust" in m.log
-    m = mission_from_dict(base(mission={"name": "t", "log": ["motor.m1", "motor.m1"]}))
+    m = mission_from_dict(base(mission={"name": "t", "mode": "onboard", "log": ["motor.m1", "motor.m1"]}))
     assert m.log == ("motor.m1",)
     with pytest.raises(ConfigError, match="log"):
-        mission_from_dict(base(mission={"name": "t", "log": "everything"}))
+        mission_from_dict(base(mission={"name": "t", "mode": "onboard", "log": "everything"}))
 
 
 def test_builder_equals_the_demo_file_and_validates():

@@ -13,10 +13,15 @@ ARM_TAKEOFF = '[[steps]]\ntype = "arm"\n[[steps]]\ntype = "takeoff"\nheight = 0.
 LAND = '[[steps]]\ntype = "land"\n'
 
 #: mission files given to ``cfindi fly FILE --uri <mock>``: exit 2, one error line, 0 packets
-MISSIONS: list[tuple[str, str | None, str]] = [
+MISSIONS: list[tuple[str, str | bytes | None, str]] = [
     ("mission-missing-file", None, "not found"),
     ("mission-not-toml", "this is = = not toml [", "TOML"),
-    ("mission-empty", "", "no [[steps]]"),
+    ("mission-empty", "", "no [mission] table"),
+    ("mission-binary-bytes", bytes(range(256)) * 4, "not a text file"),
+    ("mission-no-mission-table", ARM_TAKEOFF + LAND, "no [mission] table"),
+    ("mission-no-mode", '[mission]\nname = "b"\n' + ARM_TAKEOFF + LAND, "has no mode"),
+    ("mission-table-is-a-value", 'mission = "fly"\n' + ARM_TAKEOFF + LAND, "must be the [mission] table"),
+    ("mission-no-steps", MISSION_OK_HEAD, "no [[steps]]"),
     ("mission-unknown-top-key", MISSION_OK_HEAD + "[extra]\na = 1\n" + ARM_TAKEOFF + LAND, "unknown top-level"),
     ("mission-unknown-mission-key", MISSION_OK_HEAD + "speed = 3\n" + ARM_TAKEOFF + LAND, "unknown key"),
     ("mission-bad-mode", '[mission]\nname = "b"\nmode = "sideways"\n' + ARM_TAKEOFF + LAND, "mode must be"),
@@ -35,9 +40,9 @@ MISSIONS: list[tuple[str, str | None, str]] = [
      + '[[steps]]\ntype = "hover"\nduration = 2.0\ncriteria = { fast = 1 }\n' + LAND, "fast"),
     ("mission-goto-before-takeoff", MISSION_OK_HEAD
      + '[[steps]]\ntype = "goto"\npos_ned = [0.0, 0.0, -0.5]\nduration = 2.0\n' + LAND, "takeoff"),
-    ("mission-rate-out-of-range", '[mission]\nname = "b"\ntelemetry_rate_hz = 1000\n' + ARM_TAKEOFF + LAND, "telemetry_rate_hz"),
-    ("mission-nan-safety", '[mission]\nname = "b"\n[mission.safety]\ntilt_max = nan\n' + ARM_TAKEOFF + LAND, "finite"),
-    ("mission-params-file-missing", '[mission]\nname = "b"\nparams = "nope.toml"\n' + ARM_TAKEOFF + LAND, "not found"),
+    ("mission-rate-out-of-range", '[mission]\nname = "b"\nmode = "onboard"\ntelemetry_rate_hz = 1000\n' + ARM_TAKEOFF + LAND, "telemetry_rate_hz"),
+    ("mission-nan-safety", '[mission]\nname = "b"\nmode = "onboard"\n[mission.safety]\ntilt_max = nan\n' + ARM_TAKEOFF + LAND, "finite"),
+    ("mission-params-file-missing", '[mission]\nname = "b"\nmode = "onboard"\nparams = "nope.toml"\n' + ARM_TAKEOFF + LAND, "not found"),
 ]
 
 #: INDI parameter files given to ``cfindi params upload FILE --uri <mock>``
