@@ -35,7 +35,7 @@ from typing import Any
 
 from cfindi.errors import ConfigError
 from cfindi.mission.criteria import Criterion, parse_criteria
-from cfindi.offboard.safety import SafetyConfig
+from cfindi.offboard.safety import SafetyConfig, offboard_heading_error
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -114,6 +114,7 @@ class Mission:
             return self
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {MODES}, got {mode!r}")
+        _check_headings(self.steps, mode, self.source)
         return Mission(**{f.name: getattr(self, f.name) for f in fields(self)} | {"mode": mode})
 
 
@@ -211,6 +212,16 @@ def parse_step(index: int, raw: Any, safety: SafetyConfig, src: str) -> Step:
     return Step(index=index, type=typ, args=args, criteria=criteria, label=label)
 
 
+def _check_headings(steps: tuple[Step, ...], mode: str, src: str) -> None:
+    """Offboard flights cannot command a heading (:func:`offboard_heading_error`): refused."""
+    if mode != "offboard":
+        return
+    for s in steps:
+        why = offboard_heading_error(getattr(s, "yaw", None))
+        if why:
+            raise ConfigError(f"{src}: step {s.index + 1} ({s.type}): {why}")
+
+
 def _flight_order(steps: tuple[Step, ...], src: str) -> None:
     airborne = False
     for s in steps:
@@ -272,6 +283,7 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
         raise ConfigError(f"{source}: no [[steps]]")
     steps = tuple(parse_step(i, s, safety, source) for i, s in enumerate(raw_steps))
     _flight_order(steps, source)
+    _check_headings(steps, mode, source)
 
     def path(key: str) -> Path | None:
         v = head.get(key)

@@ -11,8 +11,10 @@ failsafe (the watchdog stays fed).
 * offboard NOMINAL: ``stateEstimate.*`` -> NED (cfindi.frames) -> ThesisOuterLoop (cfindi.control)
   -> tilt/thrust limits -> K_cmd thrust map -> RPYT :class:`AttitudeSetpoint`.
 * onboard NOMINAL: :class:`PositionSetpoint` of the reference (firmware INDI tracks it).
-* HOVER / LAND (failsafes): position setpoints to the onboard loop; STOPPED: stop setpoint;
-  ESTOP: supervisor emergency stop (latched).
+* HOVER / LAND (failsafes): position setpoints (hold point, held heading) to the onboard loop;
+  STOPPED: stop setpoint; ESTOP: supervisor emergency stop (latched).
+* A non-finite outer-loop output (offboard) is never sent: the last valid command is repeated
+  for one period, then the failsafe HOVER takes over (docs/link-missions.md, "NaN command").
 """
 from __future__ import annotations
 
@@ -41,8 +43,6 @@ _log = logging.getLogger(__name__)
 
 #: telemetry a flight controller needs (one 22-byte stateEstimateZ block at 100 Hz)
 STATE_VARS: tuple[str, ...] = N.POS + N.VEL + N.ACC + N.QUAT
-YAW_GAIN = 1.0  #: heading hold P [1/s] -> RPYT yaw rate
-YAW_RATE_MAX = math.radians(45.0)
 
 
 @dataclass(frozen=True)
@@ -142,6 +142,9 @@ class FlightController:
         #: per sample-driven step: (t_cf, t_sample, t_step, t_sent) [s] (see :meth:`timing`)
         self._timing: deque[tuple[float, float, float, float]] = deque(maxlen=20000)
         self.last_command: dict[str, float] = {}
+        self._last_valid: AttitudeSetpoint | None = None  #: last finite offboard command
+        self._bad_outputs = 0  #: consecutive non-finite outer-loop outputs
+        self._link_ok = True
         self.airborne = True
         self.ground_idle = False  # True: on the ground, motors off (StopSetpoint) until takeoff
         self._running = False
@@ -223,23 +226,12 @@ class FlightController:
             self._last_sample_t = sample.t_host
             self._t_cf.append(sample.t_cf)
         st = self._last
-        link_ok = self.vehicle.state == LinkState.CONNECTED
-        age = now - self._last_sample_t
-        prev = self.safety.mode
-        self.safety = safety_step(self.safety, SafetyInputs(
-            now=now, pos=None if st is None else st.pos, tilt=math.nan if st is None else st.tilt,
-            telemetry_age=age, link_ok=link_ok, estop=self._estop_req.is_set()), self.safety_cfg)
-        mode = self.safety.mode
-        if mode != prev:
-            _log.warning("failsafe: %s -> %s (%s)", prev.value, mode.value, self.safety.reason)
-            self.on_mode.emit(mode)
-            if mode == Mode.ESTOP:
-                self.vehicle.emergency_stop()
+        self._link_ok = self.vehicle.state == LinkState.CONNECTED
+        mode = self._advance(now)
         if mode == Mode.ESTOP or mode == Mode.STOPPED:
             return StopSetpoint()
         if mode in (Mode.HOVER, Mode.LAND):
-            pos = land_target(self.safety, now, self.safety_cfg)
-            return PositionSetpoint(pos, 0.0)
+            return self._failsafe_setpoint(now)
         if self.ground_idle:
             return StopSetpoint() if new else None
         if not new:
@@ -251,6 +243,31 @@ class FlightController:
             return sp
         return self._offboard_step(now, st, sample.t_host)
 
+    def _advance(self, now: float, *, command_ok: bool = True) -> Mode:
+        """One step of the failsafe state machine on what is known at ``now``; reports a mode
+        change (``on_mode``, log) and sends the supervisor e-stop on ESTOP."""
+        st = self._last
+        ref = None if self.ground_idle else self.reference.at(now)[0]
+        prev = self.safety.mode
+        self.safety = safety_step(self.safety, SafetyInputs(
+            now=now, pos=None if st is None else st.pos, tilt=math.nan if st is None else st.tilt,
+            telemetry_age=now - self._last_sample_t, link_ok=self._link_ok,
+            estop=self._estop_req.is_set(), vel=None if st is None else st.vel,
+            yaw=math.nan if st is None else float(st.euler[2]), ref=ref,
+            command_ok=command_ok), self.safety_cfg)
+        mode = self.safety.mode
+        if mode != prev:
+            _log.warning("failsafe: %s -> %s (%s)", prev.value, mode.value, self.safety.reason)
+            self.on_mode.emit(mode)
+            if mode == Mode.ESTOP:
+                self.vehicle.emergency_stop()
+        return mode
+
+    def _failsafe_setpoint(self, now: float) -> PositionSetpoint:
+        """HOVER / LAND: the onboard position loop holds the hold point at the held heading."""
+        return PositionSetpoint(land_target(self.safety, now, self.safety_cfg),
+                                self.safety.hold_yaw)
+
     def _offboard_step(self, now: float, st: NedState, t_sample: float) -> Setpoint:
         from cfindi.control.base import R_POS, R_YAW
 
@@ -261,16 +278,35 @@ class FlightController:
         m = self._meas
         m[0:3], m[3:6], m[6:9], m[9:12] = st.pos, st.vel, st.acc, st.euler
         self.outer.step_inplace(self._state, m, self._ref, self._out)
-        roll, pitch, yaw_ref, thrust = (float(v) for v in self._out[0:4])
-        roll, pitch, thrust = limit_command(roll, pitch, thrust, self.safety_cfg)
-        yaw_err = float(frames.wrap_pi(yaw_ref - st.euler[2]))
-        yaw_rate = max(-YAW_RATE_MAX, min(YAW_RATE_MAX, YAW_GAIN * yaw_err))
-        sp = AttitudeSetpoint(roll, pitch, yaw_rate, self.thrust_map.to_cmd(thrust))
+        roll, pitch, _yaw_ref, thrust = (float(v) for v in self._out[0:4])
+        limited = limit_command(roll, pitch, thrust, self.safety_cfg)
+        if limited is None:  # NaN/inf out of the outer loop: never sent
+            return self._bad_output(now, t_sample, (roll, pitch, thrust))
+        self._bad_outputs = 0
+        roll, pitch, thrust = limited
+        # the RPYT yaw field is a rate, which the firmware INDI discards (its rate-mode yaw
+        # reference collapses to ~0, firmware-indi.md 1.2): heading is not commandable in
+        # offboard mode, so nothing is sent there (refused upstream, see offboard_heading_error)
+        sp = AttitudeSetpoint(roll, pitch, 0.0, self.thrust_map.to_cmd(thrust))
         self._comp.append(time.perf_counter() - t0)
         self.last_command = {"roll": roll, "pitch": pitch, "thrust": thrust,
                              "thrust_cmd": float(sp.thrust_cmd)}
+        self._last_valid = sp
         self._record(now, t_sample, sp)
         return sp
+
+    def _bad_output(self, now: float, t_sample: float, out: tuple[float, float, float]) -> Setpoint:
+        """A non-finite outer-loop output: re-send the last valid command for one period, then
+        hand over to the failsafe (HOVER: the onboard position loop holds the stopping point)."""
+        self._bad_outputs += 1
+        if self._bad_outputs == 1 and self._last_valid is not None:
+            _log.warning("offboard: non-finite command %s: holding the last valid one", out)
+            self._record(now, t_sample, self._last_valid)
+            return self._last_valid
+        mode = self._advance(now, command_ok=False)
+        if mode in (Mode.ESTOP, Mode.STOPPED):
+            return StopSetpoint()
+        return self._failsafe_setpoint(now)
 
     def _record(self, now: float, t_sample: float, sp: Setpoint) -> None:
         self._t_steps.append(now)

@@ -35,7 +35,7 @@ from cfindi.errors import CfindiError, ConfigError
 from cfindi.link.events import Signal
 from cfindi.offboard.control_loop import (ControlLoop, OuterLoopSetup, build_outer_loop,
                                           reconnect_in_background, select_onboard_indi)
-from cfindi.offboard.safety import Mode, SafetyConfig
+from cfindi.offboard.safety import Mode, SafetyConfig, offboard_heading_error
 from cfindi.offboard.session_steps import (Arrival, Command, Landing, SessionEvent, Verdict,
                                            checked_goto, failsafe_state, open_flight_log, refusal)
 
@@ -133,8 +133,12 @@ class FlightSession:
 
     def go_to(self, pos_ned: Vec3, yaw: float | None = None, duration: float = 2.0) -> Command:
         """Ramp to ``pos_ned`` (world NED [m]) with heading ``yaw`` [rad NED] (None: keep) in
-        ``duration`` [s] (0 = step). Refused outside the geofence."""
+        ``duration`` [s] (0 = step). Refused outside the geofence, and offboard for a heading
+        other than 0 (the firmware INDI discards the yaw of attitude setpoints)."""
         p = checked_goto(pos_ned, yaw, duration, self.safety)
+        why = offboard_heading_error(yaw) if self.mode == "offboard" else ""
+        if why:
+            raise ConfigError(f"go-to refused: {why}")
         return self._submit("go_to", lambda c: self._do_goto(c, p, yaw, duration))
 
     def hold(self) -> Command:

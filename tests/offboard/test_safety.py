@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from cfindi.errors import ConfigError
-from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, land_target,
-                                    limit_command, safety_step)
+from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, hold_point,
+                                    land_target, limit_command, offboard_heading_error,
+                                    safety_step, stopping_point)
 
 CFG = SafetyConfig(hover_s=1.0, land_speed=0.5, stale_s=0.1)
 HOVER_POS = np.array([0.0, 0.0, -1.0])
@@ -83,7 +84,10 @@ def test_command_limits_keep_direction_and_clamp_thrust():
     tilt = math.acos(math.cos(r) * math.cos(p))
     assert tilt == pytest.approx(CFG.tilt_max, rel=0.02) and r == pytest.approx(p)
     assert t == CFG.thrust_max
-    assert limit_command(float("nan"), 0.0, 0.3, CFG) == (0.0, 0.0, CFG.thrust_min)
+    # a non-finite command has no clamped value (it used to become "level, minimum thrust":
+    # a fall from altitude); the controller holds its last command, then the failsafe hovers
+    for bad in ((math.nan, 0.0, 0.3), (0.0, math.inf, 0.3), (0.0, 0.0, math.nan)):
+        assert limit_command(*bad, CFG) is None
 
 
 def test_invalid_config_is_refused():
@@ -91,3 +95,62 @@ def test_invalid_config_is_refused():
         SafetyConfig(fence_min=(0, 0, 0), fence_max=(1, -1, 1))
     with pytest.raises(ConfigError):
         SafetyConfig(thrust_max=float("nan"))
+
+
+def test_stopping_point_is_latency_plus_braking_distance():
+    v = np.array([1.0, -0.5, 0.0])
+    stop = stopping_point(HOVER_POS, v, CFG)
+    a = 9.81 * math.tan(CFG.brake_tilt)
+    assert stop[0] == pytest.approx(1.0 * CFG.brake_latency + 1.0 / (2 * a))
+    assert stop[1] == pytest.approx(-(0.5 * CFG.brake_latency + 0.25 / (2 * a)))
+    assert stop[2] == HOVER_POS[2]
+    assert np.array_equal(stopping_point(HOVER_POS, None, CFG), HOVER_POS)
+
+
+def test_fence_acts_on_the_predicted_stop_before_the_breach():
+    """Regression (issue 13 item 1): the fence acted only once the vehicle was outside."""
+    cfg = SafetyConfig(fence_min=(-0.4, -0.4, -1.0), fence_max=(0.4, 0.4, 0.5))
+    pos, vel = np.array([0.1, 0.0, -0.5]), np.array([0.8, 0.0, 0.0])  # inside, moving out
+    s = safety_step(SafetyState(), ok(0.0, pos=pos, vel=vel), cfg)
+    assert s.mode == Mode.HOVER and "predicted stop" in s.reason
+    assert s.hold_pos[0] == pytest.approx(0.4 - cfg.fence_margin)  # brake: hold inside
+    slow = safety_step(SafetyState(), ok(0.0, pos=pos, vel=vel / 8), cfg)
+    assert slow.mode == Mode.NOMINAL  # 0.1 m/s stops well inside
+    away = safety_step(SafetyState(), ok(0.0, pos=np.array([0.35, 0.0, -0.5]), vel=-vel), cfg)
+    assert away.mode == Mode.NOMINAL  # near the fence but moving away from it
+
+
+def test_reference_outside_the_fence_is_a_failsafe_before_the_vehicle_moves():
+    s = safety_step(SafetyState(), ok(0.0, ref=np.array([3.0, 0.0, -1.0])), CFG)
+    assert s.mode == Mode.HOVER and "reference" in s.reason
+    assert s.hold_pos == tuple(HOVER_POS)
+
+
+def test_failsafe_holds_the_current_heading():
+    """Regression (issue 13 item 3): HOVER / LAND forced heading 0."""
+    s = run([ok(0.0), ok(0.1, link_ok=False, yaw=1.2)])
+    assert s.mode == Mode.HOVER and s.hold_yaw == pytest.approx(1.2)
+    s = safety_step(s, ok(1.2, yaw=0.3), CFG)
+    assert s.mode == Mode.LAND and s.hold_yaw == pytest.approx(1.2)
+
+
+def test_non_finite_command_hovers():
+    s = run([ok(0.0), ok(0.01, command_ok=False)])
+    assert s.mode == Mode.HOVER and "not finite" in s.reason
+
+
+def test_hold_point_never_extends_a_descent():
+    hp = hold_point(np.array([0.0, 0.0, -0.2]), np.array([0.0, 0.0, 0.5]), CFG)
+    assert hp[2] == pytest.approx(-0.2)
+
+
+def test_failsafe_state_without_hold_point_is_refused():
+    with pytest.raises(ConfigError, match="hold point"):
+        SafetyState(mode=Mode.HOVER)
+    with pytest.raises(ConfigError, match="hold point"):
+        land_target(SafetyState(), 0.0, CFG)
+
+
+def test_offboard_heading_other_than_zero_is_explained():
+    assert offboard_heading_error(None) == "" and offboard_heading_error(0.0) == ""
+    assert "onboard" in offboard_heading_error(math.pi / 2)

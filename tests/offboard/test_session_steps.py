@@ -12,7 +12,7 @@ from cfindi.offboard.session_steps import checked_goto, failsafe_state, refusal
 
 
 def _ctrl(mode: Mode, reason: str = "") -> SimpleNamespace:
-    return SimpleNamespace(safety=SafetyState(mode=mode, reason=reason))
+    return SimpleNamespace(safety=SafetyState(mode=mode, reason=reason, hold_pos=(0.0, 0.0, -0.5)))
 
 
 def test_failsafe_state_follows_estop_and_controller_mode():
