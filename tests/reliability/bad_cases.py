@@ -34,6 +34,9 @@ MISSIONS: list[tuple[str, str | bytes | None, str]] = [
     ("mission-unknown-step-key", MISSION_OK_HEAD + '[[steps]]\ntype = "takeoff"\nheight = 0.5\nspin = 1\n', "spin"),
     ("mission-outside-geofence", MISSION_OK_HEAD + ARM_TAKEOFF
      + '[[steps]]\ntype = "goto"\npos_ned = [9.0, 0.0, -0.5]\nduration = 2.0\n' + LAND, "fence"),
+    ("mission-offboard-heading", MISSION_OK_HEAD + ARM_TAKEOFF
+     + '[[steps]]\ntype = "goto"\npos_ned = [0.0, 0.0, -0.5]\nyaw = 1.57\nduration = 2.0\n' + LAND,
+     "needs onboard mode"),
     ("mission-vec3-wrong-length", MISSION_OK_HEAD + ARM_TAKEOFF
      + '[[steps]]\ntype = "goto"\npos_ned = [0.0, 0.0]\nduration = 2.0\n' + LAND, "pos_ned"),
     ("mission-bad-criterion", MISSION_OK_HEAD + ARM_TAKEOFF
