@@ -15,6 +15,7 @@ import numpy as np
 from cfindi import frames
 from cfindi.errors import MissionAbort
 from cfindi.fw import link_names as N
+from cfindi.offboard.landing import IDLE_S, begin_landing
 
 if TYPE_CHECKING:
     from cfindi.mission.flight import Flight
@@ -127,21 +128,24 @@ def step_wait(f: Flight, step: Step) -> list[Window]:
 
 
 def step_land(f: Flight, step: Step | None, duration: float = 2.0) -> list[Window]:
-    """Ramp the reference to the ground, then motors off and release the setpoint stream."""
+    """Ramp the reference to the ground, then motors off and release the setpoint stream
+    (:mod:`cfindi.offboard.landing`; a failsafe taking over ends the wait)."""
     dur = duration if step is None else step.duration
-    p = f.reference.target()
-    ground = (float(p[0]), float(p[1]), f.ground_z)
     now = f.clock()
-    f.reference.ramp_to(ground, dur, now)
-    f.wait(dur, honour_cancel=False)
-    deadline = f.clock() + 2.0
-    while f.clock() < deadline and f.ctrl.state is not None \
-            and f.ground_z - f.ctrl.state.pos[2] > 0.03 and not f.failsafe_active:
+
+    def pos() -> np.ndarray | None:
+        st = f.ctrl.state
+        return None if st is None else st.pos
+
+    landing = begin_landing(f.reference, f.ground_z, dur, now, pos, f.ctrl)
+    while landing(f.clock()) is None:
+        if f.failsafe_active:
+            landing.motors_off(f.clock())  # as before: the failsafe's setpoints win anyway
+            f.wait(IDLE_S, honour_cancel=False)
+            break
         f.wait(0.05, honour_cancel=False)
-    f.ctrl.ground_idle = True
-    f.wait(0.3, honour_cancel=False)  # stop setpoints go out
     f.airborne = False
-    return [Window(now, f.clock(), ground, "land")]
+    return [Window(now, f.clock(), landing.ground, "land")]
 
 
 RUNNERS = {"arm": step_arm, "takeoff": step_takeoff, "hover": step_hover, "goto": step_goto,

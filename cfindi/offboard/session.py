@@ -36,7 +36,8 @@ from cfindi.link.events import Signal
 from cfindi.offboard.control_loop import (ControlLoop, OuterLoopSetup, build_outer_loop,
                                           reconnect_in_background, select_onboard_indi)
 from cfindi.offboard.safety import Mode, SafetyConfig, offboard_heading_error
-from cfindi.offboard.session_steps import (Arrival, Command, Landing, SessionEvent, Verdict,
+from cfindi.offboard.landing import begin_landing
+from cfindi.offboard.session_steps import (Arrival, Command, SessionEvent, Verdict,
                                            checked_goto, failsafe_state, open_flight_log, refusal)
 
 _log = logging.getLogger(__name__)
@@ -388,13 +389,10 @@ class FlightSession:
         self._need_airborne()
         if not (math.isfinite(duration) and duration > 0):
             raise ConfigError(f"landing duration must be > 0, got {duration}")
-        ref, ctrl = self.loop.reference, self.loop.ctrl
-        p = ref.target()
-        ground = np.array([p[0], p[1], self.ground_z])
-        now = self.clock()
-        ref.ramp_to(tuple(ground), duration, now)
+        landing = begin_landing(self.loop.reference, self.ground_z, duration, self.clock(),
+                                self._pos, self.loop.ctrl)
         self._set_state("landing", f"landing in {duration:g} s")
-        self._pending = (cmd, Landing(self._pos, self.ground_z, now + duration, ctrl), self._landed)
+        self._pending = (cmd, landing, self._landed)
 
     def _hovering(self, ok: bool) -> None:
         self._set_state("flying", "holding the target" + ("" if ok else " (not reached)"))

@@ -1,6 +1,6 @@
 """Pieces of :class:`cfindi.offboard.session.FlightSession`: its event and command-handle types,
-its command admission and the completion checks of its motion commands (pure: position getter
-and time injected)."""
+its command admission and the completion check of its motion commands (pure: position getter
+and time injected; the landing's is :class:`cfindi.offboard.landing.Landing`)."""
 from __future__ import annotations
 
 import math
@@ -15,9 +15,6 @@ from cfindi.errors import ConfigError
 from cfindi.offboard.safety import Mode, SafetyConfig, inside_fence
 
 Verdict = bool | str | None  #: None: not yet; True: done; str: failed (why)
-LAND_ALT_DONE = 0.03  #: altitude [m] below which a landing counts as on the ground
-LAND_EXTRA_S = 2.0  #: time [s] after the descent ramp allowed to get there
-IDLE_S = 0.3  #: stop setpoints [s] before a landing is reported done (motors off)
 
 
 @dataclass(frozen=True)
@@ -69,28 +66,6 @@ class Arrival:
             return (f"not within {self.tol:g} m of the target {self.settle_s:g} s after the ramp "
                     f"(error {err:.3f} m); holding the target")
         return None
-
-
-class Landing:
-    """After the descent ramp (ends ``t_end`` [s]): wait until the altitude above ``ground_z``
-    (NED [m]) is below :data:`LAND_ALT_DONE` (or :data:`LAND_EXTRA_S` passed), then motors off
-    (``ctrl.ground_idle``: stop setpoints) and done :data:`IDLE_S` later."""
-
-    def __init__(self, pos: Callable[[], np.ndarray], ground_z: float, t_end: float,
-                 ctrl: Any) -> None:
-        self.pos, self.ground_z, self.t_end, self.ctrl = pos, ground_z, t_end, ctrl
-        self.t_idle = math.inf
-
-    def __call__(self, now: float) -> Verdict:
-        if now < self.t_end:
-            return None
-        if self.t_idle == math.inf:
-            alt = self.ground_z - float(self.pos()[2])
-            if alt > LAND_ALT_DONE and now < self.t_end + LAND_EXTRA_S:
-                return None
-            self.ctrl.ground_idle = True
-            self.t_idle = now
-        return True if now >= self.t_idle + IDLE_S else None
 
 
 def refusal(estop: bool, ctrl: Any, *, need_ready: bool, ready: bool, started: bool) -> str:
