@@ -54,7 +54,8 @@ class SafetyConfig:
     #: ``posCtrlIndi.pq_clamping`` default, 10 deg (firmware-indi.md 2.2)
     brake_tilt: float = math.radians(10.0)
     #: from the fence decision to full deceleration [s]: telemetry age + one loop period +
-    #: the onboard attitude response (ctrlINDI.ref_err 5/s: ~0.2 s); measured on the mock
+    #: the onboard attitude response (ctrlINDI.ref_err 5/s: ~0.2 s); a chosen bound, checked
+    #: on the mock: at 1 m/s the vehicle stops at the hold point, 0.1 m inside the fence
     #: (docs/link-missions.md, "Geofence")
     brake_latency: float = 0.3
     #: approach speed the predictive fence is designed and tested for [m/s] (stops within
