@@ -254,7 +254,7 @@ class FlightController:
             telemetry_age=now - self._last_sample_t, link_ok=self._link_ok,
             estop=self._estop_req.is_set(), vel=None if st is None else st.vel,
             yaw=math.nan if st is None else float(st.euler[2]), ref=ref,
-            command_ok=command_ok), self.safety_cfg)
+            command_ok=command_ok, on_ground=self.ground_idle), self.safety_cfg)
         mode = self.safety.mode
         if mode != prev:
             _log.warning("failsafe: %s -> %s (%s)", prev.value, mode.value, self.safety.reason)

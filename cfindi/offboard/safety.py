@@ -110,6 +110,7 @@ class SafetyInputs:
     yaw: float = math.nan
     ref: NDArray[np.float64] | None = None
     command_ok: bool = True
+    on_ground: bool = False  #: motors off on the ground (before take-off / after landing)
 
 
 @dataclass(frozen=True)
@@ -208,6 +209,8 @@ def safety_step(state: SafetyState, inp: SafetyInputs, cfg: SafetyConfig) -> Saf
         if reason:
             if pos is None:
                 return state._to(Mode.STOPPED, now, reason + " before any position was known")
+            if inp.on_ground:  # a hold point would spin the motors up: they stay off
+                return state._to(Mode.STOPPED, now, reason + " on the ground")
             yaw = float(inp.yaw) if math.isfinite(inp.yaw) else 0.0
             return state._to(Mode.HOVER, now, reason, hold_pos=hold_point(pos, inp.vel, cfg),
                              hold_yaw=yaw)

@@ -154,3 +154,10 @@ def test_failsafe_state_without_hold_point_is_refused():
 def test_offboard_heading_other_than_zero_is_explained():
     assert offboard_heading_error(None) == "" and offboard_heading_error(0.0) == ""
     assert "onboard" in offboard_heading_error(math.pi / 2)
+
+
+def test_failsafe_on_the_ground_keeps_the_motors_off():
+    """A failsafe before take-off used to HOVER: a position setpoint at the ground point, on
+    which the onboard loop spins the motors up; on the ground it stops instead."""
+    s = run([ok(0.0, on_ground=True), ok(0.1, on_ground=True, link_ok=False)])
+    assert s.mode == Mode.STOPPED and "on the ground" in s.reason

@@ -192,3 +192,28 @@ def test_link_loss_hands_over_to_the_failsafe(vehicle, tmp_path):
     fs = [e for e in read_log(tmp_path / "loss.csv").meta.events if e["kind"] == "failsafe"]
     assert fs and any("link lost" in e["text"] or "stale" in e["text"] for e in fs), fs
     assert float(_truth(m)[2]) > z0 - 0.1, "not on the ground after the failsafe landing"
+
+
+def test_failsafe_on_the_ground_never_spins_the_motors(vehicle, tmp_path):
+    """Regression: a failsafe before take-off went to HOVER, whose position setpoint at the
+    ground point makes the firmware outer loop ramp the thrust up (firmware-indi.md 2.1); on the
+    ground the failsafe now stops (motors stay off)."""
+    m, v = vehicle
+    s = FlightSession(v, "onboard", safety=SAFETY)
+    assert s.start().wait(10.0)
+    assert s.state == "ground"
+    for conf in s.loop.stream._configs:  # telemetry stops: the stale-telemetry failsafe
+        conf.stop()
+    pwm = []
+    deadline = s.clock() + 5.0
+    while s.clock() < deadline and not s.stopped.is_set():  # the whole failsafe sequence
+        pwm.append(m.read(lambda veh: max(veh.pwm)))
+        s.stopped.wait(0.02)
+    assert s.stopped.is_set(), s.controller.safety
+    for _ in range(25):  # and 0.5 s after it
+        pwm.append(m.read(lambda veh: max(veh.pwm)))
+        s.stopped.wait(0.02)
+    assert max(pwm) == 0, f"motors ran on the ground during the failsafe (pwm {max(pwm)})"
+    assert s.controller.safety.mode.value == "stopped"
+    assert "on the ground" in s.controller.safety.reason
+    s.close()
