@@ -137,9 +137,8 @@ class FlightSession:
         ``duration`` [s] (0 = step). Refused outside the geofence, and offboard for a heading
         other than 0 (the firmware INDI discards the yaw of attitude setpoints)."""
         p = checked_goto(pos_ned, yaw, duration, self.safety)
-        why = offboard_heading_error(yaw) if self.mode == "offboard" else ""
-        if why:
-            raise ConfigError(f"go-to refused: {why}")
+        if self.mode == "offboard" and offboard_heading_error(yaw):
+            raise ConfigError(f"go-to refused: {offboard_heading_error(yaw)}")
         return self._submit("go_to", lambda c: self._do_goto(c, p, yaw, duration))
 
     def hold(self) -> Command:
