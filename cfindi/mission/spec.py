@@ -4,7 +4,7 @@ Format (every position in the world NED frame [m]: altitude is ``-z``; heights a
 
     [mission]
     name = "demo"
-    mode = "offboard"              # "onboard" (firmware INDI outer loop) or "offboard" (host loop)
+    mode = "offboard"              # required: "onboard" (firmware INDI outer loop) or "offboard"
     params = "indi.toml"           # optional INDI parameter set uploaded before flight (onboard)
     vehicle = "cf21"               # vehicle parameters for the default thrust mapping (offboard)
     thrust_map = "ident.toml"      # optional identification output with K_cmd (offboard)
@@ -35,7 +35,7 @@ from typing import Any
 
 from cfindi.errors import ConfigError
 from cfindi.mission.criteria import Criterion, parse_criteria
-from cfindi.offboard.safety import SafetyConfig
+from cfindi.offboard.safety import SafetyConfig, offboard_heading_error
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -114,6 +114,7 @@ class Mission:
             return self
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {MODES}, got {mode!r}")
+        _check_headings(self.steps, mode, self.source)
         return Mission(**{f.name: getattr(self, f.name) for f in fields(self)} | {"mode": mode})
 
 
@@ -211,6 +212,16 @@ def parse_step(index: int, raw: Any, safety: SafetyConfig, src: str) -> Step:
     return Step(index=index, type=typ, args=args, criteria=criteria, label=label)
 
 
+def _check_headings(steps: tuple[Step, ...], mode: str, src: str) -> None:
+    """Offboard flights cannot command a heading (:func:`offboard_heading_error`): refused."""
+    if mode != "offboard":
+        return
+    for s in steps:
+        why = offboard_heading_error(getattr(s, "yaw", None))
+        if why:
+            raise ConfigError(f"{src}: step {s.index + 1} ({s.type}): {why}")
+
+
 def _flight_order(steps: tuple[Step, ...], src: str) -> None:
     airborne = False
     for s in steps:
@@ -229,20 +240,32 @@ def _flight_order(steps: tuple[Step, ...], src: str) -> None:
         raise ConfigError(f"{src}: the mission ends airborne; add a land step")
 
 
-def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: Path | None = None) -> Mission:
-    """Validate a mission given as a dict (the TOML structure); paths relative to ``base``."""
+def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: Path | None = None,
+                      mode: str | None = None) -> Mission:
+    """Validate a mission given as a dict (the TOML structure); paths relative to ``base``.
+
+    The flight mode comes from ``[mission] mode`` or from ``mode`` (the caller's explicit
+    choice, e.g. ``cfindi fly --mode``, which wins); with neither the mission is refused."""
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: mission must be a table")
     unknown = sorted(set(data) - {"mission", "steps"})
     if unknown:
         raise ConfigError(f"{source}: unknown top-level key(s) {unknown}")
+    if "mission" in data and not isinstance(data["mission"], dict):
+        raise ConfigError(f"{source}: 'mission' must be the [mission] table")
+    if "mission" not in data and mode is None:
+        raise ConfigError(f"{source}: no [mission] table: a mission must state its mode "
+                          "(mode = \"onboard\" or \"offboard\", or --mode); nothing is assumed")
     head = dict(data.get("mission", {}))
     allowed = {"name", "mode", "params", "thrust_map", "vehicle", "telemetry_rate_hz", "safety",
                "gains", "log"}
     bad = sorted(set(head) - allowed)
     if bad:
         raise ConfigError(f"{source}: [mission] unknown key(s) {bad}; allowed {sorted(allowed)}")
-    mode = head.get("mode", "offboard")
+    if "mode" not in head and mode is None:
+        raise ConfigError(f"{source}: [mission] has no mode: say mode = \"onboard\" or "
+                          "\"offboard\" (or give --mode); a flight mode is never a silent default")
+    mode = head["mode"] if mode is None else mode
     if mode not in MODES:
         raise ConfigError(f"{source}: [mission] mode must be one of {MODES}, got {mode!r}")
     try:
@@ -260,6 +283,7 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
         raise ConfigError(f"{source}: no [[steps]]")
     steps = tuple(parse_step(i, s, safety, source) for i, s in enumerate(raw_steps))
     _flight_order(steps, source)
+    _check_headings(steps, mode, source)
 
     def path(key: str) -> Path | None:
         v = head.get(key)
@@ -295,8 +319,9 @@ def _log_names(v: Any, source: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(v))
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission TOML file (raises ConfigError, never sends anything)."""
+def load_mission(path: str | Path, *, mode: str | None = None) -> Mission:
+    """Read and validate a mission TOML file (raises ConfigError, never sends anything);
+    ``mode``: an explicit flight mode that overrides (or supplies) ``[mission] mode``."""
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
@@ -304,4 +329,11 @@ def load_mission(path: str | Path) -> Mission:
         raise ConfigError(f"mission file not found: {p}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
-    return mission_from_dict(data, source=str(p), base=p.parent)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not a text file (byte {exc.start} is not UTF-8): a mission is "
+                          "a TOML text file") from exc
+    except IsADirectoryError as exc:
+        raise ConfigError(f"{p}: is a directory, not a mission file") from exc
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the mission file: {exc.strerror or exc}") from exc
+    return mission_from_dict(data, source=str(p), base=p.parent, mode=mode)
