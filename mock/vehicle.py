@@ -291,6 +291,8 @@ class Vehicle:
         if self.k % 2 == 0 or mode == "off":
             self.u[0, :] = actuators.pwm_to_rotor_speed(np.asarray(self.pwm, float), self.vp,
                                                         max(self.battery.v_term, 0.5))
+            if self.vp.motor_scale != (1.0, 1.0, 1.0, 1.0):  # a weak motor: thrust x scale
+                self.u[0, :] *= np.sqrt(self.vp.motor_scale)
         self._disturbance(now / 1e3)
         sf = self.stepper.advance(self.x, self.u, self.d)
         vp, w = self.vp, self.x[0, 13:17].tolist()

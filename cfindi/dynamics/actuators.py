@@ -89,6 +89,11 @@ def thrust_to_vmotor(thrust, params: VehicleParams) -> np.ndarray:
     Cardano inversion), 0 where thrust <= 0."""
     c0, c1, c2, c3 = _mm(params).vmotor2thrust
     t = np.asarray(thrust, dtype=float)
+    if c3 == 0.0:  # a quadratic (or linear) map, e.g. the heavy preset: its positive root
+        if c2 == 0.0:
+            return np.where(t > 0.0, (t - c0) / c1, 0.0)
+        disc = np.sqrt(np.maximum(c1 * c1 - 4.0 * c2 * (c0 - t), 0.0))
+        return np.where(t > 0.0, (-c1 + disc) / (2.0 * c2), 0.0)
     p = -c2 / (3.0 * c3)
     q = p ** 3 + (c2 * c1 - 3.0 * c3 * (c0 - t)) / (6.0 * c3 * c3)
     r = c1 / (3.0 * c3)

@@ -16,7 +16,8 @@ Format (every position in the world NED frame [m]: altitude is ``-z``; heights a
     fence_min = [-2.0, -2.0, -2.0]
 
     [[steps]]
-    type = "takeoff"               # arm | takeoff | hover | goto | steps | excite | disturb | wait | land
+    type = "takeoff"               # arm | takeoff | hover | goto | steps | excite | disturb |
+                                   # thrust_steps | wait | land
     height = 0.5
     duration = 2.0
     criteria = { settle = { tol = 0.05, within = 3.0 } }
@@ -59,6 +60,8 @@ STEP_FIELDS: dict[str, dict[str, tuple[str, bool, Any]]] = {
                "f0": ("float", False, 0.2), "f1": ("float", False, 2.0)},
     "disturb": {"action": ("str", True, None), "mass": ("float", False, 0.005),
                 "wind_ned": ("vec3", False, (0.0, 0.0, 0.0)), "duration": ("float", True, None)},
+    "thrust_steps": {"amplitude": ("float", False, 0.1), "hold": ("float", False, 0.4),
+                     "repeat": ("float", False, 2.0), "settle": ("float", False, 1.0)},
     "wait": {"duration": ("float", True, None)},
     "land": {"duration": ("float", False, 2.0)},
 }
@@ -194,6 +197,11 @@ def parse_step(index: int, raw: Any, safety: SafetyConfig, src: str) -> Step:
             raise ConfigError(f"{where}.amplitude: must be within (0, 0.5] m")
         if not 0 < args["f0"] < args["f1"] <= 10:
             raise ConfigError(f"{where}: need 0 < f0 < f1 <= 10 Hz")
+    if typ == "thrust_steps":  # open-loop thrust levels: bounded, short, symmetric
+        if not 0.02 <= args["amplitude"] <= 0.2 or not 0.2 <= args["hold"] <= 0.8 \
+                or args["repeat"] not in (1.0, 2.0, 3.0, 4.0) or not 0.5 <= args["settle"] <= 5:
+            raise ConfigError(f"{where}: need amplitude 0.02..0.2 (fraction of hover thrust), "
+                              "hold 0.2..0.8 s, repeat 1..4, settle 0.5..5 s")
     if typ == "disturb":
         if args["action"] not in DISTURB_ACTIONS:
             raise ConfigError(f"{where}.action: one of {DISTURB_ACTIONS}, got {args['action']!r}")
@@ -222,7 +230,8 @@ def _flight_order(steps: tuple[Step, ...], src: str) -> None:
             if not airborne:
                 raise ConfigError(f"{src}: step {s.index + 1}: land before takeoff")
             airborne = False
-        elif s.type in ("hover", "goto", "steps", "excite", "disturb") and not airborne:
+        elif s.type in ("hover", "goto", "steps", "excite", "disturb", "thrust_steps") \
+                and not airborne:
             raise ConfigError(f"{src}: step {s.index + 1} ({s.type}) needs the vehicle airborne "
                               "(add a takeoff step before it)")
     if airborne:
@@ -260,6 +269,13 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
         raise ConfigError(f"{source}: no [[steps]]")
     steps = tuple(parse_step(i, s, safety, source) for i, s in enumerate(raw_steps))
     _flight_order(steps, source)
+    log = _log_names(head.get("log"), source)
+    if any(s.type == "thrust_steps" for s in steps):
+        from cfindi.fw import ident_names as FN
+
+        if FN.CMD_THRUST_INDI not in log:
+            raise ConfigError(f"{source}: thrust_steps need {FN.CMD_THRUST_INDI} in the mission "
+                              "log (log = \"identification\")")
 
     def path(key: str) -> Path | None:
         v = head.get(key)
@@ -278,7 +294,7 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
                    safety=safety, params=path("params"), thrust_map=path("thrust_map"),
                    vehicle=str(head.get("vehicle", "cf21")), telemetry_rate_hz=rate, source=source,
                    gains=None if head.get("gains") is None else str(head["gains"]),
-                   log=_log_names(head.get("log"), source))
+                   log=log)
 
 
 def _log_names(v: Any, source: str) -> tuple[str, ...]:

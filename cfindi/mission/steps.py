@@ -98,6 +98,68 @@ def step_excite(f: Flight, step: Step) -> list[Window]:
     return [Window(now, f.clock(), target, f"{step.kind} on {step.axis}")]
 
 
+def step_thrust_steps(f: Flight, step: Step) -> list[Window]:
+    """Open-loop thrust levels hover·(1+a, 1−a, 1, 1−a, 1+a, 1) held ``hold`` s each, level
+    attitude (no net vertical speed per period): clean steps for the actuator estimator
+    (eq 3.11) and excitation for the thrust map (eq 3.17). The hover command is the median
+    ``ctrlINDI.cmd_thrust`` over ``settle`` s of closed-loop hover first. The levels stop early
+    (closed loop again) if the vehicle leaves 0.3 m around where they started."""
+    from cfindi.fw.ident_names import CMD_THRUST_INDI
+    from cfindi.link.setpoints import AttitudeSetpoint
+
+    extra = f.recorder.extra
+    if extra is None or CMD_THRUST_INDI not in extra.names:
+        raise MissionAbort(f"thrust_steps: {CMD_THRUST_INDI} is not logged")
+    target = _tup(f.reference.target())
+    now = f.clock()
+    f.reference.hold(target, now=now)
+    seen: list[float] = []
+
+    def collect(s) -> None:
+        seen.append(float(s.values[CMD_THRUST_INDI]))
+
+    extra.on_sample.connect(collect)
+    try:
+        f.wait(step.settle)
+    finally:
+        extra.on_sample.disconnect(collect)
+    if f.stopping:
+        return []
+    hover = float(np.median(seen)) if seen else float("nan")
+    if not 5000.0 <= hover <= 55000.0:
+        raise MissionAbort(f"thrust_steps: implausible hover command {hover:.0f} "
+                           f"({len(seen)} samples)")
+    a = step.amplitude
+    levels = [1 + a, 1 - a, 1.0, 1 - a, 1 + a, 1.0] * int(step.repeat)
+    p0 = _pos(f)
+    t0 = f.clock()
+    stop = [False]
+
+    def override(t: float, st) -> AttitudeSetpoint | None:
+        k = int((t - t0) / step.hold)
+        if stop[0] or k >= len(levels) or st is None or \
+                float(np.linalg.norm(st.pos - p0)) > 0.3:
+            stop[0] = True
+            return None
+        return AttitudeSetpoint(0.0, 0.0, 0.0, int(min(60000.0, hover * levels[k])))
+
+    f.recorder.event(t0, "thrust_steps", hover_cmd=hover, amplitude=a, hold=step.hold,
+                     levels=len(levels))
+    f.say(f"  thrust steps around {hover:.0f}: ±{a:.0%}, {len(levels)} x {step.hold:g} s")
+    f.ctrl.open_loop = override
+    # the firmware locks RPYT thrust until one zero-thrust RPYT after position setpoints
+    # (crtp_commander_rpyt.c): the streamer sends it right before the first level
+    f.vehicle.streamer.send(AttitudeSetpoint(0.0, 0.0, 0.0, int(hover * levels[0])), unlock=True)
+    try:
+        f.wait(len(levels) * step.hold)
+    finally:
+        f.ctrl.open_loop = None
+        f.reference.hold(target, now=f.clock())
+    if stop[0] and f.clock() - t0 < len(levels) * step.hold - 0.05:
+        f.say("  thrust steps stopped early: the vehicle left 0.3 m around the start")
+    return [Window(now, f.clock(), target, "thrust steps")]
+
+
 def _set_sim(f: Flight, name: str, value: float) -> None:
     f.vehicle.params.set(name, float(value))
 
@@ -146,4 +208,4 @@ def step_land(f: Flight, step: Step | None, duration: float = 2.0) -> list[Windo
 
 RUNNERS = {"arm": step_arm, "takeoff": step_takeoff, "hover": step_hover, "goto": step_goto,
            "steps": step_steps, "excite": step_excite, "disturb": step_disturb,
-           "wait": step_wait, "land": step_land}
+           "thrust_steps": step_thrust_steps, "wait": step_wait, "land": step_land}

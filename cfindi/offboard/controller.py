@@ -144,6 +144,10 @@ class FlightController:
         self.last_command: dict[str, float] = {}
         self.airborne = True
         self.ground_idle = False  # True: on the ground, motors off (StopSetpoint) until takeoff
+        #: identification override (mission step ``thrust_steps``): ``f(now, state)`` returns a
+        #: level AttitudeSetpoint with a raw thrust command to send instead, or None; the
+        #: failsafes above it stay in charge
+        self.open_loop: Callable[[float, NedState], Setpoint | None] | None = None
         self._running = False
 
     # -- life cycle -------------------------------------------------------------------------
@@ -248,8 +252,12 @@ class FlightController:
             p, yaw = self.reference.at(now)
             sp = PositionSetpoint((float(p[0]), float(p[1]), float(p[2])), float(yaw))
             self._record(now, sample.t_host, sp)
-            return sp
-        return self._offboard_step(now, st, sample.t_host)
+        else:
+            sp = self._offboard_step(now, st, sample.t_host)
+        override = self.open_loop
+        if override is not None:  # the outer loop above still ran (its filters stay current)
+            sp = override(now, st) or sp
+        return sp
 
     def _offboard_step(self, now: float, st: NedState, t_sample: float) -> Setpoint:
         from cfindi.control.base import R_POS, R_YAW

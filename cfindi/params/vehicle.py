@@ -63,6 +63,8 @@ class VehicleParams:
     drag_rotor: tuple[float, float, float]   #: [kg/rad] drag per unit of sum of rotor speeds
     motor_map: MotorMap | None = None
     rotor_gyro: bool = True        #: include rotor gyroscopic + spin-up reaction moments (eq 2.18)
+    #: thrust factor of each motor M1..M4 at equal PWM (1 = nominal; the mock's weak-motor preset)
+    motor_scale: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
     sources: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
 
     # ----- derived quantities -----------------------------------------------------------------
@@ -110,7 +112,7 @@ _REQUIRED_SCALARS = ("mass", "gravity", "lever_x", "lever_y", "thrust_lin", "thr
                      "torque_lin", "torque_quad", "rotor_inertia", "motor_tau", "omega_min",
                      "omega_max")
 _STRICTLY_POSITIVE = ("mass", "gravity", "lever_x", "lever_y", "motor_tau", "omega_max")
-_OPTIONAL_KEYS = ("description", "motor_map", "rotor_gyro")
+_OPTIONAL_KEYS = ("description", "motor_map", "rotor_gyro", "motor_scale")
 
 
 def _num(vname: str, key: str, entry: Any) -> tuple[Any, str]:
@@ -213,11 +215,18 @@ def vehicle_from_table(name: str, table: Mapping[str, Any]) -> VehicleParams:
             raise ConfigError(f"vehicle {name!r}: motor_map needs 0 <= cmd_thrust_min < "
                               f"cmd_thrust_max and vbat_nominal > 0")
         motor_map = MotorMap(**mkw)
+    scale = (1.0, 1.0, 1.0, 1.0)
+    if "motor_scale" in table:
+        value, sources["motor_scale"] = _num(name, "motor_scale", table["motor_scale"])
+        scale = _vector(name, "motor_scale", value, 4)
+        if not all(0.3 <= x <= 1.5 for x in scale):
+            raise ConfigError(f"vehicle {name!r}: motor_scale must be within 0.3..1.5, got {scale}")
     gyro = table.get("rotor_gyro", True)
     if not isinstance(gyro, bool):
         raise ConfigError(f"vehicle {name!r}: rotor_gyro must be true/false")
     p = VehicleParams(name=name, description=str(table.get("description", "")),
-                      motor_map=motor_map, rotor_gyro=gyro, sources=sources, **kw)
+                      motor_map=motor_map, rotor_gyro=gyro, motor_scale=scale,
+                      sources=sources, **kw)
     _validate(p)
     return p
 
@@ -241,7 +250,25 @@ def available_vehicles(path: str | Path | None = None) -> list[str]:
 
 
 def load_vehicle(name: str, path: str | Path | None = None) -> VehicleParams:
-    """Load vehicle ``name`` from ``data/vehicles.toml`` (or ``path``); raises ConfigError."""
+    """Load vehicle ``name`` from ``data/vehicles.toml`` (or ``path``); raises ConfigError.
+
+    ``name`` may also be a ``FILE.toml`` (same format) holding one vehicle table (its name
+    is the table's), or ``FILE.toml:NAME`` for one of several."""
+    if path is None and (name.endswith(".toml") or ".toml:" in name):
+        fname, _, table = name.partition(".toml")
+        fname += ".toml"
+        table = table.lstrip(":")
+        data = _read_toml(Path(fname))
+        vehicles = {k: v for k, v in data.items() if isinstance(v, Mapping)}
+        if not table:
+            if len(vehicles) != 1:
+                raise ConfigError(f"vehicle file {fname} holds {len(vehicles)} vehicle tables "
+                                  f"{sorted(vehicles)}; name one as {fname}:NAME")
+            table = next(iter(vehicles))
+        if table not in vehicles:
+            raise ConfigError(f"vehicle file {fname} has no table {table!r}; "
+                              f"available: {sorted(vehicles)}")
+        return vehicle_from_table(table, vehicles[table])
     data = _read_toml(Path(path) if path else None)
     if name not in data:
         raise ConfigError(f"unknown vehicle {name!r}; available: {sorted(data)}")
