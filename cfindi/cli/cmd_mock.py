@@ -16,7 +16,7 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--count", type=int, default=1, help="number of instances (consecutive ports)")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to bind (default loopback; another address only when asked)")
-    p.add_argument("--vehicle", default="cf21", help="vehicle parameter set (vehicles.toml)")
+    p.add_argument("--vehicle", default="cf21", help="vehicle: a name in vehicles.toml (cf21, heavy, weak_motor, ...) or FILE.toml")
     p.add_argument("--speed", default="realtime",
                    help="realtime | max | a factor such as 2 (sim time vs wall time)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (instance i uses seed+i)")

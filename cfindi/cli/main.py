@@ -25,6 +25,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "cfindi.cli.cmd_params",
     "cfindi.cli.cmd_fly",
     "cfindi.cli.cmd_demo",
+    "cfindi.cli.cmd_tune",
     "cfindi.cli.cmd_gui",
 )
 

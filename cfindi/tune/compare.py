@@ -1,0 +1,53 @@
+"""Before/after comparison of two validation flights (mission reports) and the disturbance
+recovery measured vs predicted by the closed loop of the parameters (cfindi.analysis)."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+#: a criterion counts as changed only beyond this relative change AND this absolute one
+#: (flight-to-flight scatter on the mock: a few mm, a few % of overshoot)
+REL_TOL = 0.10
+ABS_TOL = {"max_error": 0.005, "settle": 0.005, "overshoot": 0.02, "max_deviation": 0.005}
+
+
+def _figures(rep: dict) -> dict[str, float]:
+    out = {}
+    for s in rep.get("steps", []):
+        for c in s.get("criteria", []):
+            v = c.get("value")
+            if v is not None and math.isfinite(float(v)):
+                out[f"{s['title']}: {c['criterion']}"] = float(v)
+    return out
+
+
+def compare(before: dict, after: dict) -> list[dict[str, Any]]:
+    """Rows (criterion, before, after, change better | worse | same); smaller is better."""
+    b, a = _figures(before), _figures(after)
+    rows = []
+    for k in b:
+        if k not in a:
+            continue
+        kind = k.rsplit(": ", 1)[-1].split()[0]
+        tol = max(REL_TOL * abs(b[k]), ABS_TOL.get(kind, 0.005))
+        d = a[k] - b[k]
+        change = "better" if d < -tol else ("worse" if d > tol else "same")
+        rows.append({"criterion": k, "before": b[k], "after": a[k], "change": change})
+    return rows
+
+
+def disturbance_figures(log_path: str, est: dict, *, tuned: bool) -> dict[str, Any]:
+    """Recovery time [s] and peak after the 5 g mass steps, measured and predicted (the
+    prediction uses the identified T; ``tuned``: with the new parameters onboard)."""
+    try:
+        from cfindi.analysis.disturbance import analyze_disturbance
+        from cfindi.logs import read_log
+
+        tau = est.get("tau", {})
+        t = tau.get("value") if tau.get("status") == "ok" else None
+        res = analyze_disturbance(read_log(log_path), tau=t)
+        return {"events": [{"kind": e.kind, "recovery_s": e.recovery_s,
+                            "recovery_pred_s": e.recovery_pred_s, "peak": e.peak,
+                            "nrmse": e.nrmse} for e in res.events], "tuned": tuned}
+    except Exception as exc:  # noqa: BLE001 - reported, not fatal (no disturbance off the mock)
+        return {"error": f"{type(exc).__name__}: {exc}", "tuned": tuned}

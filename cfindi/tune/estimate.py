@@ -1,0 +1,134 @@
+"""The tune's ONE coupling to the estimators of cfindi.ident (actuator -> effectiveness ->
+thrust map), their intervals and the gate.
+
+Order: the actuator time constant T first (from the open-loop thrust steps), then G1/G2 and
+K_cmd with that T as the actuator model (G1 is nearly proportional to the assumed T). Each
+quantity becomes an :class:`Estimate` with a 95 % half-width and a status:
+
+* ``ok``: identifiable (relative half-width <= the gate's limit) -> proposed;
+* ``wide``: interval too wide -> the pipeline re-excites (bounded retries), else kept;
+* ``unidentifiable``: the estimator refused -> the current value is kept and reported.
+
+``significant`` says whether the proposed value differs from the current one by more than its
+interval (the default mock must come out "nothing significant").
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from cfindi.errors import CfindiError
+from cfindi.fw import ident_names as FN
+
+#: relative 95 % half-width above which an estimate is "wide" (re-excite / keep current)
+GATE_REL_CI = {"tau": 0.15, FN.G1[0]: 0.10, FN.G1[1]: 0.10, FN.G1[2]: 0.15, FN.G2: 0.35,
+               "K_cmd": 0.20}
+#: accelerometer low-pass of the Crazyflie (30 Hz, 2nd order) the actuator fit accounts for
+ACC_LPF_HZ = 30.0
+
+
+@dataclass
+class Estimate:
+    """One identified quantity in firmware units (``tau`` [s], g1 [rad/s² per unit], g2 per
+    2 ms step, K_cmd [m/s² per unit])."""
+
+    name: str
+    value: float
+    ci95: float
+    status: str            #: ok | wide | unidentifiable
+    current: float         #: value on the vehicle before the tune (NaN if unknown)
+    detail: str = ""
+
+    @property
+    def rel_ci(self) -> float:
+        return abs(self.ci95 / self.value) if self.value else math.inf
+
+    @property
+    def significant(self) -> bool:
+        """Interval excludes the current value (only meaningful for status ok)."""
+        return (self.status == "ok" and math.isfinite(self.current)
+                and abs(self.value - self.current) > self.ci95)
+
+    @property
+    def proposed(self) -> float:
+        """What the tune would set: the estimate if ok and significant, else the current."""
+        return self.value if self.significant else self.current
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "rel_ci": self.rel_ci, "significant": self.significant,
+                "proposed": self.proposed}
+
+
+def _gate(name: str, value: float, ci: float, current: float, detail: str = "") -> Estimate:
+    ok = value > 0 and math.isfinite(value) and math.isfinite(ci) \
+        and abs(ci / value) <= GATE_REL_CI[name]
+    return Estimate(name, float(value), float(ci), "ok" if ok else "wide", float(current), detail)
+
+
+def _failed(name: str, current: float, exc: Exception) -> Estimate:
+    return Estimate(name, math.nan, math.nan, "unidentifiable", float(current), str(exc))
+
+
+def estimate_all(log_paths: list[str | Path], current: dict[str, float]) -> dict[str, Estimate]:
+    """Run every estimator on the identification log(s) (the newest log wins per quantity if
+    several are given: re-excitation flights are appended). ``current``: vehicle values
+    (firmware names, ``tau`` [s], ``K_cmd``)."""
+    from cfindi.ident.actuator import estimate_actuator
+    from cfindi.ident.effectiveness import estimate_effectiveness
+    from cfindi.ident.thrust_map import estimate_thrust_map
+    from cfindi.logs import read_log
+
+    out: dict[str, Estimate] = {}
+    for path in log_paths:
+        log = read_log(path)
+        cur = dict(current)
+        try:
+            a = estimate_actuator(log, allow_gaps=True, acc_lpf_hz=ACC_LPF_HZ)
+            tau = _gate("tau", a.tau_fit, a.tau_fit_ci95, cur["tau"],
+                        f"{len(a.steps)} steps, {a.rejected} rejected; 63 % rule "
+                        f"{a.tau_63 * 1e3:.1f} ms")
+        except CfindiError as exc:
+            tau = _failed("tau", cur["tau"], exc)
+        tau_model = tau.value if tau.status == "ok" else cur["tau"]
+        try:
+            e = estimate_effectiveness(log, tau=tau_model, allow_gaps=True)
+            fw, si = e.to_dict()["firmware"], e.to_dict()["si"]
+            r2 = {FN.G1[0]: si["roll"]["r2"], FN.G1[1]: si["pitch"]["r2"],
+                  FN.G1[2]: si["yaw"]["r2"], FN.G2: si["yaw"]["r2"]}
+            eff = {n: _gate(n, fw[n]["value"], fw[n]["ci95"], cur[n],
+                            f"R² {r2[n]:.3f}, T = {tau_model * 1e3:.1f} ms")
+                   for n in (*FN.G1, FN.G2)}
+        except CfindiError as exc:
+            eff = {n: _failed(n, cur[n], exc) for n in (*FN.G1, FN.G2)}
+        try:
+            k = estimate_thrust_map(log, tau=tau_model, allow_gaps=True, acc_lpf_hz=ACC_LPF_HZ)
+            kc = _gate("K_cmd", k.k_cmd, k.k_cmd_ci95, cur["K_cmd"],
+                       f"R² {k.r2:.3f}, hover command {k.hover_command:.0f}")
+        except CfindiError as exc:
+            kc = _failed("K_cmd", cur["K_cmd"], exc)
+        for est in (tau, *eff.values(), kc):
+            prev = out.get(est.name)
+            if prev is None or est.status == "ok" or prev.status != "ok":
+                out[est.name] = est
+    return out
+
+
+def fw_updates(est: dict[str, Estimate]) -> dict[str, float]:
+    """Firmware parameter values to upload (only significant, identifiable estimates)."""
+    from cfindi.ident.signals import alpha_from_tau
+
+    up: dict[str, float] = {}
+    for n in (*FN.G1, FN.G2):
+        if n in est and est[n].significant:
+            up[n] = est[n].value
+    t = est.get("tau")
+    if t is not None and t.significant:
+        for n in FN.ACT_DYN:
+            up[n] = float(alpha_from_tau(t.value))
+    return up
+
+
+def needs_reexcitation(est: dict[str, Estimate]) -> list[str]:
+    """Quantities whose interval is too wide or that failed (candidates for another flight)."""
+    return [n for n, e in est.items() if e.status != "ok"]

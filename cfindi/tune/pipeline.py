@@ -1,0 +1,184 @@
+"""The tune's stages on one vehicle, resumable (every stage writes ``tune_state.json``).
+
+    run = TuneRun(TuneOptions(uri="udp://127.0.0.1:19850", out=Path("out/tune")))
+    run.progress.connect(lambda ev: print(ev.text))     # TuneEvent (runner threads)
+    report = run.run()       # blocking; report.exit_code 0 better / 1 not better / 2 refused
+    run.cancel()             # any thread: the flight in progress lands, the state is kept
+
+Stages: preflight -> baseline -> identify -> estimate -> apply -> validate -> report. A stage
+that is ``done`` in the state file of ``out`` is skipped when ``resume`` is set; a failed or
+cancelled stage is run again. Refusals (:class:`cfindi.errors.ConfigError` /
+:class:`~cfindi.errors.ParamError`) happen before any setpoint of the stage is sent.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import threading
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any, Callable
+
+from cfindi.errors import CfindiError, ConfigError, ParamError
+from cfindi.fw import ident_names as FN
+from cfindi.link.events import Signal
+from cfindi.tune import stages as S
+from cfindi.tune.report import TuneReport
+
+_log = logging.getLogger(__name__)
+STAGES = ("preflight", "baseline", "identify", "estimate", "apply", "validate", "report")
+MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+
+
+@dataclass(frozen=True)
+class TuneOptions:
+    """What ``cfindi tune`` was asked to do."""
+
+    uri: str
+    out: Path = Path("tune-out")
+    mode: str = "onboard"           #: onboard (upload to the firmware INDI) | offboard
+    yes: bool = False               #: no confirmation before the upload
+    keep: bool = False              #: keep the new parameters even if the validation is worse
+    resume: bool = False            #: continue from ``out``'s state file
+    reexcite: int = 1               #: extra identification flights for wide intervals (bounded)
+    min_vbat: float = 3.5           #: [V] refuse below this battery voltage
+    identification: Path = MISSIONS / "tune_identification.toml"
+    validation: Path = MISSIONS / "tune_validation.toml"
+    safety: dict[str, Any] = field(default_factory=dict)  #: [mission.safety] overrides
+
+    def __post_init__(self) -> None:
+        if self.mode not in ("onboard", "offboard"):
+            raise ConfigError(f"--mode must be onboard or offboard, got {self.mode!r}")
+        if not 0 <= self.reexcite <= 3:
+            raise ConfigError("re-excitation flights must be within 0..3")
+
+
+@dataclass(frozen=True)
+class TuneEvent:
+    stage: str
+    kind: str        #: start | info | done | failed | refused | end
+    text: str
+
+
+class TuneRun:
+    """One tune; ``confirm(rows) -> bool`` is asked before an upload unless ``opts.yes``."""
+
+    def __init__(self, opts: TuneOptions, *, vehicle: Any = None,
+                 confirm: Callable[[list[dict]], bool] | None = None) -> None:
+        self.opts = replace(opts, out=Path(opts.out))
+        self.confirm = confirm
+        self.progress: Signal[TuneEvent] = Signal("tune.progress")
+        self._vehicle = vehicle
+        self._owns_vehicle = vehicle is None
+        self._cancel = threading.Event()
+        self._runner = None
+        self.state_path = self.opts.out / "tune_state.json"
+        self.state: dict[str, Any] = {"uri": opts.uri, "mode": opts.mode, "stages": {}}
+        if opts.resume:
+            if not self.state_path.exists():
+                raise ConfigError(f"--resume {self.opts.out}: no tune_state.json there")
+            self.state = json.loads(self.state_path.read_text(encoding="utf-8"))
+            if self.state.get("mode") != opts.mode:
+                raise ConfigError(f"--resume: the tune in {self.opts.out} was in "
+                                  f"{self.state.get('mode')} mode, not {opts.mode}")
+        self.report = TuneReport(opts.uri, opts.mode, str(self.opts.out))
+
+    # -- control ------------------------------------------------------------------------------
+    def cancel(self) -> None:
+        """Stop after landing (the flight in progress lands; the state file is kept)."""
+        self._cancel.set()
+        if self._runner is not None:
+            self._runner.cancel()
+
+    def say(self, stage: str, text: str, kind: str = "info") -> None:
+        self.progress.emit(TuneEvent(stage, kind, text))
+
+    @property
+    def vehicle(self):
+        if self._vehicle is None or not self._vehicle.connected:
+            from cfindi.link.vehicle import Vehicle
+
+            self.say("preflight", f"connecting to {self.opts.uri}")
+            if self._vehicle is None:
+                self._vehicle = Vehicle(self.opts.uri)
+            self._vehicle.connect(10.0)
+        return self._vehicle
+
+    def data(self, stage: str) -> dict[str, Any]:
+        return self.state["stages"].get(stage, {}).get("data", {})
+
+    def _save(self, stage: str, status: str, data: dict | None = None, reason: str = "") -> None:
+        self.state["stages"][stage] = {"status": status, "reason": reason, "data": data or {}}
+        self.opts.out.mkdir(parents=True, exist_ok=True)
+        tmp = self.state_path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(S.clean(self.state), indent=2) + "\n", encoding="utf-8")
+        tmp.replace(self.state_path)
+
+    # -- the run ------------------------------------------------------------------------------
+    def run(self) -> TuneReport:
+        """All stages (skipping done ones on resume); never raises for flight problems."""
+        from cfindi.warmup import warm_up
+
+        rep = self.report
+        try:
+            warm_up()  # numba kernels compiled before any flight (not on the link thread)
+            for name in STAGES:
+                if self.opts.resume and self.state["stages"].get(name, {}).get("status") == "done":
+                    self.say(name, f"{name}: done earlier (resumed)")
+                    continue
+                if self._cancel.is_set():
+                    rep.status, rep.reason = "cancelled", "cancelled by the user"
+                    break
+                self.say(name, f"== {name}", "start")
+                try:
+                    data = getattr(S, f"stage_{name}")(self)
+                except (ConfigError, ParamError) as exc:
+                    self._save(name, "refused", reason=str(exc))
+                    rep.status, rep.reason = "refused", f"{name}: {exc}"
+                    self.say(name, f"{name} refused: {exc}", "refused")
+                    break
+                except S.StageFailed as exc:
+                    self._save(name, "failed", exc.data, str(exc))
+                    rep.status, rep.reason = "failed", f"{name}: {exc}"
+                    self.say(name, f"{name} failed: {exc}", "failed")
+                    break
+                self._save(name, "done", data)
+                self.say(name, f"{name}: done", "done")
+            else:
+                rep.status = "completed"
+        except CfindiError as exc:
+            rep.status, rep.reason = "failed", f"{type(exc).__name__}: {exc}"
+        except Exception as exc:  # noqa: BLE001 - the report must be written
+            _log.exception("tune error")
+            rep.status, rep.reason = "error", f"{type(exc).__name__}: {exc}"
+        finally:
+            self._finish()
+        self.say("report", f"tune {rep.status}: {rep.verdict} (exit {rep.exit_code})", "end")
+        return rep
+
+    def _finish(self) -> None:
+        rep = self.report
+        if rep.status not in ("completed",) and not self.opts.keep:
+            S.restore_previous(self)   # a failure after the upload: previous parameters back
+        rep.fill(self.state)
+        try:
+            rep.write(self.opts.out)
+        except Exception as exc:  # noqa: BLE001
+            _log.warning("report write failed: %s", exc)
+        if self._vehicle is not None and self._owns_vehicle:
+            self._vehicle.close()
+
+
+def run_tune(uri: str, *, mode: str = "onboard", out: str | Path = "tune-out", yes: bool = True,
+             keep: bool = False, resume: bool = False, **kw: Any) -> TuneReport:
+    """Headless tune: the whole procedure, returns the :class:`TuneReport`."""
+    opts = TuneOptions(uri=uri, mode=mode, out=Path(out), yes=yes, keep=keep, resume=resume, **kw)
+    return TuneRun(opts).run()
+
+
+def _finite(x: float) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+__all__ = ["STAGES", "TuneEvent", "TuneOptions", "TuneRun", "run_tune", "FN"]

@@ -1,0 +1,312 @@
+"""The seven stages of :class:`cfindi.tune.pipeline.TuneRun` (each returns its JSON data)."""
+from __future__ import annotations
+
+import math
+import threading
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cfindi.errors import ConfigError, ParamError
+from cfindi.fw import ident_names as FN
+from cfindi.fw import link_names as N
+
+if TYPE_CHECKING:
+    from cfindi.tune.pipeline import TuneRun
+
+#: parameters the tune reads as "current" and may change (firmware names)
+TUNED = (*FN.G1, FN.G2, *FN.ACT_DYN)
+
+
+class StageFailed(Exception):
+    """A stage could not finish (flight aborted by a failsafe, cancelled, link lost)."""
+
+    def __init__(self, text: str, data: dict | None = None) -> None:
+        super().__init__(text)
+        self.data = data or {}
+
+
+def clean(x: Any) -> Any:
+    """JSON-safe copy (NaN/inf -> None, numpy -> float)."""
+    if isinstance(x, dict):
+        return {str(k): clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [clean(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _flying(v) -> bool:
+    try:
+        return bool(v.supervisor_state()["is_flying"])
+    except Exception:  # noqa: BLE001 - no supervisor port: the thrust check below decides
+        return False
+
+
+def _await_landed(v, timeout: float = 8.0) -> bool:
+    """After a landing the supervisor needs a moment to leave "flying": wait for it."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while _flying(v):
+        if time.monotonic() > deadline:
+            return False
+        threading.Event().wait(0.2)
+    return True
+
+
+def _read_vbat(v, timeout: float = 3.0) -> float:
+    got = threading.Event()
+    s = v.telemetry.subscribe([N.VBAT], 10.0, name="tune-vbat")
+    try:
+        s.on_sample.connect(lambda _s: got.set())
+        got.wait(timeout)
+        last = s.latest()
+        return float("nan") if last is None else float(last.values[N.VBAT])
+    finally:
+        s.stop()
+
+
+# -- 1 preflight ------------------------------------------------------------------------------
+def stage_preflight(run: TuneRun) -> dict:
+    """Link, not flying, battery, controller and TOC, missions valid; nothing sent to fly."""
+    from cfindi.ident.signals import tau_from_alpha
+    from cfindi.ident.thrust_map import K_THR_FIRMWARE
+    from cfindi.mission import load_mission
+
+    o = run.opts
+    for m in (o.identification, o.validation):
+        load_mission(m)   # ConfigError on a bad file
+    v = run.vehicle
+    if _flying(v):
+        raise ConfigError("the vehicle is flying: land it before tuning")
+    ptoc, ltoc = v.params.toc(), v.telemetry.toc()
+    missing = [n for n in (*TUNED, N.CONTROLLER) if n not in ptoc] + \
+              [n for n in (*FN.GYRO, *FN.ACC_BODY, *FN.CMD_RPY_INDI, FN.CMD_THRUST_INDI, N.VBAT)
+               if n not in ltoc]
+    if missing:
+        raise ConfigError(f"the vehicle lacks what the tune needs (INDI firmware?): {missing}")
+    vbat = _read_vbat(v)
+    if not vbat >= o.min_vbat:
+        raise ConfigError(f"battery {vbat:.2f} V is below {o.min_vbat:.2f} V: charge it first")
+    current = {n: float(v.params.get(n)) for n in TUNED}
+    current["tau"] = float(tau_from_alpha(current[FN.ACT_DYN[0]]))
+    current["K_cmd"] = float(K_THR_FIRMWARE)
+    is_mock = all(n in ptoc for n in (N.SIM_ADD_MASS, *N.SIM_WIND))
+    run.say("preflight", f"battery {vbat:.2f} V, controller {v.params.get(N.CONTROLLER)}, "
+                         f"{'mock (sim.* present)' if is_mock else 'real vehicle'}")
+    return {"vbat": vbat, "current": current, "mock": is_mock,
+            "controller": int(v.params.get(N.CONTROLLER))}
+
+
+# -- flights ----------------------------------------------------------------------------------
+def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0):
+    """The mission of ``path`` in the tune's mode, safety overrides applied, disturbance steps
+    dropped off the mock, excitation scaled by ``scale`` (re-excitation: within the limits)."""
+    import sys
+
+    from cfindi.mission.spec import mission_from_dict
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    head = dict(data["mission"])
+    head["mode"] = run.opts.mode
+    head["safety"] = {**head.get("safety", {}), **run.opts.safety}
+    if thrust_map is not None:
+        head["thrust_map"] = str(thrust_map)
+    steps = []
+    for s in data["steps"]:
+        s = dict(s)
+        if s["type"] == "disturb" and not run.data("preflight").get("mock", False):
+            continue
+        if scale != 1.0 and s["type"] == "excite":
+            s["duration"] = float(s["duration"]) * scale
+        if scale != 1.0 and s["type"] == "thrust_steps":
+            s["repeat"] = float(min(4, int(s.get("repeat", 2)) + 1))
+            s["amplitude"] = min(0.2, float(s.get("amplitude", 0.1)) * scale)
+        steps.append(s)
+    return mission_from_dict({"mission": head, "steps": steps}, source=str(path),
+                             base=Path(path).parent)
+
+
+def _fly(run: TuneRun, stage: str, mission, out: Path) -> dict:
+    from cfindi.mission.runner import MissionRunner
+
+    v = run.vehicle
+    if not _await_landed(v):
+        raise ConfigError("the vehicle is flying: land it first")
+    r = MissionRunner(mission, vehicle=v, out_dir=out)
+    r.progress.connect(lambda p: run.say(stage, p.text) if p.kind != "start" else None)
+    run._runner = r
+    try:
+        rep = r.run()
+        if threading.current_thread() is threading.main_thread():
+            r.save_plots()
+    finally:
+        run._runner = None
+    d = {"status": rep.status, "reason": rep.reason, "log": rep.log, "plots": rep.plots,
+         "report": rep.to_dict()}
+    if rep.status != "completed":
+        raise StageFailed(f"{mission.name} flight {rep.status}: {rep.reason}", d)
+    return d
+
+
+def stage_baseline(run: TuneRun) -> dict:
+    """The validation mission with the vehicle's current parameters."""
+    return _fly(run, "baseline", _mission(run, run.opts.validation), run.opts.out / "baseline")
+
+
+def stage_identify(run: TuneRun) -> dict:
+    """The identification flight (excitation per axis, thrust steps)."""
+    d = _fly(run, "identify", _mission(run, run.opts.identification), run.opts.out / "identify")
+    return {"flights": [d]}
+
+
+# -- 4 estimate -------------------------------------------------------------------------------
+def stage_estimate(run: TuneRun) -> dict:
+    """All estimators, gated; wide intervals re-excited (bounded); G1 must be identifiable."""
+    from cfindi.tune.estimate import estimate_all, needs_reexcitation
+
+    current = run.data("preflight")["current"]
+    flights = list(run.data("identify")["flights"])
+    logs = [f["log"] for f in flights]
+    est = estimate_all(logs, current)
+    for k in range(run.opts.reexcite):
+        wide = needs_reexcitation(est)
+        if not wide:
+            break
+        run.say("estimate", f"re-exciting ({k + 1}/{run.opts.reexcite}) for {wide}")
+        m = _mission(run, run.opts.identification, scale=1.5)
+        d = _fly(run, "estimate", m, run.opts.out / f"identify_{k + 2}")
+        flights.append(d)
+        logs.append(d["log"])
+        est = estimate_all(logs, current)
+    for e in est.values():
+        run.say("estimate", f"{e.name}: {e.value:.6g} ± {e.ci95:.2g} ({e.status}; current "
+                            f"{e.current:.6g}){' SIGNIFICANT' if e.significant else ''}")
+    bad = [n for n in FN.G1 if est[n].status == "unidentifiable"]
+    data = {"estimates": {n: e.to_dict() for n, e in est.items()}, "logs": logs}
+    if bad:
+        raise ConfigError(f"not identifiable: {bad} ({est[bad[0]].detail}); nothing uploaded")
+    return data
+
+
+# -- 5 apply ----------------------------------------------------------------------------------
+def stage_apply(run: TuneRun) -> dict:
+    """Diff, confirmation, upload with read-back (never while flying) / offboard thrust map."""
+    from cfindi.params.indi_set import ParamSet
+    from cfindi.params.upload import upload
+    from cfindi.tune.estimate import Estimate, fw_updates
+
+    est = {n: Estimate(**{k: d[k] for k in ("name", "value", "ci95", "status", "current",
+                                             "detail")})
+           for n, d in run.data("estimate")["estimates"].items()}
+    rows = [{"name": n, "current": e.current, "estimate": e.value, "ci95": e.ci95,
+             "status": e.status, "significant": e.significant, "proposed": e.proposed}
+            for n, e in est.items()]
+    updates = fw_updates(est)
+    thrust_map = None
+    if run.opts.mode == "offboard" and est["K_cmd"].significant:
+        from cfindi.ident.paramfile import write_params
+
+        thrust_map = write_params(run.opts.out / "thrust_map.toml", {},
+                                  not_uploadable={"K_cmd": est["K_cmd"].value},
+                                  source="cfindi tune", estimator="thrust-map", merge=False)
+    data: dict[str, Any] = {"diff": rows, "updates": updates, "uploaded": False,
+                            "thrust_map": None if thrust_map is None else str(thrust_map)}
+    if not updates and thrust_map is None:
+        run.say("apply", "nothing significant changes: every interval contains the current value"
+                         " (or the quantity was not identifiable); nothing uploaded")
+        data["nothing_significant"] = True
+        return data
+    for r in rows:
+        run.say("apply", f"{r['name']}: {r['current']:.6g} -> {r['proposed']:.6g} "
+                         f"(estimate {r['estimate']:.6g} ± {r['ci95']:.2g}, {r['status']})")
+    if not run.opts.yes and not (run.confirm is not None and run.confirm(rows)):
+        raise ConfigError("upload not confirmed (use --yes to skip the question)")
+    v = run.vehicle
+    if not _await_landed(v):
+        raise ParamError("refusing to upload while the vehicle is flying")
+    previous = {n: float(v.params.get(n)) for n in updates}
+    run.state["previous"] = previous           # saved with the stage: restore after failure
+    if updates:
+        try:
+            rep = upload(v, ParamSet(dict(updates), "cfindi tune"),
+                         progress=lambda s: run.say("apply", "param " + s))
+        except ParamError as exc:
+            _restore(v, previous, run)
+            raise ParamError(f"upload failed ({exc}); the previous parameters were restored") \
+                from exc
+        data["upload"] = rep.to_dict()
+        data["uploaded"] = True
+    return data
+
+
+def _restore(v, previous: dict[str, float], run: TuneRun) -> bool:
+    from cfindi.params.indi_set import ParamSet
+    from cfindi.params.upload import upload
+
+    if not previous:
+        return True
+    try:
+        upload(v, ParamSet(dict(previous), "cfindi tune: previous values"),
+               progress=lambda s: run.say("restore", "param " + s))
+        return True
+    except Exception as exc:  # noqa: BLE001 - reported; the vehicle keeps what it has
+        run.say("restore", f"could not restore the previous parameters: {exc}", "failed")
+        return False
+
+
+def restore_previous(run: TuneRun) -> None:
+    """After a failed/worse tune (not --keep): the values saved before the upload go back."""
+    prev = run.state.get("previous")
+    if not prev or run.state.get("restored"):
+        return
+    try:
+        v = run.vehicle
+    except Exception as exc:  # noqa: BLE001
+        run.say("restore", f"cannot reconnect to restore the previous parameters: {exc}",
+                "failed")
+        return
+    if _restore(v, prev, run):
+        run.state["restored"] = True
+        run.say("restore", f"previous parameters restored: {sorted(prev)}")
+
+
+# -- 6 validate / 7 report --------------------------------------------------------------------
+def stage_validate(run: TuneRun) -> dict:
+    """The validation mission again with the new parameters (skipped if nothing changed)."""
+    a = run.data("apply")
+    if a.get("nothing_significant"):
+        run.say("validate", "nothing changed: no validation flight needed")
+        return {"skipped": True}
+    tm = a.get("thrust_map")
+    m = _mission(run, run.opts.validation, thrust_map=None if tm is None else Path(tm))
+    return _fly(run, "validate", m, run.opts.out / "validate")
+
+
+def stage_report(run: TuneRun) -> dict:
+    """Before/after comparison, disturbance recovery measured vs predicted, the verdict."""
+    from cfindi.tune.compare import compare, disturbance_figures
+
+    v = run.data("validate")
+    base = run.data("baseline")
+    if v.get("skipped"):
+        return {"verdict": "unchanged", "rows": []}
+    rows = compare(base["report"], v["report"])
+    est = run.data("estimate")["estimates"]
+    dist = {"before": disturbance_figures(base["log"], est, tuned=False),
+            "after": disturbance_figures(v["log"], est, tuned=True)}
+    worse = [r for r in rows if r["change"] == "worse"]
+    better = [r for r in rows if r["change"] == "better"]
+    verdict = "better" if better and not worse else ("worse" if worse else "no better")
+    if verdict != "better" and not run.opts.keep:
+        restore_previous(run)
+    return {"verdict": verdict, "rows": rows, "disturbance": dist}
