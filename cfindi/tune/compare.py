@@ -6,9 +6,11 @@ import math
 from typing import Any
 
 #: a criterion counts as changed only beyond this relative change AND this absolute one
-#: (flight-to-flight scatter on the mock: a few mm, a few % of overshoot)
+#: (flight-to-flight scatter on the mock: a few mm; the overshoot of the same tuned heavy mock
+#: measured 1.2 % and 3.7 % of the step in two runs, so 5 % of the step is scatter)
 REL_TOL = 0.10
-ABS_TOL = {"max_error": 0.005, "settle": 0.005, "overshoot": 0.02, "max_deviation": 0.005}
+ABS_TOL = {"max_error": 0.005, "settle": 0.005, "settles": 0.005, "overshoot": 0.05,
+           "max_deviation": 0.005}
 
 
 def _figures(rep: dict) -> dict[str, float]:
@@ -36,16 +38,17 @@ def compare(before: dict, after: dict) -> list[dict[str, Any]]:
     return rows
 
 
-def disturbance_figures(log_path: str, est: dict, *, tuned: bool) -> dict[str, Any]:
+def disturbance_figures(log_path: str, est: dict, mass: float, *, tuned: bool) -> dict[str, Any]:
     """Recovery time [s] and peak after the 5 g mass steps, measured and predicted (the
-    prediction uses the identified T; ``tuned``: with the new parameters onboard)."""
+    prediction uses the identified T and the nominal ``mass`` [kg]; ``tuned``: with the new
+    parameters onboard)."""
     try:
         from cfindi.analysis.disturbance import analyze_disturbance
         from cfindi.logs import read_log
 
         tau = est.get("tau", {})
         t = tau.get("value") if tau.get("status") == "ok" else None
-        res = analyze_disturbance(read_log(log_path), tau=t)
+        res = analyze_disturbance(read_log(log_path), tau=t, vehicle_mass=mass)
         return {"events": [{"kind": e.kind, "recovery_s": e.recovery_s,
                             "recovery_pred_s": e.recovery_pred_s, "peak": e.peak,
                             "nrmse": e.nrmse} for e in res.events], "tuned": tuned}

@@ -43,6 +43,9 @@ class TuneOptions:
     resume: bool = False            #: continue from ``out``'s state file
     reexcite: int = 1               #: extra identification flights for wide intervals (bounded)
     min_vbat: float = 3.5           #: [V] refuse below this battery voltage
+    #: [kg] nominal take-off mass for the disturbance prediction (the firmware's CF_MASS;
+    #: the tune identifies K_cmd, not the mass)
+    vehicle_mass: float = 0.029
     identification: Path = MISSIONS / "tune_identification.toml"
     validation: Path = MISSIONS / "tune_validation.toml"
     safety: dict[str, Any] = field(default_factory=dict)  #: [mission.safety] overrides

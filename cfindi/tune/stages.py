@@ -302,8 +302,9 @@ def stage_report(run: TuneRun) -> dict:
         return {"verdict": "unchanged", "rows": []}
     rows = compare(base["report"], v["report"])
     est = run.data("estimate")["estimates"]
-    dist = {"before": disturbance_figures(base["log"], est, tuned=False),
-            "after": disturbance_figures(v["log"], est, tuned=True)}
+    mass = run.opts.vehicle_mass
+    dist = {"before": disturbance_figures(base["log"], est, mass, tuned=False),
+            "after": disturbance_figures(v["log"], est, mass, tuned=True)}
     worse = [r for r in rows if r["change"] == "worse"]
     better = [r for r in rows if r["change"] == "better"]
     verdict = "better" if better and not worse else ("worse" if worse else "no better")
