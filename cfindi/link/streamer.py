@@ -245,12 +245,13 @@ class SetpointStreamer:
                         self._held = fresh
                         self._held_t = now
                     sp, streaming = self._held, self._streaming
-                    unlock = self._take_unlock(sp) if sp is not None else False
                 due = now - self._last_send >= slack - 1e-4
                 if not streaming or sp is None or (fresh is None and not due):
                     if not streaming:
                         self._last_send = now
                     continue
+                with self._lock:  # only when it goes out: a skipped tick must not eat the unlock
+                    unlock = self._take_unlock(sp)
                 if fresh is None:
                     self._resends += 1
                 self._transmit(sp, unlock)

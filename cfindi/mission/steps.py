@@ -146,10 +146,11 @@ def step_thrust_steps(f: Flight, step: Step) -> list[Window]:
     f.recorder.event(t0, "thrust_steps", hover_cmd=hover, amplitude=a, hold=step.hold,
                      levels=len(levels))
     f.say(f"  thrust steps around {hover:.0f}: ±{a:.0%}, {len(levels)} x {step.hold:g} s")
-    f.ctrl.open_loop = override
     # the firmware locks RPYT thrust until one zero-thrust RPYT after position setpoints
-    # (crtp_commander_rpyt.c): the streamer sends it right before the first level
+    # (crtp_commander_rpyt.c): the streamer sends it right before the first level. Armed
+    # BEFORE the override: a level pushed first would go out locked (thrust 0, a fall)
     f.vehicle.streamer.send(AttitudeSetpoint(0.0, 0.0, 0.0, int(hover * levels[0])), unlock=True)
+    f.ctrl.open_loop = override
     try:
         f.wait(len(levels) * step.hold)
     finally:
@@ -157,6 +158,7 @@ def step_thrust_steps(f: Flight, step: Step) -> list[Window]:
         f.reference.hold(target, now=f.clock())
     if stop[0] and f.clock() - t0 < len(levels) * step.hold - 0.05:
         f.say("  thrust steps stopped early: the vehicle left 0.3 m around the start")
+        f.recorder.event(f.clock(), "thrust_steps_stopped", after_s=f.clock() - t0)
     return [Window(now, f.clock(), target, "thrust steps")]
 
 

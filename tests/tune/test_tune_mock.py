@@ -75,10 +75,11 @@ def test_heavy_outputs_written_and_resume_skips_done(heavy_onboard, tmp_path):
 def test_battery_low_refused_before_any_setpoint(tmp_path):
     with MockCrazyflie(port=0, speed="realtime", seed=1, battery_soc=0.0) as m:
         rep = TuneRun(TuneOptions(uri=m.uri, out=tmp_path, yes=True, min_vbat=3.5)).run()
-        sent = m.read(lambda v: v.active_setpoint.source)
+        thrust, pwm, z = m.read(lambda v: (v.active_setpoint.thrust, list(v.pwm),
+                                           float(v.x[0, 2])))
     assert rep.status == "refused" and rep.exit_code == 2
     assert "battery" in rep.reason
-    assert sent == "null"   # nothing was flown
+    assert thrust == 0.0 and pwm == [0, 0, 0, 0] and z == 0.0   # nothing was flown
     state = json.loads((tmp_path / "tune_state.json").read_text())
     assert state["stages"]["preflight"]["status"] == "refused"
 
@@ -88,3 +89,39 @@ def test_resume_without_state_is_refused(tmp_path):
 
     with pytest.raises(ConfigError, match="no tune_state.json"):
         TuneRun(TuneOptions(uri="udp://127.0.0.1:9", out=tmp_path, resume=True))
+
+
+def test_thrust_steps_reach_the_motors(mocks_tmp):
+    """Regression: the first level used to go out while the firmware's RPYT thrust lock was
+    still on (thrust 0 for 0.3 s, a fall) when a sample arrived between the override and the
+    unlock. Every logged command inside the levels must be one of the levels."""
+    from cfindi.logs import read_log
+    from cfindi.mission.runner import MissionRunner
+    from cfindi.mission.spec import mission_from_dict
+
+    m, out = mocks_tmp
+    mis = mission_from_dict({"mission": {"name": "ts", "mode": "onboard", "log": "identification",
+                                         "safety": SAFETY},
+                             "steps": [{"type": "arm"},
+                                       {"type": "takeoff", "height": 0.5, "duration": 1.5},
+                                       {"type": "thrust_steps", "amplitude": 0.1, "hold": 0.4,
+                                        "repeat": 1},
+                                       {"type": "land", "duration": 1.5}]})
+    rep = MissionRunner(mis, uri=m.uri, out_dir=out).run()
+    assert rep.status == "completed", rep.reason
+    log = read_log(rep.log)
+    ev = next(e for e in log.events() if e["kind"] == "thrust_steps")
+    t, c = log.series(FN.CMD_THRUST_INDI)
+    inside = c[(t > ev["t"] + 0.05) & (t < ev["t"] + 6 * 0.4 - 0.05)]
+    assert len(inside) > 100
+    hover = ev["hover_cmd"]
+    assert inside.min() > 0.85 * hover and inside.max() < 1.15 * hover
+
+
+@pytest.fixture
+def mocks_tmp(tmp_path):
+    m = MockCrazyflie(port=0, speed="realtime", vehicle="cf21", seed=2)
+    try:
+        yield m, tmp_path
+    finally:
+        m.stop()
