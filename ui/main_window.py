@@ -25,6 +25,7 @@ DOCKS: tuple[tuple[str, str, str, str], ...] = (
     ("ui.panels.indi", "IndiPanel", "INDI parameters", "left"),
     ("ui.panels.ident", "IdentPanel", "Identification", "left"),
     ("ui.panels.disturbance", "DisturbancePanel", "Disturbance", "left"),
+    ("ui.panels.tune", "TunePanel", "Tune", "left"),
     ("ui.panels.recording", "RecordingPanel", "Log recording", "bottom"),
     ("ui.panels.params_all", "ParamsPanel", "Parameters, log blocks", "left"),
 )

@@ -6,10 +6,11 @@ import math
 from typing import Any
 
 #: a criterion counts as changed only beyond this relative change AND this absolute one
-#: (flight-to-flight scatter on the mock: a few mm; the overshoot of the same tuned heavy mock
-#: measured 1.2 % and 3.7 % of the step in two runs, so 5 % of the step is scatter)
+#: (flight-to-flight scatter on the mock, measured with the same vehicle and parameters: hover
+#: max error 0.040 and 0.051 m in two heavy-preset baselines; overshoot 1.2 % and 3.7 % of the
+#: step in two tuned runs)
 REL_TOL = 0.10
-ABS_TOL = {"max_error": 0.005, "settle": 0.005, "settles": 0.005, "overshoot": 0.05,
+ABS_TOL = {"max_error": 0.012, "settle": 0.005, "settles": 0.005, "overshoot": 0.05,
            "max_deviation": 0.005}
 
 

@@ -140,3 +140,20 @@ def test_builder_equals_the_demo_file_and_validates():
         [(s.type, s.args, s.criteria) for s in demo.steps]
     with pytest.raises(ConfigError, match="airborne"):
         MissionBuilder("x").arm().hover(1.0).build()
+
+
+def test_thrust_steps_bounded_and_need_the_thrust_log():
+    from cfindi.mission.spec import mission_from_dict
+
+    def mission(log, **ts):
+        return {"mission": {"name": "t", "mode": "onboard", **({"log": log} if log else {})},
+                "steps": [{"type": "arm"}, {"type": "takeoff", "height": 0.5},
+                          {"type": "thrust_steps", **ts}, {"type": "land"}]}
+
+    m = mission_from_dict(mission("identification"))
+    assert m.steps[2].amplitude == 0.1 and m.steps[2].repeat == 2.0
+    with pytest.raises(ConfigError, match="ctrlINDI.cmd_thrust"):
+        mission_from_dict(mission(None))
+    for bad in ({"amplitude": 0.3}, {"hold": 1.5}, {"repeat": 2.5}, {"settle": 0.1}):
+        with pytest.raises(ConfigError, match="amplitude 0.02..0.2"):
+            mission_from_dict(mission("identification", **bad))

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from cfindi.errors import ConfigError
@@ -85,3 +86,51 @@ def test_with_revalidates():
     assert p.with_(mass=0.03).mass == 0.03
     with pytest.raises(ConfigError):
         p.with_(mass=float("nan"))
+
+
+def test_presets_differ_from_cf21_as_documented():
+    cf, h, w = load_vehicle("cf21"), load_vehicle("heavy"), load_vehicle("weak_motor")
+    assert h.mass == pytest.approx(1.2 * cf.mass)
+    assert h.inertia_matrix == pytest.approx(1.3 * cf.inertia_matrix)
+    assert h.motor_tau == 0.045
+    # quadratic thrust map: thrust at half the motor voltage is a quarter of full
+    from cfindi.dynamics.actuators import vmotor_to_thrust, thrust_to_vmotor
+
+    t1, t2 = vmotor_to_thrust(np.array([1.5, 3.0]), h)
+    assert t2 == pytest.approx(4 * t1)
+    assert thrust_to_vmotor(np.array([t2]), h)[0] == pytest.approx(3.0)
+    assert w.motor_scale == (1.0, 1.0, 1.0, 0.8) and cf.motor_scale == (1.0,) * 4
+    for p in (h, w):
+        assert p.sources["mass"].strip()
+    assert "derived from" in h.sources["mass"] and "derived from" in w.sources["motor_scale"]
+
+
+def test_vehicle_from_file(tmp_path):
+    text = _read_text_of("heavy").replace("[heavy]", "[mine]").replace("[heavy.", "[mine.")
+    f = tmp_path / "v.toml"
+    f.write_text(text)
+    p = load_vehicle(str(f))
+    assert p.name == "mine" and p.motor_tau == 0.045
+    two = tmp_path / "two.toml"
+    two.write_text(text + "\n" + text.replace("[mine", "[other"))
+    with pytest.raises(ConfigError, match="2 vehicle tables"):
+        load_vehicle(str(two))
+    assert load_vehicle(f"{two}:other").name == "other"
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_vehicle(str(tmp_path / "missing.toml"))
+
+
+def test_motor_scale_range_checked():
+    with pytest.raises(ConfigError, match="motor_scale"):
+        vehicle_from_table("x", _table(motor_scale={"value": [1, 1, 1, 0.1], "unit": "1",
+                                                    "source": "test"}))
+
+
+def _read_text_of(name: str) -> str:
+    """The TOML text of one preset (its table and motor_map) from the shipped file."""
+    from importlib import resources
+
+    text = resources.files("cfindi.params").joinpath("data/vehicles.toml").read_text("utf-8")
+    start = text.index(f"[{name}]")
+    end = text.find("\n[", text.index(f"[{name}.motor_map]"))
+    return text[start:] if end < 0 else text[start:end + 1]

@@ -51,7 +51,7 @@ def test_heavy_estimates_near_truth(heavy_onboard):
     rep, _, _ = heavy_onboard
     tr = truth(load_vehicle("heavy"))
     est = rep.estimates
-    assert est["tau"]["status"] == "ok"
+    assert est["tau"]["status"] == "ok", est["tau"]
     assert est["tau"]["value"] == pytest.approx(tr["tau"], rel=0.15)
     for n in FN.G1[:2]:
         assert est[n]["value"] == pytest.approx(tr[n], rel=0.12), n

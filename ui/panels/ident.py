@@ -17,8 +17,9 @@ from ui.viewmodels.ident_figures import actuator_figure, effectiveness_figures, 
 from ui.widgets.browse_button import browse_button
 from ui.widgets.figure_view import FigureView
 
-#: the repository's identification mission (position-reference excitation)
-IDENT_MISSION = Path(__file__).resolve().parents[2] / "missions" / "identification.toml"
+#: the identification flight of `cfindi tune` (excitation per axis + thrust steps: feeds every
+#: estimator; missions/identification.toml has no clean thrust steps)
+IDENT_MISSION = Path(__file__).resolve().parents[2] / "missions" / "tune_identification.toml"
 
 
 def run_estimators(progress: Any, path: str, which: list[str],

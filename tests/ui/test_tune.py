@@ -1,0 +1,51 @@
+"""Tune panel end to end against the real mock (heavy preset) over cflib: start, the diff is
+shown and confirmed with the button, the before/after table and the verdict appear."""
+from __future__ import annotations
+
+import pytest
+from PySide6 import QtCore
+
+from tests.ui.conftest import connect
+
+LEFT = QtCore.Qt.MouseButton.LeftButton
+
+
+@pytest.fixture
+def heavy_mock():
+    from mock.instance import MockCrazyflie
+
+    m = MockCrazyflie(port=0, speed="realtime", controller=3, seed=4, vehicle="heavy")
+    try:
+        yield m
+    finally:
+        m.stop()
+
+
+def test_tune_panel_end_to_end(qtbot, heavy_mock, window, tmp_path):
+    win = window
+    connect(qtbot, win, heavy_mock.uri)
+    tp = win.panels["TunePanel"]
+    win.show_dock("Tune")
+    tp.start(out=tmp_path / "tune", safety={"stale_s": 0.45}, reexcite=0)
+    qtbot.waitUntil(lambda: tp.confirm_btn.isEnabled() or tp.report is not None, timeout=150000)
+    assert tp.report is None, tp.verdict_lbl.text()
+    assert tp.diff.rowCount() == 6
+    names = [tp.diff.item(i, 0).text() for i in range(6)]
+    assert "ctrlINDI.g1_p" in names and "tau" in names
+    assert tp.progress.value() == 4          # preflight .. estimate done
+    qtbot.mouseClick(tp.confirm_btn, LEFT)
+    qtbot.waitUntil(lambda: tp.report is not None, timeout=120000)
+    rep = tp.report
+    assert rep.status == "completed", rep.reason
+    assert rep.stages["apply"]["data"]["uploaded"]
+    assert tp.table.rowCount() == len(rep.comparison) >= 3
+    assert rep.verdict in tp.verdict_lbl.text()
+    assert tp.progress.value() == 7
+    assert (tmp_path / "tune" / "tune_report.md").exists()
+    assert not win.test_errors, win.test_errors
+
+
+def test_tune_without_connection_is_refused(qtbot, window):
+    tp = window.panels["TunePanel"]
+    qtbot.mouseClick(tp.start_btn, LEFT)
+    assert window.test_errors and "not connected" in window.test_errors[0]
