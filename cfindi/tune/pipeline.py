@@ -14,14 +14,12 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
 from cfindi.errors import CfindiError, ConfigError, ParamError
-from cfindi.fw import ident_names as FN
 from cfindi.link.events import Signal
 from cfindi.tune import stages as S
 from cfindi.tune.report import TuneReport
@@ -113,6 +111,9 @@ class TuneRun:
 
     def _save(self, stage: str, status: str, data: dict | None = None, reason: str = "") -> None:
         self.state["stages"][stage] = {"status": status, "reason": reason, "data": data or {}}
+        self._write_state()
+
+    def _write_state(self) -> None:
         self.opts.out.mkdir(parents=True, exist_ok=True)
         tmp = self.state_path.with_suffix(".tmp")
         tmp.write_text(json.dumps(S.clean(self.state), indent=2) + "\n", encoding="utf-8")
@@ -137,7 +138,7 @@ class TuneRun:
                 try:
                     data = getattr(S, f"stage_{name}")(self)
                 except (ConfigError, ParamError) as exc:
-                    self._save(name, "refused", reason=str(exc))
+                    self._save(name, "refused", getattr(exc, "data", None), reason=str(exc))
                     rep.status, rep.reason = "refused", f"{name}: {exc}"
                     self.say(name, f"{name} refused: {exc}", "refused")
                     break
@@ -164,6 +165,7 @@ class TuneRun:
         rep = self.report
         if rep.status not in ("completed",) and not self.opts.keep:
             S.restore_previous(self)   # a failure after the upload: previous parameters back
+            self._write_state()
         rep.fill(self.state)
         try:
             rep.write(self.opts.out)
@@ -180,8 +182,4 @@ def run_tune(uri: str, *, mode: str = "onboard", out: str | Path = "tune-out", y
     return TuneRun(opts).run()
 
 
-def _finite(x: float) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)
-
-
-__all__ = ["STAGES", "TuneEvent", "TuneOptions", "TuneRun", "run_tune", "FN"]
+__all__ = ["STAGES", "TuneEvent", "TuneOptions", "TuneRun", "run_tune"]

@@ -193,8 +193,17 @@ def stage_estimate(run: TuneRun) -> dict:
                             f"{e.current:.6g}){' SIGNIFICANT' if e.significant else ''}")
     bad = [n for n in FN.G1 if est[n].status == "unidentifiable"]
     data = {"estimates": {n: e.to_dict() for n, e in est.items()}, "logs": logs}
+    why = ""
     if bad:
-        raise ConfigError(f"not identifiable: {bad} ({est[bad[0]].detail}); nothing uploaded")
+        why = f"not identifiable: {bad} ({est[bad[0]].detail}); nothing uploaded"
+    elif not any(e.status == "ok" for e in est.values()):
+        why = ("not identifiable: every interval is too wide ("
+               + ", ".join(f"{n} ±{100 * e.rel_ci:.0f} %" for n, e in est.items()
+                           if e.status == "wide") + "); nothing uploaded")
+    if why:
+        exc = ConfigError(why)
+        exc.data = data  # type: ignore[attr-defined]  # the estimates go into the state too
+        raise exc
     return data
 
 
@@ -241,9 +250,11 @@ def stage_apply(run: TuneRun) -> dict:
             rep = upload(v, ParamSet(dict(updates), "cfindi tune"),
                          progress=lambda s: run.say("apply", "param " + s))
         except ParamError as exc:
-            _restore(v, previous, run)
-            raise ParamError(f"upload failed ({exc}); the previous parameters were restored") \
-                from exc
+            done = _restore(v, previous, run)
+            run.state["restored"] = done
+            raise ParamError(f"upload failed ({exc}); " + (
+                "the previous parameters were restored" if done else
+                "restoring the previous parameters FAILED too: check the vehicle")) from exc
         data["upload"] = rep.to_dict()
         data["uploaded"] = True
     return data
