@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cfindi.errors import ConfigError, ParamError
+from cfindi.errors import ConfigError, LinkError, ParamError
 from cfindi.fw import ident_names as FN
 from cfindi.fw import link_names as N
 
@@ -81,7 +81,10 @@ def stage_preflight(run: TuneRun) -> dict:
     o = run.opts
     for m in (o.identification, o.validation):
         load_mission(m)   # ConfigError on a bad file
-    v = run.vehicle
+    try:
+        v = run.vehicle
+    except LinkError as exc:   # nothing was sent: a refusal, not a failed flight
+        raise ConfigError(f"cannot connect to {o.uri}: {exc}") from exc
     if _flying(v):
         raise ConfigError("the vehicle is flying: land it before tuning")
     ptoc, ltoc = v.params.toc(), v.telemetry.toc()

@@ -159,3 +159,13 @@ def test_cli_refusal_exit_2_and_report(tmp_path, capsys):
     assert "preflight refused: battery" in out and "tune_report.md" in out
     rep = json.loads((tmp_path / "tune_report.json").read_text())
     assert rep["status"] == "refused" and rep["exit_code"] == 2
+
+
+def test_no_vehicle_at_the_uri_is_refused(tmp_path):
+    """Nothing answers on the port (a mock that was stopped): refused before any setpoint."""
+    m = MockCrazyflie(port=0, speed="realtime", seed=1)
+    uri = m.uri
+    m.stop()
+    rep = TuneRun(TuneOptions(uri=uri, out=tmp_path, yes=True)).run()
+    assert rep.status == "refused" and rep.exit_code == 2
+    assert rep.reason.startswith("preflight: cannot connect")
