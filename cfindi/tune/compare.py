@@ -47,9 +47,13 @@ def disturbance_figures(log_path: str, est: dict, mass: float, *, tuned: bool) -
         from cfindi.analysis.disturbance import analyze_disturbance
         from cfindi.logs import read_log
 
-        tau = est.get("tau", {})
+        from cfindi.ident.thrust_map import K_THR_FIRMWARE
+
+        tau, kc = est.get("tau", {}), est.get("K_cmd", {})
         t = tau.get("value") if tau.get("status") == "ok" else None
-        res = analyze_disturbance(read_log(log_path), tau=t, vehicle_mass=mass)
+        # K0 = identified / modelled thrust map (the onboard outer loop uses the firmware K_thr)
+        k0 = kc["value"] / K_THR_FIRMWARE if kc.get("status") == "ok" else None
+        res = analyze_disturbance(read_log(log_path), tau=t, vehicle_mass=mass, K0=k0)
         return {"events": [{"kind": e.kind, "recovery_s": e.recovery_s,
                             "recovery_pred_s": e.recovery_pred_s, "peak": e.peak,
                             "nrmse": e.nrmse} for e in res.events], "tuned": tuned}

@@ -88,6 +88,11 @@ def test_heavy_outputs_written_and_resume_skips_done(heavy_onboard, tmp_path):
     state = json.loads((out / "tune_state.json").read_text())
     assert [s["status"] for s in state["stages"].values()] == ["done"] * 7
     assert state["stages"]["apply"]["data"]["uploaded"]
+    # the 5 g drop: recovery measured vs predicted by the derived closed loop with the
+    # identified T and K_cmd (measured NRMSE 4.5-5.8 %, recovery 1.27 s vs 1.26 s predicted)
+    for when in ("before", "after"):
+        ev = rep.stages["report"]["data"]["disturbance"][when]["events"]
+        assert ev and ev[0]["kind"] == "attach" and ev[0]["nrmse"] < 0.3, ev
     # resuming a finished tune flies nothing: every stage is skipped (no vehicle needed)
     run = TuneRun(TuneOptions(uri="udp://127.0.0.1:9", out=out, mode="onboard", resume=True))
     again = run.run()
