@@ -138,11 +138,14 @@ def test_thrust_steps_reach_the_motors(mocks_tmp):
     assert rep.status == "completed", rep.reason
     log = read_log(rep.log)
     ev = next(e for e in log.events() if e["kind"] == "thrust_steps")
+    # a level run cut short by the 0.3 m guard (possible under CI load) ends the window early
+    stop = next((e["t"] for e in log.events() if e["kind"] == "thrust_steps_stopped"),
+                ev["t"] + 6 * 0.4)
     t, c = log.series(FN.CMD_THRUST_INDI)
-    inside = c[(t > ev["t"] + 0.05) & (t < ev["t"] + 6 * 0.4 - 0.05)]
-    assert len(inside) > 100
+    inside = c[(t > ev["t"] + 0.05) & (t < stop - 0.05)]
+    assert len(inside) > 50, (ev, stop)
     hover = ev["hover_cmd"]
-    assert inside.min() > 0.85 * hover and inside.max() < 1.15 * hover
+    assert inside.min() > 0.85 * hover and inside.max() < 1.15 * hover, inside
 
 
 @pytest.fixture
