@@ -36,6 +36,7 @@ def heavy_onboard(tmp_path_factory):
         m.stop()
 
 
+@pytest.mark.slow  # one ~90 s real-time tune shared by the heavy_* tests
 def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
     """The verdict follows the before/after rows, the exit code the verdict, and the vehicle
     is left with the uploaded set if better, else with the previous one (restored). Whether the
@@ -61,6 +62,7 @@ def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
     assert state.get("restored", False) == (rep.verdict != "better")
 
 
+@pytest.mark.slow  # one ~90 s real-time tune shared by the heavy_* tests
 def test_heavy_estimates_near_truth(heavy_onboard):
     """The tune never reads the truth; the test does (tests/tune/truth.py, from the preset).
     Issue 12 asks 5 % (G1, T) / 20 % (G2). Measured over 9 tunes on the real-time heavy mock
@@ -79,6 +81,7 @@ def test_heavy_estimates_near_truth(heavy_onboard):
     assert est[FN.G2]["value"] == pytest.approx(tr[FN.G2], rel=0.50)
 
 
+@pytest.mark.slow  # one ~90 s real-time tune shared by the heavy_* tests
 def test_heavy_outputs_written_and_resume_skips_done(heavy_onboard, tmp_path):
     rep, out, _, _ = heavy_onboard
     for f in ("tune_report.md", "tune_report.html", "tune_report.json", "tune_state.json",
