@@ -1,0 +1,61 @@
+"""Before/after comparison of two validation flights (mission reports) and the disturbance
+recovery measured vs predicted by the closed loop of the parameters (cfindi.analysis)."""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+#: a criterion counts as changed only beyond this relative change AND this absolute one
+#: (flight-to-flight scatter on the mock, measured with the same vehicle and parameters: hover
+#: max error 0.040 and 0.051 m in two heavy-preset baselines; overshoot 1.2 % and 3.7 % of the
+#: step in two tuned runs)
+REL_TOL = 0.10
+ABS_TOL = {"max_error": 0.012, "settle": 0.005, "settles": 0.005, "overshoot": 0.05,
+           "max_deviation": 0.005}
+
+
+def _figures(rep: dict) -> dict[str, float]:
+    out = {}
+    for s in rep.get("steps", []):
+        for c in s.get("criteria", []):
+            v = c.get("value")
+            if v is not None and math.isfinite(float(v)):
+                out[f"{s['title']}: {c['criterion']}"] = float(v)
+    return out
+
+
+def compare(before: dict, after: dict) -> list[dict[str, Any]]:
+    """Rows (criterion, before, after, change better | worse | same); smaller is better."""
+    b, a = _figures(before), _figures(after)
+    rows = []
+    for k in b:
+        if k not in a:
+            continue
+        kind = k.rsplit(": ", 1)[-1].split()[0]
+        tol = max(REL_TOL * abs(b[k]), ABS_TOL.get(kind, 0.005))
+        d = a[k] - b[k]
+        change = "better" if d < -tol else ("worse" if d > tol else "same")
+        rows.append({"criterion": k, "before": b[k], "after": a[k], "change": change})
+    return rows
+
+
+def disturbance_figures(log_path: str, est: dict, mass: float, *, tuned: bool) -> dict[str, Any]:
+    """Recovery time [s] and peak after the 5 g mass steps, measured and predicted (the
+    prediction uses the identified T and the nominal ``mass`` [kg]; ``tuned``: with the new
+    parameters onboard)."""
+    try:
+        from cfindi.analysis.disturbance import analyze_disturbance
+        from cfindi.logs import read_log
+
+        from cfindi.ident.thrust_map import K_THR_FIRMWARE
+
+        tau, kc = est.get("tau", {}), est.get("K_cmd", {})
+        t = tau.get("value") if tau.get("status") == "ok" else None
+        # K0 = identified / modelled thrust map (the onboard outer loop uses the firmware K_thr)
+        k0 = kc["value"] / K_THR_FIRMWARE if kc.get("status") == "ok" else None
+        res = analyze_disturbance(read_log(log_path), tau=t, vehicle_mass=mass, K0=k0)
+        return {"events": [{"kind": e.kind, "recovery_s": e.recovery_s,
+                            "recovery_pred_s": e.recovery_pred_s, "peak": e.peak,
+                            "nrmse": e.nrmse} for e in res.events], "tuned": tuned}
+    except Exception as exc:  # noqa: BLE001 - reported, not fatal (no disturbance off the mock)
+        return {"error": f"{type(exc).__name__}: {exc}", "tuned": tuned}
