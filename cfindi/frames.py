@@ -361,3 +361,19 @@ def fw_state_to_ned(values13):
     """``stateEstimate`` x..az, qx..qw (13,) in firmware units -> (13,) NED/FRD SI values
     (pos 0:3, vel 3:6, acc 6:9, quaternion 9:13), as the separate conversions give."""
     return np.asarray(values13, dtype=float) * FW_STATE_TO_NED
+
+
+# --- motor-level log units (cfindi.ident.motors, issue 11) ------------------------------------
+def mv_to_v(mv):
+    """Millivolts (``pm.vbatMV``) -> volts."""
+    return np.asarray(mv, dtype=float) * 1e-3
+
+
+def rpm_to_rad_s(rpm):
+    """Rotor speed [rpm] (RPM deck ``rpm.m*``) -> [rad/s]."""
+    return np.asarray(rpm, dtype=float) * (2.0 * np.pi / 60.0)
+
+
+def grams_force_to_newton(g_f, g: float = 9.81):
+    """Load-cell grams-force -> newtons (thrust-stand ``weight[g]``)."""
+    return np.asarray(g_f, dtype=float) * 1e-3 * g

@@ -27,6 +27,15 @@ RATE_D = ("ctrlINDI.rate_d[0]", "ctrlINDI.rate_d[1]", "ctrlINDI.rate_d[2]")  #: 
 ACC_REF_Z = "posCtrlIndi.accRef_z"              #: reference acceleration, NED z [m/s^2]
 ACC_FT_Z = "posCtrlIndi.accFT_z"                #: filtered acceleration, NED z (+g) [m/s^2]
 
+# motor-level inputs (issue 11: real logs hold no command columns)
+MOTOR = _L.MOTOR                                #: uint16 PWM ratio after mixer + battery comp
+PWM = ("pwm.m1_pwm", "pwm.m2_pwm", "pwm.m3_pwm", "pwm.m4_pwm")  #: uint32, motors.c ``pwm`` group
+RPM = ("rpm.m1", "rpm.m2", "rpm.m3", "rpm.m4")  #: uint16 rotor speed [rpm], RPM deck
+VBAT = _L.VBAT                                  #: float [V]
+VBAT_MV = "pm.vbatMV"                           #: uint16 [mV]
+#: µSD deck event of the synchronous fixed-frequency log (usddeck.c)
+USD_FIXED_EVENT = "fixedFrequency"
+
 # ---- parameters ----------------------------------------------------------------------------
 G1 = ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r")  #: rad/s^2 per motor unit
 G2 = "ctrlINDI.g2"                              #: rad/s^2 per unit change per 2 ms step
@@ -37,9 +46,14 @@ K_THR_KEY = "K_thr"   #: compile-time constant (not a parameter): key in [not_up
 # ---- simulator-only columns (cfindi.sim.export) --------------------------------------------
 SIM_ACC_REF_Z = "sim.ctrl.acc_ref_z"            #: thesis-form reference acceleration, NED z
 SIM_ACC_F_Z = "sim.ctrl.acc_f_z"                #: thesis-form filtered acceleration, NED z
+#: commands reconstructed from motor PWM by cfindi.ident.motors (not firmware variables)
+DERIVED_RPY = ("derived.cmd_roll", "derived.cmd_pitch", "derived.cmd_yaw")
+DERIVED_THRUST = "derived.cmd_thrust"
 
 #: Every firmware log variable / parameter named above (checked by the tests).
 LOG_NAMES: tuple[str, ...] = (GYRO + ACC_BODY + RPY + STATE_Z_RATES + (STATE_AZ, THRUST)
                               + CMD_RPY_INDI + CMD_RPY_PID + (CMD_THRUST_INDI, CMD_THRUST_PID)
-                              + NU + RATE_D + (ACC_REF_Z, ACC_FT_Z))
+                              + NU + RATE_D + (ACC_REF_Z, ACC_FT_Z) + MOTOR + (VBAT, VBAT_MV))
+#: deck/driver log groups the mock's TOC does not list (motors.c ``pwm``, RPM deck ``rpm``)
+DECK_LOG_NAMES: tuple[str, ...] = PWM + RPM
 PARAM_NAMES: tuple[str, ...] = G1 + (G2,) + ACT_DYN + (FILT_CUTOFF,)

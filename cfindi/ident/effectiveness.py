@@ -10,6 +10,12 @@ G1 [rad/s² per motor unit] is the same number in SI and firmware units (``ctrlI
 SI is [rad/s² per (motor unit/s)]; the firmware's ``ctrlINDI.g2`` multiplies the change of the
 increment per 2 ms step, so g2 = G2 / Ts = G2·500. G2 is estimated for yaw only (the firmware
 has no roll/pitch G2; rotor spin-up torques act about z).
+
+Real logs: the log is split into contiguous segments at gaps (cfindi.logs.segments) and every
+segment is filtered and differentiated on its own; the rows of all segments are fitted jointly.
+Intervals come from a block bootstrap that also redraws τ (cfindi.ident.uncertainty); an axis
+whose G1 ≤ 0 or whose interval is wider than ``max_rel_ci`` is flagged unidentifiable (and a
+G2 < 0 likewise), warned about, and left out of :meth:`EffectivenessResult.fw_params`.
 """
 from __future__ import annotations
 
@@ -21,8 +27,14 @@ from cfindi.errors import EstimationError
 from cfindi.fw import ident_names as FN
 from cfindi.ident.ls import LsFit, ols_hac
 from cfindi.ident.signals import (CMD_RPY, CMD_THRUST, FW_RATE_HZ, GYRO, Prep, actuator_tau_for,
-                                  body_rates, check_duration, check_finite, pick)
+                                  body_rates, check_duration, ensure_commands, pick,
+                                  segment_rows)
+from cfindi.ident.uncertainty import block_bootstrap, block_ids, tau_grid
 from cfindi.logs import FlightLog
+from cfindi.logs.segments import segment_log
+
+#: R² below this is a poor fit (warning)
+R2_WARN = 0.3
 
 AXES = ("p", "q", "r")
 AXIS_NAMES = ("roll", "pitch", "yaw")
@@ -30,7 +42,8 @@ AXIS_NAMES = ("roll", "pitch", "yaw")
 
 @dataclass
 class AxisEffectiveness:
-    """Fit of one axis; ``g2``/``g2_ci95`` only for yaw (NaN otherwise)."""
+    """Fit of one axis; ``g2``/``g2_ci95`` only for yaw (NaN otherwise). ``g1_ci95`` is the
+    bootstrap half-width when a bootstrap ran (``hac_ci95`` keeps the Newey-West one)."""
 
     axis: str
     g1: float
@@ -45,6 +58,11 @@ class AxisEffectiveness:
     regressors: np.ndarray = field(repr=False)   #: (n, k): u̇_fa, [ü_fa (yaw),] [others' u̇_fa]
     target: np.ndarray = field(repr=False)       #: ω̈_f
     coupling: dict[str, float] = field(default_factory=dict)  #: off-diagonal G1 (other axes)
+    identifiable: bool = True                    #: G1 usable as a firmware parameter
+    g2_identifiable: bool = True                 #: (yaw) G2 usable
+    warnings: list[str] = field(default_factory=list)
+    hac_ci95: float = float("nan")
+    halves: tuple[float, float] = (float("nan"), float("nan"))  #: G1 of 1st/2nd half blocks
 
     @property
     def g2_fw(self) -> float:
@@ -58,41 +76,74 @@ class AxisEffectiveness:
 
 @dataclass
 class EffectivenessResult:
-    """G1/G2 of the three axes plus the settings used."""
+    """G1/G2 of the three axes plus the settings used, gaps, inputs and warnings."""
 
     axes: list[AxisEffectiveness]
     rate_hz: float
     cutoff_hz: float
     columns: dict[str, list[str]]
+    gaps: dict = field(default_factory=dict)
+    inputs: dict | None = None
+    warnings: list[str] = field(default_factory=list)
+    ci_method: str = "Newey-West"
 
     def axis(self, name: str) -> AxisEffectiveness:
         return next(a for a in self.axes if a.axis == name)
 
+    @property
+    def unidentifiable(self) -> list[str]:
+        """Firmware names of the estimates flagged unidentifiable (never uploadable)."""
+        out = [FN.G1[AXES.index(a.axis)] for a in self.axes if not a.identifiable]
+        if not self.axis("r").g2_identifiable:
+            out.append(FN.G2)
+        return out
+
     def fw_params(self) -> dict[str, float]:
-        """Firmware parameter values (keys are firmware names)."""
-        out = {FN.G1[AXES.index(a.axis)]: float(a.g1) for a in self.axes}
-        out[FN.G2] = float(self.axis("r").g2_fw)
+        """Identifiable firmware parameter values (keys are firmware names)."""
+        out = {FN.G1[AXES.index(a.axis)]: float(a.g1) for a in self.axes if a.identifiable}
+        if self.axis("r").g2_identifiable:
+            out[FN.G2] = float(self.axis("r").g2_fw)
         return out
 
     def to_dict(self) -> dict:
-        """JSON-ready summary (SI and firmware units, 95 % intervals, R²)."""
+        """JSON-ready summary (SI and firmware units, 95 % intervals, R², flags, warnings)."""
         ax = {}
         for a in self.axes:
-            d = {"G1": a.g1, "G1_ci95": a.g1_ci95, "unit_G1": "rad/s^2 per motor unit",
-                 "r2": a.r2, "n": a.fit.n, "tau_actuator_model_s": a.tau,
-                 "tau_source": a.tau_source}
+            d = {"G1": a.g1, "G1_ci95": a.g1_ci95, "G1_ci95_newey_west": a.hac_ci95,
+                 "unit_G1": "rad/s^2 per motor unit", "r2": a.r2, "n": a.fit.n,
+                 "tau_actuator_model_s": a.tau, "tau_source": a.tau_source,
+                 "identifiable": a.identifiable, "G1_halves": list(a.halves)}
             if a.axis == "r":
-                d.update(G2=a.g2_si, G2_ci95=a.g2_si_ci95, unit_G2="rad/s^2 per (motor unit/s)")
+                d.update(G2=a.g2_si, G2_ci95=a.g2_si_ci95, unit_G2="rad/s^2 per (motor unit/s)",
+                         G2_identifiable=a.g2_identifiable)
             if a.coupling:
                 d["G1_offdiagonal"] = {AXIS_NAMES[AXES.index(k)]: v for k, v in a.coupling.items()}
             ax[AXIS_NAMES[AXES.index(a.axis)]] = d
-        fw = self.fw_params()
+        fw = {FN.G1[AXES.index(a.axis)]: a.g1 for a in self.axes}
+        fw[FN.G2] = self.axis("r").g2_fw
         ci = {FN.G1[AXES.index(a.axis)]: a.g1_ci95 for a in self.axes}
         ci[FN.G2] = self.axis("r").g2_fw_ci95
-        return {"estimator": "effectiveness", "method": "OLS on eq 3.10, Newey-West 95 % CI",
+        bad = set(self.unidentifiable)
+        return {"estimator": "effectiveness",
+                "method": f"OLS on eq 3.10 per gap-free segment, {self.ci_method} 95 % CI",
                 "rate_hz": self.rate_hz, "filter_cutoff_hz": self.cutoff_hz,
-                "columns": self.columns, "si": ax,
-                "firmware": {k: {"value": v, "ci95": ci[k]} for k, v in fw.items()}}
+                "columns": self.columns, "si": ax, "gaps": self.gaps, "inputs": self.inputs,
+                "warnings": self.warnings, "unidentifiable": sorted(bad),
+                "firmware": {k: {"value": v, "ci95": ci[k], "uploadable": k not in bad}
+                             for k, v in fw.items()}}
+
+
+def _features(prep: Prep, omega: np.ndarray, u: np.ndarray, taus: list[float],
+              gyro_lpf_hz: float | None) -> tuple[np.ndarray, list[np.ndarray]]:
+    """ω̈_f (n, 3) and u̇_fa per axis for one segment."""
+    w_dd = prep.D(prep.D(prep.H(omega)))
+    uds = []
+    for i in range(3):
+        ua = prep.A(u[:, i], taus[i])
+        if gyro_lpf_hz:
+            ua = Prep(prep.rate_hz, gyro_lpf_hz).H(ua)
+        uds.append(prep.D(prep.H(ua)))
+    return w_dd, uds
 
 
 def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_hz: float = 8.0,
@@ -100,82 +151,146 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                            trim_s: float = 0.5, min_duration_s: float = 3.0,
                            thrust_min: float = 1000.0, min_cmd_std: float = 20.0,
                            max_rel_ci: float = 0.5, coupled: bool = True,
-                           allow_gaps: bool = False,
-                           gyro_lpf_hz: float | None = None) -> EffectivenessResult:
+                           allow_gaps: bool = True,
+                           gyro_lpf_hz: float | None = None, tau_ci95: float | None = None,
+                           bootstrap: int = 200, block_s: float = 1.0,
+                           seed: int = 0) -> EffectivenessResult:
     """Estimate G1 (all axes) and G2 (yaw) from a flight log (eq 3.10).
 
-    ``tau`` [s] is the actuator model time constant (default: the log's ``ctrlINDI.act_dyn_*``).
-    Rows with a thrust command below ``thrust_min`` are ignored (on the ground), as are
-    ``trim_s`` seconds at both ends (filter start-up). Raises LogFormatError for missing columns
-    or NaNs and EstimationError if an axis is not excited (command std < ``min_cmd_std`` motor
-    units, or a 95 % interval wider than ``max_rel_ci`` of the estimate).
+    ``tau`` [s] is the actuator model time constant (default: the log's ``ctrlINDI.act_dyn_*``),
+    ``tau_ci95`` [s] its 95 % half-width (then the bootstrap redraws τ). Rows with a thrust
+    command below ``thrust_min`` are ignored (on the ground), as are ``trim_s`` seconds at both
+    ends of every gap-free segment (filter start-up). Raises LogFormatError for missing columns
+    and EstimationError if an axis is not excited (command std < ``min_cmd_std`` motor units).
 
     ``coupled`` (default): each axis is regressed on the commands of all three axes, so the
     off-diagonal terms of the full G1 (inertia products, asymmetries) are estimated alongside
     instead of biasing the diagonal when the commands are correlated (closed loop); the
     firmware uses only the diagonal. ``coupled=False`` is the per-axis eq 3.10 as printed.
-    ``allow_gaps``: holes in the log (radio packet loss) are masked out with 0.5 s margins
-    instead of being an error. ``gyro_lpf_hz``: the rates passed a known 2nd-order Butterworth
-    (real Crazyflie: 80 Hz); the commands get the same filter so both sides stay synchronised
-    (without it the 80 Hz gyro filter makes yaw G2 ≈ 15 % low).
+    ``allow_gaps`` is kept for compatibility: gaps are always handled by segmenting.
+    ``gyro_lpf_hz``: the rates passed a known 2nd-order Butterworth (real Crazyflie: 80 Hz);
+    the commands get the same filter so both sides stay synchronised. ``bootstrap``: number of
+    block-bootstrap replicates (``block_s`` [s] blocks; 0 = Newey-West intervals only).
     """
+    log, inputs, warnings = ensure_commands(log)
     rate_cols = pick(log, GYRO, "body-rate")
     cmd_cols = pick(log, CMD_RPY, "roll/pitch/yaw command")
     thr = log.first_present(*CMD_THRUST)
     cols = list(rate_cols) + list(cmd_cols) + ([thr] if thr else [])
-    if allow_gaps:
-        t, X, valid = log.uniform_masked(cols, rate_hz, t_span)
-    else:
-        t, X = log.uniform(cols, rate_hz, t_span)
-        valid = np.ones(t.shape, dtype=bool)
     where = f"{log.path or 'log'}"
-    check_finite(X, cols, where)
-    check_duration(t, min_duration_s + 2 * trim_s, "effectiveness estimation")
-    prep = Prep(rate_hz=float(rate_hz or log.rate_hz), cutoff_hz=cutoff_hz)
-    omega = body_rates(rate_cols, X[:, 0:3])
-    u = X[:, 3:6]
-    mask = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s) & valid
-    if thr:
-        mask &= X[:, 6] >= thrust_min
-    if mask.sum() < min_duration_s * prep.rate_hz:
-        raise EstimationError(f"{where}: only {mask.sum() / prep.rate_hz:.2f} s in flight "
-                              f"(thrust >= {thrust_min}); need {min_duration_s:.1f} s")
-    w_dd = prep.D(prep.D(prep.H(omega)))
+    seg = segment_log(log, cols, rate_hz, t_span, min_s=2 * trim_s + 0.2)
+    if not seg.segments:
+        check_duration(np.array([0.0]), min_duration_s + 2 * trim_s,
+                       "effectiveness estimation (no gap-free segment long enough)")
+    prep = Prep(rate_hz=seg.rate_hz, cutoff_hz=cutoff_hz)
+    taus = [actuator_tau_for(log, tau, i) for i in range(3)]
+    grids = [tau_grid(taus[i][0], None if tau_ci95 is None else tau_ci95 / 1.96)
+             for i in range(3)]
+    parts = segment_rows(seg, trim_s)
+    tt, Wd, U, segi = [], [], [], []
+    feats: list[list[list[np.ndarray]]] = [[] for _ in range(len(grids[0]))]
+    main: list[list[np.ndarray]] = []
+    for si, t, X, keep in parts:
+        m = keep.copy()
+        if thr:
+            m &= X[:, 6] >= thrust_min
+        if not m.any():
+            continue
+        omega, u = body_rates(rate_cols, X[:, 0:3]), X[:, 3:6]
+        w_dd, uds = _features(prep, omega, u, [tp[0] for tp in taus], gyro_lpf_hz)
+        main.append([d[m] for d in uds] + [prep.D(uds[2])[m]])
+        for j in range(len(grids[0])):
+            _, udj = _features(prep, omega, u, [g[j] for g in grids], gyro_lpf_hz)
+            feats[j].append([d[m] for d in udj] + [prep.D(udj[2])[m]])
+        tt.append(t[m])
+        Wd.append(w_dd[m])
+        U.append(u[m])
+        segi.append(np.full(int(m.sum()), si))
+    n_rows = sum(x.shape[0] for x in tt)
+    if n_rows < min_duration_s * prep.rate_hz:
+        raise EstimationError(f"{where}: only {n_rows / prep.rate_hz:.2f} s in flight in gap-free "
+                              f"segments (thrust >= {thrust_min}); need {min_duration_s:.1f} s")
+    t_all, w_all, u_all = np.concatenate(tt), np.concatenate(Wd), np.concatenate(U)
+    seg_all = np.concatenate(segi)
     lags = int(np.ceil(2.0 * prep.rate_hz / cutoff_hz))
-    uds, taus = [], []
+
+    def cat(fs: list[list[np.ndarray]], i: int) -> list[np.ndarray]:
+        return [np.concatenate([f[i] for f in fs]) for i in range(i)]
+
+    ud_main = cat(main, 4)
     for i in range(3):
-        sd = float(np.std(u[mask, i]))
+        sd = float(np.std(u_all[:, i]))
         if sd < min_cmd_std:
             raise EstimationError(f"{where}: no excitation on the {AXIS_NAMES[i]} axis "
                                   f"({cmd_cols[i]} std {sd:.1f} < {min_cmd_std} motor units); "
                                   f"fly doublets or chirps (cfindi.ident.manoeuvres)")
-        taus.append(actuator_tau_for(log, tau, i))
-        ua = prep.A(u[:, i], taus[i][0])
-        if gyro_lpf_hz:
-            ua = Prep(prep.rate_hz, gyro_lpf_hz).H(ua)
-        uds.append(prep.D(prep.H(ua)))
+    blocks = block_ids(t_all, seg_all, block_s)
+    ci_method = "Newey-West"
     axes = []
     for i, ax in enumerate(AXES):
         tau_i, src = taus[i]
-        ud = uds[i]
-        others = [j for j in range(3) if j != i] if coupled else []
-        # column order kept stable for users of `regressors`/`fit.theta`: own u̇_fa, then ü_fa
-        # (yaw G2), then the other axes' u̇_fa (coupling)
-        g2col = [prep.D(ud)] if ax == "r" else []
-        regs = [ud] + g2col + [uds[j] for j in others]
-        R = np.column_stack(regs)[mask]
-        y = w_dd[mask, i]
+        R = _stack(ud_main, i, coupled)
+        y = w_all[:, i]
         fit = ols_hac(R, y, lags)
-        if not np.isfinite(fit.rel_ci95[0]) or fit.rel_ci95[0] > max_rel_ci or fit.theta[0] <= 0:
-            raise EstimationError(
-                f"{where}: {AXIS_NAMES[i]} effectiveness not identifiable from this log "
-                f"(G1 = {fit.theta[0]:.3g} ± {fit.ci95[0]:.2g}); more excitation is needed")
-        g2, g2ci = (fit.theta[1], fit.ci95[1]) if ax == "r" else (float("nan"), float("nan"))
-        off = 1 + len(g2col)
-        coupling = {AXES[j]: float(fit.theta[off + k]) for k, j in enumerate(others)}
-        axes.append(AxisEffectiveness(ax, float(fit.theta[0]), float(fit.ci95[0]), float(g2),
-                                      float(g2ci), fit.r2, tau_i, src, fit, t[mask], R, y,
-                                      coupling))
+        ci = fit.ci95.copy()
+        halves = (float("nan"), float("nan"))
+        if bootstrap and np.unique(blocks).size >= 8:
+            regs = [_stack(cat(fj, 4), i, coupled) for fj in feats]
+            bs = block_bootstrap(regs, y, blocks, n_boot=bootstrap, seed=seed + i)
+            ci = np.maximum(bs.ci95, fit.ci95)
+            ci_method = (f"block bootstrap ({bootstrap} replicates, {block_s:g} s blocks, "
+                         f"τ redrawn)" if tau_ci95 else
+                         f"block bootstrap ({bootstrap} replicates, {block_s:g} s blocks)")
+            ub = np.unique(blocks)
+            first = np.isin(blocks, ub[: ub.size // 2])
+            halves = tuple(float(ols_hac(R[s], y[s], lags).theta[0]) for s in (first, ~first))
+        axes.append(_axis_result(ax, i, fit, ci, tau_i, src, t_all, R, y, coupled, max_rel_ci,
+                                 halves, where))
+    for a in axes:
+        warnings += a.warnings
     return EffectivenessResult(axes, prep.rate_hz, cutoff_hz,
                                {"rates": list(rate_cols), "commands": list(cmd_cols),
-                                "thrust": [thr] if thr else []})
+                                "thrust": [thr] if thr else []},
+                               seg.report(), inputs, warnings, ci_method)
+
+
+def _stack(ud: list[np.ndarray], i: int, coupled: bool) -> np.ndarray:
+    """Design matrix of axis i: own u̇_fa, [ü_fa (yaw)], [others' u̇_fa]."""
+    others = [j for j in range(3) if j != i] if coupled else []
+    g2col = [ud[3]] if i == 2 else []
+    return np.column_stack([ud[i]] + g2col + [ud[j] for j in others])
+
+
+def _axis_result(ax: str, i: int, fit: LsFit, ci: np.ndarray, tau_i: float, src: str,
+                 t: np.ndarray, R: np.ndarray, y: np.ndarray, coupled: bool, max_rel_ci: float,
+                 halves: tuple[float, float], where: str) -> AxisEffectiveness:
+    name = AXIS_NAMES[i]
+    g1, g1ci = float(fit.theta[0]), float(ci[0])
+    warn = []
+    ident = bool(np.isfinite(g1ci) and g1 > 0 and g1ci <= max_rel_ci * abs(g1))
+    if g1 <= 0:
+        warn.append(f"{name}: G1 = {g1:.3g} ≤ 0 is sign-implausible; not uploadable")
+    elif not ident:
+        warn.append(f"{name}: G1 = {g1:.3g} ± {g1ci:.2g} is not identifiable from this log "
+                    f"(interval wider than {max_rel_ci:.0%}); not uploadable")
+    if fit.r2 < R2_WARN:
+        warn.append(f"{name}: poor fit (R² {fit.r2:.2f} < {R2_WARN}); the estimate may be biased")
+    # each half has ~√2 the full-log standard error, so their difference ~2x: warn beyond 3σ
+    if np.all(np.isfinite(halves)) and abs(halves[0] - halves[1]) > 3.0 * 2.0 * g1ci / 1.96:
+        warn.append(f"{name}: G1 of the first and second half of the log disagree "
+                    f"({halves[0]:.3g} vs {halves[1]:.3g}, interval ± {g1ci:.2g})")
+    g2, g2ci, g2_ok = float("nan"), float("nan"), True
+    if ax == "r":
+        g2, g2ci = float(fit.theta[1]), float(ci[1])
+        if g2 < 0:
+            g2_ok = False
+            warn.append(f"yaw: G2 = {g2:.3g} < 0 is sign-implausible (spin-up torque opposes "
+                        f"the yaw command); not uploadable")
+        elif not (np.isfinite(g2ci) and g2ci <= abs(g2)):
+            g2_ok = False
+            warn.append(f"yaw: G2 = {g2:.3g} ± {g2ci:.2g} is not identifiable; not uploadable")
+    off = 1 + (1 if ax == "r" else 0)
+    others = [j for j in range(3) if j != i] if coupled else []
+    coupling = {AXES[j]: float(fit.theta[off + k]) for k, j in enumerate(others)}
+    return AxisEffectiveness(ax, g1, g1ci, g2, g2ci, fit.r2, tau_i, src, fit, t, R, y, coupling,
+                             ident, g2_ok, warn, float(fit.ci95[0]), halves)

@@ -9,7 +9,10 @@ Column choice (firmware names, first present wins):
   effectiveness per unit is controller-independent;
 * collective thrust command [motor units]: ``ctrlINDI.cmd_thrust``, ``controller.cmd_thrust``,
   ``stabilizer.thrust``;
-* specific force: ``acc.x/y/z`` [g FLU].
+* specific force: ``acc.x/y/z`` [g FLU];
+* without command columns: the commands reconstructed from motor PWM (``motor.m*`` or
+  ``pwm.m*_pwm`` with ``pm.vbat``/``pm.vbatMV``) by :mod:`cfindi.ident.motors`
+  (``derived.cmd_*``); logged commands are preferred when present.
 """
 from __future__ import annotations
 
@@ -26,8 +29,8 @@ from cfindi.fw import names as _fwn
 from cfindi.logs import FlightLog
 
 GYRO = (FN.GYRO, FN.STATE_Z_RATES)
-CMD_RPY = (FN.CMD_RPY_INDI, FN.CMD_RPY_PID)
-CMD_THRUST = (FN.CMD_THRUST_INDI, FN.CMD_THRUST_PID, FN.THRUST)
+CMD_RPY = (FN.CMD_RPY_INDI, FN.CMD_RPY_PID, FN.DERIVED_RPY)
+CMD_THRUST = (FN.CMD_THRUST_INDI, FN.CMD_THRUST_PID, FN.THRUST, FN.DERIVED_THRUST)
 ACC = FN.ACC_BODY
 ACT_DYN = FN.ACT_DYN
 #: firmware INDI rate [Hz] (ATTITUDE_RATE; act_dyn α and g2 are per 2 ms step)
@@ -36,6 +39,29 @@ FW_RATE_HZ = float(_fwn.ATTITUDE_RATE)
 FW_ACT_DYN_DEFAULT = float(_fwn.PARAM_BY_NAME[FN.ACT_DYN[0]].default)
 #: the firmware's 9.81 [m/s^2] (acc.* are in these g)
 GRAVITY = float(_fwn.GRAVITY_FW)
+
+
+def ensure_commands(log: FlightLog) -> tuple[FlightLog, dict | None, list[str]]:
+    """``log`` itself if it has logged commands, else a copy with commands reconstructed from
+    motor PWM; also the reconstruction's description (or None) and its warnings."""
+    if any(all(n in log for n in g) for g in CMD_RPY[:2]):
+        return log, None, []
+    from cfindi.ident.motors import add_motor_commands, pwm_columns
+
+    if pwm_columns(log) is None:
+        return log, None, []
+    out, info = add_motor_commands(log)
+    return out, info.to_dict(), list(info.warnings)
+
+
+def segment_rows(seg, trim_s: float) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+    """(segment index, t, X, keep) per segment; ``keep`` drops ``trim_s`` [s] at both ends
+    (filter and actuator-model start-up after every gap)."""
+    out = []
+    for i, (t, X) in enumerate(seg.segments):
+        keep = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s)
+        out.append((i, t, X, keep))
+    return out
 
 
 def pick(log: FlightLog, groups: tuple[tuple[str, ...], ...], what: str) -> tuple[str, ...]:

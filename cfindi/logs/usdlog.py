@@ -128,10 +128,13 @@ def read_usdlog(path: str | Path, event: str | None = None, *, strict: bool = Fa
     nonempty = {k: v for k, v in ev.data.items() if v["timestamp"].size}
     if not nonempty:
         raise LogFormatError(f"{path}: micro-SD log holds no records")
+    chosen = "given"
     if event is None:
         event = max(nonempty, key=lambda k: nonempty[k]["timestamp"].size)
+        chosen = "most records"
     if event not in ev.data:
-        raise LogFormatError(f"{path}: no event {event!r}; events: {sorted(ev.data)}")
+        raise LogFormatError(f"{path}: no event {event!r}; events: {sorted(ev.data)} "
+                             f"(choose one with --event NAME)")
     d = ev.data[event]
     t = d["timestamp"]
     check_time(t, f"{path} [{event}]")
@@ -143,7 +146,7 @@ def read_usdlog(path: str | Path, event: str | None = None, *, strict: bool = Fa
                    units={"time": "s", **default_units(list(cols))},
                    extra={"usd_version": ev.version, "crc_ok": ev.crc_ok,
                           "usd_events": {k: int(v["timestamp"].size) for k, v in ev.data.items()},
-                          "types": ev.types[event],
+                          "types": ev.types[event], "event": event, "event_chosen": chosen,
                           "time_origin": "firmware boot (usdlog timestamp)"})
     return FlightLog(t, cols, meta, Path(path), "usdlog", ev.truncated)
 

@@ -76,8 +76,10 @@ def test_bad_logs_name_what_is_missing():
     cols = dict(log.columns)
     cols["gyro.z"] = cols["gyro.z"].copy()
     cols["gyro.z"][1000:1100] = np.nan                  # a 0.2 s hole in a 500 Hz column
-    with pytest.raises(LogFormatError, match=r"'gyro.z' has no values \(NaN\) from t = 1.998"):
-        estimate_effectiveness(FlightLog(log.time, cols, log.meta))
+    # issue 11: a hole is a gap between two segments (reported), not a refusal
+    r = estimate_effectiveness(FlightLog(log.time, cols, log.meta), bootstrap=0)
+    assert r.gaps["n_gaps"] == 1 and r.gaps["missing_periods"] == 100
+    assert r.gaps["gaps"][0]["t0"] == pytest.approx(1.998) and r.gaps["n_segments"] == 2
     short = log.slice(0.0, 1.0)
     with pytest.raises(EstimationError, match="too short"):
         estimate_effectiveness(short)
@@ -133,15 +135,14 @@ def test_estimators_read_usdlog_and_cfclient_files(tmp_path):
         assert estimate_actuator(other).tau_fit == pytest.approx(0.045, rel=0.03)
 
 
-def test_gaps_are_an_error_unless_allowed(log45):
+def test_gaps_are_segmented_by_default(log45):
     cols = dict(log45.columns)
     for name in ("gyro.x", "ctrlINDI.cmd_thrust", "acc.z"):
         cols[name] = cols[name].copy()
         cols[name][4000:4150] = np.nan                    # 0.3 s of lost packets at t = 8 s
     holed = FlightLog(log45.time, cols, log45.meta)
-    with pytest.raises(LogFormatError, match="has no values"):
-        estimate_effectiveness(holed, tau=0.045)
-    r = estimate_effectiveness(holed, tau=0.045, allow_gaps=True)
+    r = estimate_effectiveness(holed, tau=0.045)
+    assert r.gaps["n_gaps"] == 1 and r.gaps["gap_time_s"] == pytest.approx(0.3, abs=0.01)
     assert r.axis("p").g1 == pytest.approx(0.006, rel=0.03)
     assert r.axis("p").fit.n < estimate_effectiveness(log45, tau=0.045).axis("p").fit.n - 500
     a = estimate_actuator(holed, allow_gaps=True)
