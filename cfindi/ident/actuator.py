@@ -184,7 +184,7 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
                       fit_delay: bool = False, min_steps: int = 2,
                       t_span: tuple[float, float] | None = None,
                       drag_column: str | None = "auto",
-                      allow_gaps: bool = False,
+                      allow_gaps: bool = True,
                       acc_lpf_hz: float | None = None) -> ActuatorResult:
     """Estimate the actuator time constant from the steps of ``command`` seen in ``response``.
 
@@ -192,7 +192,7 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
     vertical-velocity column, ``"auto"`` integrates the accelerometer itself (climb speed since
     the step; far less noisy than a velocity estimate), None = no drag term. The 63.2 % rule is
     then applied to the response with the fitted drag term removed. ``allow_gaps``: steps whose
-    window touches a hole in the log are skipped instead of the log being refused.
+    window touches a hole in the log are skipped (default; False refuses a log with holes).
     ``acc_lpf_hz``: the response passed a known 2nd-order Butterworth (real Crazyflie
     accelerometer: 30 Hz); the fit includes it and the 63.2 % rule subtracts its DC group delay
     √2/(2π·f_c). Without it a 30 Hz filter makes T ≈ 29 % too long.
@@ -200,6 +200,9 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
     Raises LogFormatError for missing columns/NaNs and EstimationError when fewer than
     ``min_steps`` clean steps (≥ ``min_step`` command units, flat for ``hold_s``) are found.
     """
+    from cfindi.ident.signals import ensure_commands
+
+    log, _, _ = ensure_commands(log)
     cmd = command or pick_one(log, CMD_THRUST, "thrust command")
     log.require([cmd, response], purpose="actuator estimation")
     integrate = drag_column == "auto" and response in FN.ACC_BODY
@@ -207,7 +210,7 @@ def estimate_actuator(log: FlightLog, *, command: str | None = None,
         drag_column = None
     cols = [cmd, response] + ([drag_column] if drag_column else [])
     if allow_gaps:
-        t, X, valid = log.uniform_masked(cols, rate_hz, t_span, guard_s=0.0)
+        t, X, valid = log.uniform_masked(cols, rate_hz, t_span, max_gap=1.5, guard_s=0.0)
     else:
         t, X = log.uniform(cols, rate_hz, t_span)
         valid = np.ones(t.shape, dtype=bool)

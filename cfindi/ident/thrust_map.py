@@ -21,8 +21,9 @@ from cfindi.fw import ident_names as FN
 from cfindi.fw import names as _fwn
 from cfindi.ident.ls import LsFit, ols_hac
 from cfindi.ident.signals import (CMD_THRUST, GRAVITY, Prep, actuator_tau_for, check_duration,
-                                  check_finite, pick_one)
+                                  ensure_commands, pick_one, segment_rows)
 from cfindi.logs import FlightLog
+from cfindi.logs.segments import segment_log
 
 #: Firmware K_thr (position_controller_indi.c, via cfindi.fw.names), (m/s^2) per thrust-command
 #: unit; a compile-time constant, not a parameter.
@@ -45,6 +46,9 @@ class ThrustMapResult:
     t: np.ndarray = field(repr=False)
     acc_f: np.ndarray = field(repr=False)      #: H·f [m/s^2]
     cmd_fa: np.ndarray = field(repr=False)     #: H·A'·T_cmd [motor units]
+    gaps: dict = field(default_factory=dict)
+    inputs: dict | None = None
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def hover_command(self) -> float:
@@ -59,51 +63,66 @@ class ThrustMapResult:
                 "ratio_to_firmware": self.k_cmd / K_THR_FIRMWARE,
                 "hover_command": self.hover_command, "command": self.command,
                 "response": self.response, "tau_actuator_model_s": self.tau,
-                "tau_source": self.tau_source}
+                "tau_source": self.tau_source, "gaps": self.gaps, "inputs": self.inputs,
+                "warnings": self.warnings}
 
 
 def estimate_thrust_map(log: FlightLog, *, tau: float | None = None, cutoff_hz: float = 8.0,
                         rate_hz: float | None = None, t_span: tuple[float, float] | None = None,
                         trim_s: float = 0.5, min_duration_s: float = 3.0,
                         thrust_min: float = 1000.0, min_cmd_std: float = 100.0,
-                        max_rel_ci: float = 0.2, allow_gaps: bool = False,
+                        max_rel_ci: float = 0.2, allow_gaps: bool = True,
                         acc_lpf_hz: float | None = None) -> ThrustMapResult:
     """Estimate K_cmd from the thrust command and the measured specific force (eq 3.17).
 
-    ``allow_gaps``: holes in the log are masked out (0.5 s margins) instead of an error.
+    The log is split at gaps into segments that are filtered and differentiated separately and
+    fitted jointly (``allow_gaps`` is kept for compatibility). Without a thrust command column
+    the collective command is reconstructed from motor PWM (cfindi.ident.motors).
     ``acc_lpf_hz``: the accelerometer's own low-pass (real Crazyflie: 30 Hz), applied to the
-    command side too (K ≈ 1.5 % low without it)."""
+    command side too (K ≈ 1.5 % low without it). A K_cmd ≤ 0 or with an interval wider than
+    ``max_rel_ci`` is an EstimationError (nothing uploadable either way)."""
+    log, inputs, warnings = ensure_commands(log)
     cmd = pick_one(log, CMD_THRUST, "thrust command")
     acc = pick_one(log, ACC_CANDIDATES, "vertical acceleration")
-    if allow_gaps:
-        t, X, valid = log.uniform_masked([cmd, acc], rate_hz, t_span)
-    else:
-        t, X = log.uniform([cmd, acc], rate_hz, t_span)
-        valid = np.ones(t.shape, dtype=bool)
     where = str(log.path or "log")
-    check_finite(X, [cmd, acc], where)
-    check_duration(t, min_duration_s + 2 * trim_s, "thrust-map estimation")
-    prep = Prep(rate_hz=float(rate_hz or log.rate_hz), cutoff_hz=cutoff_hz)
-    T = X[:, 0]
-    f = X[:, 1] * GRAVITY if acc == FN.ACC_BODY[2] else (X[:, 1] + 1.0) * GRAVITY
-    mask = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s) & (T >= thrust_min) & valid
-    if mask.sum() < min_duration_s * prep.rate_hz:
-        raise EstimationError(f"{where}: only {mask.sum() / prep.rate_hz:.2f} s in flight "
-                              f"(thrust >= {thrust_min}); need {min_duration_s:.1f} s")
-    sd = float(np.std(T[mask]))
+    seg = segment_log(log, [cmd, acc], rate_hz, t_span, min_s=2 * trim_s + 0.2)
+    if not seg.segments:
+        check_duration(np.array([0.0]), min_duration_s + 2 * trim_s,
+                       "thrust-map estimation (no gap-free segment long enough)")
+    prep = Prep(rate_hz=seg.rate_hz, cutoff_hz=cutoff_hz)
+    tau_u, src = actuator_tau_for(log, tau, 0)
+    xs, ys, ts, Ts, afs, cfs = [], [], [], [], [], []
+    for _, t, X, keep in segment_rows(seg, trim_s):
+        T = X[:, 0]
+        f = X[:, 1] * GRAVITY if acc == FN.ACC_BODY[2] else (X[:, 1] + 1.0) * GRAVITY
+        m = keep & (T >= thrust_min)
+        if not m.any():
+            continue
+        ta = prep.A(T, tau_u)
+        if acc_lpf_hz:
+            ta = Prep(prep.rate_hz, acc_lpf_hz).H(ta)
+        cmd_fa, acc_f = prep.H(ta), prep.H(f)
+        xs.append(prep.D(cmd_fa)[m])
+        ys.append(prep.D(acc_f)[m])
+        ts.append(t[m])
+        Ts.append(T[m])
+        afs.append(acc_f[m])
+        cfs.append(cmd_fa[m])
+    n = sum(x.size for x in xs)
+    if n < min_duration_s * prep.rate_hz:
+        raise EstimationError(f"{where}: only {n / prep.rate_hz:.2f} s in flight in gap-free "
+                              f"segments (thrust >= {thrust_min}); need {min_duration_s:.1f} s")
+    sd = float(np.std(np.concatenate(Ts)))
     if sd < min_cmd_std:
         raise EstimationError(f"{where}: no thrust excitation ({cmd} std {sd:.1f} < "
                               f"{min_cmd_std} motor units); fly thrust steps or altitude steps")
-    tau_u, src = actuator_tau_for(log, tau, 0)
-    ta = prep.A(T, tau_u)
-    if acc_lpf_hz:
-        ta = Prep(prep.rate_hz, acc_lpf_hz).H(ta)
-    cmd_fa = prep.H(ta)
-    acc_f = prep.H(f)
-    x, y = prep.D(cmd_fa)[mask], prep.D(acc_f)[mask]
-    fit = ols_hac(x, y, int(np.ceil(2.0 * prep.rate_hz / cutoff_hz)))
+    fit = ols_hac(np.concatenate(xs), np.concatenate(ys),
+                  int(np.ceil(2.0 * prep.rate_hz / cutoff_hz)))
     k, ci = float(fit.theta[0]), float(fit.ci95[0])
     if not (k > 0 and ci / k <= max_rel_ci):
         raise EstimationError(f"{where}: thrust map not identifiable (K_cmd = {k:.3g} ± {ci:.2g})")
-    return ThrustMapResult(k, ci, fit.r2, tau_u, src, cmd, acc, fit, t[mask], acc_f[mask],
-                           cmd_fa[mask])
+    if fit.r2 < 0.3:
+        warnings.append(f"poor fit (R² {fit.r2:.2f} < 0.3)")
+    return ThrustMapResult(k, ci, fit.r2, tau_u, src, cmd, acc, fit, np.concatenate(ts),
+                           np.concatenate(afs), np.concatenate(cfs), seg.report(), inputs,
+                           warnings)
