@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from cfindi.logs import read_log
+from cfindi.logs import read_logs
 
 
 def _span(args: argparse.Namespace) -> tuple[float, float] | None:
@@ -31,6 +31,11 @@ def _simulate(args: argparse.Namespace) -> int:
     from cfindi.ident.paramfile import read_params
 
     prm = read_params(args.params) if args.params else None
+    if len(args.log) != 1:
+        from cfindi.errors import ConfigError
+
+        raise ConfigError("simulate writes one log: give exactly one LOG path")
+    args.log = args.log[0]
     res, path = simulate_identification(v, args.log, seed=args.seed, controller=args.controller,
                                         params=prm)
     out = {"log": str(path), "status": res.overall_status.name, "truth": truth_values(v)}
@@ -49,8 +54,15 @@ def _run(args: argparse.Namespace) -> int:
 
     if args.verb == "simulate":
         return _simulate(args)
-    log = read_log(args.log)
     verb = args.verb
+    if verb == "thrust-map" and len(args.log) == 1:
+        from cfindi.ident.thrust_models import looks_like_thrust_stand
+
+        if looks_like_thrust_stand(args.log[0]):
+            return _thrust_stand(args)
+    log = read_logs(args.log, event=args.event, allow_truncated=args.allow_truncated)
+    logs_given = list(args.log)
+    args.log = str(log.path)
     tau_note = ""
     if args.tau is None and verb != "actuator" and args.params_out and \
             Path(args.params_out).exists():
@@ -63,22 +75,48 @@ def _run(args: argparse.Namespace) -> int:
             args.tau = tau_from_alpha(float(alpha))
             tau_note = (f"actuator model T = {args.tau * 1e3:.2f} ms from {ACT_DYN[0]} "
                         f"in {args.params_out}")
+    tau_ci = None
+    if args.tau is None and verb != "actuator" and _has_rpm(log):
+        from cfindi.ident.rpm import estimate_tau_rpm
+
+        # τ from the RPM deck; effectiveness carries its uncertainty into G1/G2
+        r = estimate_tau_rpm(log, rate_hz=args.rate, t_span=_span(args))
+        args.tau, tau_ci = r.tau, r.tau_ci95
+        tau_note = (f"actuator model T = {r.tau * 1e3:.2f} ± {r.tau_ci95 * 1e3:.2f} ms from "
+                    f"PWM -> RPM (RPM deck)" + (", redrawn in the bootstrap"
+                                                if verb == "effectiveness" else ""))
     out_dir = Path(args.out) if args.out else Path(args.log).with_name(
         f"{Path(args.log).stem}-{verb}")
     if verb == "effectiveness":
         from cfindi.ident.effectiveness import estimate_effectiveness
         from cfindi.ident.plots import plot_effectiveness
 
-        res = estimate_effectiveness(log, tau=args.tau, cutoff_hz=args.cutoff,
+        res = estimate_effectiveness(log, tau=args.tau, tau_ci95=tau_ci, cutoff_hz=args.cutoff,
                                      rate_hz=args.rate, t_span=_span(args),
-                                     allow_gaps=args.allow_gaps, gyro_lpf_hz=args.gyro_lpf)
+                                     gyro_lpf_hz=args.gyro_lpf, bootstrap=args.bootstrap)
         summary = res.to_dict()
         params = res.fw_params()
         ci = {k: v["ci95"] for k, v in summary["firmware"].items()}
         extra: dict[str, float] = {}
         plot = plot_effectiveness
-        lines = [f"{k} = {v:.6g} ± {ci[k]:.2g} (95 %)" for k, v in params.items()]
+        lines = [f"{k} = {d['value']:.6g} ± {d['ci95']:.2g} (95 %, {res.ci_method})"
+                 + ("" if d["uploadable"] else "  UNIDENTIFIABLE: not written")
+                 for k, d in summary["firmware"].items()]
         lines += [f"R² {ax}: {d['r2']:.3f}" for ax, d in summary["si"].items()]
+    elif verb == "actuator" and args.method == "rpm" or (
+            verb == "actuator" and args.method == "auto" and _has_rpm(log)):
+        from cfindi.ident.rpm import estimate_tau_rpm
+
+        res = estimate_tau_rpm(log, rate_hz=args.rate, t_span=_span(args))
+        summary = res.to_dict()
+        params = res.fw_params()
+        ci = {k: res.tau_ci95 * (1 - res.act_dyn) / (500.0 * res.tau ** 2) for k in params}
+        extra = {}
+        plot = None
+        lines = [f"T (PWM -> RPM) = {res.tau * 1e3:.2f} ± {res.tau_ci95 * 1e3:.2f} ms "
+                 f"over {len(res.per_motor)} motors",
+                 f"{'/'.join(params)} = {res.act_dyn:.5f} (α at 500 Hz)"]
+        lines += [f"faulty channel {k}: {v}" for k, v in res.faulty.items()]
     elif verb == "actuator":
         from cfindi.ident.actuator import estimate_actuator
         from cfindi.ident.plots import plot_actuator
@@ -86,7 +124,7 @@ def _run(args: argparse.Namespace) -> int:
         res = estimate_actuator(log, command=args.command_column, response=args.response,
                                 rate_hz=args.rate, min_step=args.min_step, hold_s=args.hold,
                                 delay_s=args.delay, fit_delay=args.fit_delay, t_span=_span(args),
-                                allow_gaps=args.allow_gaps, acc_lpf_hz=args.acc_lpf)
+                                acc_lpf_hz=args.acc_lpf)
         summary = res.to_dict()
         params = res.fw_params()
         ci = {k: res.act_dyn_ci95 for k in params}
@@ -101,8 +139,7 @@ def _run(args: argparse.Namespace) -> int:
         from cfindi.ident.thrust_map import K_THR_FIRMWARE, estimate_thrust_map
 
         res = estimate_thrust_map(log, tau=args.tau, cutoff_hz=args.cutoff, rate_hz=args.rate,
-                                  t_span=_span(args), allow_gaps=args.allow_gaps,
-                                  acc_lpf_hz=args.acc_lpf)
+                                  t_span=_span(args), acc_lpf_hz=args.acc_lpf)
         summary = res.to_dict()
         params = {}
         ci = {}
@@ -114,9 +151,25 @@ def _run(args: argparse.Namespace) -> int:
                  f"R² {res.r2:.3f}",
                  f"firmware K_thr = {K_THR_FIRMWARE:.4g}: ratio {res.k_cmd / K_THR_FIRMWARE:.4f}",
                  f"hover command = {res.hover_command:.0f}"]
-    figures = [] if args.no_plots else [str(p) for p in plot(res, out_dir)]
+    figures = [] if (args.no_plots or plot is None) else [str(p) for p in plot(res, out_dir)]
     summary["figures"] = figures
     summary["log"] = str(args.log)
+    summary["logs"] = [str(x) for x in logs_given]
+    if log.meta.extra.get("rate_note"):
+        summary["rate_note"] = log.meta.extra["rate_note"]
+        lines.append(log.meta.extra["rate_note"])
+    if summary.get("gaps"):
+        g = summary["gaps"]
+        lines.append(f"gaps: {g['n_gaps']} ({g['missing_periods']} missing periods, "
+                     f"{g['gap_time_s'] * 1e3:.0f} ms, longest {g['longest_gap_s'] * 1e3:.0f} "
+                     f"ms) -> {g['n_segments']} segments, {g['segment_time_s']:.1f} s at "
+                     f"{g['rate_hz']:g} Hz")
+    if summary.get("inputs"):
+        lines.append("inputs: commands reconstructed from " +
+                     ", ".join(summary["inputs"]["pwm_columns"]) + " and " +
+                     str(summary["inputs"]["vbat_column"]) +
+                     " (inverse battery compensation + legacy mixer)")
+    lines += [f"WARNING: {w}" for w in summary.get("warnings", [])]
     if tau_note:
         summary["tau_note"] = tau_note
     if args.params_out:
@@ -138,6 +191,42 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _has_rpm(log) -> bool:
+    from cfindi.ident.rpm import has_rpm
+
+    return has_rpm(log)
+
+
+def _thrust_stand(args: argparse.Namespace) -> int:
+    """Static thrust maps (linear, quadratic, voltage) from a thrust-stand CSV."""
+    from cfindi.ident.thrust_models import fit_thrust_models, read_thrust_stand, repeat_spread
+
+    data = read_thrust_stand(args.log[0])
+    ch = fit_thrust_models(data)
+    out = ch.to_dict()
+    out["log"] = str(args.log[0])
+    out["repeat_spread_rms_rel"] = repeat_spread(data)
+    hov = {}
+    for v in args.vbat:
+        hov[f"{v:g}"] = {k: m.hover_pwm(args.mass, v) for k, m in ch.models.items()}
+    out["hover_pwm"] = {"mass_kg": args.mass, "by_vbat": hov}
+    if args.json:
+        sys.stdout.write(json.dumps(out, indent=2, default=float) + "\n")
+        return 0
+    lo, hi = ch.range_n
+    print(f"cfindi estimate thrust-map: {args.log[0]} (thrust stand, {ch.n} rows in "
+          f"{lo:.3f}-{hi:.3f} N = 20-80 % of the measured range)")
+    for k, m in ch.models.items():
+        mark = "  <- chosen" if k == ch.chosen else ""
+        print(f"  {k:9s} RMS rel. error {100 * m.rms_rel:5.1f} %  (5-fold CV "
+              f"{100 * m.cv_rms_rel:5.1f} %){mark}")
+    print(f"  repeated measurements at one PWM spread {100 * out['repeat_spread_rms_rel']:.1f} % RMS")
+    for v, d in hov.items():
+        print(f"  hover PWM for {args.mass * 1e3:.1f} g at {v} V: " +
+              ", ".join(f"{k} {p:.0f}" for k, p in d.items()))
+    return 0
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `estimate` sub-command."""
     p = sub.add_parser("estimate", help="estimate INDI parameters from a flight log",
@@ -145,8 +234,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("verb", choices=["effectiveness", "actuator", "thrust-map", "simulate"],
                    help="an estimator, or 'simulate': fly the identification manoeuvre in the "
                         "simulator and write LOG")
-    p.add_argument("log", help="flight log: cfindi CSV (+ .json sidecar), cfclient CSV or usdlog "
-                               "(for 'simulate': the log to write)")
+    p.add_argument("log", nargs="+", help="flight log(s): cfindi CSV (+ .json sidecar), cfclient "
+                   "CSVs (several files or a folder: merged on time), usdlog; thrust-map also "
+                   "takes a thrust-stand CSV (for 'simulate': the log to write)")
+    p.add_argument("--event", help="micro-SD log: the event to analyse (default: the one with "
+                   "most records, usually fixedFrequency)")
+    p.add_argument("--allow-truncated", action="store_true", help="use the complete records of "
+                   "a micro-SD log that lacks its CRC trailer")
+    p.add_argument("--bootstrap", type=int, default=200, help="effectiveness: block-bootstrap "
+                   "replicates for the intervals (0 = Newey-West only)")
+    p.add_argument("--method", choices=["auto", "steps", "rpm"], default="auto",
+                   help="actuator: thrust steps (eq 3.11) or PWM -> RPM (RPM deck); auto: rpm "
+                        "when the log has rpm.m1..m4")
+    p.add_argument("--mass", type=float, default=0.0347, help="thrust-stand map: vehicle mass "
+                   "[kg] for the hover PWM (0.0347)")
+    p.add_argument("--vbat", type=float, nargs="+", default=[3.6, 3.3],
+                   help="thrust-stand map: battery voltages [V] for the hover PWM (3.6 3.3)")
     p.add_argument("--vehicle", default="cf21", help="simulate: vehicle (cf21)")
     p.add_argument("--seed", type=int, default=0, help="simulate: sensor-noise seed")
     p.add_argument("--controller", choices=["indi", "pid"], default="indi",
@@ -162,8 +265,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "log's ctrlINDI.act_dyn_*); simulate: the plant's motor_tau")
     p.add_argument("--cutoff", type=float, default=8.0, help="filter H cutoff [Hz] (8)")
     p.add_argument("--rate", type=float, help="resampling rate [Hz] (default: the log's)")
-    p.add_argument("--allow-gaps", action="store_true", help="mask holes in the log (radio "
-                   "packet loss) with 0.5 s margins instead of refusing the log")
+    p.add_argument("--allow-gaps", action="store_true", help="(default now, kept for old "
+                   "scripts) gaps split the log into segments that are analysed jointly")
     p.add_argument("--gyro-lpf", type=float, help="gyro low-pass of the logged rates [Hz] "
                    "(real Crazyflie: 80); the commands get the same filter")
     p.add_argument("--acc-lpf", type=float, help="accelerometer low-pass [Hz] (real Crazyflie: "

@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "cfindi.cli.cmd_bench",
     "cfindi.cli.cmd_mock",
     "cfindi.cli.cmd_estimate",
+    "cfindi.cli.cmd_log",
     "cfindi.cli.cmd_analyze",
     "cfindi.cli.cmd_params",
     "cfindi.cli.cmd_fly",
