@@ -128,6 +128,10 @@ def motor_commands(log: FlightLog) -> tuple[np.ndarray, np.ndarray, MotorInputs]
         vcol, tv, v = vb
         if tv.size < 2:
             raise LogFormatError(f"{log.path or 'flight log'}: {vcol} has < 2 samples")
+        if np.ptp(v) == 0.0:
+            warnings.append(f"{vcol} is stuck at {v[0]:g} V for the whole log (faulty channel?): "
+                            f"the battery compensation is inverted with that value, which is "
+                            f"right only if the firmware compensated with it too")
         vf = firmware_vbat_filter(t, np.interp(t, tv, v))
         M = invert_battery_comp(P, vf[:, None])
     bad = int(np.sum(~np.all(np.isfinite(M), axis=1)))
