@@ -69,4 +69,43 @@ def run(args: argparse.Namespace) -> dict:
                                             for k, v_ in errs.items()},
                 "within_limits": all(100 * np.max(np.abs(errs[k])) <= LIMITS[k] for k in LIMITS),
                 "wall_s_per_flight": {"simulate": t_sim / n, "estimate": t_est / n}}
+    out["real_shaped_60s"] = real_shaped_timing()
     return out
+
+
+#: wall-time budget per estimator on a 60 s 500 Hz real-shaped log [s] (issue 11)
+BUDGET_S = 2.0
+
+
+def real_shaped_timing(duration: float = 60.0, seed: int = 0) -> dict:
+    """Wall time of each default estimator on a 60 s, 500 Hz real-shaped log (PWM only, drops,
+    RPM deck; cfindi.ident.synthlog), raw and with hypervisor-paused intervals left out
+    (cfindi.bench.stalls)."""
+    from cfindi.bench import stalls
+    from cfindi.ident.actuator import estimate_actuator  # noqa: F401  (import cost not timed)
+    from cfindi.ident.effectiveness import estimate_effectiveness
+    from cfindi.ident.rpm import estimate_tau_rpm
+    from cfindi.ident.synthlog import real_shaped_log
+    from cfindi.ident.thrust_map import estimate_thrust_map
+
+    log, _ = real_shaped_log(seed, duration=duration)
+    r0 = estimate_tau_rpm(log)                       # warm-up (numba kernels, caches)
+    estimate_effectiveness(log, tau=r0.tau, tau_ci95=r0.tau_ci95, bootstrap=20)
+    probes = stalls.start_probe(8.0)
+    res = {}
+    jobs = {"actuator (PWM -> RPM)": lambda: estimate_tau_rpm(log),
+            "effectiveness (200 bootstrap, tau redrawn)":
+                lambda: estimate_effectiveness(log, tau=r0.tau, tau_ci95=r0.tau_ci95),
+            "thrust-map": lambda: estimate_thrust_map(log, tau=r0.tau)}
+    spans = {}
+    for name, fn in jobs.items():
+        t0 = time.monotonic()
+        fn()
+        spans[name] = (t0, time.monotonic())
+    rep = stalls.read_report(probes, timeout=20.0)
+    for name, (a, b) in spans.items():
+        paused = stalls.overlap_time(a, b, rep.stalls)
+        res[name] = {"wall_s": b - a, "wall_s_without_pauses": b - a - paused,
+                     "within_budget": (b - a - paused) <= BUDGET_S}
+    return {"duration_s": duration, "rate_hz": 500.0, "rows": len(log), "budget_s": BUDGET_S,
+            "estimators": res, "stalls": rep.summary()}
