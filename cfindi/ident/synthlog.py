@@ -85,7 +85,9 @@ def real_shaped_log(seed: int = 0, *, duration: float = 30.0, rate: float = 500.
         d[k] = phi * d[k - 1] + e[k]
     wd = np.asarray(truth.g1) * ua[:, 1:4] + d
     wd[:, 2] += truth.g2_si * np.gradient(ua[:, 3], dt)
-    w = np.cumsum(wd, axis=0) * dt
+    # trapezoidal integration (a rectangle rule would advance ω by half a sample, which the
+    # G2·u̇ term absorbs as a ~+6 % bias)
+    w = np.concatenate([np.zeros((1, 3)), np.cumsum(0.5 * (wd[1:] + wd[:-1]) * dt, axis=0)])
     gyro = frames.frd_to_gyro_fw(w) + rng.normal(size=(n, 3)) * gyro_std_dps
     f = truth.k_cmd * ua[:, 0]
     acc = np.column_stack([rng.normal(size=n) * acc_std_g, rng.normal(size=n) * acc_std_g,
