@@ -377,3 +377,8 @@ def rpm_to_rad_s(rpm):
 def grams_force_to_newton(g_f, g: float = 9.81):
     """Load-cell grams-force -> newtons (thrust-stand ``weight[g]``)."""
     return np.asarray(g_f, dtype=float) * 1e-3 * g
+
+
+def rad_s_to_rpm(w):
+    """Rotor speed [rad/s] -> [rpm] (RPM deck units)."""
+    return np.asarray(w, dtype=float) * (60.0 / (2.0 * np.pi))

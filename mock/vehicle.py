@@ -51,6 +51,8 @@ class VehicleOptions:
     require_arming: bool = False  #: CONFIG_MOTORS_REQUIRE_ARMING (CF2.1 default: n)
     battery_soc: float = 1.0
     name: str = field(default="cf")
+    usdlog: str | None = None  #: record the flight as a µSD-deck log here (mock/usdlog_writer.py)
+    usdlog_preset: str = "brushed-cf21-rpm"  #: variable list (cfindi.logs.usdwriter.PRESETS)
 
 
 class Sensed:
@@ -97,6 +99,11 @@ class Vehicle:
         self.server = None
         self.push_param: Callable[[str], None] = lambda name: None  # set by the core
         self.reboot()
+        self.usd = None
+        if options.usdlog:
+            from mock.usdlog_writer import MockUsdRecorder
+
+            self.usd = MockUsdRecorder(self, options.usdlog, options.usdlog_preset)
 
     # -- TOC contributions ------------------------------------------------------------------
     def getter(self, name: str):
@@ -296,6 +303,8 @@ class Vehicle:
         vp, w = self.vp, self.x[0, 13:17].tolist()
         self.battery.step([vp.thrust_lin * wi + vp.thrust_quad * wi * wi for wi in w], SIM_DT)
         self._sense(sf[0])
+        if self.usd is not None:
+            self.usd.tick()
 
     def _hl_tick(self, now: float) -> None:
         """fw crtpCommanderHighLevelGetSetpoint: follow the estimate while disabled/stopped

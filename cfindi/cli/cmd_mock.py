@@ -31,6 +31,8 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--require-arming", action="store_true",
                    help="motors need an arming command (CONFIG_MOTORS_REQUIRE_ARMING=y)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
+    p.add_argument("--usdlog", help="record the flight as a firmware-format micro-SD log "
+                   "(500 Hz brushed CF2.1 + RPM deck preset; config.txt next to it)")
     g = p.add_argument_group("fault injection (changeable at run time through sim.* params)")
     g.add_argument("--loss-in", type=float, default=0.0, help="P(drop a datagram from the client)")
     g.add_argument("--loss-out", type=float, default=0.0, help="P(drop a datagram to the client)")
@@ -62,7 +64,9 @@ def run_mock(args: argparse.Namespace) -> int:
                 faults=faults,
                 persist=persist, vehicle=args.vehicle, seed=args.seed + i,
                 start=(i * args.spacing, 0.0, 0.0), controller=args.controller,
-                noise=args.noise, require_arming=args.require_arming))
+                noise=args.noise, require_arming=args.require_arming,
+                usdlog=(args.usdlog if args.count == 1 else f"{args.usdlog}.{i}")
+                if args.usdlog else None))
         for m in mocks:
             print(m.uri, flush=True)
         stop = threading.Event()

@@ -1,0 +1,60 @@
+"""µSD-deck recording of a mock flight (issue 11): the hook between the mock and
+:mod:`cfindi.logs.usdwriter`.
+
+Enabled by ``VehicleOptions.usdlog`` (a file path; ``usdlog_preset`` picks the variable list,
+default "brushed-cf21-rpm"). Mode 1: a record every ``1000/frequency`` stabilizer steps of the
+1 kHz loop, with the firmware timestamp [µs]; dropped-record runs per the preset's drop model;
+``config.txt`` written next to the log. The CRC trailer is written by :meth:`close` (also at
+interpreter exit); a mock killed before leaves a truncated file, as a deck losing power does.
+"""
+from __future__ import annotations
+
+import atexit
+from dataclasses import replace
+from pathlib import Path
+
+from cfindi import frames
+from cfindi.fw import ident_names as FN
+from cfindi.logs.usdwriter import PRESETS, DropModel, UsdStreamWriter
+
+
+class MockUsdRecorder:
+    """Samples the vehicle's log variables and writes them as the deck would."""
+
+    def __init__(self, vehicle, path: str, preset: str = "brushed-cf21-rpm") -> None:
+        if preset not in PRESETS:
+            from cfindi.errors import ConfigError
+
+            raise ConfigError(f"unknown micro-SD preset {preset!r}: {sorted(PRESETS)}")
+        self.cfg = replace(PRESETS[preset], seed=vehicle.opt.seed).validate()
+        self.v = vehicle
+        self.path = Path(path)
+        self.path.with_name("config.txt").write_text(self.cfg.config_txt())
+        self.getters = [self._getter(n) for n in self.cfg.variables]
+        self.writer = UsdStreamWriter(self.path, {self.cfg.event: self.cfg.variables})
+        self.drops = DropModel(self.cfg.drops_per_min, self.cfg.drop_run, self.cfg.frequency_hz,
+                               self.cfg.seed)
+        self.every = max(1, int(round(1000.0 / self.cfg.frequency_hz)))
+        atexit.register(self.close)
+
+    def _getter(self, name: str):
+        v = self.v
+        if name in FN.PWM:
+            i = FN.PWM.index(name)
+            return lambda: v.pwm[i]
+        if name in FN.RPM:
+            i = FN.RPM.index(name)
+            return lambda: float(frames.rad_s_to_rpm(v.x[0, 13 + i]))
+        return v.getter(name)
+
+    def tick(self) -> None:
+        """Call once per 1 kHz step (after the controller ran)."""
+        if self.writer.closed or self.v.k % self.every:
+            return
+        if self.drops.drop():
+            return
+        self.writer.record(self.cfg.event, int(round(self.v.now_ms() * 1000.0)),
+                           [g() for g in self.getters])
+
+    def close(self) -> None:
+        self.writer.close()
