@@ -13,6 +13,10 @@ from pathlib import Path
 
 from cfindi.logs import read_logs
 
+#: the firmware's sensor low-passes (sensors_bmi088_bmp3xx.c lpf2p: gyro 80 Hz, acc 30 Hz)
+FW_GYRO_LPF_HZ = 80.0
+FW_ACC_LPF_HZ = 30.0
+
 
 def _span(args: argparse.Namespace) -> tuple[float, float] | None:
     if args.t0 is None and args.t1 is None:
@@ -75,6 +79,16 @@ def _run(args: argparse.Namespace) -> int:
             args.tau = tau_from_alpha(float(alpha))
             tau_note = (f"actuator model T = {args.tau * 1e3:.2f} ms from {ACT_DYN[0]} "
                         f"in {args.params_out}")
+    filt_note = ""
+    if log.kind in ("usdlog", "cfclient"):   # firmware-written: gyro.*/acc.* passed the lpf2p
+        if args.gyro_lpf is None:
+            args.gyro_lpf = FW_GYRO_LPF_HZ
+        if args.acc_lpf is None:
+            args.acc_lpf = FW_ACC_LPF_HZ
+        filt_note = (f"firmware sensor low-passes modelled: gyro {args.gyro_lpf:g} Hz, acc "
+                     f"{args.acc_lpf:g} Hz (--gyro-lpf 0 / --acc-lpf 0 to disable)")
+    args.gyro_lpf = args.gyro_lpf or None
+    args.acc_lpf = args.acc_lpf or None
     tau_ci = None
     if args.tau is None and verb != "actuator" and _has_rpm(log):
         from cfindi.ident.rpm import estimate_tau_rpm
@@ -155,6 +169,9 @@ def _run(args: argparse.Namespace) -> int:
     summary["figures"] = figures
     summary["log"] = str(args.log)
     summary["logs"] = [str(x) for x in logs_given]
+    if filt_note:
+        summary["sensor_filter_note"] = filt_note
+        lines.append(filt_note)
     if log.meta.extra.get("rate_note"):
         summary["rate_note"] = log.meta.extra["rate_note"]
         lines.append(log.meta.extra["rate_note"])
@@ -268,9 +285,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--allow-gaps", action="store_true", help="(default now, kept for old "
                    "scripts) gaps split the log into segments that are analysed jointly")
     p.add_argument("--gyro-lpf", type=float, help="gyro low-pass of the logged rates [Hz] "
-                   "(real Crazyflie: 80); the commands get the same filter")
-    p.add_argument("--acc-lpf", type=float, help="accelerometer low-pass [Hz] (real Crazyflie: "
-                   "30); modelled in the step fit and applied to the thrust command")
+                   "(default: 80 for firmware-written logs (micro-SD, cfclient), none for "
+                   "cfindi logs; 0 = none); the commands get the same filter")
+    p.add_argument("--acc-lpf", type=float, help="accelerometer low-pass [Hz] (default: 30 "
+                   "for firmware-written logs, none for cfindi logs; 0 = none); modelled in the "
+                   "step fit and applied to the thrust command")
     p.add_argument("--t0", type=float, help="analyse from this time [s]")
     p.add_argument("--t1", type=float, help="analyse up to this time [s]")
     p.add_argument("--command", dest="command_column",  # not args.command: the sub-command name

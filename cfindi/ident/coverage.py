@@ -2,7 +2,8 @@
 
 Over ``n`` seeded real-shaped synthetic logs (cfindi.ident.synthlog: 500 Hz, PWM only, dropped
 records, battery sag, RPM deck, coloured disturbance) the whole default pipeline runs — τ from
-PWM → RPM, then G1/G2 with τ's uncertainty redrawn in the block bootstrap, then K_cmd — and the
+PWM → RPM, then G1/G2 (80 Hz gyro filter modelled, as the CLI does for firmware logs) with τ's
+uncertainty redrawn in the block bootstrap, then K_cmd — and the
 fraction of intervals containing the true value is counted per parameter.
 ``python -m cfindi.ident.coverage [N]`` runs it and prints the table (docs/identification.md).
 """
@@ -21,7 +22,7 @@ def coverage_study(n: int = 50, *, seed0: int = 1000, duration: float = 30.0,
     """Run the study; returns per-parameter hit counts, fractions, mean |error|/half-width."""
     from cfindi.ident.effectiveness import estimate_effectiveness
     from cfindi.ident.rpm import estimate_tau_rpm
-    from cfindi.ident.synthlog import real_shaped_log
+    from cfindi.ident.synthlog import SENSOR_LPF_HZ, real_shaped_log
 
     keys = ("tau",) + FN.G1 + ("G2_si",)
     hits = {k: 0 for k in keys}
@@ -31,7 +32,7 @@ def coverage_study(n: int = 50, *, seed0: int = 1000, duration: float = 30.0,
         log, tr = real_shaped_log(seed0 + i, duration=duration)
         r = estimate_tau_rpm(log)
         e = estimate_effectiveness(log, tau=r.tau, tau_ci95=r.tau_ci95, bootstrap=bootstrap,
-                                   seed=i)
+                                   seed=i, gyro_lpf_hz=SENSOR_LPF_HZ[0])
         est = {"tau": (r.tau, r.tau_ci95), "G2_si": (e.axis("r").g2_si, e.axis("r").g2_si_ci95)}
         for j, a in enumerate(e.axes):
             est[FN.G1[j]] = (a.g1, a.g1_ci95)

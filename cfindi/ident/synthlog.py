@@ -34,6 +34,17 @@ class SynthTruth:
     rpm_per_sqrt_cmd: float = 95.0
 
 
+#: sensor low-passes of the firmware [Hz] (gyro, acc); the CLI models them for firmware logs
+SENSOR_LPF_HZ = (80.0, 30.0)
+
+
+def _lpf(x: np.ndarray, fc: float, rate: float) -> np.ndarray:
+    from cfindi.control.filters import butterworth2_fw_coeffs, lowpass2_filter
+
+    x = np.asarray(x, dtype=float)
+    return lowpass2_filter(butterworth2_fw_coeffs(fc, 1.0 / rate), x - x[:1]) + x[:1]
+
+
 def _lag(u: np.ndarray, tau: float, dt: float) -> np.ndarray:
     a = 1.0 - np.exp(-dt / tau)
     y = np.empty_like(u)
@@ -88,8 +99,10 @@ def real_shaped_log(seed: int = 0, *, duration: float = 30.0, rate: float = 500.
     # trapezoidal integration (a rectangle rule would advance ω by half a sample, which the
     # G2·u̇ term absorbs as a ~+6 % bias)
     w = np.concatenate([np.zeros((1, 3)), np.cumsum(0.5 * (wd[1:] + wd[:-1]) * dt, axis=0)])
+    # the firmware's sensor low-passes (lpf2p: gyro 80 Hz, acc 30 Hz), then the noise
+    w = _lpf(w, SENSOR_LPF_HZ[0], rate)
     gyro = frames.frd_to_gyro_fw(w) + rng.normal(size=(n, 3)) * gyro_std_dps
-    f = truth.k_cmd * ua[:, 0]
+    f = _lpf(truth.k_cmd * ua[:, 0], SENSOR_LPF_HZ[1], rate)
     acc = np.column_stack([rng.normal(size=n) * acc_std_g, rng.normal(size=n) * acc_std_g,
                            f / G + rng.normal(size=n) * acc_std_g])
     cm = invert_battery_comp(pwm, vf[:, None])

@@ -1,0 +1,69 @@
+"""Issue 11 end to end: the mock records its flight as a firmware-format micro-SD log (real
+cflib over real UDP flies it), and the default CLI pipeline identifies the vehicle from it."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cfindi.cli.main import main
+from cfindi.ident.flight import truth_values
+from cfindi.logs import read_log
+from cfindi.logs.usdwriter import PRESETS, parse_config_txt
+from cfindi.params import load_vehicle
+from tests.mock.conftest import close, connect
+
+
+@pytest.fixture(scope="module")
+def mock_usd(tmp_path_factory):
+    from mock import MockCrazyflie
+
+    path = tmp_path_factory.mktemp("usd") / "flight.bin"
+    m = MockCrazyflie(port=0, speed="stepped", seed=4, controller=3, usdlog=str(path))
+    cf = connect(m.uri)
+    try:
+        rng = np.random.default_rng(1)
+
+        def stream(sp, seconds, every=0.05):
+            for _ in range(int(round(seconds / every))):
+                cf.commander.send_position_setpoint(*sp)
+                m.advance(every)
+
+        stream((0.0, 0.0, 0.5, 0.0), 3.0)
+        for _ in range(45):     # position and yaw steps: every axis excited by the onboard INDI
+            stream((rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), rng.uniform(0.35, 0.7),
+                    rng.uniform(-40, 40)), 0.4)
+        m.read(lambda v: v.usd.close())      # stop logging: the CRC trailer is written
+    finally:
+        close(cf, m)
+        m.stop()
+    return path
+
+
+def test_mock_writes_the_deck_format(mock_usd):
+    cfg = parse_config_txt((mock_usd.parent / "config.txt").read_text())
+    assert cfg == PRESETS["brushed-cf21-rpm"].__class__(
+        PRESETS["brushed-cf21-rpm"].variables, "fixedFrequency", 500.0, 1, 4096, "log", 1)
+    log = read_log(mock_usd)
+    assert log.kind == "usdlog" and log.meta.extra["crc_ok"] and not log.truncated
+    types = log.meta.extra["types"]
+    assert types["pm.vbatMV"] == "H" and types["pwm.m1_pwm"] == "I" and types["rpm.m1"] == "H"
+    assert types["gyro.x"] == "f" and list(log.columns) == list(cfg.variables)
+    dt = np.diff(log.time)
+    assert np.median(dt) == pytest.approx(0.002)
+    assert np.any((dt > 0.011) & (dt < 0.017))      # a dropped-record run of 5-7 records
+    assert not any(n.startswith(("ctrlINDI.", "controller.")) for n in log.names)
+
+
+def test_default_pipeline_identifies_the_mock(mock_usd, capsys):
+    tr = truth_values(load_vehicle("cf21"))
+    assert main(["estimate", "actuator", str(mock_usd), "--json"]) == 0
+    a = json.loads(capsys.readouterr().out)
+    assert a["tau_fit_s"] == pytest.approx(tr["tau"], rel=0.03)
+    assert main(["estimate", "effectiveness", str(mock_usd), "--json", "--no-plots"]) == 0
+    e = json.loads(capsys.readouterr().out)
+    assert e["gaps"]["n_gaps"] >= 1 and "80 Hz" in e["sensor_filter_note"]
+    for k in ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r"):
+        assert e["firmware"][k]["value"] == pytest.approx(tr[k], rel=0.05)
+    assert e["firmware"]["ctrlINDI.g2"]["value"] == pytest.approx(tr["ctrlINDI.g2"], rel=0.2)
