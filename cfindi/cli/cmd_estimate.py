@@ -64,6 +64,15 @@ def _run(args: argparse.Namespace) -> int:
 
         if looks_like_thrust_stand(args.log[0]):
             return _thrust_stand(args)
+    if verb == "effectiveness":
+        from cfindi.logs import expand_paths
+
+        files = expand_paths(args.log)
+        if len(files) > 1:
+            logs = [read_logs([f], event=args.event, allow_truncated=args.allow_truncated)
+                    for f in files]
+            if all(set(lg.names) & set(logs[0].names) for lg in logs[1:]):
+                return _flights(args, logs, files)   # several flights, not blocks of one
     log = read_logs(args.log, event=args.event, allow_truncated=args.allow_truncated)
     logs_given = list(args.log)
     args.log = str(log.path)
@@ -191,7 +200,8 @@ def _run(args: argparse.Namespace) -> int:
         summary["tau_note"] = tau_note
     if args.params_out:
         p = paramfile.write_params(args.params_out, params, ci95=ci, not_uploadable=extra,
-                                   source=str(args.log), estimator=verb)
+                                   source=str(args.log), estimator=verb,
+                                   remove=summary.get("unidentifiable", []))
         summary["params_file"] = str(p)
     if args.json:
         sys.stdout.write(json.dumps(summary, indent=2, default=float) + "\n")
@@ -205,6 +215,55 @@ def _run(args: argparse.Namespace) -> int:
             print(f"  figure: {f}")
         if args.params_out:
             print(f"  parameters written to {summary['params_file']}")
+    return 0
+
+
+def _flights(args: argparse.Namespace, logs: list, files: list[Path]) -> int:
+    """Effectiveness of several flights (files sharing their columns): per flight, combined,
+    disagreement flagged; only consistent, identifiable values are written."""
+    from cfindi.ident import paramfile
+    from cfindi.ident.combine import combine_flights
+    from cfindi.ident.effectiveness import estimate_effectiveness
+    from cfindi.ident.rpm import estimate_tau_rpm
+
+    per = []
+    for lg in logs:
+        fw_log = lg.kind in ("usdlog", "cfclient")
+        g = args.gyro_lpf if args.gyro_lpf is not None else (FW_GYRO_LPF_HZ if fw_log else None)
+        tau, tau_ci = args.tau, None
+        if tau is None and _has_rpm(lg):
+            r = estimate_tau_rpm(lg, rate_hz=args.rate, t_span=_span(args))
+            tau, tau_ci = r.tau, r.tau_ci95
+        res = estimate_effectiveness(lg, tau=tau, tau_ci95=tau_ci, cutoff_hz=args.cutoff,
+                                     rate_hz=args.rate, t_span=_span(args), gyro_lpf_hz=g or None,
+                                     bootstrap=args.bootstrap)
+        per.append(res.to_dict())
+    names = [str(f) for f in files]
+    comb = combine_flights(per, names)
+    warnings = [f"{n}: {w}" for n, d in zip(names, per) for w in d["warnings"]]
+    warnings += comb["warnings"]
+    out = {"estimator": "effectiveness", "flights": dict(zip(names, per)),
+           "combined": comb["firmware"], "unidentifiable": comb["unidentifiable"],
+           "warnings": warnings}
+    params = {k: c["value"] for k, c in comb["firmware"].items() if c["uploadable"]}
+    if args.params_out:
+        p = paramfile.write_params(args.params_out, params,
+                                   ci95={k: comb["firmware"][k]["ci95"] for k in params},
+                                   source=", ".join(names), estimator="effectiveness",
+                                   remove=comb["unidentifiable"])
+        out["params_file"] = str(p)
+    if args.json:
+        sys.stdout.write(json.dumps(out, indent=2, default=float) + "\n")
+        return 0
+    print(f"cfindi estimate effectiveness: {len(files)} flights")
+    for k, c in comb["firmware"].items():
+        each = ", ".join(f"{v:.4g}" for v in c["per_flight"].values())
+        print(f"  {k} = {c['value']:.6g} ± {c['ci95']:.2g} (combined; flights: {each})"
+              + ("" if c["uploadable"] else "  NOT UPLOADABLE"))
+    for w in warnings:
+        print(f"  WARNING: {w}")
+    if args.params_out:
+        print(f"  parameters written to {out['params_file']}")
     return 0
 
 
@@ -227,6 +286,18 @@ def _thrust_stand(args: argparse.Namespace) -> int:
     for v in args.vbat:
         hov[f"{v:g}"] = {k: m.hover_pwm(args.mass, v) for k, m in ch.models.items()}
     out["hover_pwm"] = {"mass_kg": args.mass, "by_vbat": hov}
+    if args.params_out:
+        from cfindi.ident import paramfile
+
+        b = ch.best
+        tab = {"model": b.name, "coef": [float(c) for c in b.coef],
+               "input": "pwm/65535 (and vbat [V] for 'voltage')", "output": "total thrust [N]",
+               "criterion": ch.criterion, "cv_rms_rel_error": b.cv_rms_rel,
+               "linear_rms_rel_error": ch.models["linear"].rms_rel,
+               "source": str(args.log[0])}
+        out["params_file"] = str(paramfile.write_params(
+            args.params_out, {}, source=str(args.log[0]), estimator="thrust-map (stand)",
+            extra_tables={"thrust_map": tab}))
     if args.json:
         sys.stdout.write(json.dumps(out, indent=2, default=float) + "\n")
         return 0

@@ -73,8 +73,15 @@ def read_params(path: str | Path) -> dict[str, float]:
 def write_params(path: str | Path, params: dict[str, float], *,
                  ci95: dict[str, float] | None = None,
                  not_uploadable: dict[str, float] | None = None, source: str = "",
-                 estimator: str = "", merge: bool = True) -> Path:
-    """Write (merging with an existing file) identified parameters; atomic replace."""
+                 estimator: str = "", merge: bool = True,
+                 remove: list[str] | tuple[str, ...] = (),
+                 extra_tables: dict[str, dict[str, Any]] | None = None) -> Path:
+    """Write (merging with an existing file) identified parameters; atomic replace.
+
+    ``remove``: names the latest estimate flagged unidentifiable; an older value of them is
+    taken out of ``[params]`` (so an upload never uses a value the newest log contradicts) and
+    listed in ``[meta] removed_unidentifiable``. ``extra_tables``: further information-only tables
+    (e.g. ``thrust_map``), replaced as a whole."""
     path = Path(path)
     old: dict[str, dict[str, Any]] = load(path) if (merge and path.exists()) else {}
     for k in params:
@@ -89,10 +96,20 @@ def write_params(path: str | Path, params: dict[str, float], *,
         logs.append(source)
     meta.update(updated_utc=_dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                 estimators=est, logs=logs, generator="cfindi estimate")
-    tables = {"meta": meta,
-              "params": {**old.get("params", {}), **params},
-              "ci95": {**old.get("ci95", {}), **(ci95 or {})},
+    new_params = {k: v for k, v in {**old.get("params", {}), **params}.items()
+                  if k not in remove or k in params}
+    new_ci = {k: v for k, v in {**old.get("ci95", {}), **(ci95 or {})}.items()
+              if k in new_params}
+    if remove:
+        meta["removed_unidentifiable"] = sorted(set(meta.get("removed_unidentifiable", []))
+                                                | set(remove))
+    tables = {"meta": meta, "params": new_params, "ci95": new_ci,
               "not_uploadable": {**old.get("not_uploadable", {}), **(not_uploadable or {})}}
+    for name, tab in old.items():
+        if name not in tables:
+            tables[name] = tab
+    for name, tab in (extra_tables or {}).items():
+        tables[name] = tab
     text = ("# cfindi identified parameters. [params] keys are firmware parameter names and can\n"
             "# be uploaded as is; [ci95] holds 95 % half-widths; [not_uploadable] are firmware\n"
             "# compile-time constants, for information only.\n\n")

@@ -177,3 +177,44 @@ def test_coverage_reduced():
     res = coverage_study(12, duration=20.0, bootstrap=100)
     for k in ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r", "tau"):
         assert res["hits"][k] >= 9, res
+
+
+def test_several_flights_combined_and_disagreement_flagged(tmp_path, capsys):
+    a, tr = real_shaped_log(21, duration=20.0)
+    b, _ = real_shaped_log(22, duration=20.0)
+    c, _ = real_shaped_log(23, duration=20.0, truth=SynthTruth(g1=(0.0072, 0.0070, 0.0009)))
+    fa, fb, fc = (write_usd(lg, tmp_path / f"{n}.bin") for lg, n in ((a, "a"), (b, "b"),
+                                                                       (c, "c")))
+    pf = tmp_path / "p.toml"
+    assert main(["estimate", "effectiveness", str(fa), str(fb), "--json", "--params-out",
+                 str(pf)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert len(d["flights"]) == 2 and d["unidentifiable"] == []
+    assert d["combined"]["ctrlINDI.g1_p"]["value"] == pytest.approx(tr["ctrlINDI.g1_p"],
+                                                                    rel=0.03)
+    assert main(["estimate", "effectiveness", str(fa), str(fc), "--json", "--params-out",
+                 str(pf)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert "ctrlINDI.g1_r" in d["unidentifiable"] and "ctrlINDI.g1_p" not in d["unidentifiable"]
+    assert any("ctrlINDI.g1_r: the flights disagree" in w for w in d["warnings"])
+
+
+def test_unidentifiable_removes_an_older_value_and_stand_map_is_written(tmp_path, capsys):
+    from cfindi.ident.paramfile import load, write_params
+
+    pf = tmp_path / "p.toml"
+    write_params(pf, {"ctrlINDI.g2": 0.0145, "ctrlINDI.g1_p": 0.007}, estimator="earlier")
+    log, _ = real_shaped_log(5, duration=20.0, truth=SynthTruth(g2_si=-2.9e-5))
+    path = write_usd(log, tmp_path / "neg.bin")
+    assert main(["estimate", "effectiveness", str(path), "--no-plots", "--params-out",
+                 str(pf)]) == 0
+    capsys.readouterr()
+    d = load(pf)
+    assert "ctrlINDI.g2" not in d["params"] and d["meta"]["removed_unidentifiable"] == \
+        ["ctrlINDI.g2"]
+    assert main(["estimate", "thrust-map", str(STAND / "cf2.1-stock-prop.csv"),
+                 "--params-out", str(pf)]) == 0
+    capsys.readouterr()
+    d = load(pf)
+    assert d["thrust_map"]["model"] == "voltage" and len(d["thrust_map"]["coef"]) == 4
+    assert "ctrlINDI.g1_p" in d["params"]
