@@ -136,3 +136,23 @@ def real_shaped_log(seed: int = 0, *, duration: float = 30.0, rate: float = 500.
 #: firmware struct codes of the real-shaped columns (as the firmware types them)
 USD_TYPES = {**{n: "f" for n in FN.GYRO + FN.ACC_BODY}, **{n: "I" for n in FN.PWM},
              FN.VBAT_MV: "H", **{n: "H" for n in FN.RPM}}
+
+
+def to_real_shape(log: FlightLog, seed: int = 0, n_drops: tuple[int, int] = (1, 4)) -> FlightLog:
+    """A simulator/mock log cut down to what a real µSD log holds: gyro, acc, motor PWM and the
+    battery in mV (uint16), no command columns, plus 1-4 runs of 5-7 dropped records."""
+    rng = np.random.default_rng(seed)
+    keep_cols = [n for n in FN.GYRO + FN.ACC_BODY + FN.MOTOR + FN.PWM + FN.RPM if n in log]
+    cols = {n: log[n] for n in keep_cols}
+    if FN.VBAT in log:
+        cols[FN.VBAT_MV] = np.round(log[FN.VBAT] * 1000.0)
+    n = len(log)
+    keep = np.ones(n, dtype=bool)
+    rate = log.rate_hz
+    for _ in range(int(rng.integers(n_drops[0], n_drops[1] + 1))):
+        k0 = int(rng.integers(int(2 * rate), n - int(2 * rate)))
+        keep[k0:k0 + int(rng.integers(5, 8))] = False
+    meta = LogMeta(source=f"{log.meta.source} in the real shape (cfindi.ident.synthlog)",
+                   params={}, units={"time": "s"})
+    return FlightLog(log.time[keep], {k: v[keep] for k, v in cols.items()}, meta, log.path,
+                     log.kind, log.truncated)

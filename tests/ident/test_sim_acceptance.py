@@ -114,3 +114,29 @@ def test_truth_values_match_plant_finite_differences():
                                * np.ones(4), params=v)
     f_0, _ = forces_moments(x, np.full(4, w0), params=v)
     assert -(f_plus[2] - f_0[2]) / v.mass / 100 == pytest.approx(tr["K_cmd"], rel=1e-6)
+
+
+@pytest.fixture(scope="module")
+def real_shaped_flight(tmp_path_factory):
+    """The simulated identification flight cut down to a real log's shape: motor PWM and
+    battery only (no command columns, no act_dyn parameter), dropped-record runs."""
+    from cfindi.ident.synthlog import to_real_shape
+
+    v = load_vehicle("cf21")
+    _, path = simulate_identification(v, tmp_path_factory.mktemp("rsf") / "ident.csv", seed=12)
+    return truth_values(v), to_real_shape(read_log(path), seed=3)
+
+
+def test_real_shaped_simulator_log_with_default_options(real_shaped_flight):
+    truth, log = real_shaped_flight
+    assert not any(n.startswith(("ctrlINDI.", "controller.", "stabilizer.")) for n in log.names)
+    act = estimate_actuator(log)               # steps in the thrust reconstructed from PWM
+    assert act.tau_fit == pytest.approx(truth["tau"], rel=0.03)
+    eff = estimate_effectiveness(log, tau=act.tau_fit)
+    assert eff.gaps["n_gaps"] >= 1 and eff.inputs["pwm_columns"][0] == "motor.m1"
+    for i, ax in enumerate("pqr"):
+        assert eff.axis(ax).g1 == pytest.approx(truth[f"ctrlINDI.g1_{ax}"], rel=0.05)
+    assert eff.axis("r").g2_si == pytest.approx(truth["G2_si"], rel=0.2)
+    thr = estimate_thrust_map(log, tau=act.tau_fit)
+    assert thr.k_cmd == pytest.approx(truth["K_cmd"], rel=0.03)
+    assert thr.gaps["n_gaps"] == eff.gaps["n_gaps"]
