@@ -190,6 +190,11 @@ def _run(args: argparse.Namespace) -> int:
                      f"{g['gap_time_s'] * 1e3:.0f} ms, longest {g['longest_gap_s'] * 1e3:.0f} "
                      f"ms) -> {g['n_segments']} segments, {g['segment_time_s']:.1f} s at "
                      f"{g['rate_hz']:g} Hz")
+        if g.get("n_not_invertible_runs"):
+            lines.append(f"  of which {g['n_dropped_record_runs']} runs of dropped records "
+                         f"({g['dropped_records']} records) and {g['n_not_invertible_runs']} "
+                         f"stretches ({g['not_invertible_s']:.2f} s) with a motor at 0 or "
+                         f"65535 (command not invertible)")
     if summary.get("inputs"):
         lines.append("inputs: commands reconstructed from " +
                      ", ".join(summary["inputs"]["pwm_columns"]) + " and " +
@@ -283,8 +288,10 @@ def _thrust_stand(args: argparse.Namespace) -> int:
     out["log"] = str(args.log[0])
     out["repeat_spread_rms_rel"] = repeat_spread(data)
     hov = {}
-    for v in args.vbat:
-        hov[f"{v:g}"] = {k: m.hover_pwm(args.mass, v) for k, m in ch.models.items()}
+    pmax = float(data.pwm.max())
+    for v in args.vbat:   # no extrapolation beyond the measured PWM range
+        hov[f"{v:g}"] = {k: (h if h <= pmax else float("nan")) for k, m in ch.models.items()
+                         for h in [m.hover_pwm(args.mass, v)]}
     out["hover_pwm"] = {"mass_kg": args.mass, "by_vbat": hov}
     if args.params_out:
         from cfindi.ident import paramfile
@@ -311,7 +318,8 @@ def _thrust_stand(args: argparse.Namespace) -> int:
     print(f"  repeated measurements at one PWM spread {100 * out['repeat_spread_rms_rel']:.1f} % RMS")
     for v, d in hov.items():
         print(f"  hover PWM for {args.mass * 1e3:.1f} g at {v} V: " +
-              ", ".join(f"{k} {p:.0f}" for k, p in d.items()))
+              ", ".join(f"{k} {p:.0f}" if p == p else f"{k} beyond the measured range"
+                        for k, p in d.items()))
     return 0
 
 

@@ -66,7 +66,14 @@ class Segmented:
     def report(self) -> dict:
         """JSON-ready gap report (counts, durations)."""
         lost = float(sum(g.duration for g in self.gaps))
+        # gaps only in reconstructed columns (derived.*): rows the reconstruction could not
+        # invert (a motor at 0 or at the 65535 cap), not records missing from the file
+        derived = [g for g in self.gaps if all(c.startswith("derived.") for c in g.columns)]
         return {"n_gaps": len(self.gaps), "gap_time_s": lost,
+                "n_dropped_record_runs": len(self.gaps) - len(derived),
+                "dropped_records": int(sum(g.missing for g in self.gaps if g not in derived)),
+                "n_not_invertible_runs": len(derived),
+                "not_invertible_s": float(sum(g.duration for g in derived)),
                 "missing_periods": int(sum(g.missing for g in self.gaps)),
                 "longest_gap_s": max((g.duration for g in self.gaps), default=0.0),
                 "n_segments": len(self.segments), "segment_time_s": self.duration,
