@@ -315,7 +315,8 @@ def _thrust_stand(args: argparse.Namespace) -> int:
         mark = "  <- chosen" if k == ch.chosen else ""
         print(f"  {k:9s} RMS rel. error {100 * m.rms_rel:5.1f} %  (5-fold CV "
               f"{100 * m.cv_rms_rel:5.1f} %){mark}")
-    print(f"  repeated measurements at one PWM spread {100 * out['repeat_spread_rms_rel']:.1f} % RMS")
+    print(f"  repeated measurements at one PWM spread "
+          f"{100 * out['repeat_spread_rms_rel']:.1f} % RMS")
     for v, d in hov.items():
         print(f"  hover PWM for {args.mass * 1e3:.1f} g at {v} V: " +
               ", ".join(f"{k} {p:.0f}" if p == p else f"{k} beyond the measured range"

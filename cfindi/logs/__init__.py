@@ -132,7 +132,8 @@ def read_logs(paths: "list[str | Path]", *, event: str | None = None,
     return merge_logs(logs)
 
 
-__all__ = ["merge_logs", "expand_paths", "read_logs", "FORMAT_VERSION", "TIME_COLUMN", "FlightLog", "LogBlock", "LogMeta",
+__all__ = ["merge_logs", "expand_paths", "read_logs", "FORMAT_VERSION", "TIME_COLUMN",
+           "FlightLog", "LogBlock", "LogMeta",
            "LogWriter",
            "read_csv_log", "read_log", "read_sidecar", "read_usdlog", "read_usdlog_events",
            "sidecar_path", "write_log", "write_usdlog"]
