@@ -173,7 +173,9 @@ def _run(args: argparse.Namespace) -> int:
         lines = [f"K_cmd = {res.k_cmd:.5g} ± {res.k_cmd_ci95:.2g} (m/s²)/unit (95 %), "
                  f"R² {res.r2:.3f}",
                  f"firmware K_thr = {K_THR_FIRMWARE:.4g}: ratio {res.k_cmd / K_THR_FIRMWARE:.4f}",
-                 f"hover command = {res.hover_command:.0f}"]
+                 f"hover command = {res.hover_command:.0f} (mixer units, before the battery "
+                 f"compensation)"]
+        lines += _pwm_maps(log, args, summary)
     figures = [] if (args.no_plots or plot is None) else [str(p) for p in plot(res, out_dir)]
     summary["figures"] = figures
     summary["log"] = str(args.log)
@@ -270,6 +272,27 @@ def _flights(args: argparse.Namespace, logs: list, files: list[Path]) -> int:
     if args.params_out:
         print(f"  parameters written to {out['params_file']}")
     return 0
+
+
+def _pwm_maps(log, args: argparse.Namespace, summary: dict) -> list[str]:
+    """PWM-level maps beside K_cmd when the log has PWM and a battery column."""
+    from cfindi.errors import EstimationError
+    from cfindi.ident.motors import pwm_columns, vbat_series
+    from cfindi.ident.pwm_map import estimate_pwm_maps
+
+    if pwm_columns(log) is None or vbat_series(log) is None:
+        return []
+    try:
+        r = estimate_pwm_maps(log, tau=args.tau, cutoff_hz=args.cutoff, rate_hz=args.rate,
+                              t_span=_span(args), acc_lpf_hz=args.acc_lpf)
+    except EstimationError as exc:
+        return [f"PWM-level maps: not fitted ({exc})"]
+    summary["pwm_maps"] = r.to_dict()
+    out = [f"PWM-level maps (chosen by {r.to_dict()['criterion']}): hover PWM at "
+           f"{r.vbat_mean:.2f} V " + ", ".join(
+               f"{k} {v:.0f}" + (" <- chosen" if k == r.chosen else "")
+               for k, v in r.hover_pwm.items()) + f"; flown median {r.hover_pwm_measured:.0f}"]
+    return out + [f"WARNING: {w}" for w in r.warnings]
 
 
 def _has_rpm(log) -> bool:

@@ -30,7 +30,7 @@ class SynthTruth:
     g1: tuple[float, float, float] = (0.0072, 0.0070, 0.0018)
     g2_si: float = 2.9e-5
     tau: float = 0.08
-    k_cmd: float = 2.3e-4
+    k_cmd: float = G / (47000.0 * 0.62)   #: hover command balances gravity (3.367e-4)
     rpm_per_sqrt_cmd: float = 95.0
 
 

@@ -67,3 +67,13 @@ def test_default_pipeline_identifies_the_mock(mock_usd, capsys):
     for k in ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r"):
         assert e["firmware"][k]["value"] == pytest.approx(tr[k], rel=0.05)
     assert e["firmware"]["ctrlINDI.g2"]["value"] == pytest.approx(tr["ctrlINDI.g2"], rel=0.2)
+
+
+def test_pwm_level_map_predicts_the_flown_hover_pwm(mock_usd, capsys):
+    """Issue 11 item 3: a map at PWM level gives the hover PWM the vehicle flew at (the linear
+    K_cmd's g/K_cmd is a mixer command before the battery compensation, not a PWM)."""
+    assert main(["estimate", "thrust-map", str(mock_usd), "--json", "--no-plots"]) == 0
+    d = json.loads(capsys.readouterr().out)["pwm_maps"]
+    assert set(d["hover_pwm"]) == {"linear", "quadratic", "voltage"}
+    assert d["hover_pwm"][d["chosen"]] == pytest.approx(d["hover_pwm_measured"], rel=0.03)
+    assert d["cv_mse"][d["chosen"]] == min(d["cv_mse"].values())

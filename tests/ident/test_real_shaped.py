@@ -65,6 +65,8 @@ def test_usd_log_default_options_reach_accuracy_and_report_gaps(usd, capsys, tmp
     assert main(["estimate", "thrust-map", str(path), "--json", "--no-plots"]) == 0
     k = json.loads(capsys.readouterr().out)
     assert k["K_cmd"] == pytest.approx(tr["K_cmd"], rel=0.03)
+    pm = k["pwm_maps"]
+    assert pm["hover_pwm"][pm["chosen"]] == pytest.approx(pm["hover_pwm_measured"], rel=0.03)
     assert set(read_params(pf)) >= {"ctrlINDI.g1_p", "ctrlINDI.g2", "ctrlINDI.act_dyn_p"}
 
 
