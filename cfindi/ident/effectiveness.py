@@ -185,7 +185,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
     prep = Prep(rate_hz=seg.rate_hz, cutoff_hz=cutoff_hz)
     taus = [actuator_tau_for(log, tau, i) for i in range(3)]
     grids = [tau_grid(taus[i][0], None if tau_ci95 is None else tau_ci95 / 1.96)
-             for i in range(3)]
+             for i in range(3)] if bootstrap else [np.array([]) for _ in range(3)]
     parts = segment_rows(seg, trim_s)
     tt, Wd, U, segi = [], [], [], []
     feats: list[list[list[np.ndarray]]] = [[] for _ in range(len(grids[0]))]
