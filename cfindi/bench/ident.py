@@ -84,6 +84,7 @@ def real_shaped_timing(duration: float = 60.0, seed: int = 0) -> dict:
     from cfindi.bench import stalls
     from cfindi.ident.actuator import estimate_actuator  # noqa: F401  (import cost not timed)
     from cfindi.ident.effectiveness import estimate_effectiveness
+    from cfindi.ident.pwm_map import estimate_pwm_maps
     from cfindi.ident.rpm import estimate_tau_rpm
     from cfindi.ident.synthlog import real_shaped_log
     from cfindi.ident.thrust_map import estimate_thrust_map
@@ -96,7 +97,9 @@ def real_shaped_timing(duration: float = 60.0, seed: int = 0) -> dict:
     jobs = {"actuator (PWM -> RPM)": lambda: estimate_tau_rpm(log),
             "effectiveness (200 bootstrap, tau redrawn)":
                 lambda: estimate_effectiveness(log, tau=r0.tau, tau_ci95=r0.tau_ci95),
-            "thrust-map": lambda: estimate_thrust_map(log, tau=r0.tau)}
+            "thrust-map": lambda: estimate_thrust_map(log, tau=r0.tau),
+            "thrust-map PWM-level maps": lambda: estimate_pwm_maps(log, tau=r0.tau,
+                                                                   acc_lpf_hz=30.0)}
     spans = {}
     for name, fn in jobs.items():
         t0 = time.monotonic()

@@ -243,7 +243,8 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                          f"block bootstrap ({bootstrap} replicates, {block_s:g} s blocks)")
             ub = np.unique(blocks)
             first = np.isin(blocks, ub[: ub.size // 2])
-            halves = tuple(float(ols_hac(R[s], y[s], lags).theta[0]) for s in (first, ~first))
+            halves = tuple(float(np.linalg.lstsq(R[s], y[s], rcond=None)[0][0])
+                           for s in (first, ~first))
         axes.append(_axis_result(ax, i, fit, ci, tau_i, src, t_all, R, y, coupled, max_rel_ci,
                                  halves, where))
     for a in axes:

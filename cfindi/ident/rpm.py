@@ -19,11 +19,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, stats
 
-from cfindi.control.filters import actuator_filter
 from cfindi.errors import EstimationError, LogFormatError
 from cfindi.fw import ident_names as FN
 from cfindi.ident.motors import motor_commands
-from cfindi.ident.signals import FW_RATE_HZ, alpha_from_tau
+from cfindi.ident.signals import FW_RATE_HZ, alpha_from_tau, lag
 from cfindi.logs import FlightLog, LogMeta
 from cfindi.logs.segments import segment_log
 
@@ -62,19 +61,23 @@ def has_rpm(log: FlightLog) -> bool:
 
 def _sse(tau: float, segs: list[tuple[np.ndarray, np.ndarray]], dt: float,
          trim: int) -> tuple[float, float, float, float]:
-    """Residual sum of squares, (a, b) and R² of one motor for one τ, all segments jointly."""
-    X, Y = [], []
+    """Residual sum of squares, (a, b) and R² of one motor for one τ, all segments jointly
+    (closed-form simple regression on running sums)."""
+    n = sx = sy = sxx = sxy = syy = 0.0
     for s, w in segs:
-        f = actuator_filter(tau, dt, s - s[0]) + s[0]
-        X.append(f[trim:-trim or None])
-        Y.append(w[trim:-trim or None])
-    x, y = np.concatenate(X), np.concatenate(Y)
-    A = np.column_stack([np.ones_like(x), x])
-    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-    r = y - A @ coef
-    sst = float(np.sum((y - y.mean()) ** 2))
-    sse = float(r @ r)
-    return sse, float(coef[0]), float(coef[1]), 1.0 - sse / sst if sst > 0 else float("nan")
+        f = (lag(tau, dt, s - s[0]) + s[0])[trim:-trim or None]
+        y = w[trim:-trim or None]
+        n += f.size
+        sx += float(f.sum())
+        sy += float(y.sum())
+        sxx += float(f @ f)
+        sxy += float(f @ y)
+        syy += float(y @ y)
+    vxx, vxy, vyy = sxx - sx * sx / n, sxy - sx * sy / n, syy - sy * sy / n
+    b = vxy / vxx if vxx > 0 else 0.0
+    a = (sy - b * sx) / n
+    sse = max(vyy - b * vxy, 0.0)
+    return sse, float(a), float(b), 1.0 - sse / vyy if vyy > 0 else float("nan")
 
 
 def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,

@@ -22,7 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from cfindi import frames
-from cfindi.control.filters import actuator_filter, butterworth2_fw_coeffs, lowpass2_filter
+from scipy.signal import lfilter
+
+from cfindi.control.filters import actuator_alpha, butterworth2_fw_coeffs, lowpass2_filter
 from cfindi.errors import EstimationError, LogFormatError
 from cfindi.fw import ident_names as FN
 from cfindi.fw import names as _fwn
@@ -129,6 +131,14 @@ def actuator_tau_for(log: FlightLog, tau: float | None, axis: int = 0) -> tuple[
     return tau_from_alpha(FW_ACT_DYN_DEFAULT), f"firmware default act_dyn = {FW_ACT_DYN_DEFAULT}"
 
 
+def lag(tau: float, ts: float, u: np.ndarray) -> np.ndarray:
+    """cfindi.control.filters.actuator_filter (y[n+1] = y[n] + α(u[n] − y[n]), y[0] = 0) along
+    axis 0 as one scipy ``lfilter`` call (the loop there costs ~8 ms per 30 000 samples; the
+    bootstrap and the RPM τ search call it hundreds of times)."""
+    a = actuator_alpha(tau, ts)
+    return lfilter([0.0, a], [1.0, -(1.0 - a)], np.asarray(u, dtype=float), axis=0)
+
+
 @dataclass(frozen=True)
 class Prep:
     """Filtering/differentiation settings: H cutoff [Hz] and sample rate [Hz]."""
@@ -149,7 +159,7 @@ class Prep:
     def A(self, u: np.ndarray, tau: float) -> np.ndarray:
         """Actuator model A'(z) (ZOH first-order lag, τ [s]) along axis 0, started at u[0]."""
         u = np.asarray(u, dtype=float)
-        return actuator_filter(tau, self.dt, u - u[:1]) + u[:1]
+        return lag(tau, self.dt, u - u[:1]) + u[:1]
 
     def D(self, x: np.ndarray) -> np.ndarray:
         """Time derivative [1/s] along axis 0 (central differences)."""

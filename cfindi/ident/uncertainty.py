@@ -74,11 +74,12 @@ def block_bootstrap(regs: list[np.ndarray], y: np.ndarray, blocks: np.ndarray, *
     scale[scale == 0] = 1.0
     A = np.zeros((len(regs), nb, k, k))
     b = np.zeros((len(regs), nb, k))
+    order = np.argsort(inv, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(inv[order]) != 0])
     for j, R in enumerate(regs):
-        Rs = R / scale
-        outer = Rs[:, :, None] * Rs[:, None, :]
-        np.add.at(A[j], inv, outer)
-        np.add.at(b[j], inv, Rs * y[:, None])
+        Rs = (R / scale)[order]
+        A[j] = np.add.reduceat(Rs[:, :, None] * Rs[:, None, :], starts, axis=0)
+        b[j] = np.add.reduceat(Rs * y[order][:, None], starts, axis=0)
     rng = np.random.default_rng(seed)
     draws = np.empty((n_boot, k))
     for i in range(n_boot):
