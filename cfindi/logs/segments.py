@@ -172,7 +172,7 @@ def segment_log(log: FlightLog, names: Sequence[str], rate_hz: float | None = No
             short += max(0.0, b - a)
             continue
         n = int(np.floor((b - a) * rate + 1e-9)) + 1
-        t = a + np.arange(n) / rate
+        t = np.minimum(a + np.arange(n) / rate, b)   # never past the segment's last sample
         X = np.column_stack([np.interp(t, *ser[nm]) for nm in names])
         segs.append((t, X))
     return Segmented(names, rate, src, segs, gaps, (float(t0), float(t1)), short)
