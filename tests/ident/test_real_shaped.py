@@ -174,11 +174,15 @@ def test_thrust_stand_maps_meet_the_acceptance(capsys):
 
 def test_coverage_reduced():
     """CI-sized coverage check (the full ≥ 50-log study: python -m cfindi.ident.coverage 50,
-    docs/identification.md). 12 logs: each G1 interval contains the truth in ≥ 9 (a 95 %
-    interval misses ≥ 4 of 12 with probability 2 %)."""
-    res = coverage_study(12, duration=20.0, bootstrap=100)
-    for k in ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r", "tau"):
-        assert res["hits"][k] >= 9, res
+    docs/identification.md). 20 logs of 20 s: each interval contains the truth in ≥ 16 (a true
+    95 % interval misses ≥ 5 of 20 with probability 1.6 %) and not in all 20 for every
+    parameter at once (intervals far too wide would)."""
+    res = coverage_study(20, duration=20.0, bootstrap=100)
+    keys = ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r", "G2_si", "tau")
+    for k in keys:
+        assert res["hits"][k] >= 16, res
+    assert sum(res["hits"][k] for k in keys) < 20 * len(keys), res
+    assert max(res["median_err_over_halfwidth"].values()) > 0.2, res
 
 
 def test_several_flights_combined_and_disagreement_flagged(tmp_path, capsys):
