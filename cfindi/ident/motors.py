@@ -42,11 +42,14 @@ class MotorInputs:
     rows: int
     rows_not_invertible: int
     warnings: list[str] = field(default_factory=list)
+    #: which voltage inverted the compensation ("firmware-filtered" | "measured" | "none")
+    vbat_use: str = "firmware-filtered"
 
     def to_dict(self) -> dict:
         return {"pwm_columns": list(self.pwm_columns), "vbat_column": self.vbat_column,
                 "rows": self.rows, "rows_not_invertible": self.rows_not_invertible,
-                "method": "inverse battery compensation + inverse legacy mixer"}
+                "method": "inverse battery compensation + inverse legacy mixer",
+                "vbat": self.vbat_use}
 
 
 def pwm_columns(log: FlightLog) -> tuple[str, ...] | None:
@@ -104,9 +107,16 @@ def invert_mixer(m: np.ndarray) -> np.ndarray:
                             (m1 + m4 - m2 - m3) / 2.0, (m1 - m2 + m3 - m4) / 4.0])
 
 
-def motor_commands(log: FlightLog) -> tuple[np.ndarray, np.ndarray, MotorInputs]:
+def motor_commands(log: FlightLog, vbat_filtered: bool = True
+                   ) -> tuple[np.ndarray, np.ndarray, MotorInputs]:
     """(time [s], (N, 4) per-motor mixer commands, info) at the rows where all PWM columns were
-    sampled. LogFormatError if the log has no motor columns."""
+    sampled. LogFormatError if the log has no motor columns.
+
+    ``vbat_filtered`` True: the command the firmware gave (its compensation inverted with its
+    own ~100 ms low-passed voltage). False: the command-equivalent of the thrust the motors
+    produced, PWM x the *measured* battery voltage (a loaded cell sags within milliseconds,
+    faster than the firmware's filter follows, so on thrust changes the motors get less than
+    commanded; the thrust map fits this one, see thrust_map.py)."""
     cols = pwm_columns(log)
     if cols is None:
         raise LogFormatError(
@@ -132,16 +142,20 @@ def motor_commands(log: FlightLog) -> tuple[np.ndarray, np.ndarray, MotorInputs]
             warnings.append(f"{vcol} is stuck at {v[0]:g} V for the whole log (faulty channel?): "
                             f"the battery compensation is inverted with that value, which is "
                             f"right only if the firmware compensated with it too")
-        vf = firmware_vbat_filter(t, np.interp(t, tv, v))
+        vi = np.interp(t, tv, v)
+        vf = firmware_vbat_filter(t, vi) if vbat_filtered else vi
         M = invert_battery_comp(P, vf[:, None])
     bad = int(np.sum(~np.all(np.isfinite(M), axis=1)))
-    return t, M, MotorInputs(cols, vcol, int(t.size), bad, warnings)
+    use = "none" if vcol is None else ("firmware-filtered" if vbat_filtered else "measured")
+    return t, M, MotorInputs(cols, vcol, int(t.size), bad, warnings, use)
 
 
-def add_motor_commands(log: FlightLog) -> tuple[FlightLog, MotorInputs]:
+def add_motor_commands(log: FlightLog, vbat_filtered: bool = True
+                       ) -> tuple[FlightLog, MotorInputs]:
     """A copy of ``log`` with the reconstructed ``derived.cmd_*`` columns (NaN where the motors
-    were not sampled or not invertible; such rows become gaps for the estimators)."""
-    t, M, info = motor_commands(log)
+    were not sampled or not invertible; such rows become gaps for the estimators);
+    ``vbat_filtered`` as in :func:`motor_commands`."""
+    t, M, info = motor_commands(log, vbat_filtered)
     C = invert_mixer(M)
     idx = np.searchsorted(log.time, t)
     cols = dict(log.columns)

@@ -43,16 +43,18 @@ FW_ACT_DYN_DEFAULT = float(_fwn.PARAM_BY_NAME[FN.ACT_DYN[0]].default)
 GRAVITY = float(_fwn.GRAVITY_FW)
 
 
-def ensure_commands(log: FlightLog) -> tuple[FlightLog, dict | None, list[str]]:
+def ensure_commands(log: FlightLog, vbat_filtered: bool = True
+                    ) -> tuple[FlightLog, dict | None, list[str]]:
     """``log`` itself if it has logged commands, else a copy with commands reconstructed from
-    motor PWM; also the reconstruction's description (or None) and its warnings."""
+    motor PWM (``vbat_filtered``: see cfindi.ident.motors.motor_commands); also the
+    reconstruction's description (or None) and its warnings."""
     if any(all(n in log for n in g) for g in CMD_RPY[:2]):
         return log, None, []
     from cfindi.ident.motors import add_motor_commands, pwm_columns
 
     if pwm_columns(log) is None:
         return log, None, []
-    out, info = add_motor_commands(log)
+    out, info = add_motor_commands(log, vbat_filtered)
     return out, info.to_dict(), list(info.warnings)
 
 

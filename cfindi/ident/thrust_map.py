@@ -9,6 +9,13 @@ near level flight. Both sides get the same filter H and one derivative (bias rem
     d/dt H·f = K_cmd · d/dt H·A'·T_cmd.
 
 K_cmd is in (m/s²) per motor unit, the unit of the firmware's compile-time ``K_thr`` = 2.473e-4.
+
+From motor PWM (no logged command; issue 11) two things follow the vehicle's physics rather than
+the firmware's bookkeeping: (1) each motor's command-equivalent is the thrust of PWM x the
+*measured* battery voltage (the cell sags with load within ms, the firmware's compensation
+follows with a ~100 ms filter: on the mock flight K_cmd came out −15 % with the firmware-filtered
+voltage); (2) the lag A' acts on the rotor speed, ω ∝ √cmd per motor, and the thrust is its
+square (a lag on the collective command instead: −2 %). Measured in docs/identification.md.
 """
 from __future__ import annotations
 
@@ -81,11 +88,15 @@ def estimate_thrust_map(log: FlightLog, *, tau: float | None = None, cutoff_hz: 
     ``acc_lpf_hz``: the accelerometer's own low-pass (real Crazyflie: 30 Hz), applied to the
     command side too (K ≈ 1.5 % low without it). A K_cmd ≤ 0 or with an interval wider than
     ``max_rel_ci`` is an EstimationError (nothing uploadable either way)."""
-    log, inputs, warnings = ensure_commands(log)
+    log, inputs, warnings = ensure_commands(log, vbat_filtered=False)
     cmd = pick_one(log, CMD_THRUST, "thrust command")
     acc = pick_one(log, ACC_CANDIDATES, "vertical acceleration")
     where = str(log.path or "log")
-    seg = segment_log(log, [cmd, acc], rate_hz, t_span, min_s=2 * trim_s + 0.2)
+    per_motor = cmd == FN.DERIVED_THRUST
+    if per_motor:
+        log = _with_motor_commands(log)
+    names = [cmd, acc] + (list(_MOTOR_CMD) if per_motor else [])
+    seg = segment_log(log, names, rate_hz, t_span, min_s=2 * trim_s + 0.2)
     if not seg.segments:
         check_duration(np.array([0.0]), min_duration_s + 2 * trim_s,
                        "thrust-map estimation (no gap-free segment long enough)")
@@ -98,7 +109,10 @@ def estimate_thrust_map(log: FlightLog, *, tau: float | None = None, cutoff_hz: 
         m = keep & (T >= thrust_min)
         if not m.any():
             continue
-        ta = prep.A(T, tau_u)
+        if per_motor:     # lag on the rotor speed (ω ∝ √cmd), thrust its square
+            ta = np.mean(prep.A(np.sqrt(np.maximum(X[:, 2:6], 0.0)), tau_u) ** 2, axis=1)
+        else:
+            ta = prep.A(T, tau_u)
         if acc_lpf_hz:
             ta = Prep(prep.rate_hz, acc_lpf_hz).H(ta)
         cmd_fa, acc_f = prep.H(ta), prep.H(f)
@@ -126,3 +140,22 @@ def estimate_thrust_map(log: FlightLog, *, tau: float | None = None, cutoff_hz: 
     return ThrustMapResult(k, ci, fit.r2, tau_u, src, cmd, acc, fit, np.concatenate(ts),
                            np.concatenate(afs), np.concatenate(cfs), seg.report(), inputs,
                            warnings)
+
+
+#: per-motor command-equivalents at the measured battery voltage (internal columns)
+_MOTOR_CMD = tuple(f"derived.cmd_m{i}" for i in range(1, 5))
+
+
+def _with_motor_commands(log: FlightLog) -> FlightLog:
+    """``log`` plus the per-motor command-equivalents of PWM x measured voltage (NaN where not
+    invertible), for the rotor-speed-domain lag."""
+    from cfindi.ident.motors import motor_commands
+
+    t, M, _ = motor_commands(log, vbat_filtered=False)
+    idx = np.searchsorted(log.time, t)
+    cols = dict(log.columns)
+    for k, name in enumerate(_MOTOR_CMD):
+        v = np.full(log.time.shape, np.nan)
+        v[idx] = M[:, k]
+        cols[name] = v
+    return FlightLog(log.time, cols, log.meta, log.path, log.kind, log.truncated)

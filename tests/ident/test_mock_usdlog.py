@@ -77,3 +77,16 @@ def test_pwm_level_map_predicts_the_flown_hover_pwm(mock_usd, capsys):
     assert set(d["hover_pwm"]) == {"linear", "quadratic", "voltage"}
     assert d["hover_pwm"][d["chosen"]] == pytest.approx(d["hover_pwm_measured"], rel=0.03)
     assert d["cv_mse"][d["chosen"]] == min(d["cv_mse"].values())
+
+
+def test_thrust_map_k_cmd_on_the_mock_flight(mock_usd, capsys):
+    """Regression (issue 11): K_cmd from a mock-recorded µSD log at default options within 3 %
+    of the vehicle's 4k/m. Was −15 %: the command was reconstructed with the firmware's
+    ~100 ms-filtered voltage while the motors run on the cell's sagging terminal voltage, and
+    the lag was put on the collective command rather than on each rotor's speed."""
+    tr = truth_values(load_vehicle("cf21"))
+    assert main(["estimate", "thrust-map", str(mock_usd), "--json", "--no-plots"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["K_cmd"] == pytest.approx(tr["K_cmd"], rel=0.03)
+    assert d["inputs"]["vbat"] == "measured"
+    assert d["r2"] > 0.95
