@@ -30,8 +30,11 @@ def _upload(args: argparse.Namespace) -> int:
 
     pset = load_param_set(args.file)
     validate(pset)  # offline check first: a bad file is refused before connecting
+    note = _thrust_map_note(args.file, 3.7)
     if args.check:
         print(f"{args.file}: {len(pset)} parameters valid (not uploaded)")
+        if note:
+            print(note)
         return 0
     v = _vehicle(args)
     try:
@@ -43,11 +46,35 @@ def _upload(args: argparse.Namespace) -> int:
     if args.persist:
         print(f"persisted: {len(rep.persisted)}; volatile (re-upload after reboot): "
               f"{len(rep.not_persistent)}")
+    if note:
+        print(note)
     return 0
+
+
+def _thrust_map_note(path: str | None, vbat: float) -> str | None:
+    """One line on the file's ``[thrust_map]`` (offboard thrust mapping; not a firmware
+    parameter, never uploaded), or None if it has none."""
+    if not path:
+        return None
+    from cfindi.offboard.thrust import load_thrust_map
+    from cfindi.errors import ConfigError
+    from cfindi.offboard.thrust_pwm import PwmThrustMap
+
+    try:
+        m = load_thrust_map(path, 1.0, vbat)
+    except ConfigError:  # no K_cmd and no table: nothing to report
+        return None
+    if not isinstance(m, PwmThrustMap):
+        return None
+    coef = ", ".join(f"{c:.5g}" for c in m.coef)
+    return (f"thrust map (offboard thrust mapping, not a firmware parameter, not uploaded): "
+            f"{m.model} [{coef}] N; full PWM gives {m.thrust(65535.0):.3f} N at {vbat:g} V")
 
 
 def _show(args: argparse.Namespace) -> int:
     from cfindi.params.upload import show
+
+    note = _thrust_map_note(args.thrust_map, args.vbat)
 
     v = _vehicle(args)
     try:
@@ -55,10 +82,13 @@ def _show(args: argparse.Namespace) -> int:
     finally:
         v.close()
     if args.json:
-        sys.stdout.write(json.dumps(values, indent=2) + "\n")
+        sys.stdout.write(json.dumps(values if note is None else {**values, "_thrust_map": note},
+                                    indent=2) + "\n")
     else:
         for k, val in values.items():
             print(f"{k:32s} {val!r}")
+        if note:
+            print(note)
     return 0
 
 
@@ -78,6 +108,9 @@ def _diff(args: argparse.Namespace) -> int:
             n += 1
             print(f"{name:32s} vehicle {cur!r:>14}  file {new!r}")
     print(f"{n} of {len(rows)} parameters differ")
+    note = _thrust_map_note(args.file, args.vbat)
+    if note:
+        print(note)
     return 1 if n else 0
 
 
@@ -99,9 +132,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     s = ps.add_parser("show", help="read the INDI parameters from the vehicle")
     s.add_argument("--group", action="append", help="parameter group (repeatable)")
     s.add_argument("--json", action="store_true")
+    s.add_argument("--thrust-map", help="also report this file's [thrust_map] (offboard only)")
+    s.add_argument("--vbat", type=float, default=3.7, help="battery voltage for the thrust "
+                   "map report [V] (3.7)")
     common(s)
     s.set_defaults(func=_show)
     d = ps.add_parser("diff", help="compare a parameter file with the vehicle")
     d.add_argument("file")
+    d.add_argument("--vbat", type=float, default=3.7, help="battery voltage for the thrust "
+                   "map report [V] (3.7)")
     common(d)
     d.set_defaults(func=_diff)

@@ -74,8 +74,10 @@ def _find(d: Any, keys: tuple[str, ...]) -> tuple[str, Any] | None:
     return None
 
 
-def load_thrust_map(path: str | Path, mass: float) -> ThrustMap:
-    """Read the identified ``K_cmd`` from a TOML (the identification output, any table).
+def load_thrust_map(path: str | Path, mass: float, vbat: float = 3.7) -> ThrustMap:
+    """Read the identified ``K_cmd`` from a TOML (the identification output, any table), or,
+    if the file has a ``[thrust_map]`` table (the chosen non-linear stand map), that map at
+    battery voltage ``vbat`` [V] (cfindi.offboard.thrust_pwm.PwmThrustMap, same ``to_cmd``).
 
     ``K_cmd`` (or ``K_thr``) is the thesis' specific mapping [m/s^2 per motor unit] (eq 3.17,
     same unit as the firmware's K_thr = 2.473e-4); the collective thrust per unit is
@@ -86,6 +88,10 @@ def load_thrust_map(path: str | Path, mass: float) -> ThrustMap:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ConfigError(f"cannot read thrust map {p}: {exc}") from exc
+    if "thrust_map" in data:
+        from cfindi.offboard.thrust_pwm import pwm_thrust_map
+
+        return pwm_thrust_map(data["thrust_map"], p.name, vbat)  # type: ignore[return-value]
     hit = _find(data, ("K_cmd", "k_cmd", "K_thr", "k_thr"))
     if hit is None:
         raise ConfigError(f"{p}: no K_cmd (or K_thr) entry [m/s^2 per motor unit]")
