@@ -66,7 +66,7 @@ def _run(args: argparse.Namespace) -> int:
             from cfindi.cli.estimate_more import thrust_stand
 
             return thrust_stand(args)
-    if verb == "effectiveness":
+    if verb in ("effectiveness", "actuator", "thrust-map"):
         from cfindi.logs import expand_paths
 
         files = expand_paths(args.log)
@@ -74,9 +74,10 @@ def _run(args: argparse.Namespace) -> int:
             logs = [read_logs([f], event=args.event, allow_truncated=args.allow_truncated)
                     for f in files]
             if all(set(lg.names) & set(logs[0].names) for lg in logs[1:]):
-                from cfindi.cli.estimate_more import flights
+                from cfindi.cli.estimate_more import flights, flights_tau_k
 
-                return flights(args, logs, files)   # several flights, not blocks of one
+                # several flights, not blocks of one
+                return (flights if verb == "effectiveness" else flights_tau_k)(args, logs, files)
     log = read_logs(args.log, event=args.event, allow_truncated=args.allow_truncated)
     logs_given = list(args.log)
     args.log = str(log.path)

@@ -103,3 +103,81 @@ def thrust_stand(args: argparse.Namespace) -> int:
               ", ".join(f"{k} {p:.0f}" if p == p else f"{k} beyond the measured range"
                         for k, p in d.items()))
     return 0
+
+
+def flights_tau_k(args: argparse.Namespace, logs: list, files: list[Path]) -> int:
+    """τ (``actuator``) or K_cmd (``thrust-map``) of several flights: per flight, combined
+    (inverse-variance), disagreement beyond the intervals flagged (Cochran Q at 1 %, as for
+    effectiveness); only a consistent value is written."""
+    from cfindi.fw.ident_names import ACT_DYN, K_THR_KEY
+    from cfindi.ident import paramfile
+    from cfindi.ident.combine import combine_flights
+    from cfindi.ident.signals import alpha_from_tau
+
+    key = "tau_s" if args.verb == "actuator" else "K_cmd"
+    per, per_full = [], []
+    for lg in logs:
+        d = _one_tau_k(args, lg)
+        per_full.append(d)
+        v, c = (d["tau_fit_s"], d["tau_fit_ci95_s"]) if key == "tau_s" else \
+            (d["K_cmd"], d["K_cmd_ci95"])
+        per.append({"firmware": {key: {"value": v, "ci95": c, "uploadable": True}},
+                    "warnings": d.get("warnings", [])})
+    names = [str(f) for f in files]
+    comb = combine_flights(per, names)
+    c = comb["firmware"][key]
+    warnings = [f"{n}: {w}" for n, d in zip(names, per) for w in d["warnings"]]
+    warnings += comb["warnings"]
+    out = {"estimator": args.verb, "flights": dict(zip(names, per_full)), "combined": c,
+           "unidentifiable": comb["unidentifiable"], "warnings": warnings}
+    if args.params_out:
+        if key == "tau_s":
+            a = alpha_from_tau(c["value"]) if c["uploadable"] else None
+            params = {n: a for n in ACT_DYN} if a is not None else {}
+            p = paramfile.write_params(args.params_out, params, source=", ".join(names),
+                                       estimator="actuator",
+                                       remove=[] if params else list(ACT_DYN))
+        else:
+            extra = {K_THR_KEY: c["value"]} if c["uploadable"] else {}
+            p = paramfile.write_params(args.params_out, {}, not_uploadable=extra,
+                                       source=", ".join(names), estimator="thrust-map")
+        out["params_file"] = str(p)
+    if args.json:
+        sys.stdout.write(json.dumps(out, indent=2, default=float) + "\n")
+        return 0
+    unit = "s" if key == "tau_s" else "(m/s²)/unit"
+    each = ", ".join(f"{v:.4g}" for v in c["per_flight"].values())
+    print(f"cfindi estimate {args.verb}: {len(files)} flights")
+    print(f"  {key} = {c['value']:.5g} ± {c['ci95']:.2g} {unit} (combined; flights: {each})"
+          + ("" if c["uploadable"] else "  NOT WRITTEN (flights disagree)"))
+    for w in warnings:
+        print(f"  WARNING: {w}")
+    if args.params_out:
+        print(f"  parameters written to {out['params_file']}")
+    return 0
+
+
+def _one_tau_k(args: argparse.Namespace, lg) -> dict:
+    """The single-flight result dict of ``actuator`` or ``thrust-map`` (default options)."""
+    from cfindi.cli.cmd_estimate import FW_ACC_LPF_HZ
+    from cfindi.ident.rpm import estimate_tau_rpm
+
+    fw_log = lg.kind in ("usdlog", "cfclient")
+    acc = args.acc_lpf if args.acc_lpf is not None else (FW_ACC_LPF_HZ if fw_log else None)
+    rpm = _has_rpm(lg) and getattr(args, "method", "auto") != "steps"
+    if args.verb == "actuator":
+        if rpm:
+            return estimate_tau_rpm(lg, rate_hz=args.rate, t_span=_span(args)).to_dict()
+        from cfindi.ident.actuator import estimate_actuator
+
+        return estimate_actuator(lg, command=args.command_column, response=args.response,
+                                 rate_hz=args.rate, min_step=args.min_step, hold_s=args.hold,
+                                 delay_s=args.delay, fit_delay=args.fit_delay,
+                                 t_span=_span(args), acc_lpf_hz=acc or None).to_dict()
+    from cfindi.ident.thrust_map import estimate_thrust_map
+
+    tau = args.tau
+    if tau is None and rpm:
+        tau = estimate_tau_rpm(lg, rate_hz=args.rate, t_span=_span(args)).tau
+    return estimate_thrust_map(lg, tau=tau, cutoff_hz=args.cutoff, rate_hz=args.rate,
+                               t_span=_span(args), acc_lpf_hz=acc or None).to_dict()
