@@ -112,16 +112,25 @@ def _run(args: argparse.Namespace) -> int:
         args.tau, tau_ci = r.tau, r.tau_ci95
         tau_note = (f"actuator model T = {r.tau * 1e3:.2f} ± {r.tau_ci95 * 1e3:.2f} ms from "
                     f"PWM -> RPM (RPM deck)" + (", redrawn in the bootstrap"
-                                                if verb == "effectiveness" else ""))
+                                                if verb == "effectiveness" and
+                                                args.method != "rpm" else ""))
     out_dir = Path(args.out) if args.out else Path(args.log).with_name(
         f"{Path(args.log).stem}-{verb}")
     if verb == "effectiveness":
         from cfindi.ident.effectiveness import estimate_effectiveness
         from cfindi.ident.plots import plot_effectiveness
 
-        res = estimate_effectiveness(log, tau=args.tau, tau_ci95=tau_ci, cutoff_hz=args.cutoff,
-                                     rate_hz=args.rate, t_span=_span(args),
-                                     gyro_lpf_hz=args.gyro_lpf, bootstrap=args.bootstrap)
+        if args.method == "rpm":     # measured rotor speed (RPM deck), IV fit
+            from cfindi.ident.rpm_effectiveness import estimate_effectiveness_rpm
+
+            res = estimate_effectiveness_rpm(log, tau=args.tau, cutoff_hz=args.cutoff,
+                                             rate_hz=args.rate, t_span=_span(args),
+                                             gyro_lpf_hz=args.gyro_lpf)
+        else:
+            res = estimate_effectiveness(log, tau=args.tau, tau_ci95=tau_ci,
+                                         cutoff_hz=args.cutoff, rate_hz=args.rate,
+                                         t_span=_span(args), gyro_lpf_hz=args.gyro_lpf,
+                                         bootstrap=args.bootstrap)
         summary = res.to_dict()
         params = res.fw_params()
         ci = {k: v["ci95"] for k, v in summary["firmware"].items()}
@@ -202,7 +211,9 @@ def _run(args: argparse.Namespace) -> int:
                          f"({g['dropped_records']} records) and {g['n_not_invertible_runs']} "
                          f"stretches ({g['not_invertible_s']:.2f} s) with a motor at 0 or "
                          f"65535 (command not invertible)")
-    if summary.get("inputs"):
+    if summary.get("inputs", {}).get("rpm_columns"):
+        lines.append("inputs: " + summary["inputs"]["method"])
+    elif summary.get("inputs"):
         lines.append("inputs: commands reconstructed from " +
                      ", ".join(summary["inputs"]["pwm_columns"]) + " and " +
                      str(summary["inputs"]["vbat_column"]) +
@@ -275,7 +286,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "replicates for the intervals (0 = Newey-West only)")
     p.add_argument("--method", choices=["auto", "steps", "rpm"], default="auto",
                    help="actuator: thrust steps (eq 3.11) or PWM -> RPM (RPM deck); auto: rpm "
-                        "when the log has rpm.m1..m4")
+                        "when the log has rpm.m1..m4. effectiveness: rpm = from measured rotor "
+                        "speed (IV fit, Newey-West intervals); auto/steps = from PWM")
     p.add_argument("--mass", type=float, default=0.0347, help="thrust-stand map: vehicle mass "
                    "[kg] for the hover PWM (0.0347)")
     p.add_argument("--vbat", type=float, nargs="+", default=[3.6, 3.3],

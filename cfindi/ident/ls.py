@@ -68,3 +68,44 @@ def ols_hac(X: np.ndarray, y: np.ndarray, lags: int) -> LsFit:
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(np.sum(res ** 2)) / ss_tot if ss_tot > 0 else float("nan")
     return LsFit(theta, se, Z95 * se, r2, res, fitted, n, L)
+
+
+def iv_hac(X: np.ndarray, Z: np.ndarray, y: np.ndarray, lags: int) -> LsFit:
+    """Instrumental-variable fit of y = X θ with instruments Z (same shape as X, just
+    identified): θ = (ZᵀX)⁻¹Zᵀy, Newey-West covariance (ZᵀX)⁻¹ S (XᵀZ)⁻¹, S from Z·residual.
+    For regressors measured with noise (errors in variables), where OLS is attenuated."""
+    X = np.asarray(X, dtype=float)
+    Z = np.asarray(Z, dtype=float)
+    y = np.asarray(y, dtype=float).reshape(-1)
+    if X.ndim == 1:
+        X, Z = X[:, None], Z[:, None]
+    n, k = X.shape
+    if Z.shape != X.shape:
+        raise EstimationError(f"instruments {Z.shape} must match the regressors {X.shape}")
+    if n <= 4 * k:
+        raise EstimationError(f"too few samples for least squares ({n} for {k} parameters)")
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Z)) and np.all(np.isfinite(y))):
+        raise EstimationError("non-finite values in the regression data")
+    scale = np.sqrt(np.sum(X * X, axis=0))
+    zscale = np.sqrt(np.sum(Z * Z, axis=0))
+    if np.any(scale == 0.0) or np.any(zscale == 0.0):
+        raise EstimationError("a regressor or instrument is identically zero (no excitation)")
+    Xs, Zs = X / scale, Z / zscale
+    A = Zs.T @ Xs
+    theta_s = np.linalg.solve(A, Zs.T @ y)
+    fitted = Xs @ theta_s
+    res = y - fitted
+    A_inv = np.linalg.inv(A)
+    g = Zs * res[:, None]
+    S = g.T @ g
+    L = int(max(0, min(lags, n - 1)))
+    for l in range(1, L + 1):
+        w = 1.0 - l / (L + 1.0)
+        G = g[l:].T @ g[:-l]
+        S += w * (G + G.T)
+    cov = A_inv @ S @ A_inv.T
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0)) / scale
+    theta = theta_s / scale
+    ss_tot = float(np.sum((y - y.mean()) ** 2))
+    r2 = 1.0 - float(np.sum(res ** 2)) / ss_tot if ss_tot > 0 else float("nan")
+    return LsFit(theta, se, Z95 * se, r2, res, fitted, n, L)

@@ -90,3 +90,15 @@ def test_thrust_map_k_cmd_on_the_mock_flight(mock_usd, capsys):
     assert d["K_cmd"] == pytest.approx(tr["K_cmd"], rel=0.03)
     assert d["inputs"]["vbat"] == "measured"
     assert d["r2"] > 0.95
+
+
+def test_rotor_speed_identification_on_the_mock(mock_usd, capsys):
+    """Issue 11: G1/G2 from the mock's RPM deck (IV fit) at default options."""
+    tr = truth_values(load_vehicle("cf21"))
+    assert main(["estimate", "effectiveness", str(mock_usd), "--method", "rpm", "--json",
+                 "--no-plots"]) == 0
+    e = json.loads(capsys.readouterr().out)
+    for k in ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r"):
+        assert e["firmware"][k]["value"] == pytest.approx(tr[k], rel=0.05)
+    assert e["firmware"]["ctrlINDI.g2"]["value"] == pytest.approx(tr["ctrlINDI.g2"], rel=0.2)
+    assert not e["unidentifiable"]
