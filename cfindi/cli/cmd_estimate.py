@@ -211,7 +211,7 @@ def _run(args: argparse.Namespace) -> int:
                          f"({g['dropped_records']} records) and {g['n_not_invertible_runs']} "
                          f"stretches ({g['not_invertible_s']:.2f} s) with a motor at 0 or "
                          f"65535 (command not invertible)")
-    if summary.get("inputs", {}).get("rpm_columns"):
+    if (summary.get("inputs") or {}).get("rpm_columns"):
         lines.append("inputs: " + summary["inputs"]["method"])
     elif summary.get("inputs"):
         lines.append("inputs: commands reconstructed from " +
