@@ -54,6 +54,8 @@ class VehicleOptions:
     battery_soc: float = 1.0
     flow_deck: bool = True  #: a Flow deck v2 is fitted (deck.bcFlow2 = 1), as the thesis flew
     name: str = field(default="cf")
+    usdlog: str | None = None  #: record the flight as a µSD-deck log here (mock/usdlog_writer.py)
+    usdlog_preset: str = "brushed-cf21-rpm"  #: variable list (cfindi.logs.usdwriter.PRESETS)
 
 
 class Sensed:
@@ -101,6 +103,11 @@ class Vehicle:
         self.server = None
         self.push_param: Callable[[str], None] = lambda name: None  # set by the core
         self.reboot()
+        self.usd = None
+        if options.usdlog:
+            from mock.usdlog_writer import MockUsdRecorder
+
+            self.usd = MockUsdRecorder(self, options.usdlog, options.usdlog_preset)
 
     # -- TOC contributions ------------------------------------------------------------------
     def getter(self, name: str):
@@ -318,6 +325,8 @@ class Vehicle:
         vp, w = self.vp, self.x[0, 13:17].tolist()
         self.battery.step([vp.thrust_lin * wi + vp.thrust_quad * wi * wi for wi in w], SIM_DT)
         self._sense(sf[0])
+        if self.usd is not None:
+            self.usd.tick()
         if fault is not None:
             raise fault  # recorded by the server loop, which keeps stepping
 

@@ -33,6 +33,8 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--require-arming", action="store_true",
                    help="motors need an arming command (CONFIG_MOTORS_REQUIRE_ARMING=y)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
+    p.add_argument("--usdlog", help="record the flight as a firmware-format micro-SD log "
+                   "(500 Hz brushed CF2.1 + RPM deck preset; config.txt next to it; instance i: FILE.i when --count > 1)")
     g = p.add_argument_group(
         "link faults (changeable at run time through sim.* params)",
         "With the radio model (default when a loss is given) --loss-in/--loss-out are "
@@ -86,7 +88,7 @@ def run_mock(args: argparse.Namespace) -> int:
             args.count, args.port, args.host, args.spacing, persist=args.persist,
             speed=args.speed, faults=faults, vehicle=args.vehicle, seed=args.seed,
             controller=args.controller, noise=args.noise, require_arming=args.require_arming,
-            flow_deck=not args.no_flow_deck)
+            flow_deck=not args.no_flow_deck, usdlog=args.usdlog)
         for m in mocks:
             print(m.uri, flush=True)
         stop = threading.Event()
