@@ -102,36 +102,40 @@ class SensorConfig:
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def measure1(xi, sfi, z, cfg, vbat, o):
+    """One vehicle's flat measurement o (N_MEAS,) from state xi (17,), body specific force
+    sfi (3,) [m/s^2], standard-normal draws z (N_NOISE,), config cfg (13,), vbat [V]."""
+    for k in range(3):
+        o[k] = xi[k] + cfg[3] * z[9 + k]
+        o[3 + k] = xi[3 + k] + cfg[4] * z[12 + k]
+        o[10 + k] = xi[10 + k] + cfg[6 + k] + cfg[0] * z[k]
+        o[13 + k] = sfi[k] + cfg[9 + k] + cfg[1] * z[3 + k]
+    # attitude: q (x) dq with dq the quaternion of the small rotation vector att_std * z
+    qx, qy, qz, qw = xi[6], xi[7], xi[8], xi[9]
+    ax, ay, az = cfg[2] * z[6], cfg[2] * z[7], cfg[2] * z[8]
+    ang = np.sqrt(ax * ax + ay * ay + az * az)
+    if ang > 0.0:
+        s = np.sin(0.5 * ang) / ang
+        bx, by, bz, bw = ax * s, ay * s, az * s, np.cos(0.5 * ang)
+        o[6] = qw * bx + qx * bw + qy * bz - qz * by
+        o[7] = qw * by - qx * bz + qy * bw + qz * bx
+        o[8] = qw * bz + qx * by - qy * bx + qz * bw
+        o[9] = qw * bw - qx * bx - qy * by - qz * bz
+    else:
+        o[6], o[7], o[8], o[9] = qx, qy, qz, qw
+    for j in range(4):
+        o[16 + j] = xi[13 + j] + cfg[5] * z[15 + j] if cfg[12] != 0.0 else np.nan
+    o[20] = vbat
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def fill_measurement_kernel(x, sf, noise, cfg, vbat, out):
     """Flat measurements out (n, N_MEAS) from states x (n, 17), specific force sf (n, 3),
     standard-normal draws noise (n|1, N_NOISE) (zeros -> ideal), config cfg (13,), vbat [V]."""
     n = x.shape[0]
     nn = 1 if noise.shape[0] > 1 else 0
     for i in range(n):
-        xi = x[i]
-        z = noise[i * nn]
-        o = out[i]
-        for k in range(3):
-            o[k] = xi[k] + cfg[3] * z[9 + k]
-            o[3 + k] = xi[3 + k] + cfg[4] * z[12 + k]
-            o[10 + k] = xi[10 + k] + cfg[6 + k] + cfg[0] * z[k]
-            o[13 + k] = sf[i, k] + cfg[9 + k] + cfg[1] * z[3 + k]
-        # attitude: q (x) dq with dq the quaternion of the small rotation vector att_std * z
-        qx, qy, qz, qw = xi[6], xi[7], xi[8], xi[9]
-        ax, ay, az = cfg[2] * z[6], cfg[2] * z[7], cfg[2] * z[8]
-        ang = np.sqrt(ax * ax + ay * ay + az * az)
-        if ang > 0.0:
-            s = np.sin(0.5 * ang) / ang
-            bx, by, bz, bw = ax * s, ay * s, az * s, np.cos(0.5 * ang)
-            o[6] = qw * bx + qx * bw + qy * bz - qz * by
-            o[7] = qw * by - qx * bz + qy * bw + qz * bx
-            o[8] = qw * bz + qx * by - qy * bx + qz * bw
-            o[9] = qw * bw - qx * bx - qy * by - qz * bz
-        else:
-            o[6], o[7], o[8], o[9] = qx, qy, qz, qw
-        for j in range(4):
-            o[16 + j] = xi[13 + j] + cfg[5] * z[15 + j] if cfg[12] != 0.0 else np.nan
-        o[20] = vbat
+        measure1(x[i], sf[i], noise[i * nn], cfg, vbat, out[i])
 
 
 def measure_flat(x: np.ndarray, specific_force: np.ndarray, config: SensorConfig = SensorConfig(),

@@ -36,6 +36,33 @@ N_LIMITS = 4
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def check1(xi, prev_i, r, limits):
+    """Exit status of one running vehicle after a step: 0 running, 1 DIVERGED, 2 CRASHED, 3 NaN.
+
+    xi (17,) state, prev_i (2,) down speed [m/s] and tilt [rad] before the step (updated in place
+    while running), r (>=3,) reference row (position 0:3), limits (N_LIMITS,).
+    """
+    for k in range(17):
+        if not np.isfinite(xi[k]):
+            return 3
+    if not np.isfinite(r[0]):  # no position reference (attitude mode): only rate checks
+        err = 0.0
+    else:
+        err = np.sqrt((xi[0] - r[0]) ** 2 + (xi[1] - r[1]) ** 2 + (xi[2] - r[2]) ** 2)
+    rate = np.sqrt(xi[10] ** 2 + xi[11] ** 2 + xi[12] ** 2)
+    c22 = 1.0 - 2.0 * (xi[6] ** 2 + xi[7] ** 2)
+    tilt = np.arccos(min(1.0, max(-1.0, c22)))
+    if xi[2] >= 0.0:
+        if prev_i[0] > limits[L_CRASH_VZ] or max(tilt, prev_i[1]) > limits[L_CRASH_TILT]:
+            return 2
+    if err > limits[L_POS_ERR] or rate > limits[L_RATE]:
+        return 1
+    prev_i[0] = xi[5]
+    prev_i[1] = tilt
+    return 0
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def check_status(x, prev, ref, limits, t, status, status_time):
     """Update status (n,) int64 / status_time (n,) for states x (n, 17) after a step.
 
@@ -47,38 +74,14 @@ def check_status(x, prev, ref, limits, t, status, status_time):
     nr = 1 if ref.shape[0] > 1 else 0
     running = 0
     for i in range(n):
-        xi = x[i]
         if status[i] != 0:
             continue
-        finite = True
-        for k in range(17):
-            if not np.isfinite(xi[k]):
-                finite = False
-                break
-        if not finite:
-            status[i] = 3
+        st = check1(x[i], prev[i], ref[i * nr], limits)
+        if st != 0:
+            status[i] = st
             status_time[i] = t
-            continue
-        r = ref[i * nr]
-        if not np.isfinite(r[0]):  # no position reference (attitude mode): only rate checks
-            err = 0.0
         else:
-            err = np.sqrt((xi[0] - r[0]) ** 2 + (xi[1] - r[1]) ** 2 + (xi[2] - r[2]) ** 2)
-        rate = np.sqrt(xi[10] ** 2 + xi[11] ** 2 + xi[12] ** 2)
-        c22 = 1.0 - 2.0 * (xi[6] ** 2 + xi[7] ** 2)
-        tilt = np.arccos(min(1.0, max(-1.0, c22)))
-        if xi[2] >= 0.0:
-            if prev[i, 0] > limits[L_CRASH_VZ] or max(tilt, prev[i, 1]) > limits[L_CRASH_TILT]:
-                status[i] = 2
-                status_time[i] = t
-                continue
-        if err > limits[L_POS_ERR] or rate > limits[L_RATE]:
-            status[i] = 1
-            status_time[i] = t
-            continue
-        prev[i, 0] = xi[5]
-        prev[i, 1] = tilt
-        running += 1
+            running += 1
     return running
 
 

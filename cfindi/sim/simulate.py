@@ -23,7 +23,7 @@ from cfindi.dynamics.sensors import N_MEAS, N_NOISE, SensorConfig, fill_measurem
 from cfindi.dynamics.state import NDIST, NP, NX, P_KF1, P_KF2, hover_state, pack_params
 from cfindi.errors import ConfigError
 from cfindi.params.vehicle import VehicleParams
-from cfindi.sim import _loop
+from cfindi.sim import _fused, _loop
 from cfindi.sim.result import ExitStatus, SimResult
 
 
@@ -71,7 +71,7 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
              seed: int | None = 0, plant_rate_hz: float = 1000.0, rk4_substeps: int = 1,
              batch: int | tuple[int, ...] | None = None, vbat: float | None = None,
              log_every: int = 1, record_ctrl: bool = True, limits: SimLimits = SimLimits(),
-             stop_on_failure: bool = True) -> SimResult:
+             stop_on_failure: bool = True, engine: str = "auto") -> SimResult:
     """Run ``controller`` on the plant with ``params`` for ``duration`` seconds.
 
     * ``params``: plant parameters, or one per vehicle (the controller keeps its own model).
@@ -82,7 +82,15 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
       plant step. ``log_every``: record every k-th controller tick (0: only the final state).
     * ``vbat``: battery voltage [V] seen by PWM controllers and the measurement (default: the
       vehicle's nominal voltage, NaN for vehicles without a motor map).
+    * ``engine``: ``"fused"`` (one compiled loop, thesis INDI only), ``"loop"`` (one kernel call
+      per component and tick, any controller) or ``"auto"`` (fused when possible). Both give
+      bitwise-identical results (tests/sim/test_fused.py).
     """
+    if engine not in ("auto", "fused", "loop"):
+        raise ConfigError(f"engine must be 'auto', 'fused' or 'loop', got {engine!r}")
+    fusable = type(controller).__name__ == "ThesisINDI" and controller.output == OUTPUT_ROTOR_SPEED
+    if engine == "fused" and not fusable:
+        raise ConfigError(f"the fused engine runs the thesis INDI only, not {controller.name!r}")
     if not (duration > 0 and np.isfinite(duration)):
         raise ConfigError(f"duration must be a positive number of seconds, got {duration}")
     plist = [params] if isinstance(params, VehicleParams) else list(params)
@@ -167,40 +175,57 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
     j = 0
     wall0 = _time.perf_counter()
     k_done = 0
-    for k in range(n_ticks):
-        r_k = ref_rows[k]
-        controller.step_inplace(cs, meas, r_k, u)
-        if controller.output == OUTPUT_PWM:
-            actuators.pwm_to_rotor_speed_kernel(u, vbat, vmotor2thrust, kf, w_cmd)
-        if log_every and k % log_every == 0:
-            Lidx[j] = k
-            Lx[j] = x
-            Lm[j] = meas
-            Lsf[j] = stepper.sf if stepper.parallel else sf
-            Lu[j] = u
-            Lw[j] = w_cmd
-            if Lc is not None:
-                Lc[j] = cs2
-            j += 1
-        d_k = d_all[k if d_all.shape[0] > 1 else 0]
-        if noisy:
-            b = (k + 1) % block
-            if b == 0:
-                noise = rng.standard_normal((block, n, N_NOISE))
-            z = noise[b]
-        else:
-            z = noise[0]
-        if stepper.parallel:
-            stepper.advance(x, w_cmd, d_k, True)
-            running = _loop.check_status(x, prev, r_k, lim, (k + 1) * dt, status, status_time)
-            fill_measurement_kernel(x, stepper.sf, z, cfg, vbat, meas)
-        else:
-            running = _loop.tick_serial(x, w_cmd, d_k, stepper.p, dt, stepper.substeps, sf, z,
-                                        cfg, vbat, meas, prev, r_k, lim, (k + 1) * dt, status,
-                                        status_time)
-        k_done = k + 1
-        if stop_on_failure and running == 0:
-            break
+    if fusable and engine != "loop":
+        def draw():
+            return rng.standard_normal((block, n, N_NOISE))
+
+        k_done = _fused.run(controller, n_ticks=n_ticks, dt=dt, substeps=stepper.substeps, x=x,
+                            cs=cs2, meas=meas, u=u, sf=sf, prev=prev, status=status,
+                            status_time=status_time, packed=stepper.p, d_all=d_all,
+                            ref_rows=ref_rows, noise=noise, draw_noise=draw if noisy else None,
+                            block=block, cfg=cfg, vbat=float(vbat), lim=lim,
+                            log_every=int(log_every),
+                            logs=(Lx, Lu, Lm, Lsf, Lc if Lc is not None else
+                                  np.empty((0, n, cs2.shape[1]))),
+                            stop_on_failure=stop_on_failure)
+        j = (k_done + log_every - 1) // log_every if log_every > 0 else 0
+        Lidx[:j] = np.arange(j) * log_every
+        Lw[:j] = Lu[:j]
+    else:
+        for k in range(n_ticks):
+            r_k = ref_rows[k]
+            controller.step_inplace(cs, meas, r_k, u)
+            if controller.output == OUTPUT_PWM:
+                actuators.pwm_to_rotor_speed_kernel(u, vbat, vmotor2thrust, kf, w_cmd)
+            if log_every and k % log_every == 0:
+                Lidx[j] = k
+                Lx[j] = x
+                Lm[j] = meas
+                Lsf[j] = stepper.sf if stepper.parallel else sf
+                Lu[j] = u
+                Lw[j] = w_cmd
+                if Lc is not None:
+                    Lc[j] = cs2
+                j += 1
+            d_k = d_all[k if d_all.shape[0] > 1 else 0]
+            if noisy:
+                b = (k + 1) % block
+                if b == 0:
+                    noise = rng.standard_normal((block, n, N_NOISE))
+                z = noise[b]
+            else:
+                z = noise[0]
+            if stepper.parallel:
+                stepper.advance(x, w_cmd, d_k, True)
+                running = _loop.check_status(x, prev, r_k, lim, (k + 1) * dt, status, status_time)
+                fill_measurement_kernel(x, stepper.sf, z, cfg, vbat, meas)
+            else:
+                running = _loop.tick_serial(x, w_cmd, d_k, stepper.p, dt, stepper.substeps, sf, z,
+                                            cfg, vbat, meas, prev, r_k, lim, (k + 1) * dt, status,
+                                            status_time)
+            k_done = k + 1
+            if stop_on_failure and running == 0:
+                break
     wall = _time.perf_counter() - wall0
     idx = Lidx[:j]
     ctrl = {}
@@ -221,7 +246,7 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
             "simulated_s": k_done * dt, "log_every": int(log_every), "seed": seed,
             "gravity": p0.gravity, "vbat": vbat, "wall_s": wall,
             "realtime_factor": (k_done * dt / wall) if wall > 0 else float("inf"),
-            "batch_shape": list(bshape), "sensors": sensors.__dict__,
+            "batch_shape": list(bshape), "engine": "fused" if fusable and engine != "loop" else "loop", "sensors": sensors.__dict__,
             "overall_status": ExitStatus(int(status.max())).name}
     return SimResult(t=idx * dt, x=shp(Lx, NX), u=shp(Lu, 4), rotor_cmd=shp(Lw, 4), ref=ref_log,
                      meas=shp(Lm, N_MEAS), sf=shp(Lsf, 3), dist=d_log,

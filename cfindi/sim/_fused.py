@@ -1,0 +1,216 @@
+"""Fused simulator loop for the thesis INDI controller: one compiled kernel runs many ticks.
+
+Per controller tick k (same order and arithmetic as the per-tick loop in simulate.py, so the
+results are bitwise identical): thesis INDI step (cfindi.control.thesis._step1) -> log row ->
+RK4 plant step(s) held at that command (cfindi.dynamics._kernels._rk4_block) -> exit-status
+check (_loop.check1) -> sensor sample for the next tick (sensors.measure1).
+
+Speed comes from (measured, docs/core-plant-sim.md): no Python or kernel boundary per tick;
+time blocking — a block of ``LANES`` vehicles stays in the plant's structure-of-arrays scratch
+(and in L1 cache) for a whole chunk of ticks instead of every vehicle being streamed through
+memory once per tick; optional prange over vehicle blocks.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from cfindi.control import thesis as _T
+from cfindi.dynamics import _kernels as _K
+from cfindi.dynamics import sensors as _S
+from cfindi.dynamics.state import NDIST, NP, NX
+from cfindi.sim import _loop
+
+LANES = _K.LANES
+#: batches of at least this many vehicles use the prange kernel (both cores); measured on this
+#: shared 2-core VM, docs/core-plant-sim.md
+PARALLEL_THRESHOLD = 512
+#: ticks per kernel call for batches (vehicles x ticks per chunk ~ this many vehicle-ticks)
+CHUNK_VEHICLE_TICKS = 4_000_000
+
+
+def _drop_stale_cache() -> None:
+    """numba keys a disk cache on the function's own file: drop ours when a callee changed."""
+    import glob
+    import os
+
+    from cfindi.control import filters, indi_inner, indi_outer, mathutil
+
+    try:
+        deps = max(os.path.getmtime(m.__file__) for m in
+                   (_K, _S, _T, _loop, filters, indi_inner, indi_outer, mathutil))
+        here = os.path.dirname(os.path.abspath(__file__))
+        for path in glob.glob(os.path.join(here, "__pycache__", "_fused.*.nb[ic]")):
+            if os.path.getmtime(path) < deps:
+                os.remove(path)
+    except OSError:  # read-only install or concurrent removal: numba recompiles if needed
+        pass
+
+
+_drop_stale_cache()
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, p, d_all,
+                ref_rows, noise, m_row0, noisy, cfg, vbat, pi, po, dec, dt, substeps, lim,
+                log_every, Lx, Lu, Lm, Lsf, Lc, stop_block):
+    """Advance vehicle blocks b0..b1-1 (LANES vehicles each) over ticks k0..k1-1 in place.
+
+    FTICK[i] <- k + 1 of the tick after which vehicle i stopped running. With ``stop_block``
+    the loop ends after the tick at which no vehicle of the (single) block runs. Returns the
+    number of ticks done (k1, or earlier with stop_block).
+    """
+    n = X.shape[0]
+    S = np.zeros((_K.N_ROWS, LANES))
+    wk = np.empty(_T.N_WK)
+    g4 = np.empty((2, 4, 4))
+    g3 = np.empty((2, 3, 3))
+    xi = np.empty(NX)
+    sfi = np.empty(3)
+    h = dt / substeps
+    nr = 1 if ref_rows.shape[1] > 1 else 0
+    nn = 1 if noise.shape[1] > 1 else 0
+    nd = d_all.shape[0]
+    shared_p = p.shape[0] == 1
+    log_c = Lc.shape[0] > 0
+    done = k1
+    for b in range(b0, b1):
+        i0 = b * LANES
+        nb = min(LANES, n - i0)
+        for j in range(LANES):
+            for k in range(NDIST):
+                S[_K.R_D + k, j] = d_all[0, 0, k]
+            for k in range(NP):
+                S[_K.R_P + k, j] = p[0 if shared_p else i0 + min(j, nb - 1), k]
+        for j in range(nb):
+            for k in range(NX):
+                S[_K.R_X + k, j] = X[i0 + j, k]
+            for k in range(3):
+                S[_K.R_SF + k, j] = SF[i0 + j, k]
+        for k in range(k0, k1):
+            for j in range(nb):
+                i = i0 + j
+                _T._step1(CS[i], pi, po, MEAS[i], ref_rows[k, i * nr], dec, U[i], wk, g4, g3)
+                for c in range(4):
+                    S[_K.R_U + c, j] = U[i, c]
+            if log_every > 0 and k % log_every == 0:
+                jl = k // log_every
+                for j in range(nb):
+                    i = i0 + j
+                    for c in range(NX):
+                        Lx[jl, i, c] = S[_K.R_X + c, j]
+                    for c in range(3):
+                        Lsf[jl, i, c] = S[_K.R_SF + c, j]
+                    for c in range(4):
+                        Lu[jl, i, c] = U[i, c]
+                    Lm[jl, i, :] = MEAS[i]
+                    if log_c:
+                        Lc[jl, i, :] = CS[i]
+            if nd > 1:
+                for j in range(nb):
+                    for c in range(NDIST):
+                        S[_K.R_D + c, j] = d_all[k, 0, c]
+            _K._rk4_block(S, nb, h, substeps, True)
+            t = (k + 1) * dt
+            zrow = k + 1 - m_row0 if noisy else 0
+            running = 0
+            for j in range(nb):
+                i = i0 + j
+                for c in range(NX):
+                    xi[c] = S[_K.R_X + c, j]
+                for c in range(3):
+                    sfi[c] = S[_K.R_SF + c, j]
+                if STATUS[i] == 0:
+                    st = _loop.check1(xi, PREV[i], ref_rows[k, i * nr], lim)
+                    if st != 0:
+                        STATUS[i] = st
+                        STIME[i] = t
+                        FTICK[i] = k + 1
+                    else:
+                        running += 1
+                _S.measure1(xi, sfi, noise[zrow, i * nn], cfg, vbat, MEAS[i])
+            if stop_block and running == 0:
+                done = k + 1
+                break
+        for j in range(nb):
+            for c in range(NX):
+                X[i0 + j, c] = S[_K.R_X + c, j]
+            for c in range(3):
+                SF[i0 + j, c] = S[_K.R_SF + c, j]
+    return done
+
+
+@njit(cache=True, fastmath=False, nogil=True, parallel=True)
+def _run_blocks_par(ngroups, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, p, d_all,
+                    ref_rows, noise, m_row0, noisy, cfg, vbat, pi, po, dec, dt, substeps, lim,
+                    log_every, Lx, Lu, Lm, Lsf, Lc):
+    """:func:`_run_blocks` over all blocks, split into ``ngroups`` contiguous groups (prange)."""
+    nblk = (X.shape[0] + LANES - 1) // LANES
+    for g in prange(ngroups):
+        _run_blocks(g * nblk // ngroups, (g + 1) * nblk // ngroups, k0, k1, X, CS, MEAS, U, SF,
+                    PREV, STATUS, STIME, FTICK, p, d_all, ref_rows, noise, m_row0, noisy, cfg,
+                    vbat, pi, po, dec, dt, substeps, lim, log_every, Lx, Lu, Lm, Lsf, Lc, False)
+
+
+def run(controller, *, n_ticks: int, dt: float, substeps: int, x, cs, meas, u, sf, prev, status,
+        status_time, packed, d_all, ref_rows, noise, draw_noise, block: int, cfg, vbat: float,
+        lim, log_every: int, logs, stop_on_failure: bool, parallel: bool | None = None) -> int:
+    """Run ticks 0..n_ticks-1 of a ThesisINDI closed loop in place; returns the ticks done.
+
+    Arrays as in simulate.py (flattened (n, k)); ``noise`` is the first block of draws and
+    ``draw_noise()`` returns the next block (None: noiseless), consumed exactly as the per-tick
+    loop does, so the random stream and the results are the same. ``logs`` = (Lx, Lu, Lm, Lsf,
+    Lc) with Lc of length 0 when the controller state is not recorded.
+    """
+    n = x.shape[0]
+    nblk = (n + LANES - 1) // LANES
+    par = n >= PARALLEL_THRESHOLD if parallel is None else bool(parallel)
+    noisy = draw_noise is not None
+    Lx, Lu, Lm, Lsf, Lc = logs
+    ftick = np.zeros(n, dtype=np.int64)
+    args_tail = (packed, d_all, ref_rows)
+    ctl = (controller.p_inner, controller.p_outer, int(controller.decimation))
+    single = nblk == 1
+    chunk = n_ticks if single else max(16, CHUNK_VEHICLE_TICKS // n)
+    k, m_row0 = 0, 0
+    while k < n_ticks:
+        k1 = min(n_ticks, k + chunk)
+        if noisy:
+            if k + 1 >= m_row0 + block:  # measurement k+1 is in the next block of draws
+                noise = draw_noise()
+                m_row0 += block
+            k1 = min(k1, m_row0 + block - 1)
+        common = (noise, m_row0, noisy, cfg, vbat, *ctl, dt, substeps, lim, log_every,
+                  Lx, Lu, Lm, Lsf, Lc)
+        if single:
+            done = _run_blocks(0, 1, k, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,
+                               *args_tail, *common, stop_on_failure)
+            if done < k1 or (stop_on_failure and not np.any(status == 0)):
+                return done
+            k = k1
+            continue
+        snap = [a.copy() for a in (x, cs, meas, sf, prev, status, status_time, ftick)] \
+            if stop_on_failure else None
+        _chunk(par, nblk, k, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,
+               args_tail, common)
+        if stop_on_failure and not np.any(status == 0):
+            k_end = int(ftick.max())  # the tick after which the last vehicle stopped
+            for a, s in zip((x, cs, meas, sf, prev, status, status_time, ftick), snap):
+                a[...] = s
+            if k_end > k:
+                _chunk(par, nblk, k, k_end, x, cs, meas, u, sf, prev, status, status_time,
+                       ftick, args_tail, common)
+            return k_end
+        k = k1
+    return n_ticks
+
+
+def _chunk(par, nblk, k0, k1, x, cs, meas, u, sf, prev, status, status_time, ftick, args_tail,
+           common) -> None:
+    if par:
+        ngroups = min(nblk, 64)
+        _run_blocks_par(ngroups, k0, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,
+                        *args_tail, *common)
+    else:
+        _run_blocks(0, nblk, k0, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,
+                    *args_tail, *common, False)
