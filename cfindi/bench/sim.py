@@ -9,6 +9,13 @@
   per CPU-second of this process, which does not depend on what else runs), the parallel kernel at
   N = 10000, and closed loop (controller + plant, counted in 1 kHz plant steps). Target >= 3e6 at
   N = 10000.
+* ``fused_vs_loop`` (issue 16): the fused compiled loop (``simulate(engine="fused")``) against
+  the per-tick loop of the previous implementation (``engine="loop"``) in the same run, both
+  timed end to end (whole ``simulate()`` call): one vehicle with logging at 500 Hz (target
+  >= 1000x real time) and N = ``--sim-big`` (default 10 000) closed loop without logging
+  (target >= 5e6 vehicle-steps/s, 1 kHz plant steps). Runs repeat for a wall-time window with
+  one stall probe per CPU (cfindi/bench/stalls.py); each figure is given raw and with the probe
+  gaps that overlap a run left out, as best and median.
 * ``accuracy``: max position error over a 1 m x step (controller at 500 Hz, identical command
   sequence) of the 1 kHz RK4 plant vs a reference plant at 64 kHz (RK4, 64 substeps per ms).
 All timings are wall-clock (time.perf_counter) on this machine; other processes share the 2 cores,
@@ -32,6 +39,8 @@ from cfindi.sim.scenarios import make_controller, step_reference
 
 TARGET_RTF = 100.0
 TARGET_VSPS = 3e6
+TARGET_RTF_FUSED = 1000.0   #: issue 16, one vehicle with logging at 500 Hz
+TARGET_VSPS_FUSED = 5e6     #: issue 16, N = 10 000 closed loop
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -41,6 +50,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-vehicle", default="cf21", help="vehicle of the benchmark")
     p.add_argument("--sim-sizes", default="100,1000,10000",
                    help="comma-separated batch sizes for vehicle-steps/s")
+    p.add_argument("--sim-big", type=int, default=10000,
+                   help="batch size of the fused-vs-loop closed-loop figure")
 
 
 class _Replay:
@@ -118,6 +129,63 @@ def _closed_loop_vsps(vehicle, n: int, duration: float) -> float:
     return r.info["simulated_s"] * r.info["plant_rate_hz"] * n / wall
 
 
+def _windowed(fn, window_s: float, min_runs: int) -> dict:
+    """Repeat ``fn() -> amount`` for ``window_s`` (at least ``min_runs`` times) under stall
+    probes; rates amount / wall, raw and with the probe gaps inside each run left out."""
+    from cfindi.bench import stalls
+
+    t0 = time.monotonic()
+    fn()  # warm-up (kernel loading) and run-length estimate, not counted
+    one = time.monotonic() - t0
+    probes = stalls.start_probe(window_s + (min_runs + 1) * one + 1.0)
+    runs = []
+    t_end = time.monotonic() + window_s
+    while len(runs) < min_runs or time.monotonic() < t_end:
+        t0 = time.monotonic()
+        amount = fn()
+        runs.append((t0, time.monotonic(), amount))
+    rep = stalls.read_report(probes, timeout=window_s + (min_runs + 1) * one + 30.0)
+    raw = [a / (t1 - t0) for t0, t1, a in runs]
+    cor = [a / max(t1 - t0 - stalls.overlap_time(t0, t1, rep.stalls), 1e-9) for t0, t1, a in runs]
+    return {"best": float(max(raw)), "median": float(np.median(raw)),
+            "stall_corrected_best": float(max(cor)), "stall_corrected_median": float(np.median(cor)),
+            "runs": len(runs), "stalls": rep.summary()}
+
+
+def _fused_vs_loop(vehicle, duration: float, big: int, window_s: float) -> dict:
+    ref = step_reference(((1.0, 1.0),))
+    x0 = hover_state(vehicle, (0, 0, -1.0))
+
+    def single(engine):
+        def fn():
+            r = simulate(make_controller("thesis", vehicle), vehicle, duration=duration,
+                         reference=ref, x0=x0, engine=engine)
+            return r.info["simulated_s"]
+        return fn
+
+    def batch(engine, dur):
+        def fn():
+            r = simulate(make_controller("thesis", vehicle), vehicle, duration=dur, reference=ref,
+                         x0=x0, batch=big, log_every=0, record_ctrl=False, engine=engine)
+            return r.info["simulated_s"] * r.info["plant_rate_hz"] * big
+        return fn
+
+    out: dict = {"timing": "whole simulate() call (setup, loop, result), wall clock"}
+    s = {e: _windowed(single(e), window_s, 3) for e in ("fused", "loop")}
+    out["single_logged_realtime_factor"] = {
+        **s, "target": TARGET_RTF_FUSED, "meets_best": s["fused"]["best"] >= TARGET_RTF_FUSED,
+        "speedup_median": s["fused"]["median"] / s["loop"]["median"], "duration_s": duration,
+        "what": "1 vehicle, thesis INDI 500 Hz, RK4 1 kHz, float64, ideal sensors, every "
+                "tick logged (state, measurement, command, controller state)"}
+    b = {"fused": _windowed(batch("fused", 1.0), window_s, 2),
+         "loop": _windowed(batch("loop", 0.4), window_s, 2)}
+    out[f"closed_loop_vehicle_steps_per_s_{big}"] = {
+        **b, "target": TARGET_VSPS_FUSED, "meets_best": b["fused"]["best"] >= TARGET_VSPS_FUSED,
+        "speedup_median": b["fused"]["median"] / b["loop"]["median"],
+        "what": f"N = {big}, thesis INDI + RK4 1 kHz, no logging, counted in 1 kHz plant steps"}
+    return out
+
+
 def _accuracy(vehicle, duration: float) -> dict:
     ctrl = make_controller("thesis", vehicle)
     ref = step_reference(((1.0, 1.0),))
@@ -163,6 +231,9 @@ def run(args: argparse.Namespace) -> dict:
         vs[big]["meets_best"] = vs[big]["plant_only"]["best"] >= TARGET_VSPS
         vs[big]["meets_median"] = vs[big]["plant_only"]["median"] >= TARGET_VSPS
     out["vehicle_steps_per_s"] = vs
+    out["fused_vs_loop"] = _fused_vs_loop(vehicle, 2.0 if quick else duration,
+                                          int(getattr(args, "sim_big", 10000)),
+                                          1.0 if quick else 8.0)
     out["accuracy"] = _accuracy(vehicle, 3.0 if quick else 10.0)
     out["load_average_after"] = os.getloadavg()[0]
     try:

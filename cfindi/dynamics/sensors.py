@@ -170,3 +170,43 @@ def measure(x: np.ndarray, specific_force: np.ndarray, config: SensorConfig = Se
     return Measurement(gyro=m[..., MEAS_GYRO], accel=m[..., MEAS_ACC], quat=quat,
                        euler=quat_to_euler(quat), pos=m[..., MEAS_POS], vel=m[..., MEAS_VEL],
                        rotor_speed=m[..., MEAS_ROTOR])
+
+
+# ----- counter-based noise (per-vehicle streams independent of the batch) ------------------
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _mix64(z):
+    """splitmix64 finaliser (uint64 -> uint64, a bijection with good avalanche)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def counter_uniform(seed, vid, stream, k):
+    """Uniform draw in [0, 1) that is a pure function of (seed, vehicle id, stream, k) (ints >= 0)."""
+    h = _mix64(_mix64(np.uint64(seed) * _GOLDEN + np.uint64(vid)) + np.uint64(stream) * _GOLDEN
+               + np.uint64(k))
+    return float(h >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def counter_normals(seed, vid, m, z):
+    """z (N_NOISE,) <- standard-normal draws of sample ``m`` of vehicle ``vid`` (Box-Muller on
+    counter_uniform): the same numbers whatever batch or chunk the vehicle is simulated in."""
+    for c in range(0, z.shape[0], 2):
+        u1 = 1.0 - counter_uniform(seed, vid, 1 + 2 * m, c)  # (0, 1]
+        u2 = counter_uniform(seed, vid, 2 + 2 * m, c)
+        r = np.sqrt(-2.0 * np.log(u1))
+        z[c] = r * np.cos(2.0 * np.pi * u2)
+        if c + 1 < z.shape[0]:
+            z[c + 1] = r * np.sin(2.0 * np.pi * u2)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def counter_normals_batch(seed, ids, m, out):
+    """out (n, N_NOISE) <- :func:`counter_normals` of sample ``m`` for vehicle ids (n,)."""
+    for i in range(ids.shape[0]):
+        counter_normals(seed, ids[i], m, out[i])

@@ -52,10 +52,12 @@ _drop_stale_cache()
 
 @njit(cache=True, fastmath=False, nogil=True)
 def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, p, d_all,
-                ref_rows, noise, m_row0, noisy, cfg, vbat, pi, po, dec, dt, substeps, lim,
-                log_every, Lx, Lu, Lm, Lsf, Lc, stop_block):
+                ref_rows, noise, m_row0, noisy, nseed, nids, cfg, vbat, pi, po, dec, dt, substeps,
+                lim, log_every, Lx, Lu, Lm, Lsf, Lc, stop_block):
     """Advance vehicle blocks b0..b1-1 (LANES vehicles each) over ticks k0..k1-1 in place.
 
+    ``noisy``: 0 none (noise row 0), 1 rows of ``noise`` (measurement m at row m - m_row0),
+    2 per-vehicle counter streams (sensors.counter_normals with ``nseed``, ``nids[i]``).
     FTICK[i] <- k + 1 of the tick after which vehicle i stopped running. With ``stop_block``
     the loop ends after the tick at which no vehicle of the (single) block runs. Returns the
     number of ticks done (k1, or earlier with stop_block).
@@ -67,6 +69,7 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
     g3 = np.empty((2, 3, 3))
     xi = np.empty(NX)
     sfi = np.empty(3)
+    zc = np.empty(noise.shape[2])
     h = dt / substeps
     nr = 1 if ref_rows.shape[1] > 1 else 0
     nn = 1 if noise.shape[1] > 1 else 0
@@ -112,7 +115,7 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
                         S[_K.R_D + c, j] = d_all[k, 0, c]
             _K._rk4_block(S, nb, h, substeps, True)
             t = (k + 1) * dt
-            zrow = k + 1 - m_row0 if noisy else 0
+            zrow = k + 1 - m_row0 if noisy == 1 else 0
             running = 0
             for j in range(nb):
                 i = i0 + j
@@ -128,7 +131,11 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
                         FTICK[i] = k + 1
                     else:
                         running += 1
-                _S.measure1(xi, sfi, noise[zrow, i * nn], cfg, vbat, MEAS[i])
+                if noisy == 2:
+                    _S.counter_normals(nseed, nids[i], k + 1, zc)
+                    _S.measure1(xi, sfi, zc, cfg, vbat, MEAS[i])
+                else:
+                    _S.measure1(xi, sfi, noise[zrow, i * nn], cfg, vbat, MEAS[i])
             if stop_block and running == 0:
                 done = k + 1
                 break
@@ -142,30 +149,36 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
 
 @njit(cache=True, fastmath=False, nogil=True, parallel=True)
 def _run_blocks_par(ngroups, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, p, d_all,
-                    ref_rows, noise, m_row0, noisy, cfg, vbat, pi, po, dec, dt, substeps, lim,
-                    log_every, Lx, Lu, Lm, Lsf, Lc):
+                    ref_rows, noise, m_row0, noisy, nseed, nids, cfg, vbat, pi, po, dec, dt,
+                    substeps, lim, log_every, Lx, Lu, Lm, Lsf, Lc):
     """:func:`_run_blocks` over all blocks, split into ``ngroups`` contiguous groups (prange)."""
     nblk = (X.shape[0] + LANES - 1) // LANES
     for g in prange(ngroups):
         _run_blocks(g * nblk // ngroups, (g + 1) * nblk // ngroups, k0, k1, X, CS, MEAS, U, SF,
-                    PREV, STATUS, STIME, FTICK, p, d_all, ref_rows, noise, m_row0, noisy, cfg,
-                    vbat, pi, po, dec, dt, substeps, lim, log_every, Lx, Lu, Lm, Lsf, Lc, False)
+                    PREV, STATUS, STIME, FTICK, p, d_all, ref_rows, noise, m_row0, noisy, nseed,
+                    nids, cfg, vbat, pi, po, dec, dt, substeps, lim, log_every, Lx, Lu, Lm, Lsf,
+                    Lc, False)
 
 
 def run(controller, *, n_ticks: int, dt: float, substeps: int, x, cs, meas, u, sf, prev, status,
         status_time, packed, d_all, ref_rows, noise, draw_noise, block: int, cfg, vbat: float,
-        lim, log_every: int, logs, stop_on_failure: bool, parallel: bool | None = None) -> int:
+        lim, log_every: int, logs, stop_on_failure: bool, parallel: bool | None = None,
+        noise_ids: np.ndarray | None = None, seed: int = 0) -> int:
     """Run ticks 0..n_ticks-1 of a ThesisINDI closed loop in place; returns the ticks done.
 
     Arrays as in simulate.py (flattened (n, k)); ``noise`` is the first block of draws and
     ``draw_noise()`` returns the next block (None: noiseless), consumed exactly as the per-tick
     loop does, so the random stream and the results are the same. ``logs`` = (Lx, Lu, Lm, Lsf,
-    Lc) with Lc of length 0 when the controller state is not recorded.
+    Lc) with Lc of length 0 when the controller state is not recorded. ``noise_ids`` (n,)
+    int64: per-vehicle counter streams keyed by (``seed``, id) instead (``noise`` is then only
+    a (1, 1, N_NOISE) placeholder).
     """
     n = x.shape[0]
     nblk = (n + LANES - 1) // LANES
     par = n >= PARALLEL_THRESHOLD if parallel is None else bool(parallel)
-    noisy = draw_noise is not None
+    noisy = 2 if noise_ids is not None else (1 if draw_noise is not None else 0)
+    nids = np.zeros(1, dtype=np.int64) if noise_ids is None else noise_ids
+    nseed = int(seed)
     Lx, Lu, Lm, Lsf, Lc = logs
     ftick = np.zeros(n, dtype=np.int64)
     args_tail = (packed, d_all, ref_rows)
@@ -175,12 +188,12 @@ def run(controller, *, n_ticks: int, dt: float, substeps: int, x, cs, meas, u, s
     k, m_row0 = 0, 0
     while k < n_ticks:
         k1 = min(n_ticks, k + chunk)
-        if noisy:
+        if noisy == 1:
             if k + 1 >= m_row0 + block:  # measurement k+1 is in the next block of draws
                 noise = draw_noise()
                 m_row0 += block
             k1 = min(k1, m_row0 + block - 1)
-        common = (noise, m_row0, noisy, cfg, vbat, *ctl, dt, substeps, lim, log_every,
+        common = (noise, m_row0, noisy, nseed, nids, cfg, vbat, *ctl, dt, substeps, lim, log_every,
                   Lx, Lu, Lm, Lsf, Lc)
         if single:
             done = _run_blocks(0, 1, k, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,

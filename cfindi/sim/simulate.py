@@ -19,7 +19,9 @@ from cfindi.control.base import (
 from cfindi.dynamics import actuators
 from cfindi.dynamics.disturbances import Disturbance
 from cfindi.dynamics.plant import PlantStepper, specific_force
-from cfindi.dynamics.sensors import N_MEAS, N_NOISE, SensorConfig, fill_measurement_kernel
+from cfindi.dynamics.sensors import (
+    N_MEAS, N_NOISE, SensorConfig, counter_normals_batch, fill_measurement_kernel,
+)
 from cfindi.dynamics.state import NDIST, NP, NX, P_KF1, P_KF2, hover_state, pack_params
 from cfindi.errors import ConfigError
 from cfindi.params.vehicle import VehicleParams
@@ -71,7 +73,9 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
              seed: int | None = 0, plant_rate_hz: float = 1000.0, rk4_substeps: int = 1,
              batch: int | tuple[int, ...] | None = None, vbat: float | None = None,
              log_every: int = 1, record_ctrl: bool = True, limits: SimLimits = SimLimits(),
-             stop_on_failure: bool = True, engine: str = "auto") -> SimResult:
+             stop_on_failure: bool = True, engine: str = "auto",
+             noise_ids: np.ndarray | None = None,
+             packed_params: np.ndarray | None = None) -> SimResult:
     """Run ``controller`` on the plant with ``params`` for ``duration`` seconds.
 
     * ``params``: plant parameters, or one per vehicle (the controller keeps its own model).
@@ -85,6 +89,12 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
     * ``engine``: ``"fused"`` (one compiled loop, thesis INDI only), ``"loop"`` (one kernel call
       per component and tick, any controller) or ``"auto"`` (fused when possible). Both give
       bitwise-identical results (tests/sim/test_fused.py).
+    * ``noise_ids``: (n,) distinct ints >= 0, one per vehicle: sensor noise from per-vehicle
+      counter streams keyed by (``seed``, id), so a vehicle's noise does not depend on the batch
+      it runs in (Monte Carlo chunks; fused engine only). Default: one numpy Generator stream.
+    * ``packed_params``: (n, NP) per-vehicle plant parameters (cfindi.dynamics.state layout)
+      used instead of packing ``params`` (which then only names the vehicle and gives gravity
+      and the motor map): large Monte Carlo batches without n VehicleParams objects.
     """
     if engine not in ("auto", "fused", "loop"):
         raise ConfigError(f"engine must be 'auto', 'fused' or 'loop', got {engine!r}")
@@ -120,7 +130,12 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
     n = int(np.prod(bshape)) if bshape else 1
     if len(plist) not in (1, n):
         raise ConfigError(f"{len(plist)} parameter sets for a batch of {n}")
-    packed = pack_params(plist[0] if len(plist) == 1 else plist).reshape(-1, NP)
+    if packed_params is not None:
+        packed = np.ascontiguousarray(packed_params, dtype=np.float64).reshape(-1, NP)
+        if packed.shape[0] not in (1, n) or len(plist) != 1:
+            raise ConfigError(f"packed_params needs 1 or {n} rows of {NP} and one VehicleParams")
+    else:
+        packed = pack_params(plist[0] if len(plist) == 1 else plist).reshape(-1, NP)
     x = np.array(np.broadcast_to(hover_state(p0) if x0 is None else np.asarray(x0, float),
                                  (*bshape, NX)), dtype=np.float64).reshape(n, NX)
     sensors = SensorConfig.ideal() if sensors is None else sensors
@@ -147,7 +162,18 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
     cfg = sensors.vector()
     noisy = not sensors.noiseless
     block = max(1, min(n_ticks + 1, (1 << 21) // (n * N_NOISE))) if noisy else 1
-    noise = rng.standard_normal((block, n, N_NOISE)) if noisy else np.zeros((1, 1, N_NOISE))
+    if noise_ids is not None:
+        noise_ids = np.ascontiguousarray(noise_ids, dtype=np.int64).reshape(-1)
+        if noise_ids.shape != (n,) or (n and noise_ids.min() < 0) or seed is None or seed < 0:
+            raise ConfigError(f"noise_ids needs {n} ids >= 0 and a seed >= 0")
+        if engine == "loop" or not fusable:
+            raise ConfigError("per-vehicle noise streams (noise_ids) need the fused engine")
+        block = 1
+    if noisy and noise_ids is not None:
+        noise = np.empty((1, n, N_NOISE))
+        counter_normals_batch(int(seed), noise_ids, 0, noise[0])
+    else:
+        noise = rng.standard_normal((block, n, N_NOISE)) if noisy else np.zeros((1, 1, N_NOISE))
     sf = np.ascontiguousarray(specific_force(x, x[:, 13:17], params=packed,
                                              dist=d_all[0, 0]).reshape(n, 3))
     meas = np.empty((n, N_MEAS))
@@ -182,7 +208,9 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
         k_done = _fused.run(controller, n_ticks=n_ticks, dt=dt, substeps=stepper.substeps, x=x,
                             cs=cs2, meas=meas, u=u, sf=sf, prev=prev, status=status,
                             status_time=status_time, packed=stepper.p, d_all=d_all,
-                            ref_rows=ref_rows, noise=noise, draw_noise=draw if noisy else None,
+                            ref_rows=ref_rows, noise=noise,
+                            draw_noise=draw if noisy and noise_ids is None else None,
+                            noise_ids=noise_ids if noisy else None, seed=seed or 0,
                             block=block, cfg=cfg, vbat=float(vbat), lim=lim,
                             log_every=int(log_every),
                             logs=(Lx, Lu, Lm, Lsf, Lc if Lc is not None else
