@@ -44,6 +44,7 @@ def run_chunks(spec, parts: list[tuple[int, int]], address: str | None, *,
         if address is None:
             cluster = local_cluster(workers)
             client = distributed.Client(cluster)
+            client.wait_for_workers(workers, timeout=120)
         else:
             try:
                 client = distributed.Client(address, timeout=10)
@@ -60,6 +61,7 @@ def run_chunks(spec, parts: list[tuple[int, int]], address: str | None, *,
         out = []
         for fut in distributed.as_completed(futures):
             out.append(fut.result())
+            fut.release()  # drop the worker's copy: a worker lost later costs no finished chunk
             if progress:
                 progress(len(out), len(parts))
         return out

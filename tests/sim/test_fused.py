@@ -1,0 +1,140 @@
+"""The fused simulator loop (engine="fused") against the per-tick loop (engine="loop"): the same
+numbers, bit for bit, on the scenarios, batches, failures and the parallel kernel."""
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+
+from cfindi.control.base import MODE_ATTITUDE, N_REF, R_MODE, R_ROLL, R_THRUST
+from cfindi.dynamics.sensors import SensorConfig, counter_normals_batch
+from cfindi.dynamics.state import hover_state
+from cfindi.errors import ConfigError
+from cfindi.params import load_vehicle
+from cfindi.sim import ExitStatus, SimLimits, simulate
+from cfindi.sim import _fused
+from cfindi.sim import scenarios as sc
+from cfindi.sim.scenarios import make_controller, run_scenario, step_reference
+
+_sim_mod = importlib.import_module("cfindi.sim.simulate")
+FIELDS = ("t", "x", "u", "rotor_cmd", "meas", "sf", "ref", "dist", "status", "status_time",
+          "x_final")
+
+
+def _same(a, b) -> None:
+    assert a.info["engine"] == "loop" and b.info["engine"] == "fused"
+    assert a.info["simulated_s"] == b.info["simulated_s"]
+    for f in FIELDS:
+        x, y = np.asarray(getattr(a, f)), np.asarray(getattr(b, f))
+        assert x.shape == y.shape, f
+        assert np.array_equal(x, y, equal_nan=True), f
+    assert a.ctrl.keys() == b.ctrl.keys()
+    for k in a.ctrl:
+        assert np.array_equal(a.ctrl[k], b.ctrl[k], equal_nan=True), k
+
+
+def _both(fn):
+    return fn("loop"), fn("fused")
+
+
+@pytest.mark.parametrize("name,vehicle,kw", [
+    ("steps", "thesis", dict(duration=3.0)),                         # noisy, single vehicle
+    ("disturbance", "cf21", dict(duration=3.0)),                     # time-varying disturbance
+    ("hover", "cf21", dict(duration=1.0, sensors=SensorConfig.ideal(), wind=(1.0, 0.5, 0.0))),
+    ("montecarlo", "thesis", dict(duration=1.5, n=21)),              # per-vehicle params, 3 blocks
+])
+def test_scenarios_bitwise_identical(monkeypatch, name, vehicle, kw):
+    def run(engine):
+        monkeypatch.setattr(sc, "simulate",
+                            lambda *a, **k: _sim_mod.simulate(*a, engine=engine, **k))
+        return run_scenario(name, load_vehicle(vehicle), "thesis", **kw).result
+    a, b = _both(run)
+    _same(a, b)
+    assert b.overall_status == ExitStatus.COMPLETE
+
+
+def test_attitude_mode_and_log_decimation_identical():
+    v = load_vehicle("cf21")
+    ref = np.zeros((300, N_REF))
+    ref[:, R_MODE] = MODE_ATTITUDE
+    ref[:, R_THRUST] = v.mass * v.gravity
+    ref[100:, R_ROLL] = 0.1
+
+    def run(engine):
+        return simulate(make_controller("thesis", v), v, duration=0.6, reference=ref,
+                        x0=hover_state(v, (0, 0, -1.0)), log_every=7, engine=engine,
+                        sensors=SensorConfig.crazyflie(), seed=5)
+    a, b = _both(run)
+    _same(a, b)
+    assert b.t[1] - b.t[0] == pytest.approx(7 / 500.0)
+    assert b.euler[-1, 0] == pytest.approx(0.1, abs=0.02)  # follows the 0.1 rad roll command
+
+
+@pytest.mark.parametrize("n", [1, 19])
+def test_stop_on_failure_identical(n):
+    """Every vehicle diverges (tight position limit): both loops stop after the same tick."""
+    v = load_vehicle("thesis")
+
+    def run(engine):
+        return simulate(make_controller("thesis", v), v, duration=4.0,
+                        reference=step_reference(((0.1, 1.0),)), batch=n,
+                        x0=hover_state(v, (0, 0, -1.0)), limits=SimLimits(max_pos_error=0.5 + 0.0),
+                        engine=engine, log_every=3)
+    a, b = _both(run)
+    _same(a, b)
+    assert np.all(b.status == ExitStatus.DIVERGED)
+    assert b.info["simulated_s"] < 1.0  # stopped at the divergence, not after 4 s
+
+
+def test_parallel_kernel_identical(monkeypatch):
+    v = load_vehicle("thesis")
+    monkeypatch.setattr(_fused, "PARALLEL_THRESHOLD", 16)
+
+    def run(engine):
+        return simulate(make_controller("thesis", v), v, duration=0.3,
+                        reference=step_reference(((0.0, 0.5),)), batch=40,
+                        x0=hover_state(v, (0, 0, -1.0)), sensors=SensorConfig.crazyflie(),
+                        seed=2, engine=engine)
+    a, b = _both(run)
+    _same(a, b)
+
+
+def test_engine_errors():
+    v = load_vehicle("cf21")
+    with pytest.raises(ConfigError):
+        simulate(make_controller("thesis", v), v, duration=0.1, engine="turbo")
+    with pytest.raises(ConfigError, match="fused"):
+        simulate(make_controller("firmware", v), v, duration=0.1, engine="fused")
+    r = simulate(make_controller("firmware", v), v, duration=0.1)  # auto -> per-tick loop
+    assert r.info["engine"] == "loop"
+
+
+def test_per_vehicle_noise_does_not_depend_on_batch():
+    """noise_ids: vehicle k's trajectory is the same alone, in a batch of 6, in any order."""
+    v = load_vehicle("thesis")
+    sens = SensorConfig.crazyflie()
+
+    def run(ids):
+        return simulate(make_controller("thesis", v), v, duration=0.5, batch=len(ids),
+                        x0=hover_state(v, (0, 0, -1.0)), sensors=sens, seed=9,
+                        noise_ids=np.array(ids), engine="fused")
+    full = run([0, 1, 2, 3, 4, 5])
+    part = run([4, 2])
+    assert np.array_equal(part.x[:, 0], full.x[:, 4]) and np.array_equal(part.x[:, 1], full.x[:, 2])
+    assert not np.array_equal(full.x[:, 0], full.x[:, 1])  # different vehicles, different noise
+    gyro_err = full.meas[..., 10:13] - full.x[..., 10:13]
+    assert np.std(gyro_err) == pytest.approx(sens.gyro_std, rel=0.1)
+    with pytest.raises(ConfigError):
+        simulate(make_controller("thesis", v), v, duration=0.1, sensors=sens, noise_ids=[0],
+                 engine="loop")
+
+
+def test_counter_normals_are_standard_normal():
+    out = np.empty((20000, 19))
+    counter_normals_batch(1, np.arange(20000, dtype=np.int64), 3, out)
+    assert abs(out.mean()) < 0.01 and out.std() == pytest.approx(1.0, abs=0.01)
+    assert abs(np.corrcoef(out[:, 0], out[:, 1])[0, 1]) < 0.03  # Box-Muller pair uncorrelated
+    again = np.empty((2, 19))
+    counter_normals_batch(1, np.array([7, 7], dtype=np.int64), 3, again)
+    assert np.array_equal(again[0], out[7]) and np.array_equal(again[1], out[7])
