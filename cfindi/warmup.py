@@ -27,6 +27,7 @@ def warm_up() -> dict[str, float]:
                                                 duration=0.05))
     timed("sim_batch", lambda: run_scenario("montecarlo", load_vehicle("thesis"), "thesis",
                                              duration=0.05, n=3))
+    timed("sim_fused", lambda: __import__("cfindi.sim.montecarlo", fromlist=["x"]).warm_up())
 
     def mock_vehicle() -> None:
         from mock import MockCrazyflie

@@ -179,3 +179,25 @@ def summary(res: dict[str, np.ndarray], info: dict) -> dict:
     counts = {e.name: int(np.sum(res["status"] == e)) for e in ExitStatus}
     return {"status_counts": counts, **{k: spread(res[k]) for k in FIELDS if k != "status"},
             "run": info}
+
+
+def warm_up() -> None:
+    """Compile/load the fused kernels (serial and prange) and the counter-noise kernels."""
+    from cfindi.params import load_vehicle
+
+    spec = MonteCarloSpec(load_vehicle("thesis"), n=2 * _fused_lanes(), duration=0.02)
+    run_chunk(spec, 0, spec.n)  # serial fused loop + counter streams
+    from cfindi.sim import _fused
+
+    thr = _fused.PARALLEL_THRESHOLD
+    _fused.PARALLEL_THRESHOLD = 1
+    try:
+        run_chunk(spec, 0, spec.n)  # prange kernel
+    finally:
+        _fused.PARALLEL_THRESHOLD = thr
+
+
+def _fused_lanes() -> int:
+    from cfindi.sim._fused import LANES
+
+    return LANES
