@@ -14,6 +14,7 @@ import sys
 #: name -> module; ``all`` runs every one of them and adds the machine description.
 BENCHMARKS: dict[str, str] = {
     "sim": "cfindi.bench.sim",
+    "montecarlo": "cfindi.bench.sim_dask",
     "link": "cfindi.bench.link",
     "offboard": "cfindi.bench.offboard",
     "gui": "cfindi.bench.gui",

@@ -23,11 +23,13 @@ def _import():
 
 
 def local_cluster(workers: int = 2):
-    """A LocalCluster of ``workers`` single-thread worker processes (numba releases the GIL but
-    one process per core avoids sharing one interpreter); caller closes it."""
+    """A LocalCluster of ``workers`` worker processes with one thread each (and one numba
+    thread each: the prange kernel would otherwise start one thread per core in every worker);
+    the caller closes it."""
     distributed = _import()
     return distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                    dashboard_address=":0", silence_logs=40)
+                                    dashboard_address=":0", silence_logs=40,
+                                    env={"NUMBA_NUM_THREADS": "1"})
 
 
 def run_chunks(spec, parts: list[tuple[int, int]], address: str | None, *,

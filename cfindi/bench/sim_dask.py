@@ -1,0 +1,89 @@
+"""`cfindi bench montecarlo`: the chunked Monte Carlo in process vs a Dask LocalCluster (issue 16).
+
+Same spec (thesis INDI 500 Hz + RK4 1 kHz, Crazyflie sensor noise, +-20 % parameters) run
+(1) in this process with one numba thread, (2) in this process with every core (prange),
+(3) on a LocalCluster of ``--mc-workers`` single-thread worker processes, or on the scheduler at
+``--mc-address``. Figures: wall time, vehicle-steps/s (1 kHz plant steps), raw and with the
+machine stalls seen by cfindi.bench.stalls left out, and the scaling efficiency
+dask / (workers x one-thread in-process). The three runs must give identical per-vehicle
+results (checked). Default N = 10^6 x 10 s takes about an hour per run on 2 cores (`bench all`
+uses N = 20 000 unless ``--mc-n`` is given): use ``--mc-n`` for a shorter run
+(docs/core-plant-sim.md has a documented one).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of this benchmark (prefixed ``--mc-``)."""
+    p.add_argument("--mc-n", type=int, default=1_000_000, help="Monte Carlo vehicles")
+    p.add_argument("--mc-duration", type=float, default=10.0, help="simulated seconds each")
+    p.add_argument("--mc-chunk", type=int, default=20_000, help="vehicles per chunk")
+    p.add_argument("--mc-workers", type=int, default=2, help="LocalCluster worker processes")
+    p.add_argument("--mc-address", default=None, help="existing Dask scheduler instead")
+
+
+def run(args: argparse.Namespace) -> dict:
+    """Run the three Monte Carlo executions and return JSON-ready figures."""
+    import numba
+
+    from cfindi.bench import stalls
+    from cfindi.params import load_vehicle
+    from cfindi.sim import montecarlo as mc
+
+    quick = bool(getattr(args, "quick", False))
+    n = 2000 if quick else int(getattr(args, "mc_n", 1_000_000))
+    if getattr(args, "name", None) == "all" and n == 1_000_000:
+        n = 20_000  # `cfindi bench all` must stay minutes, not hours (ask for --mc-n explicitly)
+    dur = 2.0 if quick else float(getattr(args, "mc_duration", 10.0))
+    chunk = 500 if quick else int(getattr(args, "mc_chunk", 20_000))
+    workers = int(getattr(args, "mc_workers", 2))
+    address = getattr(args, "mc_address", None)
+    spec = mc.MonteCarloSpec(load_vehicle("thesis"), n=n, duration=dur)
+    mc.warm_up()
+    steps = n * round(dur * spec.plant_rate_hz)
+    # one stall probe per CPU over the whole benchmark (length: estimate from a small run)
+    t = time.perf_counter()
+    mc.run(mc.MonteCarloSpec(spec.vehicle, n=min(n, chunk), duration=dur), chunk=chunk)
+    est = (time.perf_counter() - t) * max(1.0, n / min(n, chunk))
+    probes = stalls.start_probe(est * 4.0 + 60.0)
+    runs = {}
+    threads = numba.get_num_threads()
+    for name, kw, nth in (("in_process_1_thread", {"dask": False}, 1),
+                          ("in_process_all_threads", {"dask": False}, threads),
+                          ("dask", {"dask": address if address else True, "workers": workers},
+                           threads)):
+        numba.set_num_threads(nth)
+        t0 = time.monotonic()
+        res, info = mc.run(spec, chunk=chunk, **kw)
+        runs[name] = (t0, time.monotonic(), res, info)
+    numba.set_num_threads(threads)
+    rep = stalls.read_report(probes, timeout=est * 4.0 + 120.0)
+    out: dict = {"n": n, "duration_s": dur, "chunk": chunk, "vehicle_steps": float(steps),
+                 "load_average_before": os.getloadavg()[0], "numba_threads": threads,
+                 "what": "thesis INDI 500 Hz + RK4 1 kHz float64, Crazyflie sensor noise, "
+                         "+-20 % mass/inertia/thrust; counted in 1 kHz plant steps"}
+    base = runs["in_process_1_thread"][2]
+    for name, (t0, t1, res, info) in runs.items():
+        wall = t1 - t0
+        stall = stalls.overlap_time(t0, t1, rep.stalls) if rep.probes else 0.0
+        out[name] = {"wall_s": wall, "vehicle_steps_per_s": steps / wall,
+                     "stall_s": stall,
+                     "vehicle_steps_per_s_stall_corrected": steps / max(wall - stall, 1e-9),
+                     "identical_to_in_process": all(np.array_equal(res[k], base[k], equal_nan=True)
+                                                    for k in base),
+                     "executor": info.get("executor"), "workers": info.get("workers")}
+    one = out["in_process_1_thread"]["vehicle_steps_per_s"]
+    k = out["dask"]["workers"] or workers
+    out["scaling_efficiency"] = out["dask"]["vehicle_steps_per_s"] / (k * one)
+    out["scaling_efficiency_stall_corrected"] = (
+        out["dask"]["vehicle_steps_per_s_stall_corrected"]
+        / (k * out["in_process_1_thread"]["vehicle_steps_per_s_stall_corrected"]))
+    out["stalls"] = rep.summary()
+    out["load_average_after"] = os.getloadavg()[0]
+    return out
