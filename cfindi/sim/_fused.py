@@ -63,7 +63,7 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
     number of ticks done (k1, or earlier with stop_block).
     """
     n = X.shape[0]
-    S = np.zeros((_K.N_ROWS, LANES))
+    S = np.zeros(_K.N_ROWS * LANES)
     wk = np.empty(_T.N_WK)
     g4 = np.empty((2, 4, 4))
     g3 = np.empty((2, 3, 3))
@@ -82,28 +82,28 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
         nb = min(LANES, n - i0)
         for j in range(LANES):
             for k in range(NDIST):
-                S[_K.R_D + k, j] = d_all[0, 0, k]
+                S[(_K.R_D + k) * LANES + j] = d_all[0, 0, k]
             for k in range(NP):
-                S[_K.R_P + k, j] = p[0 if shared_p else i0 + min(j, nb - 1), k]
+                S[(_K.R_P + k) * LANES + j] = p[0 if shared_p else i0 + min(j, nb - 1), k]
         for j in range(nb):
             for k in range(NX):
-                S[_K.R_X + k, j] = X[i0 + j, k]
+                S[(_K.R_X + k) * LANES + j] = X[i0 + j, k]
             for k in range(3):
-                S[_K.R_SF + k, j] = SF[i0 + j, k]
+                S[(_K.R_SF + k) * LANES + j] = SF[i0 + j, k]
         for k in range(k0, k1):
             for j in range(nb):
                 i = i0 + j
                 _T._step1(CS[i], pi, po, MEAS[i], ref_rows[k, i * nr], dec, U[i], wk, g4, g3)
                 for c in range(4):
-                    S[_K.R_U + c, j] = U[i, c]
+                    S[(_K.R_U + c) * LANES + j] = U[i, c]
             if log_every > 0 and k % log_every == 0:
                 jl = k // log_every
                 for j in range(nb):
                     i = i0 + j
                     for c in range(NX):
-                        Lx[jl, i, c] = S[_K.R_X + c, j]
+                        Lx[jl, i, c] = S[(_K.R_X + c) * LANES + j]
                     for c in range(3):
-                        Lsf[jl, i, c] = S[_K.R_SF + c, j]
+                        Lsf[jl, i, c] = S[(_K.R_SF + c) * LANES + j]
                     for c in range(4):
                         Lu[jl, i, c] = U[i, c]
                     Lm[jl, i, :] = MEAS[i]
@@ -112,7 +112,7 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
             if nd > 1:
                 for j in range(nb):
                     for c in range(NDIST):
-                        S[_K.R_D + c, j] = d_all[k, 0, c]
+                        S[(_K.R_D + c) * LANES + j] = d_all[k, 0, c]
             _K._rk4_block(S, nb, h, substeps, True)
             t = (k + 1) * dt
             zrow = k + 1 - m_row0 if noisy == 1 else 0
@@ -120,9 +120,9 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
             for j in range(nb):
                 i = i0 + j
                 for c in range(NX):
-                    xi[c] = S[_K.R_X + c, j]
+                    xi[c] = S[(_K.R_X + c) * LANES + j]
                 for c in range(3):
-                    sfi[c] = S[_K.R_SF + c, j]
+                    sfi[c] = S[(_K.R_SF + c) * LANES + j]
                 if STATUS[i] == 0:
                     st = _loop.check1(xi, PREV[i], ref_rows[k, i * nr], lim)
                     if st != 0:
@@ -141,9 +141,9 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
                 break
         for j in range(nb):
             for c in range(NX):
-                X[i0 + j, c] = S[_K.R_X + c, j]
+                X[i0 + j, c] = S[(_K.R_X + c) * LANES + j]
             for c in range(3):
-                SF[i0 + j, c] = S[_K.R_SF + c, j]
+                SF[i0 + j, c] = S[(_K.R_SF + c) * LANES + j]
     return done
 
 
