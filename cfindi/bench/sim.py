@@ -15,7 +15,8 @@
   >= 1000x real time) and N = ``--sim-big`` (default 10 000) closed loop without logging
   (target >= 5e6 vehicle-steps/s, 1 kHz plant steps). Runs repeat for a wall-time window with
   one stall probe per CPU (cfindi/bench/stalls.py); each figure is given raw and with the probe
-  gaps that overlap a run left out, as best and median.
+  gaps that overlap a run left out, as best and median, and per CPU-second of this process
+  (summed over its threads: what one core does, whatever else runs).
 * ``accuracy``: max position error over a 1 m x step (controller at 500 Hz, identical command
   sequence) of the 1 kHz RK4 plant vs a reference plant at 64 kHz (RK4, 64 substeps per ms).
 All timings are wall-clock (time.perf_counter) on this machine; other processes share the 2 cores,
@@ -140,32 +141,37 @@ def _windowed(fn, window_s: float, min_runs: int) -> dict:
     probes = stalls.start_probe(window_s + (min_runs + 1) * one + 1.0)
     runs = []
     t_end = time.monotonic() + window_s
+    cpu = []
     while len(runs) < min_runs or time.monotonic() < t_end:
+        c0 = time.process_time()
         t0 = time.monotonic()
         amount = fn()
         runs.append((t0, time.monotonic(), amount))
+        cpu.append(amount / max(time.process_time() - c0, 1e-9))
     rep = stalls.read_report(probes, timeout=window_s + (min_runs + 1) * one + 30.0)
     raw = [a / (t1 - t0) for t0, t1, a in runs]
     cor = [a / max(t1 - t0 - stalls.overlap_time(t0, t1, rep.stalls), 1e-9) for t0, t1, a in runs]
     return {"best": float(max(raw)), "median": float(np.median(raw)),
             "stall_corrected_best": float(max(cor)), "stall_corrected_median": float(np.median(cor)),
-            "runs": len(runs), "stalls": rep.summary()}
+            "per_cpu_second_best": float(max(cpu)), "runs": len(runs), "stalls": rep.summary()}
 
 
 def _fused_vs_loop(vehicle, duration: float, big: int, window_s: float) -> dict:
     ref = step_reference(((1.0, 1.0),))
     x0 = hover_state(vehicle, (0, 0, -1.0))
 
+    ctrl = make_controller("thesis", vehicle)
+
     def single(engine):
         def fn():
-            r = simulate(make_controller("thesis", vehicle), vehicle, duration=duration,
+            r = simulate(ctrl, vehicle, duration=duration,
                          reference=ref, x0=x0, engine=engine)
             return r.info["simulated_s"]
         return fn
 
     def batch(engine, dur):
         def fn():
-            r = simulate(make_controller("thesis", vehicle), vehicle, duration=dur, reference=ref,
+            r = simulate(ctrl, vehicle, duration=dur, reference=ref,
                          x0=x0, batch=big, log_every=0, record_ctrl=False, engine=engine)
             return r.info["simulated_s"] * r.info["plant_rate_hz"] * big
         return fn

@@ -22,7 +22,9 @@ from cfindi.control.gains import ThesisGains, load_gains
 from cfindi.control.mathutil import quat_rotate, quat_to_euler
 from cfindi.params.vehicle import VehicleParams
 
-_J = dict(cache=True, fastmath=False)
+# error_model="numpy": no Python ZeroDivisionError check per division in the per-tick step (a
+# zero divisor gives inf/NaN, which the simulator reports as a NaN exit); same IEEE results.
+_J = dict(cache=True, fastmath=False, error_model="numpy")
 
 S_INNER = 0
 S_OUTER = I.N_SI
@@ -72,7 +74,7 @@ def _batch(S: np.ndarray, pi: np.ndarray, po: np.ndarray, M: np.ndarray, R: np.n
         _step1(S[k], pi, po, M[k if nm > 1 else 0], R[k if nr > 1 else 0], dec, U[k], wk, g4, g3)
 
 
-@nb.njit(cache=True, fastmath=False, parallel=True)
+@nb.njit(**_J, parallel=True)
 def _batch_par(S: np.ndarray, pi: np.ndarray, po: np.ndarray, M: np.ndarray, R: np.ndarray,
                dec: int, U: np.ndarray) -> None:
     n = S.shape[0]

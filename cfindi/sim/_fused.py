@@ -50,7 +50,7 @@ def _drop_stale_cache() -> None:
 _drop_stale_cache()
 
 
-@njit(cache=True, fastmath=False, nogil=True)
+@njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, p, d_all,
                 ref_rows, noise, m_row0, noisy, nseed, nids, cfg, vbat, pi, po, dec, dt, substeps,
                 lim, log_every, Lx, Lu, Lm, Lsf, Lc, stop_block):
@@ -147,7 +147,7 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
     return done
 
 
-@njit(cache=True, fastmath=False, nogil=True, parallel=True)
+@njit(cache=True, fastmath=False, nogil=True, parallel=True, error_model="numpy")
 def _run_blocks_par(ngroups, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, p, d_all,
                     ref_rows, noise, m_row0, noisy, nseed, nids, cfg, vbat, pi, po, dec, dt,
                     substeps, lim, log_every, Lx, Lu, Lm, Lsf, Lc):
