@@ -184,21 +184,32 @@ def _mix64(z):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True, fastmath=False, nogil=True)
-def counter_uniform(seed, vid, stream, k):
-    """Uniform draw in [0, 1) that is a pure function of (seed, vehicle id, stream, k) (ints >= 0)."""
-    h = _mix64(_mix64(np.uint64(seed) * _GOLDEN + np.uint64(vid)) + np.uint64(stream) * _GOLDEN
-               + np.uint64(k))
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _vehicle_key(seed, vid):
+    return _mix64(np.uint64(seed) * _GOLDEN + np.uint64(vid))
+
+
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _keyed_uniform(key, stream, k):
+    h = _mix64(key + np.uint64(stream) * _GOLDEN + np.uint64(k))
     return float(h >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def counter_uniform(seed, vid, stream, k):
+    """Uniform draw in [0, 1) that is a pure function of (seed, vehicle id, stream, k) (ints >= 0)."""
+    return _keyed_uniform(_vehicle_key(seed, vid), stream, k)
+
+
+@njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
 def counter_normals(seed, vid, m, z):
     """z (N_NOISE,) <- standard-normal draws of sample ``m`` of vehicle ``vid`` (Box-Muller on
-    counter_uniform): the same numbers whatever batch or chunk the vehicle is simulated in."""
+    counter_uniform streams 1 + 2m and 2 + 2m): the same numbers whatever batch or chunk the
+    vehicle is simulated in."""
+    key = _vehicle_key(seed, vid)
     for c in range(0, z.shape[0], 2):
-        u1 = 1.0 - counter_uniform(seed, vid, 1 + 2 * m, c)  # (0, 1]
-        u2 = counter_uniform(seed, vid, 2 + 2 * m, c)
+        u1 = 1.0 - _keyed_uniform(key, 1 + 2 * m, c)  # (0, 1]
+        u2 = _keyed_uniform(key, 2 + 2 * m, c)
         r = np.sqrt(-2.0 * np.log(u1))
         z[c] = r * np.cos(2.0 * np.pi * u2)
         if c + 1 < z.shape[0]:

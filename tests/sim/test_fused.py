@@ -138,3 +138,28 @@ def test_counter_normals_are_standard_normal():
     again = np.empty((2, 19))
     counter_normals_batch(1, np.array([7, 7], dtype=np.int64), 3, again)
     assert np.array_equal(again[0], out[7]) and np.array_equal(again[1], out[7])
+
+
+def _py_uniform(seed: int, vid: int, stream: int, k: int) -> float:
+    """The documented stream definition in plain Python (splitmix64 finaliser)."""
+    m64, g = (1 << 64) - 1, 0x9E3779B97F4A7C15
+
+    def mix(z: int) -> int:
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & m64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & m64
+        return z ^ (z >> 31)
+    h = mix((mix((seed * g + vid) & m64) + stream * g + k) & m64)
+    return (h >> 11) / 2.0 ** 53
+
+
+def test_counter_streams_follow_their_definition():
+    import math
+
+    from cfindi.dynamics.sensors import counter_normals, counter_uniform
+
+    for args in ((0, 0, 0, 0), (1, 7, 3, 2), (123456, 999999, 41, 18)):
+        assert counter_uniform(*args) == _py_uniform(*args)
+    z = np.empty(19)
+    counter_normals(5, 11, 3, z)
+    u1, u2 = 1.0 - _py_uniform(5, 11, 7, 4), _py_uniform(5, 11, 8, 4)
+    assert z[4] == pytest.approx(math.sqrt(-2 * math.log(u1)) * math.cos(2 * math.pi * u2), rel=1e-15)
