@@ -14,8 +14,8 @@
   timed end to end (whole ``simulate()`` call): one vehicle with logging at 500 Hz (target
   >= 1000x real time) and N = ``--sim-big`` (default 10 000) closed loop without logging
   (target >= 5e6 vehicle-steps/s, 1 kHz plant steps). Runs repeat for a wall-time window with
-  one stall probe per CPU (cfindi/bench/stalls.py); each figure is given raw and with the probe
-  gaps that overlap a run left out, as best and median, and per CPU-second of this process
+  one stall probe per CPU (cfindi/bench/stalls.py); each figure is given raw and with the
+  paused time inside each run left out (the least-paused CPU's probe gaps: conservative), as best and median, and per CPU-second of this process
   (summed over its threads: what one core does, whatever else runs).
 * ``accuracy``: max position error over a 1 m x step (controller at 500 Hz, identical command
   sequence) of the 1 kHz RK4 plant vs a reference plant at 64 kHz (RK4, 64 substeps per ms).
@@ -130,6 +130,15 @@ def _closed_loop_vsps(vehicle, n: int, duration: float) -> float:
     return r.info["simulated_s"] * r.info["plant_rate_hz"] * n / wall
 
 
+def _stall_in(t0: float, t1: float, rep) -> float:
+    """Paused time inside [t0, t1] to leave out: the least-paused CPU's probe gaps (we do not know
+    which CPU ran the loop; the merged gaps of all CPUs would over-correct)."""
+    from cfindi.bench import stalls
+
+    per_cpu = [stalls.overlap_time(t0, t1, g) for g in rep.by_cpu.values()] or [0.0]
+    return min(min(per_cpu), 0.9 * (t1 - t0))
+
+
 def _windowed(fn, window_s: float, min_runs: int) -> dict:
     """Repeat ``fn() -> amount`` for ``window_s`` (at least ``min_runs`` times) under stall
     probes; rates amount / wall, raw and with the probe gaps inside each run left out."""
@@ -150,7 +159,7 @@ def _windowed(fn, window_s: float, min_runs: int) -> dict:
         cpu.append(amount / max(time.process_time() - c0, 1e-9))
     rep = stalls.read_report(probes, timeout=window_s + (min_runs + 1) * one + 30.0)
     raw = [a / (t1 - t0) for t0, t1, a in runs]
-    cor = [a / max(t1 - t0 - stalls.overlap_time(t0, t1, rep.stalls), 1e-9) for t0, t1, a in runs]
+    cor = [a / (t1 - t0 - _stall_in(t0, t1, rep)) for t0, t1, a in runs]
     return {"best": float(max(raw)), "median": float(np.median(raw)),
             "stall_corrected_best": float(max(cor)), "stall_corrected_median": float(np.median(cor)),
             "per_cpu_second_best": float(max(cpu)), "runs": len(runs), "stalls": rep.summary()}
@@ -239,7 +248,7 @@ def run(args: argparse.Namespace) -> dict:
     out["vehicle_steps_per_s"] = vs
     out["fused_vs_loop"] = _fused_vs_loop(vehicle, 2.0 if quick else duration,
                                           int(getattr(args, "sim_big", 10000)),
-                                          1.0 if quick else 8.0)
+                                          0.5 if quick else 8.0)
     out["accuracy"] = _accuracy(vehicle, 3.0 if quick else 10.0)
     out["load_average_after"] = os.getloadavg()[0]
     try:

@@ -33,6 +33,7 @@ def run(args: argparse.Namespace) -> dict:
     import numba
 
     from cfindi.bench import stalls
+    from cfindi.bench.sim import _stall_in
     from cfindi.params import load_vehicle
     from cfindi.sim import montecarlo as mc
 
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> dict:
     base = runs["in_process_1_thread"][2]
     for name, (t0, t1, res, info) in runs.items():
         wall = t1 - t0
-        stall = stalls.overlap_time(t0, t1, rep.stalls) if rep.probes else 0.0
+        stall = _stall_in(t0, t1, rep)
         out[name] = {"wall_s": wall, "vehicle_steps_per_s": steps / wall,
                      "stall_s": stall,
                      "vehicle_steps_per_s_stall_corrected": steps / max(wall - stall, 1e-9),

@@ -9,7 +9,8 @@ from cfindi.cli.main import main
 
 def test_bench_sim_quick_smoke(tmp_path, capsys):
     out = tmp_path / "b.json"
-    rc = main(["bench", "sim", "--quick", "--sim-sizes", "8,40", "--json", "--out", str(out)])
+    rc = main(["bench", "sim", "--quick", "--sim-sizes", "8,40", "--sim-big", "24", "--json",
+               "--out", str(out)])
     assert rc == 0
     rep = json.loads(out.read_text())
     assert rep["realtime_factor_single"]["target"] == 100.0
@@ -21,3 +22,10 @@ def test_bench_sim_quick_smoke(tmp_path, capsys):
     assert rep["accuracy"]["max_position_error_m"] < 1e-6
     assert rep["accuracy"]["replay_matches_closed_loop_m"] == 0.0
     assert json.loads(capsys.readouterr().out)["vehicle"] == "cf21"
+    fl = rep["fused_vs_loop"]
+    for key in ("single_logged_realtime_factor", "closed_loop_vehicle_steps_per_s_24"):
+        for engine in ("fused", "loop"):
+            fig = fl[key][engine]
+            assert fig["runs"] >= 2 and 0 < fig["median"] <= fig["best"]
+            assert fig["stall_corrected_median"] >= fig["median"]  # pauses only ever left out
+    assert fl["single_logged_realtime_factor"]["target"] == 1000.0
