@@ -23,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of this benchmark (prefixed ``--mc-``)."""
     p.add_argument("--mc-n", type=int, default=1_000_000, help="Monte Carlo vehicles")
     p.add_argument("--mc-duration", type=float, default=10.0, help="simulated seconds each")
-    p.add_argument("--mc-chunk", type=int, default=20_000, help="vehicles per chunk")
+    p.add_argument("--mc-chunk", type=int, default=5000, help="vehicles per chunk")
     p.add_argument("--mc-workers", type=int, default=2, help="LocalCluster worker processes")
     p.add_argument("--mc-address", default=None, help="existing Dask scheduler instead")
 
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> dict:
     if getattr(args, "name", None) == "all" and n == 1_000_000:
         n = 20_000  # `cfindi bench all` must stay minutes, not hours (ask for --mc-n explicitly)
     dur = 2.0 if quick else float(getattr(args, "mc_duration", 10.0))
-    chunk = 500 if quick else int(getattr(args, "mc_chunk", 20_000))
+    chunk = 500 if quick else int(getattr(args, "mc_chunk", 5000))
     workers = int(getattr(args, "mc_workers", 2))
     address = getattr(args, "mc_address", None)
     spec = mc.MonteCarloSpec(load_vehicle("thesis"), n=n, duration=dur)

@@ -46,7 +46,8 @@ class MonteCarloSpec:
     sensors: SensorConfig = field(default_factory=SensorConfig.crazyflie)
     plant_rate_hz: float = 1000.0
     wind: tuple[float, float, float] = (0.0, 0.0, 0.0)  #: [m/s] world NED
-    log_every: int = 25                 #: controller ticks between the samples used for metrics
+    log_every: int = 50                 #: controller ticks between the samples used for metrics
+    #: (a chunk holds its logs: ~n_chunk x duration x 500/log_every x 400 B, 200 MB for 5000 x 10 s)
 
     def __post_init__(self) -> None:
         if not (isinstance(self.n, (int, np.integer)) and self.n >= 1):
