@@ -3,7 +3,8 @@
 Same spec (thesis INDI 500 Hz + RK4 1 kHz, Crazyflie sensor noise, +-20 % parameters) run
 (1) in this process with one numba thread, (2) in this process with every core (prange),
 (3) on a LocalCluster of ``--mc-workers`` single-thread worker processes, or on the scheduler at
-``--mc-address``. Figures: wall time, vehicle-steps/s (1 kHz plant steps), raw and with the
+``--mc-address`` (cluster start-up and the workers' kernel loading are timed separately, not in
+the run). Figures: wall time, vehicle-steps/s (1 kHz plant steps), raw and with the
 machine stalls seen by cfindi.bench.stalls left out, and the scaling efficiency
 dask / (workers x one-thread in-process). The three runs must give identical per-vehicle
 results (checked). Default N = 10^6 x 10 s takes about an hour per run on 2 cores (`bench all`
@@ -46,13 +47,14 @@ def run(args: argparse.Namespace) -> dict:
     workers = int(getattr(args, "mc_workers", 2))
     address = getattr(args, "mc_address", None)
     spec = mc.MonteCarloSpec(load_vehicle("thesis"), n=n, duration=dur)
+    load_before = os.getloadavg()[0]
     mc.warm_up()
     steps = n * round(dur * spec.plant_rate_hz)
-    # one stall probe per CPU over the whole benchmark (length: estimate from a small run)
+    # stall probes per run, sized from the previous run (first: a one-chunk run scaled up);
+    # a run that outlasts its probes is corrected only for the probed part (conservative)
     t = time.perf_counter()
     mc.run(mc.MonteCarloSpec(spec.vehicle, n=min(n, chunk), duration=dur), chunk=chunk)
     est = (time.perf_counter() - t) * max(1.0, n / min(n, chunk))
-    probes = stalls.start_probe(est * 4.0 + 60.0)
     runs = {}
     threads = numba.get_num_threads()
     for name, kw, nth in (("in_process_1_thread", {"dask": False}, 1),
@@ -60,17 +62,36 @@ def run(args: argparse.Namespace) -> dict:
                           ("dask", {"dask": address if address else True, "workers": workers},
                            threads)):
         numba.set_num_threads(nth)
+        client = cluster = None
+        if name == "dask":  # cluster start-up timed on its own, not in the run
+            from distributed import Client
+
+            from cfindi.sim import montecarlo_dask as md
+
+            c0 = time.monotonic()
+            cluster = None if address else md.local_cluster(workers)
+            client = Client(address or cluster)
+            client.wait_for_workers(1 if address else workers, timeout=120)
+            client.run(mc.warm_up)  # every worker loads the numba cache before the clock starts
+            start_s = time.monotonic() - c0
+        probes = stalls.start_probe(est * 1.3 + 10.0)
         t0 = time.monotonic()
-        res, info = mc.run(spec, chunk=chunk, **kw)
-        runs[name] = (t0, time.monotonic(), res, info)
+        res, info = mc.run(spec, chunk=chunk, client=client, **kw)
+        t1 = time.monotonic()
+        if client is not None:
+            info["cluster_start_and_warm_up_s"] = start_s
+            client.close()
+            if cluster is not None:
+                cluster.close()
+        runs[name] = (t0, t1, res, info, stalls.read_report(probes, timeout=est * 1.3 + 60.0))
+        est = t1 - t0
     numba.set_num_threads(threads)
-    rep = stalls.read_report(probes, timeout=est * 4.0 + 120.0)
     out: dict = {"n": n, "duration_s": dur, "chunk": chunk, "vehicle_steps": float(steps),
-                 "load_average_before": os.getloadavg()[0], "numba_threads": threads,
+                 "load_average_before": load_before, "numba_threads": threads,
                  "what": "thesis INDI 500 Hz + RK4 1 kHz float64, Crazyflie sensor noise, "
                          "+-20 % mass/inertia/thrust; counted in 1 kHz plant steps"}
     base = runs["in_process_1_thread"][2]
-    for name, (t0, t1, res, info) in runs.items():
+    for name, (t0, t1, res, info, rep) in runs.items():
         wall = t1 - t0
         stall = _stall_in(t0, t1, rep)
         out[name] = {"wall_s": wall, "vehicle_steps_per_s": steps / wall,
@@ -78,13 +99,14 @@ def run(args: argparse.Namespace) -> dict:
                      "vehicle_steps_per_s_stall_corrected": steps / max(wall - stall, 1e-9),
                      "identical_to_in_process": all(np.array_equal(res[k], base[k], equal_nan=True)
                                                     for k in base),
-                     "executor": info.get("executor"), "workers": info.get("workers")}
+                     "executor": info.get("executor"), "workers": info.get("workers"),
+                     "cluster_start_and_warm_up_s": info.get("cluster_start_and_warm_up_s")}
     one = out["in_process_1_thread"]["vehicle_steps_per_s"]
     k = out["dask"]["workers"] or workers
     out["scaling_efficiency"] = out["dask"]["vehicle_steps_per_s"] / (k * one)
     out["scaling_efficiency_stall_corrected"] = (
         out["dask"]["vehicle_steps_per_s_stall_corrected"]
         / (k * out["in_process_1_thread"]["vehicle_steps_per_s_stall_corrected"]))
-    out["stalls"] = rep.summary()
+    out["stalls"] = {name: r[4].summary() for name, r in runs.items()}
     out["load_average_after"] = os.getloadavg()[0]
     return out

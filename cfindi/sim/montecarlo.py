@@ -135,11 +135,12 @@ def _merge(parts: list[dict[str, np.ndarray]], n: int) -> dict[str, np.ndarray]:
 
 def run(spec: MonteCarloSpec, *, chunk: int = 2000, dask: str | None | bool = False,
         progress: Callable[[int, int], None] | None = None, retries: int = 2,
-        workers: int = 2) -> tuple[dict[str, np.ndarray], dict]:
+        workers: int = 2, client=None) -> tuple[dict[str, np.ndarray], dict]:
     """Run ``spec`` in chunks: in process (``dask=False``), on the Dask scheduler at address
     ``dask`` (str), or on a new local cluster of ``workers`` single-thread processes
     (``dask=None`` or ``True``). ``progress(done, total)`` after each chunk. A chunk whose worker
-    is lost is re-run (up to ``retries`` times) elsewhere. Returns (per-vehicle arrays, info)."""
+    is lost is re-run (up to ``retries`` times) elsewhere; ``client``: an existing
+    ``distributed.Client`` to use instead. Returns (per-vehicle arrays, info)."""
     parts_idx = chunks(spec.n, chunk)
     t0 = time.perf_counter()
     info: dict = {"n": spec.n, "chunks": len(parts_idx), "chunk": chunk, "seed": spec.seed}
@@ -155,7 +156,7 @@ def run(spec: MonteCarloSpec, *, chunk: int = 2000, dask: str | None | bool = Fa
 
         parts = montecarlo_dask.run_chunks(spec, parts_idx, None if dask is True else dask,
                                            progress=progress, retries=retries, workers=workers,
-                                           info=info)
+                                           info=info, client=client)
     info["wall_s"] = time.perf_counter() - t0
     info["chunk_compute_s"] = float(sum(p["wall_s"][0] for p in parts))
     out = _merge(parts, spec.n)
