@@ -59,7 +59,7 @@ def test_cli_chunked_run_writes_per_vehicle_results(tmp_path, capsys):
     assert "montecarlo: 3/3 chunks" in capsys.readouterr().err
 
 
-def test_dask_local_cluster_survives_a_killed_worker():
+def test_dask_local_cluster_survives_a_killed_worker(tmp_path, capsys):
     distributed = pytest.importorskip("distributed")
     from cfindi.sim import montecarlo_dask as md
 
@@ -85,5 +85,13 @@ def test_dask_local_cluster_survives_a_killed_worker():
         th.join(timeout=300)
         assert not th.is_alive()
         assert victim not in client.scheduler_info()["workers"]  # that worker is gone
+        # the CLI on an existing scheduler (by address) gives the in-process numbers too
+        rc = main(["sim", "montecarlo", "--n", "12", "--chunk", "5", "--duration", "1.0",
+                   "--dask", cluster.scheduler_address, "--out", str(tmp_path)])
+        assert rc == 0 and "montecarlo: 3/3 chunks" in capsys.readouterr().err
+        cli = dict(np.load(tmp_path / "montecarlo_vehicles.npz"))
+        direct, _ = mc.run(mc.MonteCarloSpec(load_vehicle("thesis"), n=12, duration=1.0),
+                           chunk=12)
+        _equal(cli, direct)
     assert progress[-1] == len(parts)
     _equal(mc._merge(out["parts"], spec.n), ref)
