@@ -163,3 +163,19 @@ def test_counter_streams_follow_their_definition():
     counter_normals(5, 11, 3, z)
     u1, u2 = 1.0 - _py_uniform(5, 11, 7, 4), _py_uniform(5, 11, 8, 4)
     assert z[4] == pytest.approx(math.sqrt(-2 * math.log(u1)) * math.cos(2 * math.pi * u2), rel=1e-15)
+
+
+def test_per_vehicle_references_identical():
+    """Each of 10 vehicles gets its own position step: same numbers, and each reaches its own."""
+    v = load_vehicle("thesis")
+    n, ticks = 10, 1500
+    ref = np.zeros((ticks, n, N_REF))
+    ref[:, :, 2] = -1.0
+    ref[100:, :, 0] = np.linspace(-0.5, 0.5, n)
+
+    def run(engine):
+        return simulate(make_controller("thesis", v), v, duration=3.0, reference=ref, batch=n,
+                        x0=hover_state(v, (0, 0, -1.0)), engine=engine, log_every=10)
+    a, b = _both(run)
+    _same(a, b)
+    assert np.allclose(b.x_final[:, 0], np.linspace(-0.5, 0.5, n), atol=0.02)
