@@ -15,8 +15,9 @@
   >= 1000x real time) and N = ``--sim-big`` (default 10 000) closed loop without logging
   (target >= 5e6 vehicle-steps/s, 1 kHz plant steps). Runs repeat for a wall-time window with
   one stall probe per CPU (cfindi/bench/stalls.py); each figure is given raw and with the
-  paused time inside each run left out (the least-paused CPU's probe gaps: conservative), as best and median, and per CPU-second of this process
-  (summed over its threads: what one core does, whatever else runs).
+  paused time inside each run left out (the least-paused CPU's probe gaps: conservative), as
+  best and median, and per CPU-second of this process (summed over its threads: what one core
+  does, whatever else runs).
 * ``accuracy``: max position error over a 1 m x step (controller at 500 Hz, identical command
   sequence) of the 1 kHz RK4 plant vs a reference plant at 64 kHz (RK4, 64 substeps per ms).
 All timings are wall-clock (time.perf_counter) on this machine; other processes share the 2 cores,
