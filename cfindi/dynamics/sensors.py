@@ -102,36 +102,40 @@ class SensorConfig:
 
 
 @njit(cache=True, fastmath=False, nogil=True)
+def measure1(xi, sfi, z, cfg, vbat, o):
+    """One vehicle's flat measurement o (N_MEAS,) from state xi (17,), body specific force
+    sfi (3,) [m/s^2], standard-normal draws z (N_NOISE,), config cfg (13,), vbat [V]."""
+    for k in range(3):
+        o[k] = xi[k] + cfg[3] * z[9 + k]
+        o[3 + k] = xi[3 + k] + cfg[4] * z[12 + k]
+        o[10 + k] = xi[10 + k] + cfg[6 + k] + cfg[0] * z[k]
+        o[13 + k] = sfi[k] + cfg[9 + k] + cfg[1] * z[3 + k]
+    # attitude: q (x) dq with dq the quaternion of the small rotation vector att_std * z
+    qx, qy, qz, qw = xi[6], xi[7], xi[8], xi[9]
+    ax, ay, az = cfg[2] * z[6], cfg[2] * z[7], cfg[2] * z[8]
+    ang = np.sqrt(ax * ax + ay * ay + az * az)
+    if ang > 0.0:
+        s = np.sin(0.5 * ang) / ang
+        bx, by, bz, bw = ax * s, ay * s, az * s, np.cos(0.5 * ang)
+        o[6] = qw * bx + qx * bw + qy * bz - qz * by
+        o[7] = qw * by - qx * bz + qy * bw + qz * bx
+        o[8] = qw * bz + qx * by - qy * bx + qz * bw
+        o[9] = qw * bw - qx * bx - qy * by - qz * bz
+    else:
+        o[6], o[7], o[8], o[9] = qx, qy, qz, qw
+    for j in range(4):
+        o[16 + j] = xi[13 + j] + cfg[5] * z[15 + j] if cfg[12] != 0.0 else np.nan
+    o[20] = vbat
+
+
+@njit(cache=True, fastmath=False, nogil=True)
 def fill_measurement_kernel(x, sf, noise, cfg, vbat, out):
     """Flat measurements out (n, N_MEAS) from states x (n, 17), specific force sf (n, 3),
     standard-normal draws noise (n|1, N_NOISE) (zeros -> ideal), config cfg (13,), vbat [V]."""
     n = x.shape[0]
     nn = 1 if noise.shape[0] > 1 else 0
     for i in range(n):
-        xi = x[i]
-        z = noise[i * nn]
-        o = out[i]
-        for k in range(3):
-            o[k] = xi[k] + cfg[3] * z[9 + k]
-            o[3 + k] = xi[3 + k] + cfg[4] * z[12 + k]
-            o[10 + k] = xi[10 + k] + cfg[6 + k] + cfg[0] * z[k]
-            o[13 + k] = sf[i, k] + cfg[9 + k] + cfg[1] * z[3 + k]
-        # attitude: q (x) dq with dq the quaternion of the small rotation vector att_std * z
-        qx, qy, qz, qw = xi[6], xi[7], xi[8], xi[9]
-        ax, ay, az = cfg[2] * z[6], cfg[2] * z[7], cfg[2] * z[8]
-        ang = np.sqrt(ax * ax + ay * ay + az * az)
-        if ang > 0.0:
-            s = np.sin(0.5 * ang) / ang
-            bx, by, bz, bw = ax * s, ay * s, az * s, np.cos(0.5 * ang)
-            o[6] = qw * bx + qx * bw + qy * bz - qz * by
-            o[7] = qw * by - qx * bz + qy * bw + qz * bx
-            o[8] = qw * bz + qx * by - qy * bx + qz * bw
-            o[9] = qw * bw - qx * bx - qy * by - qz * bz
-        else:
-            o[6], o[7], o[8], o[9] = qx, qy, qz, qw
-        for j in range(4):
-            o[16 + j] = xi[13 + j] + cfg[5] * z[15 + j] if cfg[12] != 0.0 else np.nan
-        o[20] = vbat
+        measure1(x[i], sf[i], noise[i * nn], cfg, vbat, out[i])
 
 
 def measure_flat(x: np.ndarray, specific_force: np.ndarray, config: SensorConfig = SensorConfig(),
@@ -166,3 +170,54 @@ def measure(x: np.ndarray, specific_force: np.ndarray, config: SensorConfig = Se
     return Measurement(gyro=m[..., MEAS_GYRO], accel=m[..., MEAS_ACC], quat=quat,
                        euler=quat_to_euler(quat), pos=m[..., MEAS_POS], vel=m[..., MEAS_VEL],
                        rotor_speed=m[..., MEAS_ROTOR])
+
+
+# ----- counter-based noise (per-vehicle streams independent of the batch) ------------------
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _mix64(z):
+    """splitmix64 finaliser (uint64 -> uint64, a bijection with good avalanche)."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _vehicle_key(seed, vid):
+    return _mix64(np.uint64(seed) * _GOLDEN + np.uint64(vid))
+
+
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _keyed_uniform(key, stream, k):
+    h = _mix64(key + np.uint64(stream) * _GOLDEN + np.uint64(k))
+    return float(h >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def counter_uniform(seed, vid, stream, k):
+    """Uniform draw in [0, 1) that is a pure function of (seed, vehicle id, stream, k) (ints >= 0)."""
+    return _keyed_uniform(_vehicle_key(seed, vid), stream, k)
+
+
+@njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
+def counter_normals(seed, vid, m, z):
+    """z (N_NOISE,) <- standard-normal draws of sample ``m`` of vehicle ``vid`` (Box-Muller on
+    counter_uniform streams 1 + 2m and 2 + 2m): the same numbers whatever batch or chunk the
+    vehicle is simulated in."""
+    key = _vehicle_key(seed, vid)
+    for c in range(0, z.shape[0], 2):
+        u1 = 1.0 - _keyed_uniform(key, 1 + 2 * m, c)  # (0, 1]
+        u2 = _keyed_uniform(key, 2 + 2 * m, c)
+        r = np.sqrt(-2.0 * np.log(u1))
+        z[c] = r * np.cos(2.0 * np.pi * u2)
+        if c + 1 < z.shape[0]:
+            z[c + 1] = r * np.sin(2.0 * np.pi * u2)
+
+
+@njit(cache=True, fastmath=False, nogil=True)
+def counter_normals_batch(seed, ids, m, out):
+    """out (n, N_NOISE) <- :func:`counter_normals` of sample ``m`` for vehicle ids (n,)."""
+    for i in range(ids.shape[0]):
+        counter_normals(seed, ids[i], m, out[i])

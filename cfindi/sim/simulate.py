@@ -19,11 +19,13 @@ from cfindi.control.base import (
 from cfindi.dynamics import actuators
 from cfindi.dynamics.disturbances import Disturbance
 from cfindi.dynamics.plant import PlantStepper, specific_force
-from cfindi.dynamics.sensors import N_MEAS, N_NOISE, SensorConfig, fill_measurement_kernel
+from cfindi.dynamics.sensors import (
+    N_MEAS, N_NOISE, SensorConfig, counter_normals_batch, fill_measurement_kernel,
+)
 from cfindi.dynamics.state import NDIST, NP, NX, P_KF1, P_KF2, hover_state, pack_params
 from cfindi.errors import ConfigError
 from cfindi.params.vehicle import VehicleParams
-from cfindi.sim import _loop
+from cfindi.sim import _fused, _loop
 from cfindi.sim.result import ExitStatus, SimResult
 
 
@@ -71,7 +73,9 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
              seed: int | None = 0, plant_rate_hz: float = 1000.0, rk4_substeps: int = 1,
              batch: int | tuple[int, ...] | None = None, vbat: float | None = None,
              log_every: int = 1, record_ctrl: bool = True, limits: SimLimits = SimLimits(),
-             stop_on_failure: bool = True) -> SimResult:
+             stop_on_failure: bool = True, engine: str = "auto",
+             noise_ids: np.ndarray | None = None,
+             packed_params: np.ndarray | None = None) -> SimResult:
     """Run ``controller`` on the plant with ``params`` for ``duration`` seconds.
 
     * ``params``: plant parameters, or one per vehicle (the controller keeps its own model).
@@ -82,7 +86,21 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
       plant step. ``log_every``: record every k-th controller tick (0: only the final state).
     * ``vbat``: battery voltage [V] seen by PWM controllers and the measurement (default: the
       vehicle's nominal voltage, NaN for vehicles without a motor map).
+    * ``engine``: ``"fused"`` (one compiled loop, thesis INDI only), ``"loop"`` (one kernel call
+      per component and tick, any controller) or ``"auto"`` (fused when possible). Both give
+      bitwise-identical results (tests/sim/test_fused.py).
+    * ``noise_ids``: (n,) distinct ints >= 0, one per vehicle: sensor noise from per-vehicle
+      counter streams keyed by (``seed``, id), so a vehicle's noise does not depend on the batch
+      it runs in (Monte Carlo chunks; fused engine only). Default: one numpy Generator stream.
+    * ``packed_params``: (n, NP) per-vehicle plant parameters (cfindi.dynamics.state layout)
+      used instead of packing ``params`` (which then only names the vehicle and gives gravity
+      and the motor map): large Monte Carlo batches without n VehicleParams objects.
     """
+    if engine not in ("auto", "fused", "loop"):
+        raise ConfigError(f"engine must be 'auto', 'fused' or 'loop', got {engine!r}")
+    fusable = type(controller).__name__ == "ThesisINDI" and controller.output == OUTPUT_ROTOR_SPEED
+    if engine == "fused" and not fusable:
+        raise ConfigError(f"the fused engine runs the thesis INDI only, not {controller.name!r}")
     if not (duration > 0 and np.isfinite(duration)):
         raise ConfigError(f"duration must be a positive number of seconds, got {duration}")
     plist = [params] if isinstance(params, VehicleParams) else list(params)
@@ -112,7 +130,12 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
     n = int(np.prod(bshape)) if bshape else 1
     if len(plist) not in (1, n):
         raise ConfigError(f"{len(plist)} parameter sets for a batch of {n}")
-    packed = pack_params(plist[0] if len(plist) == 1 else plist).reshape(-1, NP)
+    if packed_params is not None:
+        packed = np.ascontiguousarray(packed_params, dtype=np.float64).reshape(-1, NP)
+        if packed.shape[0] not in (1, n) or len(plist) != 1:
+            raise ConfigError(f"packed_params needs 1 or {n} rows of {NP} and one VehicleParams")
+    else:
+        packed = pack_params(plist[0] if len(plist) == 1 else plist).reshape(-1, NP)
     x = np.array(np.broadcast_to(hover_state(p0) if x0 is None else np.asarray(x0, float),
                                  (*bshape, NX)), dtype=np.float64).reshape(n, NX)
     sensors = SensorConfig.ideal() if sensors is None else sensors
@@ -139,7 +162,18 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
     cfg = sensors.vector()
     noisy = not sensors.noiseless
     block = max(1, min(n_ticks + 1, (1 << 21) // (n * N_NOISE))) if noisy else 1
-    noise = rng.standard_normal((block, n, N_NOISE)) if noisy else np.zeros((1, 1, N_NOISE))
+    if noise_ids is not None:
+        noise_ids = np.ascontiguousarray(noise_ids, dtype=np.int64).reshape(-1)
+        if noise_ids.shape != (n,) or (n and noise_ids.min() < 0) or seed is None or seed < 0:
+            raise ConfigError(f"noise_ids needs {n} ids >= 0 and a seed >= 0")
+        if engine == "loop" or not fusable:
+            raise ConfigError("per-vehicle noise streams (noise_ids) need the fused engine")
+        block = 1
+    if noisy and noise_ids is not None:
+        noise = np.empty((1, n, N_NOISE))
+        counter_normals_batch(int(seed), noise_ids, 0, noise[0])
+    else:
+        noise = rng.standard_normal((block, n, N_NOISE)) if noisy else np.zeros((1, 1, N_NOISE))
     sf = np.ascontiguousarray(specific_force(x, x[:, 13:17], params=packed,
                                              dist=d_all[0, 0]).reshape(n, 3))
     meas = np.empty((n, N_MEAS))
@@ -167,40 +201,59 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
     j = 0
     wall0 = _time.perf_counter()
     k_done = 0
-    for k in range(n_ticks):
-        r_k = ref_rows[k]
-        controller.step_inplace(cs, meas, r_k, u)
-        if controller.output == OUTPUT_PWM:
-            actuators.pwm_to_rotor_speed_kernel(u, vbat, vmotor2thrust, kf, w_cmd)
-        if log_every and k % log_every == 0:
-            Lidx[j] = k
-            Lx[j] = x
-            Lm[j] = meas
-            Lsf[j] = stepper.sf if stepper.parallel else sf
-            Lu[j] = u
-            Lw[j] = w_cmd
-            if Lc is not None:
-                Lc[j] = cs2
-            j += 1
-        d_k = d_all[k if d_all.shape[0] > 1 else 0]
-        if noisy:
-            b = (k + 1) % block
-            if b == 0:
-                noise = rng.standard_normal((block, n, N_NOISE))
-            z = noise[b]
-        else:
-            z = noise[0]
-        if stepper.parallel:
-            stepper.advance(x, w_cmd, d_k, True)
-            running = _loop.check_status(x, prev, r_k, lim, (k + 1) * dt, status, status_time)
-            fill_measurement_kernel(x, stepper.sf, z, cfg, vbat, meas)
-        else:
-            running = _loop.tick_serial(x, w_cmd, d_k, stepper.p, dt, stepper.substeps, sf, z,
-                                        cfg, vbat, meas, prev, r_k, lim, (k + 1) * dt, status,
-                                        status_time)
-        k_done = k + 1
-        if stop_on_failure and running == 0:
-            break
+    if fusable and engine != "loop":
+        def draw():
+            return rng.standard_normal((block, n, N_NOISE))
+
+        k_done = _fused.run(controller, n_ticks=n_ticks, dt=dt, substeps=stepper.substeps, x=x,
+                            cs=cs2, meas=meas, u=u, sf=sf, prev=prev, status=status,
+                            status_time=status_time, packed=stepper.p, d_all=d_all,
+                            ref_rows=ref_rows, noise=noise,
+                            draw_noise=draw if noisy and noise_ids is None else None,
+                            noise_ids=noise_ids if noisy else None, seed=seed or 0,
+                            block=block, cfg=cfg, vbat=float(vbat), lim=lim,
+                            log_every=int(log_every),
+                            logs=(Lx, Lu, Lm, Lsf, Lc if Lc is not None else
+                                  np.empty((0, n, cs2.shape[1]))),
+                            stop_on_failure=stop_on_failure)
+        j = (k_done + log_every - 1) // log_every if log_every > 0 else 0
+        Lidx[:j] = np.arange(j) * log_every
+        Lw[:j] = Lu[:j]
+    else:
+        for k in range(n_ticks):
+            r_k = ref_rows[k]
+            controller.step_inplace(cs, meas, r_k, u)
+            if controller.output == OUTPUT_PWM:
+                actuators.pwm_to_rotor_speed_kernel(u, vbat, vmotor2thrust, kf, w_cmd)
+            if log_every and k % log_every == 0:
+                Lidx[j] = k
+                Lx[j] = x
+                Lm[j] = meas
+                Lsf[j] = stepper.sf if stepper.parallel else sf
+                Lu[j] = u
+                Lw[j] = w_cmd
+                if Lc is not None:
+                    Lc[j] = cs2
+                j += 1
+            d_k = d_all[k if d_all.shape[0] > 1 else 0]
+            if noisy:
+                b = (k + 1) % block
+                if b == 0:
+                    noise = rng.standard_normal((block, n, N_NOISE))
+                z = noise[b]
+            else:
+                z = noise[0]
+            if stepper.parallel:
+                stepper.advance(x, w_cmd, d_k, True)
+                running = _loop.check_status(x, prev, r_k, lim, (k + 1) * dt, status, status_time)
+                fill_measurement_kernel(x, stepper.sf, z, cfg, vbat, meas)
+            else:
+                running = _loop.tick_serial(x, w_cmd, d_k, stepper.p, dt, stepper.substeps, sf, z,
+                                            cfg, vbat, meas, prev, r_k, lim, (k + 1) * dt, status,
+                                            status_time)
+            k_done = k + 1
+            if stop_on_failure and running == 0:
+                break
     wall = _time.perf_counter() - wall0
     idx = Lidx[:j]
     ctrl = {}
@@ -221,7 +274,7 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
             "simulated_s": k_done * dt, "log_every": int(log_every), "seed": seed,
             "gravity": p0.gravity, "vbat": vbat, "wall_s": wall,
             "realtime_factor": (k_done * dt / wall) if wall > 0 else float("inf"),
-            "batch_shape": list(bshape), "sensors": sensors.__dict__,
+            "batch_shape": list(bshape), "engine": "fused" if fusable and engine != "loop" else "loop", "sensors": sensors.__dict__,
             "overall_status": ExitStatus(int(status.max())).name}
     return SimResult(t=idx * dt, x=shp(Lx, NX), u=shp(Lu, 4), rotor_cmd=shp(Lw, 4), ref=ref_log,
                      meas=shp(Lm, N_MEAS), sf=shp(Lsf, 3), dist=d_log,
