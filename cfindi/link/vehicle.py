@@ -31,6 +31,7 @@ from cflib.crazyflie import Crazyflie
 
 from cfindi.errors import LinkError, LinkTimeout
 from cfindi.link.backend import init_drivers, scheme_of
+from cfindi.link.cflib_compat import defer_link_errors, release_param_fetchers, silence_commander
 from cfindi.link.commands import VehicleCommands
 from cfindi.link.events import Signal
 from cfindi.link.params import ParamClient
@@ -39,53 +40,6 @@ from cfindi.link.streamer import SetpointStreamer
 from cfindi.link.telemetry import Telemetry
 
 _log = logging.getLogger(__name__)
-
-
-def _release_cflib_fetchers(cf: Crazyflie) -> None:
-    """End cflib's param extended-type fetcher of an abandoned link.
-
-    cflib 0.1.34 starts a ``_ExtendedTypeFetcher`` thread during the param TOC download; if the
-    link dies mid-fetch it waits for a reply forever (UDP never retransmits), keeping the dead
-    Crazyflie alive. Its own ``_close()`` is the documented way out of that wait.
-    """
-    for t in threading.enumerate():
-        if type(t).__name__ == "_ExtendedTypeFetcher" and getattr(t, "_cf", None) is cf:
-            try:
-                t._close()  # noqa: SLF001 - cflib has no public handle for this thread
-            except Exception as exc:  # noqa: BLE001
-                _log.debug("extended-type fetcher close: %s", exc)
-
-
-def _defer_link_errors(cf: Crazyflie) -> None:
-    """Run cflib's link-error handler on its own thread, once per link.
-
-    cflib 0.1.34 calls it inside ``Crazyflie.send_packet`` with the send lock held when a send
-    fails (the peer is gone: UDP port unreachable); the handler fires ``disconnected``, whose
-    ``link_statistics.stop()`` joins the ping thread — which waits for that same send lock: any
-    send on a dead link (a log-block delete, a setpoint) deadlocked the sending thread. Deferred,
-    the send returns and the handler runs unchanged (close the driver, connection_lost/failed).
-    Later errors of a link already being handled are dropped (its receive thread repeats them
-    until the handler stops it).
-    """
-    handler = cf._link_error_cb  # noqa: SLF001 - open_link() passes this to the driver
-    seen_lock, run_lock = threading.Lock(), threading.Lock()
-    handled: list[Any] = []  # the driver whose error is (being) handled
-
-    def deferred(errmsg: str) -> None:
-        link = cf.link
-        with seen_lock:
-            if handled and handled[0] is link:
-                return
-            handled[:] = [link]
-
-        def run() -> None:
-            with run_lock:  # one handler at a time (a later link's error waits for this one)
-                if cf.link is link:  # not already closed by close_link()
-                    handler(errmsg)
-
-        threading.Thread(target=run, name="cfindi-cflib-link-error", daemon=True).start()
-
-    cf._link_error_cb = deferred  # noqa: SLF001
 
 
 def _close_in_background(cf: Crazyflie, *, silent: bool) -> threading.Event:
@@ -100,10 +54,10 @@ def _close_in_background(cf: Crazyflie, *, silent: bool) -> threading.Event:
         try:
             cf.link_statistics.stop()
             if silent:
-                cf.commander.send_setpoint = lambda *a, **k: None
+                silence_commander(cf)
             cf.close_link()
             if silent:
-                _release_cflib_fetchers(cf)
+                release_param_fetchers(cf)
         except Exception as exc:  # noqa: BLE001 - the link may be half gone already
             _log.debug("close_link: %s", exc)
         finally:
@@ -281,7 +235,7 @@ class Vehicle(VehicleCommands):
             if not _close_in_background(cf, silent=False).wait(timeout):
                 _log.warning("%s: cflib close_link did not return within %.1f s; link abandoned",
                              self.uri, timeout)
-                _release_cflib_fetchers(cf)
+                release_param_fetchers(cf)
         self._set_state(LinkState.CLOSED)
 
     def __enter__(self) -> Vehicle:
@@ -294,7 +248,7 @@ class Vehicle(VehicleCommands):
 
     # -- cflib callbacks (cflib threads) ------------------------------------------------------
     def _wire(self, cf: Crazyflie) -> None:
-        _defer_link_errors(cf)
+        defer_link_errors(cf)
         cf.fully_connected.add_callback(lambda uri: self._connected_ev.set())
         cf.connection_failed.add_callback(self._on_failed)
         cf.connection_lost.add_callback(lambda uri, msg: self._on_lost(f"cflib: {msg}"))

@@ -164,7 +164,7 @@ def test_close_returns_on_time_when_cflib_close_link_hangs(vehicle, caplog):
 def test_close_after_the_vehicle_vanished_is_quick(vehicle, mock_cf):
     # stopping the stream sends a log-block delete to the dead port: the send fails, and cflib
     # 0.1.34 handled that error under its send lock by joining the ping thread that waits for
-    # the lock (this test hung in 5 of 6 runs before cfindi.link.vehicle._defer_link_errors)
+    # the lock (this test hung in 5 of 6 runs before cfindi.link.cflib_compat.defer_link_errors)
     vehicle.telemetry.subscribe(list(N.POS), rate_hz=100)
     mock_cf.stop()  # the peer is gone (port closed): cflib's receive thread sees errors
     t0 = time.monotonic()

@@ -1,0 +1,128 @@
+"""Every patch of cflib internals, in one place, for the one cflib release it was verified on.
+
+cfindi pins ``cflib==0.1.34`` (pyproject.toml). The functions below reach past cflib's public
+API; each names the private attribute it touches and why. The version is checked when this module
+is imported: another cflib release raises :class:`~cfindi.errors.LinkError` naming the patches
+that are unverified there, unless ``CFINDI_CFLIB_UNCHECKED=1`` is set (then a warning is logged
+and each patch still checks that the attribute it needs exists, raising a clear error if not).
+
+Patches (all verified against cflib 0.1.34):
+
+* :func:`defer_link_errors` wraps ``Crazyflie._link_error_cb`` (the handler ``open_link()``
+  passes to the driver) so it never runs under ``Crazyflie.send_packet``'s lock.
+* :func:`release_param_fetchers` calls ``_ExtendedTypeFetcher._close()`` of an abandoned link
+  (cflib/crazyflie/param.py starts that thread during the param TOC download).
+* :func:`silence_commander` replaces ``cf.commander.send_setpoint`` on one instance, so closing a
+  discarded link does not send cflib's closing zero setpoint.
+"""
+from __future__ import annotations
+
+import importlib.metadata
+import logging
+import os
+import threading
+from typing import Any
+
+from cfindi.errors import LinkError
+
+_log = logging.getLogger(__name__)
+
+#: the cflib release every patch below was verified against (pyproject.toml pins it)
+SUPPORTED_CFLIB = "0.1.34"
+#: the patches of this module, shown when the installed cflib is another release
+PATCHES = (
+    "defer_link_errors: Crazyflie._link_error_cb",
+    "release_param_fetchers: cflib.crazyflie.param._ExtendedTypeFetcher._close()",
+    "silence_commander: Commander.send_setpoint on one instance",
+)
+
+
+def installed_cflib_version() -> str:
+    """Version string of the installed cflib distribution ("" when not installed)."""
+    try:
+        return importlib.metadata.version("cflib")
+    except importlib.metadata.PackageNotFoundError:
+        return ""
+
+
+def check_cflib_version(version: str | None = None, *, unchecked: bool | None = None) -> None:
+    """Raise :class:`LinkError` unless ``version`` (default: installed) is :data:`SUPPORTED_CFLIB`.
+
+    ``unchecked`` (default: ``$CFINDI_CFLIB_UNCHECKED == "1"``) logs a warning instead of raising.
+    """
+    version = installed_cflib_version() if version is None else version
+    if version == SUPPORTED_CFLIB:
+        return
+    if unchecked is None:
+        unchecked = os.environ.get("CFINDI_CFLIB_UNCHECKED") == "1"
+    msg = (f"cflib {version or '(not installed)'} is not supported: cfindi is verified on cflib "
+           f"{SUPPORTED_CFLIB} only; unverified patches of cflib internals: {'; '.join(PATCHES)}. "
+           f"Install cflib=={SUPPORTED_CFLIB}, or set CFINDI_CFLIB_UNCHECKED=1 to try anyway.")
+    if unchecked:
+        _log.warning(msg)
+        return
+    raise LinkError(msg)
+
+
+def _require(obj: Any, attr: str, patch: str) -> Any:
+    if not hasattr(obj, attr):
+        raise LinkError(f"cflib {installed_cflib_version()} has no {type(obj).__name__}.{attr}: "
+                        f"patch {patch!r} needs cflib {SUPPORTED_CFLIB}")
+    return getattr(obj, attr)
+
+
+def release_param_fetchers(cf: Any) -> None:
+    """End cflib's param extended-type fetcher of an abandoned link.
+
+    cflib 0.1.34 starts a ``_ExtendedTypeFetcher`` thread during the param TOC download; if the
+    link dies mid-fetch it waits for a reply forever (UDP never retransmits), keeping the dead
+    Crazyflie alive. Its own ``_close()`` is the way out of that wait.
+    """
+    for t in threading.enumerate():
+        if type(t).__name__ == "_ExtendedTypeFetcher" and getattr(t, "_cf", None) is cf:
+            try:
+                t._close()  # noqa: SLF001 - cflib has no public handle for this thread
+            except Exception as exc:  # noqa: BLE001
+                _log.debug("extended-type fetcher close: %s", exc)
+
+
+def defer_link_errors(cf: Any) -> None:
+    """Run cflib's link-error handler on its own thread, once per link.
+
+    cflib 0.1.34 calls it inside ``Crazyflie.send_packet`` with the send lock held when a send
+    fails (the peer is gone: UDP port unreachable); the handler fires ``disconnected``, whose
+    ``link_statistics.stop()`` joins the ping thread — which waits for that same send lock: any
+    send on a dead link (a log-block delete, a setpoint) deadlocked the sending thread. Deferred,
+    the send returns and the handler runs unchanged (close the driver, connection_lost/failed).
+    Later errors of a link already being handled are dropped (its receive thread repeats them
+    until the handler stops it).
+    """
+    handler = _require(cf, "_link_error_cb", "defer_link_errors")
+    seen_lock, run_lock = threading.Lock(), threading.Lock()
+    handled: list[Any] = []  # the driver whose error is (being) handled
+
+    def deferred(errmsg: str) -> None:
+        link = cf.link
+        with seen_lock:
+            if handled and handled[0] is link:
+                return
+            handled[:] = [link]
+
+        def run() -> None:
+            with run_lock:  # one handler at a time (a later link's error waits for this one)
+                if cf.link is link:  # not already closed by close_link()
+                    handler(errmsg)
+
+        threading.Thread(target=run, name="cfindi-cflib-link-error", daemon=True).start()
+
+    cf._link_error_cb = deferred  # noqa: SLF001
+
+
+def silence_commander(cf: Any) -> None:
+    """Make ``cf.commander.send_setpoint`` a no-op on this instance (a discarded link's
+    ``close_link()`` must not send cflib's closing zero setpoint)."""
+    _require(cf.commander, "send_setpoint", "silence_commander")
+    cf.commander.send_setpoint = lambda *a, **k: None
+
+
+check_cflib_version()
