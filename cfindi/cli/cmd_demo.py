@@ -12,7 +12,6 @@ import argparse
 import json
 import logging
 import time
-from importlib import resources
 from pathlib import Path
 
 DEMO_MISSION = "data/demo.toml"
@@ -20,14 +19,11 @@ DEMO_MISSION = "data/demo.toml"
 
 def load_demo_mission():
     """The packaged demo mission (identical to missions/demo.toml)."""
+    from cfindi import tomlio
     from cfindi.mission.spec import mission_from_dict
 
-    try:
-        import tomllib
-    except ImportError:  # pragma: no cover
-        import tomli as tomllib
-    text = resources.files("cfindi.mission").joinpath(DEMO_MISSION).read_text("utf-8")
-    return mission_from_dict(tomllib.loads(text), source="demo.toml")
+    data = tomlio.load_resource("cfindi.mission", DEMO_MISSION, "demo mission")
+    return mission_from_dict(data, source="demo.toml")
 
 
 def run_demo(out: Path, modes: tuple[str, ...], *, seed: int = 1, quiet: bool = False) -> dict:

@@ -8,19 +8,14 @@ loop uses (one row per vector component), :func:`check_outer_gains` refuses a se
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field, replace
-from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
 from cfindi import frames
+from cfindi import tomlio
 from cfindi.errors import ConfigError
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 Vec3 = tuple[float, float, float]
 
@@ -129,16 +124,7 @@ def gains_from_table(name: str, table: Mapping[str, Any]) -> ThesisGains:
 
 def load_gains(name: str = "thesis", path: str | Path | None = None) -> ThesisGains:
     """Load gain set ``name`` from ``cfindi/control/data/gains.toml`` (or ``path``)."""
-    try:
-        if path is None:
-            text = resources.files("cfindi.control").joinpath("data/gains.toml").read_text("utf-8")
-        else:
-            text = Path(path).read_text(encoding="utf-8")
-        data = tomllib.loads(text)
-    except OSError as exc:
-        raise ConfigError(f"cannot read gain file {path}: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"gain file {path or 'gains.toml'} is not valid TOML: {exc}") from exc
+    data = _read_gain_file(path)
     if name not in data:
         raise ConfigError(f"unknown gain set {name!r}; available: {sorted(data)}")
     return gains_from_table(name, data[name])
@@ -146,14 +132,13 @@ def load_gains(name: str = "thesis", path: str | Path | None = None) -> ThesisGa
 
 def gain_set_names(path: str | Path | None = None) -> list[str]:
     """Names of the gain sets in ``data/gains.toml`` (or ``path``), in file order."""
-    try:
-        if path is None:
-            text = resources.files("cfindi.control").joinpath("data/gains.toml").read_text("utf-8")
-        else:
-            text = Path(path).read_text(encoding="utf-8")
-        return list(tomllib.loads(text))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"cannot read gain file {path or 'gains.toml'}: {exc}") from exc
+    return list(_read_gain_file(path))
+
+
+def _read_gain_file(path: str | Path | None) -> dict[str, Any]:
+    if path is None:
+        return tomlio.load_resource("cfindi.control", "data/gains.toml", "gain file")
+    return tomlio.load_file(path, "gain file")
 
 
 

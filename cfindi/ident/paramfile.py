@@ -15,47 +15,29 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
-import os
-import sys
 from pathlib import Path
 from typing import Any
 
+from cfindi import tomlio
 from cfindi.errors import ConfigError
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
-
-def _fmt(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, float)):
-        f = float(v)
-        if not math.isfinite(f):
-            raise ConfigError(f"refusing to write a non-finite parameter value {v!r}")
-        return repr(int(v)) if isinstance(v, int) else repr(f)
+def _plain(v: Any) -> Any:
+    """``v`` with numpy scalars as Python numbers; ConfigError on a non-finite number."""
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    s = str(v).replace("\\", "\\\\").replace('"', '\\"')
-    return f'"{s}"'
-
-
-def _table(name: str, d: dict[str, Any]) -> str:
-    lines = [f"[{name}]"]
-    lines += [f'"{k}" = {_fmt(v)}' for k, v in sorted(d.items())]
-    return "\n".join(lines) + "\n"
+        return [_plain(x) for x in v]
+    if hasattr(v, "item") and not isinstance(v, (str, bytes)):  # numpy scalar
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        raise ConfigError(f"refusing to write a non-finite parameter value {v!r}")
+    return v
 
 
 def load(path: str | Path) -> dict[str, dict[str, Any]]:
     """All tables of a parameter file (ConfigError if unreadable)."""
-    try:
-        with open(path, "rb") as fh:
-            d = tomllib.load(fh)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read parameter file: {exc}") from exc
-    return d
+    return tomlio.load_file(path, "parameter file")
 
 
 def read_params(path: str | Path) -> dict[str, float]:
@@ -96,9 +78,5 @@ def write_params(path: str | Path, params: dict[str, float], *,
     text = ("# cfindi identified parameters. [params] keys are firmware parameter names and can\n"
             "# be uploaded as is; [ci95] holds 95 % half-widths; [not_uploadable] are firmware\n"
             "# compile-time constants, for information only.\n\n")
-    text += "\n".join(_table(k, v) for k, v in tables.items() if v or k == "params")
-    tmp = path.with_name(path.name + ".tmp")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-    return path
+    tables = {k: dict(sorted(v.items())) for k, v in tables.items() if v or k == "params"}
+    return tomlio.write_atomic(path, text + tomlio.dumps(_plain(tables)))

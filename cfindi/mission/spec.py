@@ -28,19 +28,15 @@ all refused with a :class:`~cfindi.errors.ConfigError` naming the file, step and
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from cfindi import tomlio
 from cfindi.errors import ConfigError
 from cfindi.mission.criteria import Criterion, parse_criteria
 from cfindi.offboard.safety import SafetyConfig
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 MODES = ("onboard", "offboard")
 
@@ -298,10 +294,5 @@ def _log_names(v: Any, source: str) -> tuple[str, ...]:
 def load_mission(path: str | Path) -> Mission:
     """Read and validate a mission TOML file (raises ConfigError, never sends anything)."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"mission file not found: {p}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
+    data = tomlio.load_file(p, "mission file")
     return mission_from_dict(data, source=str(p), base=p.parent)

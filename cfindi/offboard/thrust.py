@@ -9,18 +9,14 @@ Every ThrustMap carries the source of its number.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cfindi import frames
+from cfindi import tomlio
 from cfindi.errors import ConfigError
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 RPYT_MIN, RPYT_MAX = 1000, 60000  # fw crtp_commander_rpyt.c: < 1000 -> 0, capped at 60000
 
@@ -82,10 +78,7 @@ def load_thrust_map(path: str | Path, mass: float) -> ThrustMap:
     ``K_cmd * mass`` [N]. Values may be plain numbers or ``{value = ...}`` tables.
     """
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"cannot read thrust map {p}: {exc}") from exc
+    data = tomlio.load_file(p, "thrust map")
     hit = _find(data, ("K_cmd", "k_cmd", "K_thr", "k_thr"))
     if hit is None:
         raise ConfigError(f"{p}: no K_cmd (or K_thr) entry [m/s^2 per motor unit]")

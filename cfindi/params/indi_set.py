@@ -17,21 +17,17 @@ above Nyquist, ``outerLoopActive = 0`` with its degrees-as-radians bug).
 from __future__ import annotations
 
 import math
-import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cfindi import tomlio
 from cfindi.errors import ConfigError, ParamError
 from cfindi.fw import link_names as N
 from cfindi.fw import names as fwnames
 from cfindi.link.params import ParamInfo, coerce
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 #: plausibility ranges [lo, hi] (inclusive) of the INDI parameters; the sources are the firmware
 #: defaults (fw/names.py) with margins: the physical G1 of a Crazyflie is ~5e-3 (firmware-indi.md
@@ -107,12 +103,7 @@ def param_set_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Para
 def load_param_set(path: str | Path) -> ParamSet:
     """Read an INDI parameter TOML (any accepted layout)."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"parameter file not found: {p}") from exc
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{p}: not a readable TOML file: {exc}") from exc
+    data = tomlio.load_file(p, "parameter file")
     return param_set_from_dict(data, str(p))
 
 

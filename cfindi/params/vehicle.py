@@ -7,20 +7,15 @@ with the vehicle and field name otherwise. SI units throughout (body FRD, world 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field, fields, replace
-from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from cfindi import tomlio
 from cfindi.errors import ConfigError
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover - exercised only on 3.10
-    import tomli as tomllib
 
 #: Spin direction of each rotor as the sign of its angular velocity along body +z (FRD, down):
 #: M1/M3 counter-clockwise seen from above = -z, M2/M4 clockwise = +z (docs/ARCHITECTURE.md).
@@ -223,16 +218,9 @@ def vehicle_from_table(name: str, table: Mapping[str, Any]) -> VehicleParams:
 
 
 def _read_toml(path: Path | None) -> dict[str, Any]:
-    try:
-        if path is None:
-            text = resources.files("cfindi.params").joinpath("data/vehicles.toml").read_text("utf-8")
-        else:
-            text = Path(path).read_text(encoding="utf-8")
-        return tomllib.loads(text)
-    except OSError as exc:
-        raise ConfigError(f"cannot read vehicle file {path}: {exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"vehicle file {path or 'vehicles.toml'} is not valid TOML: {exc}") from exc
+    if path is None:
+        return tomlio.load_resource("cfindi.params", "data/vehicles.toml", "vehicle file")
+    return tomlio.load_file(path, "vehicle file")
 
 
 def available_vehicles(path: str | Path | None = None) -> list[str]:

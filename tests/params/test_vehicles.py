@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from importlib import resources
 
 import pytest
 
@@ -71,8 +72,7 @@ def test_missing_field_and_unknown_vehicle(tmp_path):
 
 
 def test_adding_a_vehicle_is_a_table(tmp_path):
-    text = (_read_toml.__globals__["resources"].files("cfindi.params")
-            .joinpath("data/vehicles.toml").read_text("utf-8"))
+    text = resources.files("cfindi.params").joinpath("data/vehicles.toml").read_text("utf-8")
     extra = text.split("[cf21]")[1].split("[cf21.motor_map]")[0]
     f = tmp_path / "v.toml"
     f.write_text("[heavy]" + extra.replace("value = 0.029,", "value = 0.034,"))
