@@ -19,7 +19,7 @@ import numpy as np
 from cfindi.errors import LinkTimeout, ParamError
 
 if TYPE_CHECKING:
-    from cfindi.link.vehicle import Vehicle
+    from cfindi.link.owner import CfOwner
 
 _INT_RANGES: dict[str, tuple[int, int]] = {
     "int8_t": (-(1 << 7), (1 << 7) - 1), "int16_t": (-(1 << 15), (1 << 15) - 1),
@@ -85,7 +85,7 @@ def _parse(info: ParamInfo, text: str) -> int | float:
 class ParamClient:
     """Typed parameter access for one vehicle (``vehicle.params``)."""
 
-    def __init__(self, vehicle: Vehicle) -> None:
+    def __init__(self, vehicle: CfOwner) -> None:
         self._vehicle = vehicle
 
     def toc(self) -> dict[str, ParamInfo]:

@@ -30,7 +30,7 @@ from cfindi.link.events import Signal
 from cfindi.link.setpoints import AttitudeSetpoint, PositionSetpoint, Setpoint, StopSetpoint
 
 if TYPE_CHECKING:
-    from cfindi.link.vehicle import Vehicle
+    from cfindi.link.owner import CfOwner
 
 _log = logging.getLogger(__name__)
 Producer = Callable[[float], Setpoint | None]
@@ -60,7 +60,7 @@ class SetpointStreamer:
         clock: monotonic clock [s] (injectable for tests).
     """
 
-    def __init__(self, vehicle: Vehicle, rate_hz: float = 100.0, *,
+    def __init__(self, vehicle: CfOwner, rate_hz: float = 100.0, *,
                  clock: Callable[[], float] = time.monotonic) -> None:
         if not 1.0 <= rate_hz <= 500.0:
             raise ValueError("setpoint rate must be within 1..500 Hz")

@@ -26,7 +26,7 @@ from cfindi.link.planner import TelemetryPlan, plan_blocks
 from cfindi.link.ring import RingBuffer
 
 if TYPE_CHECKING:
-    from cfindi.link.vehicle import Vehicle
+    from cfindi.link.owner import CfOwner
 
 _log = logging.getLogger(__name__)
 
@@ -118,7 +118,7 @@ class TelemetryStream:
 class Telemetry:
     """Per-vehicle telemetry manager (owned by :class:`cfindi.link.vehicle.Vehicle`)."""
 
-    def __init__(self, vehicle: Vehicle) -> None:
+    def __init__(self, vehicle: CfOwner) -> None:
         self._vehicle = vehicle
         self._streams: list[TelemetryStream] = []
         self._lock = threading.Lock()

@@ -1,14 +1,15 @@
 """Progress events and the per-flight context the mission steps run on."""
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from cfindi.offboard.safety import Mode
 
 if TYPE_CHECKING:
     from cfindi.mission.recorder import FlightRecorder
-    from cfindi.mission.runner import MissionRunner
     from cfindi.offboard.controller import FlightController
     from cfindi.offboard.reference import ReferenceTrack
 
@@ -25,10 +26,21 @@ class Progress:
     t: float
 
 
+class StepHost(Protocol):
+    """What a Flight needs of the :class:`~cfindi.mission.runner.MissionRunner` running it
+    (a protocol, so that flight.py and steps.py do not import the runner)."""
+
+    clock: Callable[[], float]  #: flight clock [s]
+    _cancel: threading.Event  #: set when the mission is cancelled
+    _wake: threading.Event  #: set to end a wait early
+
+    def _emit(self, step: int, title: str, kind: str, text: str) -> None: ...
+
+
 class Flight:
     """Everything a running step needs (built by the runner)."""
 
-    def __init__(self, runner: MissionRunner, vehicle, ctrl: FlightController,
+    def __init__(self, runner: StepHost, vehicle, ctrl: FlightController,
                  reference: ReferenceTrack, recorder: FlightRecorder) -> None:
         self.runner = runner
         self.vehicle = vehicle

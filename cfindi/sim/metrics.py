@@ -133,7 +133,7 @@ def run_summary(res) -> dict[str, Any]:
                 "exit_status_per_vehicle": [p["exit_status"] for p in per],
                 **{k: [p[k] for p in per] for k in keys},
                 "steps": [p["steps"] for p in per], "realtime_factor": res.info.get("realtime_factor")}
-    from cfindi.sim.result import ExitStatus
+    from cfindi.sim.status import ExitStatus
 
     out: dict[str, Any] = {"exit_status": ExitStatus(int(res.status)).name,
                            "status_time_s": _f(res.status_time)}

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import csv
-import enum
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,15 +11,7 @@ import numpy as np
 
 from cfindi.dynamics.rotations import quat_to_euler, tilt_angle
 from cfindi.errors import ConfigError
-
-
-class ExitStatus(enum.IntEnum):
-    """Per-vehicle outcome of a run (worst wins for a batch)."""
-
-    COMPLETE = 0   #: ran to the end
-    DIVERGED = 1   #: position error or body rate beyond the divergence limits
-    CRASHED = 2    #: hit the floor too fast or too tilted
-    NAN = 3        #: state became non-finite
+from cfindi.sim.status import ExitStatus
 
 
 #: Units of the recorded arrays (frames: world NED, body FRD).
