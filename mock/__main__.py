@@ -8,7 +8,7 @@ from cfindi.errors import CfindiError
 
 
 def main(argv: list[str] | None = None) -> int:
-    from cfindi.cli.cmd_mock import add_mock_arguments, run_mock
+    from mock.cli import add_mock_arguments, run_mock
 
     p = argparse.ArgumentParser(prog="python -m mock", description=__doc__)
     add_mock_arguments(p)

@@ -1,93 +1,10 @@
-"""`cfindi mock`: run N simulated Crazyflies on udp://HOST:PORT..PORT+N-1 until interrupted."""
+"""`cfindi mock`: run N simulated Crazyflies on udp://HOST:PORT..PORT+N-1 until interrupted
+(the options and the run loop are the mock's own: mock/cli.py)."""
 from __future__ import annotations
 
 import argparse
-import signal
-import sys
-import threading
-import time
 
-from cfindi.errors import ConfigError
-
-
-def add_mock_arguments(p: argparse.ArgumentParser) -> None:
-    """Options shared by `cfindi mock` and `python -m mock`."""
-    p.add_argument("--port", type=int, default=19850, help="first UDP port (default 19850)")
-    p.add_argument("--count", type=int, default=1, help="number of instances (consecutive ports)")
-    p.add_argument("--host", default="127.0.0.1",
-                   help="address to bind (default loopback; another address only when asked)")
-    p.add_argument("--vehicle", default="cf21", help="vehicle parameter set (vehicles.toml)")
-    p.add_argument("--speed", default="realtime",
-                   help="realtime | max | a factor such as 2 (sim time vs wall time)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (instance i uses seed+i)")
-    p.add_argument("--controller", type=int, default=0, choices=(0, 1, 3),
-                   help="boot value of stabilizer.controller "
-                        "(0 auto as the firmware, 1 PID, 3 INDI)")
-    p.add_argument("--spacing", type=float, default=0.5, help="start positions along x [m]")
-    p.add_argument("--noise", type=float, default=1.0,
-                   help="sensor/estimate noise scale (0 = ideal)")
-    p.add_argument("--persist", help="JSON file of the persistent-parameter store "
-                                     "(instance i: FILE.i when --count > 1)")
-    p.add_argument("--require-arming", action="store_true",
-                   help="motors need an arming command (CONFIG_MOTORS_REQUIRE_ARMING=y)")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
-    g = p.add_argument_group("fault injection (changeable at run time through sim.* params)")
-    g.add_argument("--loss-in", type=float, default=0.0, help="P(drop a datagram from the client)")
-    g.add_argument("--loss-out", type=float, default=0.0, help="P(drop a datagram to the client)")
-    g.add_argument("--latency-ms", type=float, default=0.0, help="delay of every outgoing datagram")
-    g.add_argument("--jitter-ms", type=float, default=0.0, help="extra uniform 0..J ms delay")
-    g.add_argument("--dup-in", type=float, default=0.0, help="P(process a received datagram twice)")
-    g.add_argument("--dup-out", type=float, default=0.0, help="P(send a datagram twice)")
-
-
-def run_mock(args: argparse.Namespace) -> int:
-    """Start the instances, print their URIs, serve until SIGINT/SIGTERM or --duration."""
-    from mock import MockCrazyflie
-    from mock.faults import FaultConfig
-
-    if args.count < 1 or args.count > 64:
-        raise ConfigError(f"--count {args.count}: use 1..64")
-    if args.speed == "stepped":
-        raise ConfigError("--speed stepped is for in-process tests (MockCrazyflie.advance)")
-    faults = FaultConfig(args.loss_in, args.loss_out, args.latency_ms, args.jitter_ms,
-                         args.dup_in, args.dup_out).validate()
-    mocks = []
-    try:
-        for i in range(args.count):
-            persist = None
-            if args.persist:
-                persist = args.persist if args.count == 1 else f"{args.persist}.{i}"
-            mocks.append(MockCrazyflie(
-                port=args.port + i if args.port else 0, host=args.host, speed=args.speed,
-                faults=faults,
-                persist=persist, vehicle=args.vehicle, seed=args.seed + i,
-                start=(i * args.spacing, 0.0, 0.0), controller=args.controller,
-                noise=args.noise, require_arming=args.require_arming))
-        for m in mocks:
-            print(m.uri, flush=True)
-        stop = threading.Event()
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                signal.signal(sig, lambda *_: stop.set())
-            except ValueError:  # not the main thread
-                pass
-        t_end = time.monotonic() + args.duration if args.duration > 0 else None
-        while not stop.is_set():
-            stop.wait(0.2 if t_end is None else max(0.0, min(0.2, t_end - time.monotonic())))
-            if t_end is not None and time.monotonic() >= t_end:
-                break
-        for m in mocks:
-            srv = m.server
-            print(f"{m.uri}: rx {srv.rx_count} tx {srv.tx_count} datagrams, "
-                  f"{srv.tx_dropped} tx dropped by the OS, {srv.error_count} handler error(s)",
-                  file=sys.stderr)
-            if m.errors:
-                print(f"{m.uri}: {m.server.error_count} handler error(s); first:\n{m.errors[0]}",
-                      file=sys.stderr)
-    finally:
-        for m in mocks:
-            m.stop()
-    return 0
+from mock import add_mock_arguments, run_mock
 
 
 def register(sub: argparse._SubParsersAction) -> None:

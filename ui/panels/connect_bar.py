@@ -206,7 +206,7 @@ class ConnectBar(QtWidgets.QWidget):
         separate = opts.separate.isChecked()
 
         def work(progress: Any) -> Any:
-            from mock.faults import FaultConfig
+            from mock import FaultConfig
 
             faults = FaultConfig(**opts.fault_kwargs()).validate()
             progress(0.2, "starting mock")
@@ -216,7 +216,7 @@ class ConnectBar(QtWidgets.QWidget):
                 return MockProcess(controller=int(opts.controller.currentData()),
                                    seed=int(opts.seed.value()),
                                    faults={k: v for k, v in opts.fault_kwargs().items() if v})
-            from mock.instance import MockCrazyflie
+            from mock import MockCrazyflie
 
             return MockCrazyflie(port=0, speed="realtime", controller=int(opts.controller.currentData()),
                                  seed=int(opts.seed.value()), faults=faults)
