@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cfindi.dynamics.rotations import quat_to_euler, quat_to_euler_scalar
 from cfindi.errors import ConfigError
 
 # =============================== 1. angles ===================================================
@@ -288,14 +289,8 @@ def ned_position_setpoint_to_cflib(pos_ned, yaw_ned):
 
 # =============================== 11. firmware-form controller inputs =========================
 # (added by the control engineer, additively; tests in tests/test_frames_fw.py)
-def quat_ned_to_euler(q):
-    """Body FRD -> NED quaternion [x, y, z, w] (..., 4) -> ZYX Euler (roll, pitch, yaw) [rad]."""
-    q = np.asarray(q, dtype=float)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
+#: Body FRD -> NED quaternion [x, y, z, w] (..., 4) -> ZYX Euler (roll, pitch, yaw) [rad]
+quat_ned_to_euler = quat_to_euler
 
 
 def ned_state_to_fw(pos, vel, quat, pqr, f_frd, g: float = 9.81):
@@ -321,18 +316,16 @@ def _ned_state_to_fw_rows_py(P, V, Q, W, A, g, out):  # pragma: no cover - compi
     :func:`ned_state_to_fw_rows`)."""
     r2d = 180.0 / np.pi
     for k in range(out.shape[0]):
-        x, y, z, w = Q[k, 0], Q[k, 1], Q[k, 2], Q[k, 3]
-        s = 2.0 * (w * y - z * x)
-        s = min(1.0, max(-1.0, s))
+        roll, pitch, yaw = quat_to_euler_scalar(Q[k, 0], Q[k, 1], Q[k, 2], Q[k, 3])
         out[k, 0] = P[k, 0]
         out[k, 1] = -P[k, 1]
         out[k, 2] = -P[k, 2]
         out[k, 3] = V[k, 0]
         out[k, 4] = -V[k, 1]
         out[k, 5] = -V[k, 2]
-        out[k, 6] = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * r2d
-        out[k, 7] = np.arcsin(s) * r2d
-        out[k, 8] = -np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) * r2d
+        out[k, 6] = roll * r2d
+        out[k, 7] = pitch * r2d
+        out[k, 8] = -yaw * r2d
         out[k, 9] = W[k, 0] * r2d
         out[k, 10] = -W[k, 1] * r2d
         out[k, 11] = -W[k, 2] * r2d

@@ -11,6 +11,8 @@ import math
 import numba as nb
 import numpy as np
 
+from cfindi.dynamics.rotations import quat_to_euler_scalar as quat_to_euler  # noqa: F401 - kernels' name
+
 _J = dict(cache=True, fastmath=False)
 
 
@@ -18,17 +20,6 @@ _J = dict(cache=True, fastmath=False)
 def wrap_pi(a: float) -> float:
     """Angle wrapped to [-π, π) [rad]."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-@nb.njit(**_J, inline="always")
-def quat_to_euler(qx: float, qy: float, qz: float, qw: float) -> tuple[float, float, float]:
-    """(φ, θ, ψ) [rad] of a body->NED quaternion (ZYX sequence, θ clipped at ±90°)."""
-    phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    s = 2.0 * (qw * qy - qz * qx)
-    s = min(1.0, max(-1.0, s))
-    theta = math.asin(s)
-    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    return phi, theta, psi
 
 
 @nb.njit(**_J)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from cfindi.dynamics.rotations import quat_to_euler_scalar
 from cfindi.dynamics.state import (
     NDIST, NP, NX, P_DLIN, P_DROT, P_G, P_GYRO, P_I, P_IINV, P_IR, P_KF1, P_KF2, P_KM1, P_KM2,
     P_MASS, P_RX, P_RY, P_SPIN, P_TAU, P_WMAX, P_WMIN,
@@ -180,7 +181,7 @@ def _floor_project_lane(S, j):
             S[R_X + k, j] = 0.0
         for k in range(10, 13):
             S[R_X + k, j] = 0.0
-        yaw = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        yaw = quat_to_euler_scalar(qx, qy, qz, qw)[2]
         S[R_X + 6, j] = 0.0
         S[R_X + 7, j] = 0.0
         S[R_X + 8, j] = np.sin(0.5 * yaw)

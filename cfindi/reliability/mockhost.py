@@ -31,6 +31,7 @@ import threading
 import time
 from typing import Any
 
+from cfindi.dynamics.rotations import quat_to_euler_scalar
 from cfindi.errors import LinkError
 
 
@@ -40,9 +41,7 @@ def _snapshot(m: Any) -> dict:
     body->NED quaternion), PWM, supervisor state name, watchdog mode, setpoint age [ms]."""
     v = m.core.vehicle
     x = v.x[0]
-    qx, qy, qz, qw = (float(a) for a in x[6:10])
-    roll = math.degrees(math.atan2(2 * (qw * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy)))
-    pitch = math.degrees(math.asin(max(-1.0, min(1.0, 2 * (qw * qy - qz * qx)))))
+    roll, pitch, _ = (math.degrees(a) for a in quat_to_euler_scalar(*(float(c) for c in x[6:10])))
     now = v.now_ms()
     age = v.commander.age_ms(now)
     return {"t": time.monotonic(), "sim_t": now / 1e3, "pos": [float(a) for a in x[0:3]],
