@@ -13,7 +13,7 @@ p = gyro.x, q = -gyro.y, r = -gyro.z.
 
 Sections: 1 angles | 2 vectors | 3 quaternions | 4 Euler angles and legacy pitch | 5 body rates |
 6 cflib RPYT setpoint | 7 thrust commands | 8 stateEstimateZ int16 | 9 compressed quaternion
-(codec in cfindi/quatcompress.py) | 10 link-layer helpers | 11 firmware-form controller inputs.
+(cflib's quatcompress codec) | 10 link-layer helpers | 11 firmware-form controller inputs.
 Keep new conversions in the matching section (or a new numbered one) and add their tests.
 """
 from __future__ import annotations
@@ -251,8 +251,38 @@ def frd_rates_to_state_z(pqr):
 
 
 # =============================== 9. compressed quaternion ====================================
-# bit codec in cfindi/quatcompress.py (quatcompress.h), re-exported here
-from cfindi.quatcompress import quat_compress, quat_decompress  # noqa: E402,F401
+# The firmware's quatcompress.h codec (log ``stateEstimateZ.quat``, full-state setpoint packet):
+# cflib's own implementation, batched here.
+def quat_compress(q):
+    """Unit quaternions [x, y, z, w] (..., 4) -> uint32 words (...) as the firmware's
+    quatcompress.h (cflib ``compress_quaternion``): 2 bits index of the largest |component|
+    (made positive), then the other three as sign bit + 9-bit magnitude scaled by 1/sqrt(2)."""
+    from cflib.utils.encoding import compress_quaternion
+
+    q = np.asarray(q, dtype=float)
+    flat = q.reshape(-1, 4)
+    out = np.fromiter((compress_quaternion(v) for v in flat), dtype=np.uint32, count=len(flat))
+    return out.reshape(q.shape[:-1]) if q.ndim > 1 else out[0]
+
+
+def quat_decompress(comp):
+    """Inverse of :func:`quat_compress`: uint32 (...) -> quaternions [x, y, z, w] (..., 4).
+
+    cflib's ``decompress_quaternion`` gives NaN (and a RuntimeWarning) as the largest component
+    of a word no compression produces (the three 9-bit magnitudes' squares sum above 1, e.g.
+    0xFFFFFFFF); such a word may arrive from any client (the mock decodes full-state setpoints),
+    so that component is 0 here, never NaN."""
+    from cflib.utils.encoding import decompress_quaternion
+
+    c = np.asarray(comp, dtype=np.uint64)
+    flat = c.reshape(-1)
+    out = np.empty((flat.shape[0], 4))
+    with np.errstate(invalid="ignore"):
+        for n, word in enumerate(flat):
+            out[n] = decompress_quaternion(int(word))
+    np.nan_to_num(out, copy=False, nan=0.0)
+    return out.reshape(*c.shape, 4)
+
 
 # =============================== 10. link-layer helpers ======================================
 # (added by the link engineer, additively; tests in tests/test_frames_link.py)

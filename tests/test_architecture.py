@@ -18,7 +18,7 @@ PACKAGES = ("cfindi", "mock", "ui")
 #: layer of a module: the longest matching prefix wins
 LAYER_OF = {
     "cfindi": "base", "cfindi.errors": "base", "cfindi.tomlio": "base", "cfindi.frames": "base",
-    "cfindi.quatcompress": "base", "cfindi.plotting": "base", "cfindi.params": "base",
+    "cfindi.plotting": "base", "cfindi.params": "base",
     "cfindi.dynamics.rotations": "base",  # quaternion math: frames.py converts with it
     "cfindi.dynamics": "models", "cfindi.control": "models",
     "cfindi.fw": "firmware",

@@ -150,3 +150,10 @@ def test_fw_state_to_ned_equals_the_separate_conversions():
     # 1 m up (ENU z) is -1 m in NED; 0.1 g forward acceleration is 0.981 m/s^2 north
     e = F.fw_state_to_ned([0, 0, 1, 0, 0, 0, 0.1, 0, 0, 0, 0, 0, 1])
     assert e[2] == -1.0 and abs(e[6] - 0.981) < 1e-12 and e[12] == 1.0
+
+
+def test_decompress_of_a_word_no_compression_produces_is_finite():
+    # 0xFFFFFFFF: three magnitudes 511 (squares sum 1.5); cflib alone gives NaN for the largest
+    q = F.quat_decompress(np.array([0xFFFFFFFF, 3 << 30], dtype=np.uint32))
+    assert np.isfinite(q).all()
+    assert q[1] == pytest.approx([0.0, 0.0, 0.0, 1.0])
