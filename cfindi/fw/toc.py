@@ -14,17 +14,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-#: Log TOC type codes (fw ``log.h``; cflib ``LogTocElement.types``).
-LOG_TYPE_CODES: dict[str, int] = {
-    "uint8_t": 1, "uint16_t": 2, "uint32_t": 3, "int8_t": 4,
-    "int16_t": 5, "int32_t": 6, "float": 7, "FP16": 8,
-}
-#: Param TOC low-nibble type codes (fw ``param.h``; cflib ``ParamTocElement.types``).
-PARAM_TYPE_CODES: dict[str, int] = {
-    "int8_t": 0x00, "int16_t": 0x01, "int32_t": 0x02, "int64_t": 0x03, "FP16": 0x05,
-    "float": 0x06, "double": 0x07, "uint8_t": 0x08, "uint16_t": 0x09, "uint32_t": 0x0A,
-    "uint64_t": 0x0B,
-}
+from cflib.crazyflie.log import LogTocElement
+from cflib.crazyflie.param import ParamTocElement
+
+#: Log TOC type codes (fw ``log.h``), from cflib's table ``LogTocElement.types``.
+LOG_TYPE_CODES: dict[str, int] = {name: code for code, (name, *_) in LogTocElement.types.items()}
+#: Param TOC low-nibble type codes (fw ``param.h``), from cflib's ``ParamTocElement.types``.
+PARAM_TYPE_CODES: dict[str, int] = {name: code
+                                    for code, (name, *_) in ParamTocElement.types.items()}
 PARAM_EXTENDED = 0x10  #: type flag: extended type follows (persistent)
 PARAM_CORE = 0x20  #: type flag: core parameter (stable API)
 PARAM_RO = 0x40  #: type flag: read-only

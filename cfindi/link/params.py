@@ -15,19 +15,21 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from cflib.crazyflie.param import ParamTocElement
 
 from cfindi.errors import LinkTimeout, ParamError
 
 if TYPE_CHECKING:
     from cfindi.link.owner import CfOwner
 
+#: struct format of each param TOC type (cflib's ``ParamTocElement.types``)
+_FORMATS: dict[str, str] = {name: fmt for name, fmt in ParamTocElement.types.values()}
+_FLOAT_TYPES = {t: f for t, f in _FORMATS.items() if f[1] in "efd"}
+#: [min, max] of each integer type, from its struct size and signedness
 _INT_RANGES: dict[str, tuple[int, int]] = {
-    "int8_t": (-(1 << 7), (1 << 7) - 1), "int16_t": (-(1 << 15), (1 << 15) - 1),
-    "int32_t": (-(1 << 31), (1 << 31) - 1), "int64_t": (-(1 << 63), (1 << 63) - 1),
-    "uint8_t": (0, (1 << 8) - 1), "uint16_t": (0, (1 << 16) - 1),
-    "uint32_t": (0, (1 << 32) - 1), "uint64_t": (0, (1 << 64) - 1),
-}
-_FLOAT_TYPES = {"float": "<f", "double": "<d", "FP16": "<e"}
+    t: ((-(1 << (8 * struct.calcsize(f) - 1)), (1 << (8 * struct.calcsize(f) - 1)) - 1)
+        if f[1].islower() else (0, (1 << (8 * struct.calcsize(f))) - 1))
+    for t, f in _FORMATS.items() if t not in _FLOAT_TYPES}
 
 
 @dataclass(frozen=True)
