@@ -16,6 +16,7 @@ Usage::
 """
 from __future__ import annotations
 
+import logging
 import math
 import threading
 import time as _time
@@ -28,23 +29,18 @@ import numpy as np
 from cfindi.errors import LogFormatError
 from cfindi.logs.meta import TIME_COLUMN, LogMeta, sidecar_path, write_sidecar
 
+_log = logging.getLogger(__name__)
+
 
 def default_units(columns: Sequence[str]) -> dict[str, str]:
     """Firmware units of the known firmware variable names among ``columns`` (from cfindi.fw)."""
+    from cfindi.fw import names as fwnames
+    from cfindi.fw import toc
+
     units: dict[str, str] = {}
-    try:
-        from cfindi.fw import toc
-
-        table = {v.name: v.unit for v in toc.LOG_VARS}
-    except Exception:  # noqa: BLE001 - fw tables optional for the writer
-        table = {}
-    try:
-        from cfindi.fw import names as fwnames
-
-        for v in getattr(fwnames, "LOG_VARS", ()):
-            table.setdefault(v.name, getattr(v, "unit", ""))
-    except Exception:  # noqa: BLE001
-        pass
+    table = {v.name: v.unit for v in toc.LOG_VARS}
+    for v in fwnames.INDI_LOGS:
+        table.setdefault(v.name, v.unit)
     for c in columns:
         if table.get(c):
             units[c] = table[c]
@@ -252,8 +248,8 @@ class LogWriter:
         try:
             if getattr(self, "_fh", None) is not None:
                 self._fh.flush()
-        except Exception:  # noqa: BLE001
-            pass
+        except Exception as exc:  # noqa: BLE001
+            _log.warning("log writer finaliser: flush failed: %s", exc)
 
 
 def write_log(path: str | Path, time: np.ndarray, columns: Mapping[str, np.ndarray],

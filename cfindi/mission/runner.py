@@ -317,8 +317,8 @@ class MissionRunner:
         if self._vehicle is not None:
             try:
                 rep.link = self._vehicle.stats().to_dict()
-            except Exception:  # noqa: BLE001
-                pass
+            except Exception as exc:  # noqa: BLE001 - the report is kept without link figures
+                _log.warning("link statistics unavailable for the report: %s", exc)
             reconnect = getattr(self, "_reconnect", None)
             if reconnect is not None:  # else it outlives the mission (with its cflib threads)
                 reconnect.join(timeout=10.0)
