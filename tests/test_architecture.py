@@ -196,3 +196,32 @@ def test_checker_finds_a_cycle_and_a_wrong_direction(tmp_path) -> None:
     assert "cfindi.frames (base) imports mock.server (mock)" in bad
     assert "mock.server (mock) imports cfindi.cli.main (apps)" in bad
     assert any("mock namespace" in b for b in bad)
+
+
+#: firmware log/param groups (cfindi/fw/names.py, toc.py, link_names.py)
+_FW_NAME = __import__("re").compile(
+    r"^(ctrlINDI|posCtrlIndi|stateEstimate|stateEstimateZ|stabilizer|motor|pm|sys|supervisor|"
+    r"commander|kalman|acc|gyro|ctrltarget|controller|pwm|health|deck|locSrv)\.")
+#: the core library: the layers the ground station and the simulator are built from
+_CORE_LAYERS = {"base", "models", "firmware", "sim", "link", "flight"}
+
+
+def _code_strings(path: Path) -> list[tuple[int, str]]:
+    """String constants of a module, docstrings left out."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    docs = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+                docs.add(id(body[0].value))
+    return [(n.lineno, n.value) for n in ast.walk(tree)
+            if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs]
+
+
+def test_core_spells_firmware_names_only_in_fw() -> None:
+    found = []
+    for mod, path in _modules(ROOT).items():
+        if layer(mod) in _CORE_LAYERS and not mod.startswith("cfindi.fw"):
+            found += [f"{mod}:{line}: {s!r}" for line, s in _code_strings(path) if _FW_NAME.match(s)]
+    assert found == []
