@@ -285,7 +285,7 @@ def quat_decompress(comp):
 
 
 # =============================== 10. link-layer helpers ======================================
-# (added by the link engineer, additively; tests in tests/test_frames_link.py)
+# (tests in tests/test_frames_link.py)
 def state_z_mm_to_m(v):
     """``stateEstimateZ.x/y/z`` [mm] or ``vx/vy/vz`` [mm/s] -> the float variable's unit [m, m/s],
     firmware world frame unchanged (the link delivers ``stateEstimate.*`` names)."""
@@ -318,7 +318,7 @@ def ned_position_setpoint_to_cflib(pos_ned, yaw_ned):
 
 
 # =============================== 11. firmware-form controller inputs =========================
-# (added by the control engineer, additively; tests in tests/test_frames_fw.py)
+# (tests in tests/test_frames_fw.py)
 #: Body FRD -> NED quaternion [x, y, z, w] (..., 4) -> ZYX Euler (roll, pitch, yaw) [rad]
 quat_ned_to_euler = quat_to_euler
 

@@ -1,4 +1,4 @@
-"""Adapters from the firmware setpoint/sensed state to the control engineer's firmware-form
+"""Adapters from the firmware setpoint/sensed state to the firmware-form
 controllers (``cfindi.fw.indi`` = INDI, ``cfindi.fw.pid`` = PID, with ``cfindi.fw.power``).
 
 ``make_controller(value, vehicle) -> (adapter | None, kind)``: ``value`` is the requested

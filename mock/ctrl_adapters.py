@@ -1,4 +1,4 @@
-"""Drive the control engineer's firmware-form kernels from the mock's setpoint and estimate.
+"""Drive the firmware-form kernels (cfindi.fw) from the mock's setpoint and estimate.
 
 ``IndiAdapter``: ``cfindi.fw.indi_kernel`` (controllerINDI + positionControllerINDI + the output
 chain of ``cfindi.fw.power``); ``PidAdapter``: ``cfindi.fw.pid.pid_tick_kernel`` (controllerPid

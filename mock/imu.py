@@ -3,7 +3,7 @@
 * :class:`Lpf2p`: the firmware's ``lpf2p`` (2-pole Butterworth biquad, fw ``filter.c``), used at
   80 Hz on the gyro and 30 Hz on the accelerometer at 1 kHz (``sensors_bmi088_bmp3xx.c``).
 * :class:`EstimateNoise`: the Kalman estimate = truth + first-order Gauss-Markov errors whose
-  stationary standard deviations are the plant engineer's ``SensorConfig.crazyflie()`` values
+  stationary standard deviations are the plant's ``SensorConfig.crazyflie()`` values
   (flow deck: position 5 mm, velocity 20 mm/s, attitude 2 mrad). Correlation times (mock
   choice, not measured): position 0.5 s, velocity 0.1 s, attitude 0.1 s, so logged values are
   smooth, realistic and never exactly 0. Normals are drawn in blocks from a seeded Generator.

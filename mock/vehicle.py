@@ -1,9 +1,9 @@
-"""The vehicle behind the mock: the plant engineer's plant at 1 kHz with the firmware's loop.
+"""The vehicle behind the mock: the plant (cfindi.dynamics) at 1 kHz with the firmware's loop.
 
 Per 1 kHz step (fw ``stabilizer.c`` order): sensors (gyro 80 Hz / accel 30 Hz lpf2p on the
 plant's specific force and rates + BMI088-like noise) -> estimate (truth + flow-deck-like
 Gauss-Markov errors) -> high-level commander (100 Hz) -> supervisor (watchdog, arming, tumble,
-emergency stop) -> controller (the control engineer's firmware-form INDI/PID through
+emergency stop) -> controller (the firmware-form INDI/PID of cfindi.fw through
 :mod:`mock.controllers`; they count their own 500 Hz sub-rate) -> PWM -> rotor-speed command
 (``pwm_to_rotor_speed`` at the battery voltage) -> plant step (RK4, 1 ms) -> battery.
 Internally SI, NED/FRD; firmware-unit views are in :mod:`mock.vehicle_io`.

@@ -15,7 +15,7 @@ them (4 curves per plot) and redraws on its ``QTimer``. Measured on the UI threa
 * the duration of each redraw tick;
 * the age of the newest sample shown when a frame is painted.
 
-Targets (issue 6): >= 30 fps with 12 curves at 100 Hz, UI thread never blocked > 50 ms.
+Targets (docs/gui.md): >= 30 fps with 12 curves at 100 Hz, UI thread never blocked > 50 ms.
 """
 from __future__ import annotations
 

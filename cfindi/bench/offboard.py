@@ -3,7 +3,7 @@
 Flies a short offboard hover (take-off, hover, land) and reports the loop rate, the period
 jitter (p99 of |period - median|), the host latency from a complete telemetry sample to the
 setpoint handed to cflib (p50/p99), the outer-loop compute time and the hover error, each next to
-its target (issue 5: 100 Hz, p99 jitter < 2 ms, host latency < 1 ms, hover within 5 cm).
+its target (docs/link-missions.md: 100 Hz, p99 jitter < 2 ms, host latency < 1 ms, hover within 5 cm).
 
 The mock records when it sent every log packet, so the loop period splits into the vehicle's
 pacing and what the link + ground station add (:mod:`cfindi.bench.offboard_timing`); one

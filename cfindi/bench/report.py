@@ -1,8 +1,8 @@
 """One report for `cfindi bench all --json`: every benchmark's figures next to their targets.
 
 :func:`build_report` takes the raw ``{"machine": ..., "benchmarks": {name: dict}}`` of
-``cfindi bench all`` and adds ``figures``: one row per figure with its value, its target (the
-issue that set it), whether it meets it, and, where the same run measured a baseline, the ratio
+``cfindi bench all`` and adds ``figures``: one row per figure with its value, its target (with the
+document that states it), whether it meets it, and, where the same run measured a baseline, the ratio
 value / baseline. Rows come from the table :data:`FIGURES` plus any ``{"value", "target"}`` node
 a benchmark returns; nothing is recomputed, so the raw per-benchmark dicts stay the reference.
 """
@@ -18,42 +18,42 @@ Path = tuple[str, ...]
 FIGURES: dict[str, list[tuple[str, Path, Any, str, Path | None, str]]] = {
     "sim": [
         ("real-time factor, 1 vehicle, no logging", ("realtime_factor_single", "value"),
-         ("realtime_factor_single", "target"), ">=", None, "issue 2"),
+         ("realtime_factor_single", "target"), ">=", None, "docs/core-plant-sim.md"),
         ("real-time factor with full logging", ("realtime_factor_single_logged",), None, "",
          ("realtime_factor_single", "value"), "baseline: no logging"),
         ("plant vehicle-steps/s at N=10000 (best)", ("vehicle_steps_per_s", "10000", "plant_only", "best"),
-         ("vehicle_steps_per_s", "10000", "target"), ">=", None, "issue 2"),
+         ("vehicle_steps_per_s", "10000", "target"), ">=", None, "docs/core-plant-sim.md"),
         ("closed-loop vehicle-steps/s at N=10000", ("vehicle_steps_per_s", "10000", "closed_loop"),
          None, "", ("vehicle_steps_per_s", "10000", "plant_only", "best"), "baseline: plant only"),
     ],
     "link": [
-        ("connect cold [s]", ("connect_cold_s",), ("connect_cold_target_s",), "<", None, "issue 3"),
+        ("connect cold [s]", ("connect_cold_s",), ("connect_cold_target_s",), "<", None, "docs/mock.md"),
         ("connect cached [s]", ("connect_cached_s",), ("connect_cached_target_s",), "<",
-         ("connect_cold_s",), "issue 3; baseline: cold connect"),
-        ("echo round trip p50 [ms]", ("echo_p50_ms",), ("echo_p50_target_ms",), "<", None, "issue 3"),
+         ("connect_cold_s",), "docs/mock.md; baseline: cold connect"),
+        ("echo round trip p50 [ms]", ("echo_p50_ms",), ("echo_p50_target_ms",), "<", None, "docs/mock.md"),
         ("echo round trip p99 [ms]", ("echo_p99_ms",), ("echo_p99_target_ms",), "<",
-         ("echo_p50_ms",), "issue 3; baseline: p50"),
-        ("echo packets/s", ("packets_per_s",), ("packets_per_s_target",), ">=", None, "issue 3"),
+         ("echo_p50_ms",), "docs/mock.md; baseline: p50"),
+        ("echo packets/s", ("packets_per_s",), ("packets_per_s_target",), ">=", None, "docs/mock.md"),
         ("log samples lost (16 blocks x 100 Hz)", ("log_samples_lost",),
-         ("log_samples_lost_target",), "<=", None, "issue 3"),
+         ("log_samples_lost_target",), "<=", None, "docs/mock.md"),
         ("sim-time drift vs wall clock [%]", ("pacing_drift_pct",), ("pacing_drift_target_pct",),
-         "|<|", None, "issue 3"),
+         "|<|", None, "docs/mock.md"),
         ("mock loop CPU share [% of a core]", ("mock_cpu_share_pct",), ("mock_cpu_target_pct",),
-         "<", None, "issue 3"),
+         "<", None, "docs/mock.md"),
     ],
     "gui": [
         ("painted fps, slowest plot (12 curves x 100 Hz)", ("fps_painted_min_plot",),
-         ("target_fps",), ">=", None, "issue 6"),
+         ("target_fps",), ">=", None, "docs/gui.md"),
         ("UI thread blocked, max [ms] (machine stalls excluded)",
          ("ui_block_max_ms_excluding_machine_stalls",), ("target_ui_block_max_ms",), "<",
-         ("ui_block_max_ms_idle_baseline",), "issue 6; baseline: idle window, same run"),
+         ("ui_block_max_ms_idle_baseline",), "docs/gui.md; baseline: idle window, same run"),
         ("UI heartbeat gap, max [ms] (raw)", ("ui_block_max_ms",), None, "",
          ("ui_block_max_ms_idle_baseline",), "baseline: idle window, same run"),
     ],
     "offboard": [
         ("offboard loop jitter p99, raw [ms]", ("jitter_p99_ms", "value"), ("jitter_p99_ms", "target"),
          "", ("vehicle_pacing_jitter_p99_ms", "value"),
-         "issue 5; baseline: the vehicle's (mock process') own log send pacing, same run"),
+         "docs/link-missions.md; baseline: the vehicle's (mock process') own log send pacing, same run"),
     ],
 }
 _OPS = {"<": lambda v, t: v < t, "<=": lambda v, t: v <= t, ">=": lambda v, t: v >= t,
@@ -117,7 +117,7 @@ def _generic(name: str, d: Any, prefix: str = "") -> list[dict]:
 
 
 def _ident(bench: dict) -> list[dict]:
-    """bench ident: worst |error| of every estimate per vehicle vs its limit (issue 4)."""
+    """bench ident: worst |error| of every estimate per vehicle vs its limit (docs/identification.md)."""
     rows = []
     limits = bench.get("limits_percent", {})
     for veh, res in (bench.get("vehicles") or {}).items():
@@ -125,7 +125,7 @@ def _ident(bench: dict) -> list[dict]:
         for k, lim in limits.items():
             if k in worst:
                 rows.append(_row("ident", f"{veh}: {k} worst |error| [%]", worst[k], _num(lim),
-                                 "<", None, "issue 4"))
+                                 "<", None, "docs/identification.md"))
     return rows
 
 

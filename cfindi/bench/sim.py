@@ -1,4 +1,4 @@
-"""`cfindi bench sim`: simulator speed and accuracy, each figure next to its target (issue 2).
+"""`cfindi bench sim`: simulator speed and accuracy, each figure next to its target (docs/core-plant-sim.md).
 
 * ``realtime_factor_single``: one vehicle closed loop (thesis INDI at 500 Hz, plant RK4 at 1 kHz,
   ideal sensors, no logging), simulated time / wall time over ``--sim-duration`` seconds of a

@@ -4,8 +4,8 @@ firmware-form controller.
 
 Source: bitcraze/crazyflie-firmware 2026.08 (HEAD 2a18fc29), ``controller_indi.c/.h``,
 ``position_controller_indi.c/.h``, ``controller.h``, ``platform_defaults_cf2.h`` as described
-in /work/shared/reference/firmware-indi.md (sections cited per entry) and checked against the
-source files in the code index. All INDI params are volatile, non-core (``PARAM_ADD``).
+in docs/reference/firmware-indi.md (sections cited per entry) and checked against those
+firmware source files. All INDI params are volatile, non-core (``PARAM_ADD``).
 Type strings are cflib's (``ParamTocElement.types`` / ``LogTocElement.types``), the same
 vocabulary as :mod:`cfindi.fw.toc`.
 """

@@ -1,4 +1,4 @@
-"""Reliability campaign (issue 7): fuzzing, link faults, bad input, data safety and soak runs.
+"""Reliability campaign (docs/reliability.md): fuzzing, link faults, bad input, data safety and soak runs.
 
 * :mod:`cfindi.reliability.mockhost` — a mock Crazyflie in its own process, controlled and
   observed through a JSON-lines pipe (never through the radio link under test).

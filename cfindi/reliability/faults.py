@@ -34,7 +34,7 @@ WINDOWS: dict[str, dict[str, float]] = {
 }
 CLEAR = {"loss_in": 0.0, "loss_out": 0.0, "latency_ms": 0.0, "jitter_ms": 0.0}
 ABORT_CASES = ("silence1s", "permanent")
-HOVER_LIMIT_M = 0.10  #: issue 7: offboard hover within 10 cm under loss + latency
+HOVER_LIMIT_M = 0.10  #: docs/reliability.md: offboard hover within 10 cm under loss + latency
 
 
 def _mission(mode: str, windows: list[str], window_s: float, abort: bool) -> Any:
