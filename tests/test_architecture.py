@@ -13,7 +13,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("cfindi", "mock", "ui")
+#: import name -> source folder of each package tree
+PACKAGES = {"cfindi": "cfindi", "mock": "mock", "ui": "ui"}
+MOCK, UI = "mock", "ui"  # import names of the mock and the GUI
 
 #: layer of a module: the longest matching prefix wins
 LAYER_OF = {
@@ -25,8 +27,8 @@ LAYER_OF = {
     "cfindi.sim": "sim", "cfindi.logs": "sim", "cfindi.ident": "sim", "cfindi.analysis": "sim",
     "cfindi.link": "link", "cfindi.params.indi_set": "link", "cfindi.params.upload": "link",
     "cfindi.offboard": "flight", "cfindi.mission": "flight",
-    "mock": "mock",
-    "ui": "gui",
+    MOCK: "mock",
+    UI: "gui",
     "cfindi.cli": "apps", "cfindi.bench": "apps", "cfindi.reliability": "apps",
     "cfindi.warmup": "apps",
 }
@@ -47,11 +49,11 @@ ALLOWED = {
 
 def _modules(root: Path) -> dict[str, Path]:
     out = {}
-    for pkg in PACKAGES:
-        for p in (root / pkg).rglob("*.py"):
+    for pkg, folder in PACKAGES.items():
+        for p in (root / folder).rglob("*.py"):
             if "__pycache__" in p.parts:
                 continue
-            name = ".".join(p.relative_to(root).with_suffix("").parts)
+            name = ".".join([pkg, *p.relative_to(root / folder).with_suffix("").parts])
             out[name.removesuffix(".__init__")] = p
     return out
 
@@ -153,7 +155,7 @@ def layer_violations(graph: dict[str, set[str]]) -> list[str]:
             la, lb = layer(a), layer(b)
             if la != lb and lb not in ALLOWED[la]:
                 bad.append(f"{a} ({la}) imports {b} ({lb})")
-            if not a.startswith("mock") and b.startswith("mock.") and b != "mock":
+            if not (a == MOCK or a.startswith(MOCK + ".")) and b.startswith(MOCK + "."):
                 bad.append(f"{a} imports {b}: outside mock/ import only from the mock namespace")
     return bad
 
@@ -185,7 +187,7 @@ def test_checker_finds_a_cycle_and_a_wrong_direction(tmp_path) -> None:
         (tmp_path / f).write_text("")
     (tmp_path / "cfindi/sim/a.py").write_text("from cfindi.sim import b\n")
     (tmp_path / "cfindi/sim/b.py").write_text("def f():\n    from . import a\n")
-    (tmp_path / "cfindi/frames.py").write_text("import mock.server\n")
+    (tmp_path / "cfindi/frames.py").write_text(f"import {MOCK}.server\n")
     (tmp_path / "mock/server.py").write_text("from cfindi.cli import main\n")
     (tmp_path / "cfindi/cli").mkdir()
     (tmp_path / "cfindi/cli/__init__.py").write_text("")
@@ -193,8 +195,8 @@ def test_checker_finds_a_cycle_and_a_wrong_direction(tmp_path) -> None:
     g = import_graph(tmp_path)
     assert find_cycles(g) == [["cfindi.sim.a", "cfindi.sim.b"]]
     bad = layer_violations(g)
-    assert "cfindi.frames (base) imports mock.server (mock)" in bad
-    assert "mock.server (mock) imports cfindi.cli.main (apps)" in bad
+    assert f"cfindi.frames (base) imports {MOCK}.server (mock)" in bad
+    assert f"{MOCK}.server (mock) imports cfindi.cli.main (apps)" in bad
     assert any("mock namespace" in b for b in bad)
 
 
