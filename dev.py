@@ -4,6 +4,9 @@
 Usage:
     python3 dev.py demo [ARGS...]   # create .venv if needed, install, run `cfindi demo`
     python3 dev.py test [ARGS...]   # create .venv if needed, install, run the test suite (2 workers)
+    python3 dev.py installed [--full] # build a wheel, install it (non-editable) into a fresh
+                                    # venv next to PyPI's `mock`, run a test subset there
+                                    # (--full: the demo and the whole suite)
     python3 dev.py run CMD [ARGS]   # run any command inside the virtual environment
 
 The virtual environment lives in ``.venv`` next to this file. Dependencies are
@@ -46,14 +49,82 @@ def ensure_env() -> None:
     STAMP.write_text(want)
 
 
+#: tests run against the installed wheel in CI (frames, CLI, the mock over real cflib and UDP);
+#: `dev.py installed --full` runs the demo and the whole suite there instead
+INSTALLED_TESTS = ["tests/test_frames.py", "tests/test_cli.py", "tests/mock/test_connect.py"]
+
+
+def check_installed(rest: list[str]) -> int:
+    """Test the package as a user installs it: ``pip wheel`` of this checkout, installed without
+    ``-e`` into a fresh venv (its dependencies come from ``.venv`` through a .pth file, so nothing
+    is downloaded twice) together with PyPI's ``mock``; then, from a folder holding only a copy
+    of tests/ (the checkout is not on sys.path): both ``mock`` packages import, ``cfindi-mock``
+    runs, and :data:`INSTALLED_TESTS` (or the tests named in ``rest``) pass. ``rest`` =
+    ``["--full"]``: compile the kernels, run ``cfindi demo`` and the whole suite (2 workers)."""
+    import shutil
+    import tempfile
+
+    full = rest == ["--full"]
+    work = Path(tempfile.mkdtemp(prefix="cfindi-installed-"))
+    try:
+        fresh = work / "venv"
+        venv.EnvBuilder(with_pip=True).create(fresh)
+        fbin = fresh / BIN.name
+        fpy = fbin / PY.name
+        deps = subprocess.check_output(
+            [str(PY), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True)
+        purelib = subprocess.check_output(
+            [str(fpy), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True)
+        # appended after the fresh venv's own site-packages: the wheel and PyPI mock come first
+        (Path(purelib.strip()) / "zz-cfindi-dev-deps.pth").write_text(deps.strip() + "\n")
+        pip = [str(fpy), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
+        # built from a copy: setuptools leaves build/ and *.egg-info next to the sources
+        src = work / "src"
+        shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+            ".git", ".venv", "build", "dist", "out", "test-artifacts", "__pycache__", "*.egg-info"))
+        subprocess.check_call([str(PY), "-m", "pip", "wheel", "--disable-pip-version-check",
+                               "-q", "--no-deps", "-w", str(work / "dist"), str(src)])
+        wheel = next((work / "dist").glob("cfindi-*.whl"))
+        subprocess.check_call(pip + ["--no-deps", str(wheel), "mock"])
+        shutil.copytree(ROOT / "tests", work / "tests",
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copy(ROOT / "pyproject.toml", work / "pyproject.toml")  # pytest settings only
+        env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
+        env.pop("PYTHONPATH", None)
+        probe = ("import mock, cfindi, cfindi.mock, cfindi.ui, sys; "
+                 "assert hasattr(mock, 'Mock') and hasattr(mock, 'patch'), mock.__file__; "
+                 "assert 'cfindi-installed-' in cfindi.__file__, cfindi.__file__; "
+                 "assert hasattr(cfindi.mock, 'MockCrazyflie'); "
+                 "print('[dev] installed:', cfindi.__file__, '| PyPI mock:', mock.__file__)")
+        pytest = [str(fpy), "-m", "pytest", "-q", "-rR", "-p", "no:cacheprovider", "--reruns", "1"]
+        steps = [[str(fpy), "-c", probe],
+                 [str(fbin / "cfindi-mock"), "--port", "0", "--duration", "0.5"]]
+        if full:  # the kernels compile on first use in a fresh install (see `dev.py test`)
+            steps += [[str(fpy), "-m", "cfindi.warmup"], [str(fbin / "cfindi"), "demo"],
+                      pytest + ["-n", "2", "tests"]]
+        else:
+            steps += [pytest + (rest or INSTALLED_TESTS)]
+        for step in steps:
+            print("[dev] installed:", " ".join(Path(step[0]).name if i == 0 else a
+                                               for i, a in enumerate(step)), flush=True)
+            rc = subprocess.call(step, cwd=work, env=env)
+            if rc != 0:
+                return rc
+        return 0
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] not in {"demo", "test", "run"}:
+    if not argv or argv[0] not in {"demo", "test", "run", "installed"}:
         print(__doc__)
         return 2
     ensure_env()
     env = dict(os.environ)
     env.setdefault("QT_QPA_PLATFORM", "offscreen")
     cmd, rest = argv[0], argv[1:]
+    if cmd == "installed":
+        return check_installed(rest)
     if cmd == "demo":
         args = [str(BIN / "cfindi"), "demo", *rest]
     elif cmd == "test":

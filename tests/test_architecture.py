@@ -162,6 +162,8 @@ def layer_violations(graph: dict[str, set[str]]) -> list[str]:
 
 @pytest.fixture(scope="module")
 def graph() -> dict[str, set[str]]:
+    if not all((ROOT / folder).is_dir() for folder in PACKAGES.values()):
+        pytest.skip("no source tree next to tests/ (an installed-package run)")
     return import_graph()
 
 
@@ -221,7 +223,7 @@ def _code_strings(path: Path) -> list[tuple[int, str]]:
             if isinstance(n, ast.Constant) and isinstance(n.value, str) and id(n) not in docs]
 
 
-def test_core_spells_firmware_names_only_in_fw() -> None:
+def test_core_spells_firmware_names_only_in_fw(graph) -> None:
     found = []
     for mod, path in _modules(ROOT).items():
         if layer(mod) in _CORE_LAYERS and not mod.startswith("cfindi.fw"):
