@@ -19,7 +19,7 @@ import numpy as np
 from cfindi import frames
 from cfindi.dynamics import actuators
 from cfindi.dynamics.plant import PlantStepper
-from cfindi.dynamics.rotations import quat_to_euler_scalar
+from cfindi.dynamics.rotations import quat_to_euler
 from cfindi.dynamics.sensors import SensorConfig
 from cfindi.dynamics.state import NDIST, NX
 from cfindi.params.vehicle import load_vehicle
@@ -226,7 +226,7 @@ class Vehicle:
 
     def _tell_hl(self) -> None:
         s = self.sensed
-        yaw_ned = quat_to_euler_scalar(*s.quat.tolist())[2]
+        yaw_ned = float(quat_to_euler(s.quat)[2])
         self.hl.tell_state(list(frames.ned_to_enu(s.pos)), list(frames.ned_to_enu(s.vel)),
                            float(frames.ned_yaw_to_enu(yaw_ned)))
 

@@ -5,8 +5,6 @@ aerospace ZYX sequence (yaw psi, pitch theta, roll phi), as in thesis eq 2.29.
 """
 from __future__ import annotations
 
-import math
-
 import numba as nb
 import numpy as np
 
@@ -28,34 +26,27 @@ def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
     return R
 
 
-@nb.njit(cache=True, inline="always")
-def quat_to_euler_scalar(qx: float, qy: float, qz: float, qw: float) -> tuple[float, float, float]:
-    """(roll φ, pitch θ, yaw ψ) [rad] of one body->world quaternion (ZYX, θ clipped at ±90°).
+def _quat_to_euler(qx, qy, qz, qw):
+    """(roll φ, pitch θ, yaw ψ) [rad] of body->world quaternions (ZYX, θ clipped at ±90°).
 
-    The one implementation of quaternion -> Euler: numba kernels call it inline, Python code
-    calls :func:`quat_to_euler`.
+    The one implementation of quaternion -> Euler, in numpy ufuncs so that it runs batched on
+    arrays (:func:`quat_to_euler`, no compile) and scalar inside numba kernels
+    (:func:`quat_to_euler_scalar`).
     """
-    phi = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    s = 2.0 * (qw * qy - qz * qx)
-    s = min(1.0, max(-1.0, s))
-    theta = math.asin(s)
-    psi = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    phi = np.arctan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    theta = np.arcsin(np.minimum(1.0, np.maximum(-1.0, 2.0 * (qw * qy - qz * qx))))
+    psi = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     return phi, theta, psi
 
 
-@nb.njit(cache=True)
-def _quat_to_euler_rows(q: np.ndarray, out: np.ndarray) -> None:
-    for k in range(q.shape[0]):
-        out[k, 0], out[k, 1], out[k, 2] = quat_to_euler_scalar(q[k, 0], q[k, 1], q[k, 2], q[k, 3])
+#: scalar form for numba kernels (inlined); Python code calls :func:`quat_to_euler`
+quat_to_euler_scalar = nb.njit(cache=True, inline="always")(_quat_to_euler)
 
 
 def quat_to_euler(q: np.ndarray) -> np.ndarray:
     """ZYX Euler angles (..., 3) = (roll, pitch, yaw) [rad] of quaternions (..., 4)."""
     q = np.asarray(q, dtype=float)
-    flat = np.ascontiguousarray(q.reshape(-1, 4))
-    out = np.empty((flat.shape[0], 3))
-    _quat_to_euler_rows(flat, out)
-    return out.reshape(q.shape[:-1] + (3,))
+    return np.stack(_quat_to_euler(q[..., 0], q[..., 1], q[..., 2], q[..., 3]), axis=-1)
 
 
 def euler_to_quat(euler: np.ndarray) -> np.ndarray:

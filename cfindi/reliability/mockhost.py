@@ -31,7 +31,7 @@ import threading
 import time
 from typing import Any
 
-from cfindi.dynamics.rotations import quat_to_euler_scalar
+from cfindi.dynamics.rotations import quat_to_euler
 from cfindi.errors import LinkError
 
 
@@ -41,7 +41,7 @@ def _snapshot(m: Any) -> dict:
     body->NED quaternion), PWM, supervisor state name, watchdog mode, setpoint age [ms]."""
     v = m.core.vehicle
     x = v.x[0]
-    roll, pitch, _ = (math.degrees(a) for a in quat_to_euler_scalar(*(float(c) for c in x[6:10])))
+    roll, pitch, _ = (math.degrees(a) for a in quat_to_euler(x[6:10]))
     now = v.now_ms()
     age = v.commander.age_ms(now)
     return {"t": time.monotonic(), "sim_t": now / 1e3, "pos": [float(a) for a in x[0:3]],
