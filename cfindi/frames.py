@@ -13,13 +13,14 @@ p = gyro.x, q = -gyro.y, r = -gyro.z.
 
 Sections: 1 angles | 2 vectors | 3 quaternions | 4 Euler angles and legacy pitch | 5 body rates |
 6 cflib RPYT setpoint | 7 thrust commands | 8 stateEstimateZ int16 | 9 compressed quaternion
-(codec in cfindi/quatcompress.py) | 10 link-layer helpers | 11 firmware-form controller inputs.
+(cflib's quatcompress codec) | 10 link-layer helpers | 11 firmware-form controller inputs.
 Keep new conversions in the matching section (or a new numbered one) and add their tests.
 """
 from __future__ import annotations
 
 import numpy as np
 
+from cfindi.dynamics.rotations import quat_to_euler, quat_to_euler_scalar
 from cfindi.errors import ConfigError
 
 # =============================== 1. angles ===================================================
@@ -250,11 +251,41 @@ def frd_rates_to_state_z(pqr):
 
 
 # =============================== 9. compressed quaternion ====================================
-# bit codec in cfindi/quatcompress.py (quatcompress.h), re-exported here
-from cfindi.quatcompress import quat_compress, quat_decompress  # noqa: E402,F401
+# The firmware's quatcompress.h codec (log ``stateEstimateZ.quat``, full-state setpoint packet):
+# cflib's own implementation, batched here.
+def quat_compress(q):
+    """Unit quaternions [x, y, z, w] (..., 4) -> uint32 words (...) as the firmware's
+    quatcompress.h (cflib ``compress_quaternion``): 2 bits index of the largest |component|
+    (made positive), then the other three as sign bit + 9-bit magnitude scaled by 1/sqrt(2)."""
+    from cflib.utils.encoding import compress_quaternion
+
+    q = np.asarray(q, dtype=float)
+    flat = q.reshape(-1, 4)
+    out = np.fromiter((compress_quaternion(v) for v in flat), dtype=np.uint32, count=len(flat))
+    return out.reshape(q.shape[:-1]) if q.ndim > 1 else out[0]
+
+
+def quat_decompress(comp):
+    """Inverse of :func:`quat_compress`: uint32 (...) -> quaternions [x, y, z, w] (..., 4).
+
+    cflib's ``decompress_quaternion`` gives NaN (and a RuntimeWarning) as the largest component
+    of a word no compression produces (the three 9-bit magnitudes' squares sum above 1, e.g.
+    0xFFFFFFFF); such a word may arrive from any client (the mock decodes full-state setpoints),
+    so that component is 0 here, never NaN."""
+    from cflib.utils.encoding import decompress_quaternion
+
+    c = np.asarray(comp, dtype=np.uint64)
+    flat = c.reshape(-1)
+    out = np.empty((flat.shape[0], 4))
+    with np.errstate(invalid="ignore"):
+        for n, word in enumerate(flat):
+            out[n] = decompress_quaternion(int(word))
+    np.nan_to_num(out, copy=False, nan=0.0)
+    return out.reshape(*c.shape, 4)
+
 
 # =============================== 10. link-layer helpers ======================================
-# (added by the link engineer, additively; tests in tests/test_frames_link.py)
+# (tests in tests/test_frames_link.py)
 def state_z_mm_to_m(v):
     """``stateEstimateZ.x/y/z`` [mm] or ``vx/vy/vz`` [mm/s] -> the float variable's unit [m, m/s],
     firmware world frame unchanged (the link delivers ``stateEstimate.*`` names)."""
@@ -287,15 +318,9 @@ def ned_position_setpoint_to_cflib(pos_ned, yaw_ned):
 
 
 # =============================== 11. firmware-form controller inputs =========================
-# (added by the control engineer, additively; tests in tests/test_frames_fw.py)
-def quat_ned_to_euler(q):
-    """Body FRD -> NED quaternion [x, y, z, w] (..., 4) -> ZYX Euler (roll, pitch, yaw) [rad]."""
-    q = np.asarray(q, dtype=float)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    roll = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2.0 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
+# (tests in tests/test_frames_fw.py)
+#: Body FRD -> NED quaternion [x, y, z, w] (..., 4) -> ZYX Euler (roll, pitch, yaw) [rad]
+quat_ned_to_euler = quat_to_euler
 
 
 def ned_state_to_fw(pos, vel, quat, pqr, f_frd, g: float = 9.81):
@@ -321,18 +346,16 @@ def _ned_state_to_fw_rows_py(P, V, Q, W, A, g, out):  # pragma: no cover - compi
     :func:`ned_state_to_fw_rows`)."""
     r2d = 180.0 / np.pi
     for k in range(out.shape[0]):
-        x, y, z, w = Q[k, 0], Q[k, 1], Q[k, 2], Q[k, 3]
-        s = 2.0 * (w * y - z * x)
-        s = min(1.0, max(-1.0, s))
+        roll, pitch, yaw = quat_to_euler_scalar(Q[k, 0], Q[k, 1], Q[k, 2], Q[k, 3])
         out[k, 0] = P[k, 0]
         out[k, 1] = -P[k, 1]
         out[k, 2] = -P[k, 2]
         out[k, 3] = V[k, 0]
         out[k, 4] = -V[k, 1]
         out[k, 5] = -V[k, 2]
-        out[k, 6] = np.arctan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y)) * r2d
-        out[k, 7] = np.arcsin(s) * r2d
-        out[k, 8] = -np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)) * r2d
+        out[k, 6] = roll * r2d
+        out[k, 7] = pitch * r2d
+        out[k, 8] = -yaw * r2d
         out[k, 9] = W[k, 0] * r2d
         out[k, 10] = -W[k, 1] * r2d
         out[k, 11] = -W[k, 2] * r2d

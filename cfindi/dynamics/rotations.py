@@ -5,6 +5,7 @@ aerospace ZYX sequence (yaw psi, pitch theta, roll phi), as in thesis eq 2.29.
 """
 from __future__ import annotations
 
+import numba as nb
 import numpy as np
 
 
@@ -25,14 +26,27 @@ def quat_to_rotmat(q: np.ndarray) -> np.ndarray:
     return R
 
 
+def _quat_to_euler(qx, qy, qz, qw):
+    """(roll φ, pitch θ, yaw ψ) [rad] of body->world quaternions (ZYX, θ clipped at ±90°).
+
+    The one implementation of quaternion -> Euler, in numpy ufuncs so that it runs batched on
+    arrays (:func:`quat_to_euler`, no compile) and scalar inside numba kernels
+    (:func:`quat_to_euler_scalar`).
+    """
+    phi = np.arctan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    theta = np.arcsin(np.minimum(1.0, np.maximum(-1.0, 2.0 * (qw * qy - qz * qx))))
+    psi = np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return phi, theta, psi
+
+
+#: scalar form for numba kernels (inlined); Python code calls :func:`quat_to_euler`
+quat_to_euler_scalar = nb.njit(cache=True, inline="always")(_quat_to_euler)
+
+
 def quat_to_euler(q: np.ndarray) -> np.ndarray:
     """ZYX Euler angles (..., 3) = (roll, pitch, yaw) [rad] of quaternions (..., 4)."""
     q = np.asarray(q, dtype=float)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.stack([roll, pitch, yaw], axis=-1)
+    return np.stack(_quat_to_euler(q[..., 0], q[..., 1], q[..., 2], q[..., 3]), axis=-1)
 
 
 def euler_to_quat(euler: np.ndarray) -> np.ndarray:

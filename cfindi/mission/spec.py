@@ -29,19 +29,15 @@ all refused with a :class:`~cfindi.errors.ConfigError` naming the file, step and
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from cfindi import tomlio
 from cfindi.errors import ConfigError
 from cfindi.mission.criteria import Criterion, parse_criteria
 from cfindi.offboard.safety import SafetyConfig, offboard_heading_error
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 MODES = ("onboard", "offboard")
 
@@ -339,17 +335,5 @@ def load_mission(path: str | Path, *, mode: str | None = None) -> Mission:
     """Read and validate a mission TOML file (raises ConfigError, never sends anything);
     ``mode``: an explicit flight mode that overrides (or supplies) ``[mission] mode``."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"mission file not found: {p}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
-    except UnicodeDecodeError as exc:
-        raise ConfigError(f"{p}: not a text file (byte {exc.start} is not UTF-8): a mission is "
-                          "a TOML text file") from exc
-    except IsADirectoryError as exc:
-        raise ConfigError(f"{p}: is a directory, not a mission file") from exc
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read the mission file: {exc.strerror or exc}") from exc
+    data = tomlio.load_file(p, "mission file")
     return mission_from_dict(data, source=str(p), base=p.parent, mode=mode)

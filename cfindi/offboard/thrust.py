@@ -9,18 +9,14 @@ Every ThrustMap carries the source of its number.
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from cfindi import frames
+from cfindi import tomlio
 from cfindi.errors import ConfigError
 
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 RPYT_MIN, RPYT_MAX = 1000, 60000  # fw crtp_commander_rpyt.c: < 1000 -> 0, capped at 60000
 
@@ -84,10 +80,7 @@ def load_thrust_map(path: str | Path, mass: float, vbat: float = 3.7) -> ThrustM
     ``K_cmd * mass`` [N]. Values may be plain numbers or ``{value = ...}`` tables.
     """
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"cannot read thrust map {p}: {exc}") from exc
+    data = tomlio.load_file(p, "thrust map")
     if "thrust_map" in data:
         from cfindi.offboard.thrust_pwm import pwm_thrust_map
 
