@@ -20,7 +20,7 @@ from typing import TextIO
 FOR_COMMAND: dict[str, tuple[str, ...]] = {
     "demo": ("mock", "offboard"),
     "fly": ("offboard",),
-    "gui": ("mock", "offboard"),
+    "gui": ("mock", "offboard", "sim_firmware"),  # sim_firmware: the Tune panel's predictions
     "mock": ("mock",),
     "tune": ("mock", "offboard", "sim_firmware"),
     "bench": ("sim_thesis", "sim_firmware", "sim_batch", "sim_fused", "mock", "offboard"),

@@ -22,6 +22,7 @@ _EXPORTS = {
     "MockCrazyflie": "mock.instance",
     "start_many": "mock.instance",
     "FaultConfig": "mock.faults",
+    "MockProcess": "mock.process",
     "add_mock_arguments": "mock.cli",
     "run_mock": "mock.cli",
 }

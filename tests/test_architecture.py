@@ -31,6 +31,9 @@ LAYER_OF = {
     UI: "gui",
     "cfindi.cli": "apps", "cfindi.bench": "apps", "cfindi.reliability": "apps",
     "cfindi.warmup": "apps",
+    "cfindi.tune": "tune",
+    # entry points (argument parsing, process start, kernel warm-up) sit with the applications
+    MOCK + ".cli": "apps", MOCK + ".__main__": "apps", UI + ".app": "apps",
 }
 
 #: layer -> the layers its modules may import (besides its own)
@@ -41,9 +44,10 @@ ALLOWED = {
     "sim": {"base", "models", "firmware"},
     "link": {"base", "firmware"},
     "flight": {"base", "models", "firmware", "sim", "link"},
-    "mock": {"base", "models", "firmware"},
-    "gui": {"base", "models", "firmware", "sim", "link", "flight", "mock"},
-    "apps": {"base", "models", "firmware", "sim", "link", "flight", "mock", "gui"},
+    "mock": {"base", "models", "firmware", "sim"},
+    "tune": {"base", "models", "firmware", "sim", "link", "flight"},
+    "gui": {"base", "models", "firmware", "sim", "link", "flight", "tune", "mock"},
+    "apps": {"base", "models", "firmware", "sim", "link", "flight", "tune", "mock", "gui"},
 }
 
 

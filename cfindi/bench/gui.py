@@ -92,7 +92,7 @@ class _MockSource:
         self._v0 = 0
 
     def start(self) -> None:
-        from ui.mock_process import MockProcess
+        from mock import MockProcess
         from ui.session import Session
 
         self.mock = MockProcess(controller=3)

@@ -36,7 +36,7 @@ def run_demo(out: Path, modes: tuple[str, ...], *, seed: int = 1, quiet: bool = 
     """Fly the demo in each mode on a fresh mock process; returns the combined report."""
     from cfindi.cli.cmd_fly import fly
     from cfindi.warmup import ensure_kernels
-    from mock.process import MockProcess
+    from mock import MockProcess
 
     mission = load_demo_mission()
     combined: dict = {"mission": mission.name, "modes": {}}

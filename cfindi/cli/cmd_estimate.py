@@ -11,19 +11,8 @@ import json
 import sys
 from pathlib import Path
 
+from cfindi.cli.estimate_common import FW_ACC_LPF_HZ, FW_GYRO_LPF_HZ, _has_rpm, _span
 from cfindi.logs import read_logs
-
-#: the firmware's sensor low-passes (sensors_bmi088_bmp3xx.c lpf2p: gyro 80 Hz, acc 30 Hz)
-FW_GYRO_LPF_HZ = 80.0
-FW_ACC_LPF_HZ = 30.0
-
-
-def _span(args: argparse.Namespace) -> tuple[float, float] | None:
-    if args.t0 is None and args.t1 is None:
-        return None
-    return (float("-inf") if args.t0 is None else args.t0,
-            float("inf") if args.t1 is None else args.t1)
-
 
 def _simulate(args: argparse.Namespace) -> int:
     from cfindi.ident.flight import simulate_identification, truth_values
@@ -260,12 +249,6 @@ def _pwm_maps(log, args: argparse.Namespace, summary: dict) -> list[str]:
                f"{k} {v:.0f}" + (" <- chosen" if k == r.chosen else "")
                for k, v in r.hover_pwm.items()) + f"; flown median {r.hover_pwm_measured:.0f}"]
     return out + [f"WARNING: {w}" for w in r.warnings]
-
-
-def _has_rpm(log) -> bool:
-    from cfindi.ident.rpm import has_rpm
-
-    return has_rpm(log)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -19,7 +19,9 @@ def _confirm(rows: list[dict]) -> bool:
 
 def _run(args: argparse.Namespace) -> int:
     from cfindi.tune import TuneOptions, TuneRun
+    from cfindi.warmup import ensure_kernels
 
+    ensure_kernels("tune")  # before the first packet of the preflight
     out = Path(args.resume or args.out)
     run = TuneRun(TuneOptions(uri=args.uri, out=out, mode=args.mode, yes=args.yes,
                               keep=args.keep, resume=bool(args.resume),

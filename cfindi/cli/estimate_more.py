@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from cfindi.cli.cmd_estimate import FW_GYRO_LPF_HZ, _has_rpm, _span
+from cfindi.cli.estimate_common import FW_ACC_LPF_HZ, FW_GYRO_LPF_HZ, _has_rpm, _span
 
 
 def flights(args: argparse.Namespace, logs: list, files: list[Path]) -> int:
@@ -159,7 +159,6 @@ def flights_tau_k(args: argparse.Namespace, logs: list, files: list[Path]) -> in
 
 def _one_tau_k(args: argparse.Namespace, lg) -> dict:
     """The single-flight result dict of ``actuator`` or ``thrust-map`` (default options)."""
-    from cfindi.cli.cmd_estimate import FW_ACC_LPF_HZ
     from cfindi.ident.rpm import estimate_tau_rpm
 
     fw_log = lg.kind in ("usdlog", "cfclient")

@@ -21,6 +21,10 @@ MOTOR = ("motor.m1", "motor.m2", "motor.m3", "motor.m4")  #: uint16 PWM ratio
 VBAT = "pm.vbat"  #: V
 THRUST = "stabilizer.thrust"  #: motor units
 
+# --- RPYT setpoint decoder (fw crtp_commander_rpyt.c) ----------------------------------------
+RPYT_THRUST_MIN = 1000  #: a thrust below this is sent to the motors as 0
+RPYT_THRUST_MAX = 60000  #: thrust cap of the decoder
+
 # --- parameters ------------------------------------------------------------------------------
 CONTROLLER = "stabilizer.controller"  #: uint8: 1 PID, 3 INDI
 CONTROLLER_INDI = 3

@@ -34,6 +34,7 @@ import numpy as np
 
 from cfindi.errors import ConfigError, LogFormatError
 from cfindi.fw import ident_names as FN
+from cfindi.fw import link_names as LN
 from cfindi.fw import toc as fwtoc
 from cfindi.logs.usdlog import MAGIC, _VALID_TYPES
 
@@ -119,9 +120,7 @@ def parse_config_txt(text: str) -> UsdConfig:
 #: "brushed CF2.1 with RPM deck, PWM only, 500 Hz" (what the real flights of issue 11 logged)
 PRESETS: dict[str, UsdConfig] = {
     "brushed-cf21-rpm": UsdConfig(
-        ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "stateEstimate.qx",
-         "stateEstimate.qy", "stateEstimate.qz", "stateEstimate.qw", "stateEstimate.vx",
-         "stateEstimate.vy", "stateEstimate.vz") + FN.GYRO + FN.ACC_BODY + FN.RPM + FN.PWM
+        LN.POS + LN.QUAT + LN.VEL + FN.GYRO + FN.ACC_BODY + FN.RPM + FN.PWM
         + (FN.VBAT_MV,)),
 }
 

@@ -16,9 +16,10 @@ from typing import Any
 from cfindi import frames
 from cfindi import tomlio
 from cfindi.errors import ConfigError
+from cfindi.fw import link_names as N
 
 
-RPYT_MIN, RPYT_MAX = 1000, 60000  # fw crtp_commander_rpyt.c: < 1000 -> 0, capped at 60000
+RPYT_MIN, RPYT_MAX = N.RPYT_THRUST_MIN, N.RPYT_THRUST_MAX  # < MIN -> 0, capped at MAX
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from cfindi.errors import ConfigError
-from cfindi.offboard.thrust import RPYT_MAX, RPYT_MIN
+from cfindi.fw.link_names import RPYT_THRUST_MAX as RPYT_MAX
+from cfindi.fw.link_names import RPYT_THRUST_MIN as RPYT_MIN
 
 PWM_MAX = 65535.0
 _NCOEF = {"linear": 1, "quadratic": 2, "voltage": 4}

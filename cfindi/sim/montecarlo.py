@@ -154,7 +154,8 @@ def run(spec: MonteCarloSpec, *, chunk: int = 2000, dask: str | None | bool = Fa
     else:
         from cfindi.sim import montecarlo_dask
 
-        parts = montecarlo_dask.run_chunks(spec, parts_idx, None if dask is True else dask,
+        parts = montecarlo_dask.run_chunks(run_chunk, spec, parts_idx,
+                                           None if dask is True else dask,
                                            progress=progress, retries=retries, workers=workers,
                                            info=info, client=client)
     info["wall_s"] = time.perf_counter() - t0

@@ -32,13 +32,14 @@ def local_cluster(workers: int = 2):
                                     env={"NUMBA_NUM_THREADS": "1"})
 
 
-def run_chunks(spec, parts: list[tuple[int, int]], address: str | None, *,
-               progress: Callable[[int, int], None] | None = None, retries: int = 2,
-               workers: int = 2, info: dict | None = None, client=None) -> list[dict[str, np.ndarray]]:
-    """Run the chunks ``parts`` of ``spec`` on the scheduler at ``address`` (None: a new local
-    cluster of ``workers`` processes, or the given ``client``); returns the chunk results."""
-    from cfindi.sim.montecarlo import run_chunk
-
+def run_chunks(run_chunk: Callable, spec, parts: list[tuple[int, int]], address: str | None,
+               *, progress: Callable[[int, int], None] | None = None, retries: int = 2,
+               workers: int = 2, info: dict | None = None,
+               client=None) -> list[dict[str, np.ndarray]]:
+    """Run ``run_chunk(spec, i0, i1)`` (:func:`cfindi.sim.montecarlo.run_chunk`, passed in so
+    this module does not import its caller) for the chunks ``parts`` of ``spec`` on the
+    scheduler at ``address`` (None: a new local cluster of ``workers`` processes, or the given
+    ``client``); returns the chunk results."""
     distributed = _import()
     cluster = None
     own_client = client is None

@@ -22,7 +22,7 @@ from typing import Any, Callable
 from cfindi.errors import CfindiError, ConfigError, ParamError
 from cfindi.link.events import Signal
 from cfindi.tune import stages as S
-from cfindi.tune.report import TuneReport
+from cfindi.tune.report import TuneReport, clean
 
 _log = logging.getLogger(__name__)
 STAGES = ("preflight", "baseline", "identify", "estimate", "apply", "validate", "report")
@@ -116,17 +116,17 @@ class TuneRun:
     def _write_state(self) -> None:
         self.opts.out.mkdir(parents=True, exist_ok=True)
         tmp = self.state_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(S.clean(self.state), indent=2) + "\n", encoding="utf-8")
+        tmp.write_text(json.dumps(clean(self.state), indent=2) + "\n", encoding="utf-8")
         tmp.replace(self.state_path)
 
     # -- the run ------------------------------------------------------------------------------
     def run(self) -> TuneReport:
-        """All stages (skipping done ones on resume); never raises for flight problems."""
-        from cfindi.warmup import warm_up
+        """All stages (skipping done ones on resume); never raises for flight problems.
 
+        The caller loads the numba kernels first (``cfindi.warmup.ensure_kernels("tune")``, as
+        ``cfindi tune`` and the GUI do), so that no flight pays a compile."""
         rep = self.report
         try:
-            warm_up()  # numba kernels compiled before any flight (not on the link thread)
             for name in STAGES:
                 if self.opts.resume and self.state["stages"].get(name, {}).get("status") == "done":
                     self.say(name, f"{name}: done earlier (resumed)")
@@ -177,7 +177,8 @@ class TuneRun:
 
 def run_tune(uri: str, *, mode: str = "onboard", out: str | Path = "tune-out", yes: bool = True,
              keep: bool = False, resume: bool = False, **kw: Any) -> TuneReport:
-    """Headless tune: the whole procedure, returns the :class:`TuneReport`."""
+    """Headless tune: the whole procedure, returns the :class:`TuneReport` (call
+    ``cfindi.warmup.ensure_kernels("tune")`` once before, as the CLI does)."""
     opts = TuneOptions(uri=uri, mode=mode, out=Path(out), yes=yes, keep=keep, resume=resume, **kw)
     return TuneRun(opts).run()
 

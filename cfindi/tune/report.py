@@ -3,9 +3,25 @@ from __future__ import annotations
 
 import html
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+
+
+def clean(x: Any) -> Any:
+    """JSON-safe copy (NaN/inf -> None, numpy -> float)."""
+    if isinstance(x, dict):
+        return {str(k): clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [clean(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 @dataclass
@@ -102,8 +118,6 @@ class TuneReport:
             "<html><body><pre>" + html.escape(self.markdown()) + "</pre>"
             + (f'<img src="{png.name}">' if png is not None else "") + "</body></html>\n",
             encoding="utf-8")
-        from cfindi.tune.stages import clean
-
         (out / "tune_report.json").write_text(json.dumps(clean(self.to_dict()), indent=2) + "\n",
                                               encoding="utf-8")
         return [md, out / "tune_report.html", out / "tune_report.json"]

@@ -1,19 +1,29 @@
 """The seven stages of :class:`cfindi.tune.pipeline.TuneRun` (each returns its JSON data)."""
 from __future__ import annotations
 
-import math
 import threading
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
-
-import numpy as np
+from typing import Any, Protocol
 
 from cfindi.errors import ConfigError, LinkError, ParamError
 from cfindi.fw import ident_names as FN
 from cfindi.fw import link_names as N
+from cfindi.tune.report import clean
 
-if TYPE_CHECKING:
-    from cfindi.tune.pipeline import TuneRun
+
+class TuneRun(Protocol):
+    """What a stage uses of its run (implemented by :class:`cfindi.tune.pipeline.TuneRun`;
+    typed here so the stages do not import the pipeline that calls them)."""
+
+    opts: Any
+    state: dict[str, Any]
+    data: Any
+    vehicle: Any
+    confirm: Any
+    _runner: Any
+
+    def say(self, text: str) -> None: ...
+
 
 #: parameters the tune reads as "current" and may change (firmware names)
 TUNED = (*FN.G1, FN.G2, *FN.ACT_DYN)
@@ -25,19 +35,6 @@ class StageFailed(Exception):
     def __init__(self, text: str, data: dict | None = None) -> None:
         super().__init__(text)
         self.data = data or {}
-
-
-def clean(x: Any) -> Any:
-    """JSON-safe copy (NaN/inf -> None, numpy -> float)."""
-    if isinstance(x, dict):
-        return {str(k): clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [clean(v) for v in x]
-    if isinstance(x, (np.floating, np.integer)):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 def _flying(v) -> bool:

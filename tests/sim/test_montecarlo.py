@@ -71,7 +71,7 @@ def test_dask_local_cluster_survives_a_killed_worker(tmp_path, capsys):
         out: dict = {}
         progress = []
         th = threading.Thread(target=lambda: out.update(parts=md.run_chunks(
-            spec, parts, None, client=client, progress=lambda d, n: progress.append(d))))
+            mc.run_chunk, spec, parts, None, client=client, progress=lambda d, n: progress.append(d))))
         th.start()
         deadline = time.monotonic() + 120
         busy = {}

@@ -211,7 +211,7 @@ class ConnectBar(QtWidgets.QWidget):
             faults = FaultConfig(**opts.fault_kwargs()).validate()
             progress(0.2, "starting mock")
             if separate:
-                from ui.mock_process import MockProcess
+                from mock import MockProcess
 
                 return MockProcess(controller=int(opts.controller.currentData()),
                                    seed=int(opts.seed.value()),
