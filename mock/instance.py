@@ -1,14 +1,18 @@
 """In-process handle of one simulated Crazyflie (core + UDP server), and several at once."""
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
+
+from cfindi.errors import ConfigError
 from mock.clock import SimClock
 from mock.core import Core
 from mock.faults import FaultConfig, Faults
 from mock.server import MockServer
 from mock.vehicle import VehicleOptions
+from mock.world import World
 
 
 class MockCrazyflie:
@@ -20,16 +24,22 @@ class MockCrazyflie:
     own process (``python -m mock``) or use "stepped" for fast in-process simulation.
     ``faults``: a :class:`FaultConfig` (changeable later via :meth:`set_faults`).
     ``persist``: JSON file of the persistent-param store (None = in memory).
+    ``world``/``world_index``: a shared :class:`mock.world.World` this vehicle reports its truth
+    to (see :func:`start_many`).
     Extra keyword arguments go to :class:`VehicleOptions` (vehicle, seed, start, controller,
     noise, require_arming, battery_soc).
     """
 
     def __init__(self, port: int = 19850, host: str = "127.0.0.1", speed: str | float = "realtime",
                  faults: FaultConfig | None = None, persist: str | None = None,
-                 autostart: bool = True,
+                 autostart: bool = True, world: World | None = None, world_index: int = 0,
                  **vehicle_options: Any) -> None:
         opts = VehicleOptions(**vehicle_options)
         self.core = Core(opts, persist)
+        self.world = world
+        if world is not None:
+            self.core.vehicle.world, self.core.vehicle.world_index = world, world_index
+            world.place(world_index, self.core.vehicle.x[0, 0:3])
         self.server = MockServer(self.core, host, port, SimClock(speed),
                                  Faults(faults, seed=opts.seed))
         if autostart:
@@ -96,18 +106,30 @@ class MockCrazyflie:
 
 def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
                spacing: float = 0.5, persist: str | None = None,
+               starts: Sequence[Sequence[float]] | None = None, shared_world: bool = True,
                **kwargs: Any) -> list[MockCrazyflie]:
     """``count`` instances on consecutive ports (or ephemeral ones if base_port == 0), placed
-    ``spacing`` m apart along x. Seeds are ``seed + i``; with ``persist`` the persistent-param
-    store of instance i is ``persist`` (one instance) or ``persist.i``."""
+    ``spacing`` m apart along x, or at ``starts`` (one firmware-world ENU position [m] per
+    instance). With ``shared_world`` (default) they share one :class:`mock.world.World`
+    (``mocks[0].world``): each knows the others' true positions (``sim.nearest``,
+    ``sim.minSep``). Seeds are ``seed + i``; with ``persist`` the persistent-param store of
+    instance i is ``persist`` (one instance) or ``persist.i``."""
     seed = kwargs.pop("seed", 0)
+    if starts is not None:
+        pts = np.asarray(starts, dtype=float)
+        if pts.shape != (count, 3) or not np.all(np.isfinite(pts)):
+            raise ConfigError(f"starts: need {count} finite (x, y, z) positions, got {starts!r}")
+        place = [tuple(float(v) for v in p) for p in pts]
+    else:
+        place = [(i * spacing, 0.0, 0.0) for i in range(count)]
+    world = World(count) if shared_world else None
     out: list[MockCrazyflie] = []
     try:
         for i in range(count):
             store = None if not persist else (persist if count == 1 else f"{persist}.{i}")
             out.append(MockCrazyflie(port=base_port + i if base_port else 0, host=host,
-                                     seed=seed + i, start=(i * spacing, 0.0, 0.0),
-                                     persist=store, **kwargs))
+                                     seed=seed + i, start=place[i], persist=store,
+                                     world=world, world_index=i, **kwargs))
     except Exception:
         for m in out:
             m.stop()

@@ -99,6 +99,9 @@ class Vehicle:
         self.link_actions: list[Callable[[], None]] = []  # run after the reply has been sent
         self.active_setpoint = Setpoint()
         self.server = None
+        self.world = None  #: a shared :class:`mock.world.World` (several vehicles), or None
+        self.world_index = 0
+        self.nearest = math.inf  #: true distance to the nearest other vehicle of the world [m]
         self.push_param: Callable[[str], None] = lambda name: None  # set by the core
         self.reboot()
 
@@ -313,6 +316,8 @@ class Vehicle:
                                                         max(self.battery.v_term, 0.5))
         self._disturbance(now / 1e3)
         sf = self.stepper.advance(self.x, self.u, self.d)
+        if self.world is not None:
+            self.nearest = self.world.update(self.world_index, self.x[0, 0:3], now / 1e3)
         vp, w = self.vp, self.x[0, 13:17].tolist()
         self.battery.step([vp.thrust_lin * wi + vp.thrust_quad * wi * wi for wi in w], SIM_DT)
         self._sense(sf[0])

@@ -7,7 +7,9 @@ per sim step (cached on the step counter).
 ``sim.*`` (firmware world ENU, like stateEstimate):
   logs  sim.x/y/z [m], sim.vx/vy/vz [m/s], sim.roll/pitch/yaw [deg, legacy pitch],
         sim.rateRoll/ratePitch/rateYaw [deg/s, FLU like gyro.*], sim.w1..w4 [rad/s rotor speeds],
-        sim.t [s], sim.current [A], sim.vbatTerm [V], sim.mass [kg incl. added], sim.lag [ms]
+        sim.t [s], sim.current [A], sim.vbatTerm [V], sim.mass [kg incl. added], sim.lag [ms],
+        sim.nearest / sim.minSep [m, shared world: true distance to the nearest other vehicle,
+        true minimum separation of any pair so far; -1 when alone] (mock/world.py)
   params (read/write) sim.addMass [kg], sim.windX/Y/Z [m/s], sim.forceX/Y/Z [N],
         sim.gustX/Y/Z [m/s amplitude], sim.gustDur [s], sim.gustGo (u8: 1 starts a 1-cos gust,
         reads 0 when over), sim.lossIn/lossOut/dupIn/dupOut [0..1], sim.latencyMs/jitterMs
@@ -24,7 +26,7 @@ from cfindi import frames
 from cfindi.dynamics.rotations import quat_to_euler
 
 _SIM_LOGS = ("x y z vx vy vz roll pitch yaw rateRoll ratePitch rateYaw w1 w2 w3 w4 t current "
-             "vbatTerm mass lag").split()
+             "vbatTerm mass lag nearest minSep").split()
 _SIM_FLOAT_PARAMS = ("addMass windX windY windZ forceX forceY forceZ gustX gustY gustZ gustDur "
                      "lossIn lossOut dupIn dupOut latencyMs jitterMs").split()
 _FAULT_MAP = {"lossIn": "loss_in", "lossOut": "loss_out", "dupIn": "dup_in", "dupOut": "dup_out",
@@ -173,10 +175,19 @@ class VehicleIO:
                 g = lambda: self.v.vp.mass + self.added_mass  # noqa: E731
             elif n == "lag":
                 g = self._lag_ms
+            elif n == "nearest":  # shared world: true distance to the nearest other vehicle
+                g = lambda: self.v.nearest if math.isfinite(self.v.nearest) else -1.0  # noqa: E731
+            elif n == "minSep":  # shared world: true minimum separation of any pair so far
+                g = self._min_sep
             else:
                 g = (lambda nm: lambda: self._fw()[nm])(name)
             out.append((name, "float", g))
         return out
+
+    def _min_sep(self) -> float:
+        w = self.v.world
+        d = math.inf if w is None else w.min_separation.distance
+        return d if math.isfinite(d) else -1.0
 
     def _lag_ms(self) -> float:
         srv = getattr(self.v, "server", None)

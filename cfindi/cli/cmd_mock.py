@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -24,6 +25,12 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
                    help="boot value of stabilizer.controller "
                         "(0 auto as the firmware, 1 PID, 3 INDI)")
     p.add_argument("--spacing", type=float, default=0.5, help="start positions along x [m]")
+    p.add_argument("--start", action="append", metavar="X,Y,Z",
+                   help="start position of the next instance, firmware world ENU [m] "
+                        "(repeat once per instance; overrides --spacing)")
+    p.add_argument("--mission", metavar="FILE",
+                   help="swarm mission file: its [[vehicles]] give --count and the start "
+                        "positions (docs/swarm.md)")
     p.add_argument("--noise", type=float, default=1.0,
                    help="sensor/estimate noise scale (0 = ideal)")
     p.add_argument("--persist", help="JSON file of the persistent-parameter store "
@@ -66,11 +73,38 @@ def link_model(args: argparse.Namespace) -> str:
     return "radio" if lossy else "raw"
 
 
+def _starts(args: argparse.Namespace) -> list[tuple[float, float, float]] | None:
+    """Explicit start positions (ENU) from --mission or --start; sets args.count to match."""
+    if getattr(args, "mission", None):
+        from cfindi import frames
+        from cfindi.swarm.spec import load_swarm_mission
+
+        sm = load_swarm_mission(args.mission)
+        args.count = len(sm.vehicles)
+        return [tuple(float(c) for c in frames.ned_to_enu(v.start_ned)) for v in sm.vehicles]
+    if not getattr(args, "start", None):
+        return None
+    out = []
+    for text in args.start:
+        try:
+            xyz = tuple(float(c) for c in text.split(","))
+        except ValueError:
+            xyz = ()
+        if len(xyz) != 3 or not all(map(math.isfinite, xyz)):
+            raise ConfigError(f"--start {text!r}: give X,Y,Z in metres")
+        out.append(xyz)
+    if args.count not in (1, len(out)):
+        raise ConfigError(f"--count {args.count} but {len(out)} --start position(s)")
+    args.count = len(out)
+    return out
+
+
 def run_mock(args: argparse.Namespace) -> int:
     """Start the instances, print their URIs, serve until SIGINT/SIGTERM or --duration."""
     from mock.faults import FaultConfig
     from mock.instance import start_many
 
+    starts = _starts(args)
     if args.count < 1 or args.count > 64:
         raise ConfigError(f"--count {args.count}: use 1..64")
     if args.speed == "stepped":
@@ -83,7 +117,7 @@ def run_mock(args: argparse.Namespace) -> int:
     mocks = []
     try:
         mocks = start_many(
-            args.count, args.port, args.host, args.spacing, persist=args.persist,
+            args.count, args.port, args.host, args.spacing, persist=args.persist, starts=starts,
             speed=args.speed, faults=faults, vehicle=args.vehicle, seed=args.seed,
             controller=args.controller, noise=args.noise, require_arming=args.require_arming,
             flow_deck=not args.no_flow_deck)
@@ -100,6 +134,10 @@ def run_mock(args: argparse.Namespace) -> int:
             stop.wait(0.2 if t_end is None else max(0.0, min(0.2, t_end - time.monotonic())))
             if t_end is not None and time.monotonic() >= t_end:
                 break
+        if len(mocks) > 1 and mocks[0].world is not None:
+            rec = mocks[0].world.min_separation
+            print(f"shared world: true minimum separation {rec.distance:.3f} m between instances "
+                  f"{rec.pair[0]} and {rec.pair[1]} at t = {rec.t:.2f} s", file=sys.stderr)
         for m in mocks:
             srv = m.server
             print(f"{m.uri}: rx {srv.rx_count} tx {srv.tx_count} datagrams, "

@@ -32,6 +32,8 @@ INDI_GROUPS = ("ctrlINDI", "posCtrlIndi")  #: parameter groups of the firmware I
 
 # --- mock-only sim.* group (mock/vehicle_io.py: ground truth and disturbance injection) -------
 SIM_POS = ("sim.x", "sim.y", "sim.z")  #: true position [m], firmware world ENU
+SIM_NEAREST = "sim.nearest"  #: shared mock world: true distance to the nearest other vehicle [m]
+SIM_MIN_SEP = "sim.minSep"  #: shared mock world: true minimum separation of any pair so far [m]
 SIM_ADD_MASS = "sim.addMass"  #: added mass [kg]
 SIM_WIND = ("sim.windX", "sim.windY", "sim.windZ")  #: wind [m/s], firmware world ENU
 SIM_SILENT_MS = "sim.silentMs"  #: uint16: link silent for that long [ms]
