@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "cfindi.cli.cmd_analyze",
     "cfindi.cli.cmd_params",
     "cfindi.cli.cmd_fly",
+    "cfindi.cli.cmd_swarm",
     "cfindi.cli.cmd_demo",
     "cfindi.cli.cmd_gui",
 )
