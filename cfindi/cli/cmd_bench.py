@@ -18,6 +18,7 @@ BENCHMARKS: dict[str, str] = {
     "offboard": "cfindi.bench.offboard",
     "gui": "cfindi.bench.gui",
     "ident": "cfindi.bench.ident",
+    "swarm": "cfindi.bench.swarm",
 }
 
 

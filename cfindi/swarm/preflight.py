@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cfindi.errors import ConfigError
+from cfindi.fw import link_names as N
 from cfindi.link.backend import budget_kind
 from cfindi.link.planner import DOWNLINK_BUDGET, link_budget
 from cfindi.offboard.controller import STATE_VARS, decode_state
@@ -66,8 +67,10 @@ def shared_budget(vehicles: dict[str, tuple[str, dict]]) -> SharedBudget:
 def vehicle_budget(v, rate_hz: float) -> dict:
     """The single-vehicle budget of the flight loop's telemetry + setpoints (as the mission
     runner plans it) on connected vehicle ``v``."""
-    plan = v.telemetry.plan(STATE_VARS, rate_hz)
-    return link_budget([plan], setpoint_rate_hz=rate_hz, kind=budget_kind(v.uri)).to_dict()
+    plans = [v.telemetry.plan(STATE_VARS, rate_hz)]
+    if all(n in v.telemetry.toc() for n in N.SIM_POS):  # the runner also logs the mock's truth
+        plans.append(v.telemetry.plan(N.SIM_POS, rate_hz))
+    return link_budget(plans, setpoint_rate_hz=rate_hz, kind=budget_kind(v.uri)).to_dict()
 
 
 def read_position(v, timeout: float = 2.0) -> np.ndarray:

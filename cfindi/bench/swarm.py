@@ -1,0 +1,216 @@
+"""`cfindi bench swarm`: how many vehicles one host flies offboard at 100 Hz, threads vs processes.
+
+For each N: N real-time mocks in ONE child process (one shared world, every log packet's send
+time recorded) and the ground station either as threads of this interpreter (the
+:class:`~cfindi.swarm.SwarmRunner`: one mission runner per vehicle, each loop step on its
+vehicle's cflib receive thread) or as one process per vehicle (a
+:class:`~cfindi.mission.runner.MissionRunner` each). Every vehicle flies an offboard hover; per
+vehicle the loop rate, host-added jitter p99 and sample -> setpoint latency p99
+(:mod:`cfindi.bench.offboard_timing`) raw and with the machine stalls of per-CPU sleep probes
+left out (:mod:`cfindi.bench.stalls`), and the ground station's CPU per vehicle. A vehicle passes
+at >= 95 Hz, host-added jitter p99 < 2 ms and latency p99 < 1 ms; N passes when every vehicle
+does ("raw" and "excluding machine stalls" verdicts are both given).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+TARGETS = {"rate_hz": 95.0, "host_added_jitter_p99_ms": 2.0, "latency_p99_ms": 1.0}
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--swarm-n", default="1,2,4,8", help="vehicle counts to try (comma list)")
+    p.add_argument("--swarm-modes", default="threads,processes",
+                   help="ground-station layouts: threads (one interpreter), processes (one per "
+                        "vehicle)")
+    p.add_argument("--swarm-hover", type=float, default=5.0, help="hover time per run [s]")
+
+
+def grid_ned(n: int, spacing: float = 0.6) -> list[tuple[float, float, float]]:
+    """Start positions NED [m] of n vehicles on a square grid centred on the origin."""
+    cols = int(np.ceil(np.sqrt(n)))
+    off = spacing * (cols - 1) / 2
+    return [(spacing * (i % cols) - off, spacing * (i // cols) - off, 0.0) for i in range(n)]
+
+
+class _Mocks:
+    """The child with the N mocks."""
+
+    def __init__(self, n: int) -> None:
+        self.p = subprocess.Popen([sys.executable, "-m", "cfindi.bench.swarm_procs", "mocks",
+                                   str(n)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                  text=True)
+        head = json.loads(self.p.stdout.readline())
+        self.uris, self.pid = head["uris"], head["pid"]
+
+    def dump(self) -> dict:
+        self.p.stdin.write("dump\n")
+        self.p.stdin.flush()
+        out = json.loads(self.p.stdout.readline())
+        self.p.wait(30)
+        return out
+
+
+def _fly_threads(uris: list[str], hover_s: float, go) -> tuple[list[dict], float]:
+    from cfindi.swarm import SwarmRunner, swarm_from_dict
+
+    n = len(uris)
+    vehicles = [{"name": f"cf{i + 1}", "uri": u, "start_ned": list(p)}
+                for i, (u, p) in enumerate(zip(uris, grid_ned(n)))]
+    steps = [{"type": "arm"}, {"type": "takeoff", "height": 0.5, "duration": 1.5, "hold": 1.0},
+             {"type": "hover", "duration": hover_s}, {"type": "land", "duration": 1.5}]
+    sm = swarm_from_dict({"mission": {"name": "bench_swarm", "mode": "offboard",
+                                      "gains": "firmware_like", "min_separation": 0.2,
+                                      "safety": {"stale_s": 0.45}},
+                          "vehicles": vehicles, "steps": steps}, source="bench")
+    runner = SwarmRunner(sm, connect_timeout=60.0)
+    started = threading.Event()
+    c0 = [0.0]
+
+    def on(name, p) -> None:  # CPU from the first take-off on (connect/preflight excluded)
+        if not started.is_set() and not isinstance(p, str) and p.kind == "start":
+            t = os.times()
+            c0[0] = t.user + t.system
+            started.set()
+            go()
+
+    runner.progress.connect(on)
+    rep = runner.run()
+    t = os.times()
+    cpu = t.user + t.system - c0[0]
+    out = []
+    for m in runner.members:
+        r = m.report
+        out.append({"timing": m.flight.ctrl.timing().tolist() if m.flight else [],
+                    "loop": r.loop, "status": r.status, "reason": r.reason,
+                    "duration_s": r.duration_s})
+    if rep.status == "refused":
+        raise RuntimeError(f"swarm refused: {rep.reason}")
+    return out, cpu
+
+
+def _fly_processes(uris: list[str], hover_s: float, go) -> tuple[list[dict], float]:
+    ps = [subprocess.Popen([sys.executable, "-m", "cfindi.bench.swarm_procs", "fly", u,
+                            str(hover_s)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                           text=True) for u in uris]
+    for p in ps:
+        json.loads(p.stdout.readline())  # ready
+    go()
+    for p in ps:
+        p.stdin.write("go\n")
+        p.stdin.flush()
+    out = [json.loads(p.stdout.readline()) for p in ps]
+    for p in ps:
+        p.wait(30)
+    return out, float(sum(o["cpu_s"] for o in out))
+
+
+def _vehicle(res: dict, sends: list, stalls: list) -> dict:
+    from cfindi.bench.offboard_timing import breakdown, match_sends
+
+    tm = np.asarray(res["timing"], dtype=float).reshape(-1, 4)
+    tb = breakdown(tm, match_sends(tm[:, 0], np.asarray(sends, float).reshape(-1, 3)), stalls)
+    rate = (res.get("loop") or {}).get("rate_hz")
+    v = {"status": res["status"], "rate_hz": rate,
+         "host_added_jitter_p99_ms": tb.get("host_added_jitter_p99_ms"),
+         "host_added_jitter_p99_ms_excluding_machine_stalls":
+             tb.get("host_added_jitter_p99_ms_excluding_machine_stalls"),
+         "latency_p99_ms": tb.get("latency_p99_ms"),
+         "latency_p99_ms_excluding_machine_stalls": tb.get("latency_p99_ms_excluding_machine_stalls"),
+         "loop_jitter_p99_ms": tb.get("loop_jitter_p99_ms"), "steps": tb.get("steps")}
+
+    def ok(sfx: str) -> bool:
+        vals = (rate, v["host_added_jitter_p99_ms" + sfx], v["latency_p99_ms" + sfx])
+        return (res["status"] == "completed" and None not in vals
+                and vals[0] >= TARGETS["rate_hz"]
+                and vals[1] < TARGETS["host_added_jitter_p99_ms"]
+                and vals[2] < TARGETS["latency_p99_ms"])
+
+    v["pass_raw"], v["pass_excluding_machine_stalls"] = ok(""), ok("_excluding_machine_stalls")
+    return v
+
+
+def _worst(vs: list[dict], key: str) -> float | None:
+    vals = [v[key] for v in vs if v.get(key) is not None]
+    return max(vals) if vals else None
+
+
+def run_one(n: int, mode: str, hover_s: float) -> dict:
+    from cfindi.bench.stalls import read_report, start_probe
+
+    mocks = _Mocks(n)
+    probes: list = []
+
+    def go() -> None:  # one sleep probe per CPU for about the flight (waited for below)
+        probes.extend(start_probe(hover_s + 6.5 + 0.5 * n))
+
+    try:
+        t0 = time.monotonic()
+        fly = _fly_threads if mode == "threads" else _fly_processes
+        res, cpu = fly(mocks.uris, hover_s, go)
+        wall = time.monotonic() - t0
+        d = mocks.dump()
+    finally:
+        if mocks.p.poll() is None:
+            mocks.p.kill()
+    machine = read_report(probes, timeout=60.0)
+    vs = [_vehicle(r, s, machine.stalls) for r, s in zip(res, d["sends"])]
+    fly_s = float(np.median([r["duration_s"] for r in res]))
+    return {
+        "n": n, "mode": mode, "wall_s": round(wall, 2), "flight_s": round(fly_s, 2),
+        "pass_raw": all(v["pass_raw"] for v in vs),
+        "pass_excluding_machine_stalls": all(v["pass_excluding_machine_stalls"] for v in vs),
+        "min_rate_hz": min((v["rate_hz"] or 0.0) for v in vs),
+        "worst_host_added_jitter_p99_ms": _worst(vs, "host_added_jitter_p99_ms"),
+        "worst_host_added_jitter_p99_ms_excluding_machine_stalls":
+            _worst(vs, "host_added_jitter_p99_ms_excluding_machine_stalls"),
+        "worst_latency_p99_ms": _worst(vs, "latency_p99_ms"),
+        "worst_latency_p99_ms_excluding_machine_stalls":
+            _worst(vs, "latency_p99_ms_excluding_machine_stalls"),
+        "ground_cpu_per_vehicle_pct": round(100.0 * cpu / (n * fly_s), 1),
+        "mock_cpu_per_vehicle_pct": round(100.0 * d["cpu_s"] / (n * wall), 1),
+        "true_min_separation_m": d.get("min_separation_m"),
+        "machine_stalls": machine.summary(), "vehicles": vs,
+    }
+
+
+def run(args: argparse.Namespace) -> dict:
+    logging.getLogger("cflib").setLevel(logging.CRITICAL)
+    ns = [int(x) for x in str(getattr(args, "swarm_n", "1,2,4,8")).split(",") if x.strip()]
+    modes = [m.strip() for m in str(getattr(args, "swarm_modes", "threads,processes")).split(",")]
+    hover = 3.0 if getattr(args, "quick", False) else float(getattr(args, "swarm_hover", 5.0))
+    load0 = os.getloadavg()
+    runs = []
+    for n in ns:
+        for mode in modes:
+            try:
+                runs.append(run_one(n, mode, hover))
+            except Exception as exc:  # noqa: BLE001 - one failed size keeps the others
+                runs.append({"n": n, "mode": mode, "error": f"{type(exc).__name__}: {exc}"})
+            print(json.dumps({k: runs[-1].get(k) for k in (
+                "n", "mode", "pass_raw", "pass_excluding_machine_stalls", "min_rate_hz",
+                "worst_host_added_jitter_p99_ms", "worst_latency_p99_ms",
+                "worst_latency_p99_ms_excluding_machine_stalls",
+                "ground_cpu_per_vehicle_pct", "error")}), file=sys.stderr, flush=True)
+    largest = {}
+    for mode in modes:
+        for key in ("pass_raw", "pass_excluding_machine_stalls"):
+            ok = [r["n"] for r in runs if r["mode"] == mode and r.get(key)]
+            largest.setdefault(mode, {})[key] = max(ok) if ok else 0
+    return {"targets": {**TARGETS, "n": ">= 8"}, "hover_s": hover, "largest_n": largest,
+            "load_average_before": [round(x, 2) for x in load0],
+            "load_average_after": [round(x, 2) for x in os.getloadavg()],
+            "cpus": os.cpu_count(), "runs": runs,
+            "note": "N mocks in one child process (shared world) on the same 2-core machine as "
+                    "the ground station; CPU per vehicle = ground-station CPU time during the "
+                    "flights / (N x flight time); the machine was shared with other work "
+                    "(load averages given)"}
