@@ -120,7 +120,7 @@ def _vehicle(res: dict, sends: list, stalls: list) -> dict:
     tm = np.asarray(res["timing"], dtype=float).reshape(-1, 4)
     tb = breakdown(tm, match_sends(tm[:, 0], np.asarray(sends, float).reshape(-1, 3)), stalls)
     rate = (res.get("loop") or {}).get("rate_hz")
-    v = {"status": res["status"], "rate_hz": rate,
+    v = {"status": res["status"], "reason": res.get("reason", ""), "rate_hz": rate,
          "host_added_jitter_p99_ms": tb.get("host_added_jitter_p99_ms"),
          "host_added_jitter_p99_ms_excluding_machine_stalls":
              tb.get("host_added_jitter_p99_ms_excluding_machine_stalls"),

@@ -3,10 +3,11 @@ from __future__ import annotations
 
 import json
 import threading
+import tomllib
 
 import pytest
 
-from cfindi.swarm import SwarmRunner, load_swarm_mission, swarm_from_dict
+from cfindi.swarm import SwarmRunner, swarm_from_dict
 from tests.mission.conftest import TEST_STALE_S
 
 
@@ -22,10 +23,15 @@ def _pair(steps: list[dict], **head) -> dict:
 
 
 def test_pair_flies_the_example_mission(world_mocks, tmp_path):
-    """The example: one onboard and one offboard vehicle take off together, fly the formation
+    """The example (shortened): one onboard and one offboard vehicle take off together, fly the formation
     0.5 m forward ("all reach before next"), b steps aside alone, both land; every criterion
     passes, one log per vehicle, the swarm report in JSON and Markdown."""
-    sm = load_swarm_mission("missions/swarm_pair.toml")
+    data = tomllib.loads(open("missions/swarm_pair.toml", encoding="utf-8").read())
+    data["mission"]["safety"] = {"stale_s": TEST_STALE_S}
+    data["steps"][1].update(hold=1.0)  # shortened for CI: take-off settling checked elsewhere
+    data["steps"][1].pop("criteria")
+    data["steps"][3].update(duration=1.5, ramp=0.5)
+    sm = swarm_from_dict(data, source="missions/swarm_pair.toml")
     mocks = world_mocks(sm)
     run = SwarmRunner(sm, uris=[m.uri for m in mocks], out_dir=tmp_path)
     rep = run.run()
