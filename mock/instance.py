@@ -107,13 +107,15 @@ class MockCrazyflie:
 def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
                spacing: float = 0.5, persist: str | None = None,
                starts: Sequence[Sequence[float]] | None = None, shared_world: bool = True,
+               world: World | None = None, world_first: int = 0,
                **kwargs: Any) -> list[MockCrazyflie]:
     """``count`` instances on consecutive ports (or ephemeral ones if base_port == 0), placed
     ``spacing`` m apart along x, or at ``starts`` (one firmware-world ENU position [m] per
     instance). With ``shared_world`` (default) they share one :class:`mock.world.World`
     (``mocks[0].world``): each knows the others' true positions (``sim.nearest``,
-    ``sim.minSep``). Seeds are ``seed + i``; with ``persist`` the persistent-param store of
-    instance i is ``persist`` (one instance) or ``persist.i``."""
+    ``sim.minSep``); ``world``/``world_first``: join an existing (e.g. shared-memory) world as
+    its vehicles ``world_first``.. instead. Seeds are ``seed + i``; with ``persist`` the
+    persistent-param store of instance i is ``persist`` (one instance) or ``persist.i``."""
     seed = kwargs.pop("seed", 0)
     if starts is not None:
         pts = np.asarray(starts, dtype=float)
@@ -122,14 +124,15 @@ def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
         place = [tuple(float(v) for v in p) for p in pts]
     else:
         place = [(i * spacing, 0.0, 0.0) for i in range(count)]
-    world = World(count) if shared_world else None
+    if world is None and shared_world:
+        world, world_first = World(count), 0
     out: list[MockCrazyflie] = []
     try:
         for i in range(count):
             store = None if not persist else (persist if count == 1 else f"{persist}.{i}")
             out.append(MockCrazyflie(port=base_port + i if base_port else 0, host=host,
                                      seed=seed + i, start=place[i], persist=store,
-                                     world=world, world_index=i, **kwargs))
+                                     world=world, world_index=world_first + i, **kwargs))
     except Exception:
         for m in out:
             m.stop()

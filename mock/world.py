@@ -5,6 +5,13 @@ Each vehicle's 1 kHz step (on its own server thread) reports its true position (
 neighbour distance, and the true minimum separation seen so far (with the pair and the sim time).
 Vehicles do not collide physically (they pass through each other); the record says when they
 would have. Positions are written under one lock, so a reader sees a consistent snapshot.
+
+Across processes (groups of mocks in several processes, so N vehicles are not bound to one
+interpreter's GIL): ``World(count, shm_name=NAME)`` keeps the positions in a named shared-memory
+block (the first process creates it, ``create=False`` attaches). Each row has one writer (its
+vehicle); a reader in another process may see a row in the middle of its update (an error of one
+1 ms step of motion). The minimum-separation record is then per process (its own vehicles
+against all); the overall minimum is the smallest of them.
 """
 from __future__ import annotations
 
@@ -30,11 +37,23 @@ class SeparationRecord:
 class World:
     """Truth of ``count`` vehicles (index = instance number); thread-safe."""
 
-    def __init__(self, count: int) -> None:
+    def __init__(self, count: int, *, shm_name: str | None = None, create: bool = True) -> None:
         if count < 1:
             raise ValueError("a world needs at least one vehicle")
         self.count = count
-        self._pos = np.full((count, 3), np.nan)
+        self._shm = None
+        if shm_name is None:
+            self._pos = np.full((count, 3), np.nan)
+        else:
+            from multiprocessing import resource_tracker, shared_memory
+
+            self._shm = shared_memory.SharedMemory(name=shm_name, create=create, size=count * 24)
+            self._owner = create
+            if not create:  # py < 3.13: an attaching process would unlink the block at its exit
+                resource_tracker.unregister(self._shm._name, "shared_memory")
+            self._pos = np.ndarray((count, 3), dtype=np.float64, buffer=self._shm.buf)
+            if create:
+                self._pos[:] = np.nan
         self._nearest = np.full(count, math.inf)
         self._lock = threading.Lock()
         self._min = SeparationRecord(math.inf, (-1, -1), math.nan)
@@ -76,6 +95,15 @@ class World:
     def min_separation(self) -> SeparationRecord:
         with self._lock:
             return self._min
+
+    def close(self) -> None:
+        """Release the shared-memory block (the creating process also removes it)."""
+        if self._shm is not None:
+            self._pos = self._pos.copy()
+            self._shm.close()
+            if self._owner:
+                self._shm.unlink()
+            self._shm = None
 
     def reset_min(self) -> None:
         """Forget the minimum so far (e.g. after the vehicles were placed)."""

@@ -1,7 +1,7 @@
 """`cfindi bench swarm`: how many vehicles one host flies offboard at 100 Hz, threads vs processes.
 
-For each N: N real-time mocks in ONE child process (one shared world, every log packet's send
-time recorded) and the ground station either as threads of this interpreter (the
+For each N: N real-time mocks in child processes of ``--swarm-mocks-per-process`` vehicles each
+(one shared-memory world, every log packet's send time recorded) and the ground station either as threads of this interpreter (the
 :class:`~cfindi.swarm.SwarmRunner`: one mission runner per vehicle, each loop step on its
 vehicle's cflib receive thread) or as one process per vehicle (a
 :class:`~cfindi.mission.runner.MissionRunner` each). Every vehicle flies an offboard hover; per
@@ -33,6 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="ground-station layouts: threads (one interpreter), processes (one per "
                         "vehicle)")
     p.add_argument("--swarm-hover", type=float, default=5.0, help="hover time per run [s]")
+    p.add_argument("--swarm-mocks-per-process", type=int, default=4,
+                   help="mock vehicles per mock process (one shared-memory world for all)")
 
 
 def grid_ned(n: int, spacing: float = 0.6) -> list[tuple[float, float, float]]:
@@ -43,21 +45,40 @@ def grid_ned(n: int, spacing: float = 0.6) -> list[tuple[float, float, float]]:
 
 
 class _Mocks:
-    """The child with the N mocks."""
+    """The N mocks in ``groups`` child processes sharing one world (shared memory)."""
 
-    def __init__(self, n: int) -> None:
-        self.p = subprocess.Popen([sys.executable, "-m", "cfindi.bench.swarm_procs", "mocks",
-                                   str(n)], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                  text=True)
-        head = json.loads(self.p.stdout.readline())
-        self.uris, self.pid = head["uris"], head["pid"]
+    def __init__(self, n: int, groups: int) -> None:
+        from mock.world import World
+
+        groups = max(1, min(groups, n))
+        self.world = World(n, shm_name=f"cfindi_bench_{os.getpid()}_{n}") if groups > 1 else None
+        shm = "-" if self.world is None else self.world._shm.name
+        sizes = [n // groups + (1 if g < n % groups else 0) for g in range(groups)]
+        firsts = [sum(sizes[:g]) for g in range(groups)]
+        self.ps = [subprocess.Popen([sys.executable, "-m", "cfindi.bench.swarm_procs", "mocks",
+                                     str(n), str(f), str(c), shm], stdin=subprocess.PIPE,
+                                    stdout=subprocess.PIPE, text=True)
+                   for f, c in zip(firsts, sizes)]
+        heads = [json.loads(p.stdout.readline()) for p in self.ps]
+        self.uris = [u for h in heads for u in h["uris"]]
 
     def dump(self) -> dict:
-        self.p.stdin.write("dump\n")
-        self.p.stdin.flush()
-        out = json.loads(self.p.stdout.readline())
-        self.p.wait(30)
-        return out
+        for p in self.ps:
+            p.stdin.write("dump\n")
+            p.stdin.flush()
+        outs = [json.loads(p.stdout.readline()) for p in self.ps]
+        for p in self.ps:
+            p.wait(30)
+        seps = [o["min_separation_m"] for o in outs if o.get("min_separation_m") is not None]
+        return {"sends": [s for o in outs for s in o["sends"]],
+                "cpu_s": sum(o["cpu_s"] for o in outs), "min_separation_m": min(seps, default=None)}
+
+    def close(self) -> None:
+        for p in self.ps:
+            if p.poll() is None:
+                p.kill()
+        if self.world is not None:
+            self.world.close()
 
 
 def _fly_threads(uris: list[str], hover_s: float, go) -> tuple[list[dict], float]:
@@ -144,10 +165,10 @@ def _worst(vs: list[dict], key: str) -> float | None:
     return max(vals) if vals else None
 
 
-def run_one(n: int, mode: str, hover_s: float) -> dict:
+def run_one(n: int, mode: str, hover_s: float, per_mock_process: int = 4) -> dict:
     from cfindi.bench.stalls import read_report, start_probe
 
-    mocks = _Mocks(n)
+    mocks = _Mocks(n, -(-n // per_mock_process))
     probes: list = []
 
     def go() -> None:  # one sleep probe per CPU for about the flight (waited for below)
@@ -160,13 +181,13 @@ def run_one(n: int, mode: str, hover_s: float) -> dict:
         wall = time.monotonic() - t0
         d = mocks.dump()
     finally:
-        if mocks.p.poll() is None:
-            mocks.p.kill()
+        mocks.close()
     machine = read_report(probes, timeout=60.0)
     vs = [_vehicle(r, s, machine.stalls) for r, s in zip(res, d["sends"])]
     fly_s = float(np.median([r["duration_s"] for r in res]))
     return {
-        "n": n, "mode": mode, "wall_s": round(wall, 2), "flight_s": round(fly_s, 2),
+        "n": n, "mode": mode, "mock_processes": len(mocks.ps), "wall_s": round(wall, 2),
+        "flight_s": round(fly_s, 2),
         "pass_raw": all(v["pass_raw"] for v in vs),
         "pass_excluding_machine_stalls": all(v["pass_excluding_machine_stalls"] for v in vs),
         "min_rate_hz": min((v["rate_hz"] or 0.0) for v in vs),
@@ -188,12 +209,13 @@ def run(args: argparse.Namespace) -> dict:
     ns = [int(x) for x in str(getattr(args, "swarm_n", "1,2,4,8")).split(",") if x.strip()]
     modes = [m.strip() for m in str(getattr(args, "swarm_modes", "threads,processes")).split(",")]
     hover = 3.0 if getattr(args, "quick", False) else float(getattr(args, "swarm_hover", 5.0))
+    per = max(1, int(getattr(args, "swarm_mocks_per_process", 4)))
     load0 = os.getloadavg()
     runs = []
     for n in ns:
         for mode in modes:
             try:
-                runs.append(run_one(n, mode, hover))
+                runs.append(run_one(n, mode, hover, per))
             except Exception as exc:  # noqa: BLE001 - one failed size keeps the others
                 runs.append({"n": n, "mode": mode, "error": f"{type(exc).__name__}: {exc}"})
             print(json.dumps({k: runs[-1].get(k) for k in (
@@ -210,7 +232,7 @@ def run(args: argparse.Namespace) -> dict:
             "load_average_before": [round(x, 2) for x in load0],
             "load_average_after": [round(x, 2) for x in os.getloadavg()],
             "cpus": os.cpu_count(), "runs": runs,
-            "note": "N mocks in one child process (shared world) on the same 2-core machine as "
+            "note": "N mocks in ceil(N / mocks-per-process) child processes (one shared-memory world) on the same 2-core machine as "
                     "the ground station; CPU per vehicle = ground-station CPU time during the "
                     "flights / (N x flight time); the machine was shared with other work "
                     "(load averages given)"}

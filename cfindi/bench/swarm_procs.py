@@ -1,7 +1,8 @@
 """Child processes of `cfindi bench swarm`: the N mocks (one process, one shared world) and,
 for the process-per-vehicle mode, one ground-station process per vehicle.
 
-``python -m cfindi.bench.swarm_procs mocks N`` prints ``{"uris": [...], "pid": P}``, records
+``python -m cfindi.bench.swarm_procs mocks N FIRST COUNT SHM`` runs vehicles FIRST..FIRST+COUNT-1
+of an N-vehicle world (SHM: the name of its shared-memory block, "-" for a world of its own), prints ``{"uris": [...], "pid": P}``, records
 every log packet's send time, and on the stdin line ``dump`` prints ``{"sends": [[[block, ts,
 t_send], ...] per mock], "cpu_s": ..., "min_separation_m": ...}`` and exits.
 ``python -m cfindi.bench.swarm_procs fly URI HOVER_S`` flies the offboard hover of
@@ -30,13 +31,16 @@ def _cpu() -> float:
     return t.user + t.system
 
 
-def _mocks(n: int) -> int:
+def _mocks(n: int, first: int, count: int, shm: str) -> int:
     from cfindi import frames
     from cfindi.bench.swarm import grid_ned
     from mock import start_many
+    from mock.world import World
 
     starts = [tuple(float(c) for c in frames.ned_to_enu(p)) for p in grid_ned(n)]
-    ms = start_many(n, base_port=0, speed="realtime", starts=starts, seed=1)
+    world = None if shm == "-" else World(n, shm_name=shm, create=False)
+    ms = start_many(count, base_port=0, speed="realtime", starts=starts[first:first + count],
+                    seed=1 + first, world=world, world_first=first)
     for m in ms:
         m.server.call(m.server.record_log_sends)
     print(json.dumps({"uris": [m.uri for m in ms], "pid": os.getpid()}), flush=True)
@@ -52,6 +56,8 @@ def _mocks(n: int) -> int:
             break
     for m in ms:
         m.stop()
+    if world is not None:
+        world.close()
     return 0
 
 
@@ -80,5 +86,5 @@ def _fly(uri: str, hover_s: float) -> int:
 
 if __name__ == "__main__":
     if sys.argv[1] == "mocks":
-        sys.exit(_mocks(int(sys.argv[2])))
+        sys.exit(_mocks(int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), sys.argv[5]))
     sys.exit(_fly(sys.argv[2], float(sys.argv[3])))

@@ -79,3 +79,27 @@ def test_a_lone_mock_reports_no_neighbour():
         assert math.isinf(m.read(lambda v: v.nearest))
     finally:
         m.stop()
+
+
+def test_a_shared_memory_world_spans_processes():
+    """Mocks in two processes: the other process's vehicle is seen (separation is real across
+    processes, so N vehicles need not share one interpreter)."""
+    import os
+    import subprocess
+    import sys
+
+    name = f"cfindi_test_{os.getpid()}"
+    w = World(2, shm_name=name)
+    try:
+        w.place(0, np.array([0.0, 0.0, -0.5]))
+        code = ("import numpy as np; from mock.world import World; "
+                f"w = World(2, shm_name={name!r}, create=False); "
+                "print(w.update(1, np.array([0.3, 0.4, -0.5]), 1.0)); w.close()")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             timeout=60, env={**os.environ, "PYTHONPATH": os.getcwd()})
+        assert out.returncode == 0, out.stderr
+        assert float(out.stdout) == pytest.approx(0.5)  # the child saw vehicle 0 of this process
+        assert w.update(0, np.array([0.0, 0.0, -0.5]), 1.001) == pytest.approx(0.5)
+        assert w.positions()[1] == pytest.approx([0.3, 0.4, -0.5])
+    finally:
+        w.close()
