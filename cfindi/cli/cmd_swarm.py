@@ -89,7 +89,7 @@ def _cmd(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `swarm` sub-command."""
     p = sub.add_parser("swarm", help="fly a swarm mission file: several vehicles at once")
-    p.add_argument("mission", help="swarm mission TOML with [[vehicles]] (missions/swarm_*.toml)")
+    p.add_argument("mission", help="swarm mission TOML with [[vehicles]] (missions/swarm/*.toml)")
     p.add_argument("--uri", action="append",
                    help="vehicle URI, once per vehicle in file order (default: the file's)")
     p.add_argument("--mode", choices=("onboard", "offboard"),

@@ -1,7 +1,7 @@
 """Several vehicles from one host: swarm missions, the separation monitor, land all.
 
     from cfindi.swarm import SwarmRunner, load_swarm_mission
-    report = SwarmRunner(load_swarm_mission("missions/swarm_pair.toml"), out_dir="out").run()
+    report = SwarmRunner(load_swarm_mission("missions/swarm/pair.toml"), out_dir="out").run()
 
 See docs/swarm.md. Each vehicle flies through the single-vehicle code (:mod:`cfindi.mission`,
 :mod:`cfindi.offboard`); this package adds the barriers, the monitor and the swarm report.

@@ -1,7 +1,7 @@
 """Fly N vehicles from one host: one single-vehicle mission runner per vehicle, one monitor.
 
     from cfindi.swarm import SwarmRunner, load_swarm_mission
-    rep = SwarmRunner(load_swarm_mission("missions/swarm_pair.toml"), out_dir="out/pair").run()
+    rep = SwarmRunner(load_swarm_mission("missions/swarm/pair.toml"), out_dir="out/pair").run()
     runner.cancel()            # any thread: every vehicle lands ("land all", Ctrl-C)
     runner.emergency_stop()    # motors off on every vehicle, latched
 

@@ -1,10 +1,14 @@
 """`cfindi swarm`: refusals are exit code 2 and nothing is flown."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import socket
 import time
 
 from cfindi.cli.main import main
+
+PAIR = str(Path(__file__).resolve().parents[2] / "missions" / "swarm" / "pair.toml")
 
 
 def _closed_port() -> int:
@@ -20,16 +24,34 @@ def test_bad_file_and_wrong_uri_count_are_refused(tmp_path, capsys):
     bad.write_text('[mission]\nname = "x"\n[[steps]]\ntype = "arm"\n')
     assert main(["swarm", str(bad)]) == 2
     assert "no [[vehicles]]" in capsys.readouterr().err
-    assert main(["swarm", "missions/swarm_pair.toml", "--uri", "udp://127.0.0.1:1"]) == 2
+    assert main(["swarm", PAIR, "--uri", "udp://127.0.0.1:1"]) == 2
     assert "1 URI(s) for 2 vehicle(s)" in capsys.readouterr().err
 
 
 def test_unreachable_vehicles_refuse_the_swarm(tmp_path, capsys):
     uris = [f"udp://127.0.0.1:{_closed_port()}" for _ in range(2)]
     t0 = time.monotonic()
-    code = main(["swarm", "missions/swarm_pair.toml", "--uri", uris[0], "--uri", uris[1],
+    code = main(["swarm", PAIR, "--uri", uris[0], "--uri", uris[1],
                  "--out", str(tmp_path)])
     out = capsys.readouterr()
     assert code == 2, out
     assert "could not connect" in out.err and time.monotonic() - t0 < 30.0
     assert (tmp_path / "swarm_pair_swarm_report.json").exists()
+
+
+def test_mock_start_positions_from_a_swarm_file_and_from_start_options():
+    import argparse
+
+    import pytest
+
+    from cfindi.cli.cmd_mock import _starts
+    from cfindi.errors import ConfigError
+
+    a = argparse.Namespace(mission=PAIR, start=None, count=1)
+    assert _starts(a) == [(0.0, 0.4, 0.0), (0.0, -0.4, 0.0)] and a.count == 2  # NED -> ENU
+    b = argparse.Namespace(mission=None, start=["0,0,0", "1,0.5,0"], count=1)
+    assert _starts(b) == [(0.0, 0.0, 0.0), (1.0, 0.5, 0.0)] and b.count == 2
+    with pytest.raises(ConfigError, match="X,Y,Z"):
+        _starts(argparse.Namespace(mission=None, start=["1,2"], count=1))
+    with pytest.raises(ConfigError, match="--count 3"):
+        _starts(argparse.Namespace(mission=None, start=["0,0,0"], count=3))

@@ -1,6 +1,8 @@
 """Swarm flights against real-time mocks sharing one world (cflib over UDP, one host)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import json
 import threading
 import tomllib
@@ -9,6 +11,8 @@ import pytest
 
 from cfindi.swarm import SwarmRunner, swarm_from_dict
 from tests.mission.conftest import TEST_STALE_S
+
+PAIR = str(Path(__file__).resolve().parents[2] / "missions" / "swarm" / "pair.toml")
 
 
 def _head(**kw) -> dict:
@@ -26,12 +30,12 @@ def test_pair_flies_the_example_mission(world_mocks, tmp_path):
     """The example (shortened): one onboard and one offboard vehicle take off together, fly the formation
     0.5 m forward ("all reach before next"), b steps aside alone, both land; every criterion
     passes, one log per vehicle, the swarm report in JSON and Markdown."""
-    data = tomllib.loads(open("missions/swarm_pair.toml", encoding="utf-8").read())
+    data = tomllib.loads(open(PAIR, encoding="utf-8").read())
     data["mission"]["safety"] = {"stale_s": TEST_STALE_S}
     data["steps"][1].update(hold=1.0)  # shortened for CI: take-off settling checked elsewhere
     data["steps"][1].pop("criteria")
     data["steps"][3].update(duration=1.5, ramp=0.5)
-    sm = swarm_from_dict(data, source="missions/swarm_pair.toml")
+    sm = swarm_from_dict(data, source=PAIR, base=Path(PAIR).parent)
     mocks = world_mocks(sm)
     run = SwarmRunner(sm, uris=[m.uri for m in mocks], out_dir=tmp_path)
     rep = run.run()

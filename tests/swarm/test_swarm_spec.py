@@ -1,6 +1,8 @@
 """Swarm mission files, the step gate, the shared radio budget (pure, no vehicles)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import threading
 
 import numpy as np
@@ -10,6 +12,8 @@ from cfindi.errors import ConfigError
 from cfindi.swarm import closest_pair, load_swarm_mission, swarm_from_dict
 from cfindi.swarm.gate import StepGate
 from cfindi.swarm.preflight import check_positions, radio_of, shared_budget
+
+PAIR = str(Path(__file__).resolve().parents[2] / "missions" / "swarm" / "pair.toml")
 
 
 def _swarm(**head) -> dict:
@@ -59,7 +63,7 @@ def test_bad_swarm_files_are_refused(change, msg):
 
 
 def test_example_file_loads():
-    sm = load_swarm_mission("missions/swarm_pair.toml")
+    sm = load_swarm_mission(PAIR)
     assert sm.names() == ["a", "b"] and sm.min_separation == 0.3
 
 
