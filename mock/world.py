@@ -24,7 +24,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class SeparationRecord:
-    """True minimum separation so far: distance [m] between vehicles ``pair`` at sim time ``t`` [s]."""
+    """True minimum separation so far: distance [m] of vehicles ``pair`` at sim time ``t`` [s]."""
 
     distance: float
     pair: tuple[int, int]

@@ -1,9 +1,9 @@
 """`cfindi bench swarm`: how many vehicles one host flies offboard at 100 Hz, threads vs processes.
 
 For each N: N real-time mocks in child processes of ``--swarm-mocks-per-process`` vehicles each
-(one shared-memory world, every log packet's send time recorded) and the ground station either as threads of this interpreter (the
-:class:`~cfindi.swarm.SwarmRunner`: one mission runner per vehicle, each loop step on its
-vehicle's cflib receive thread) or as one process per vehicle (a
+(one shared-memory world, every log packet's send time recorded) and the ground station either
+as threads of this interpreter (the :class:`~cfindi.swarm.SwarmRunner`: one mission runner per
+vehicle, each loop step on its vehicle's cflib receive thread) or as one process per vehicle (a
 :class:`~cfindi.mission.runner.MissionRunner` each). Every vehicle flies an offboard hover; per
 vehicle the loop rate, host-added jitter p99 and sample -> setpoint latency p99
 (:mod:`cfindi.bench.offboard_timing`) raw and with the machine stalls of per-CPU sleep probes
@@ -146,7 +146,8 @@ def _vehicle(res: dict, sends: list, stalls: list) -> dict:
          "host_added_jitter_p99_ms_excluding_machine_stalls":
              tb.get("host_added_jitter_p99_ms_excluding_machine_stalls"),
          "latency_p99_ms": tb.get("latency_p99_ms"),
-         "latency_p99_ms_excluding_machine_stalls": tb.get("latency_p99_ms_excluding_machine_stalls"),
+         "latency_p99_ms_excluding_machine_stalls":
+             tb.get("latency_p99_ms_excluding_machine_stalls"),
          "loop_jitter_p99_ms": tb.get("loop_jitter_p99_ms"), "steps": tb.get("steps")}
 
     def ok(sfx: str) -> bool:
@@ -232,7 +233,7 @@ def run(args: argparse.Namespace) -> dict:
             "load_average_before": [round(x, 2) for x in load0],
             "load_average_after": [round(x, 2) for x in os.getloadavg()],
             "cpus": os.cpu_count(), "runs": runs,
-            "note": "N mocks in ceil(N / mocks-per-process) child processes (one shared-memory world) on the same 2-core machine as "
-                    "the ground station; CPU per vehicle = ground-station CPU time during the "
-                    "flights / (N x flight time); the machine was shared with other work "
+            "note": "N mocks in ceil(N / mocks-per-process) child processes (one shared-memory "
+                    "world) on the same 2-core machine as the ground station; CPU per vehicle "
+                    "= ground-station CPU time during the flights / (N x flight time); the machine was shared with other work "
                     "(load averages given)"}

@@ -2,7 +2,8 @@
 for the process-per-vehicle mode, one ground-station process per vehicle.
 
 ``python -m cfindi.bench.swarm_procs mocks N FIRST COUNT SHM`` runs vehicles FIRST..FIRST+COUNT-1
-of an N-vehicle world (SHM: the name of its shared-memory block, "-" for a world of its own), prints ``{"uris": [...], "pid": P}``, records
+of an N-vehicle world (SHM: the name of its shared-memory block, "-" for a world of its own),
+prints ``{"uris": [...], "pid": P}``, records
 every log packet's send time, and on the stdin line ``dump`` prints ``{"sends": [[[block, ts,
 t_send], ...] per mock], "cpu_s": ..., "min_separation_m": ...}`` and exits.
 ``python -m cfindi.bench.swarm_procs fly URI HOVER_S`` flies the offboard hover of

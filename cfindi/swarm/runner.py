@@ -166,7 +166,8 @@ class SwarmRunner:
         est = {s.name: read_position(self._vehicles[s.name]) for s in sw.vehicles}
         problems = check_positions(est, {s.name: s.start_ned for s in sw.vehicles},
                                    sw.start_tol, sw.min_separation)
-        rep.preflight += [f"{n} estimated at {np.round(p, 3).tolist()} m NED" for n, p in est.items()]
+        rep.preflight += [f"{n} estimated at {np.round(p, 3).tolist()} m NED"
+                          for n, p in est.items()]
         if problems:
             raise ConfigError("preflight: " + "; ".join(problems))
         self._say("preflight OK: every vehicle at its start, separations above "

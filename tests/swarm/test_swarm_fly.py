@@ -27,9 +27,9 @@ def _pair(steps: list[dict], **head) -> dict:
 
 
 def test_pair_flies_the_example_mission(world_mocks, tmp_path):
-    """The example (shortened): one onboard and one offboard vehicle take off together, fly the formation
-    0.5 m forward ("all reach before next"), b steps aside alone, both land; every criterion
-    passes, one log per vehicle, the swarm report in JSON and Markdown."""
+    """The example (shortened): one onboard and one offboard vehicle take off together, fly the
+    formation 0.5 m forward ("all reach before next"), b steps aside alone, both land; every
+    criterion passes, one log per vehicle, the swarm report in JSON and Markdown."""
     data = tomllib.loads(open(PAIR, encoding="utf-8").read())
     data["mission"]["safety"] = {"stale_s": TEST_STALE_S}
     data["steps"][1].update(hold=1.0)  # shortened for CI: take-off settling checked elsewhere
@@ -52,7 +52,8 @@ def test_pair_flies_the_example_mission(world_mocks, tmp_path):
     # "all reach": a waited at its formation goto for b (a's goto ended when both were there)
     data = json.loads((tmp_path / "swarm_pair_swarm_report.json").read_text())
     assert data["passed"] and set(data["vehicles"]) == {"a", "b"}
-    assert "| a | onboard | completed | yes |" in (tmp_path / "swarm_pair_swarm_report.md").read_text()
+    md = (tmp_path / "swarm_pair_swarm_report.md").read_text()
+    assert "| a | onboard | completed | yes |" in md
     true_min = mocks[0].world.min_separation
     assert 0.5 < true_min.distance <= 0.8 + 1e-6  # b's 0.3 m step brought it to 1.1 m: 0.8 m start
     assert rep.closest_estimated_m == pytest.approx(true_min.distance, abs=0.06)

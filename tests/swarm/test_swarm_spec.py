@@ -38,7 +38,8 @@ def test_formation_offsets_per_vehicle_steps_and_criteria():
     assert a.mission.steps[1].pos_ned == (0.5, -0.5, -0.5)  # centre + offset (start x, y)
     assert b.mission.steps[1].pos_ned == (0.5, 0.5, -0.5)
     assert a.mission.steps[2].pos_ned == (0.0, 0.0, -0.5)  # absolute
-    assert a.mission.steps[1].criteria[0].limit == 0.05 and b.mission.steps[1].criteria[0].limit == 0.2
+    assert a.mission.steps[1].criteria[0].limit == 0.05
+    assert b.mission.steps[1].criteria[0].limit == 0.2
     assert (a.mission.mode, b.mission.mode) == ("offboard", "onboard")
     assert b.mission.gains == "firmware_like"
     assert [p.index for p in b.plan] == [0, 1, 3] and b.plan[1].wait_all and b.plan[0].sync
@@ -90,7 +91,8 @@ def test_vehicles_on_one_radio_share_its_budget():
     r0 = sb.links["radio://0"]
     assert r0["vehicles"] == ["a", "b"] and r0["downlink_packets_per_s"] == 420.0 and r0["ok"]
     three = shared_budget({n: (f"radio://0/80/2M/E7E7E7E70{i}", per) for i, n in enumerate("abc")})
-    assert not three.ok and "OVER BUDGET" in three.lines()[0] and "shared by a, b, c" in three.lines()[0]
+    line = three.lines()[0]
+    assert not three.ok and "OVER BUDGET" in line and "shared by a, b, c" in line
 
 
 def test_preflight_positions_and_closest_pair():
