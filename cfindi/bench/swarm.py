@@ -235,5 +235,5 @@ def run(args: argparse.Namespace) -> dict:
             "cpus": os.cpu_count(), "runs": runs,
             "note": "N mocks in ceil(N / mocks-per-process) child processes (one shared-memory "
                     "world) on the same 2-core machine as the ground station; CPU per vehicle "
-                    "= ground-station CPU time during the flights / (N x flight time); the machine was shared with other work "
-                    "(load averages given)"}
+                    "= ground-station CPU time during the flights / (N x flight time); the "
+                    "machine was shared with other work (load averages given)"}
