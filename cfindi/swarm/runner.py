@@ -91,8 +91,8 @@ class SwarmRunner:
         self._cancel.set()
         for m in list(self.members):
             m.emergency_stop()
-        for v in list(self._vehicles.values()):
-            if not self.members:
+        if not self.members:  # still connecting / in preflight: straight to the vehicles
+            for v in list(self._vehicles.values()):
                 v.emergency_stop()
         self.gate.wake()
 
@@ -213,11 +213,14 @@ class SwarmRunner:
         if self._tripped:
             return
         for m in self.members:
-            if m.name in self._handled or not m.in_failsafe:
+            died = (m._thread is not None and not m._thread.is_alive()
+                    and m.report.status in ("error", "aborted"))
+            if m.name in self._handled or not (m.in_failsafe or died):
                 continue
             self._handled.add(m.name)
             self.gate.leave(m.name)
-            why = m.flight.ctrl.safety.reason
+            why = (m.flight.ctrl.safety.reason if m.in_failsafe else
+                   f"{m.report.status}: {m.report.reason}")
             self._event(f"{m.name} failsafe ({why}): it lands by itself; the others hold "
                         f"{self.swarm.hold_s:g} s, then land", kind="vehicle_failsafe",
                         vehicle=m.name, reason=why)
