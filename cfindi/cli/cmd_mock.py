@@ -28,6 +28,12 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--start", action="append", metavar="X,Y,Z",
                    help="start position of the next instance, firmware world ENU [m] "
                         "(repeat once per instance; overrides --spacing)")
+    p.add_argument("--group-size", type=int, default=0, metavar="G",
+                   help="run the instances in processes of G vehicles each, one shared world "
+                        "(0: all in this process; ~10 %% of a core per vehicle, docs/swarm.md)")
+    p.add_argument("--world-shm", help=argparse.SUPPRESS)  # a group of --group-size: the world
+    p.add_argument("--world-size", type=int, default=0, help=argparse.SUPPRESS)
+    p.add_argument("--world-first", type=int, default=0, help=argparse.SUPPRESS)
     p.add_argument("--mission", metavar="FILE",
                    help="swarm mission file: its [[vehicles]] give --count and the start "
                         "positions (docs/swarm.md)")
@@ -114,13 +120,25 @@ def run_mock(args: argparse.Namespace) -> int:
     from cfindi.warmup import ensure_kernels
 
     ensure_kernels("mock")  # before the first instance serves its link
+    if 0 < args.group_size < args.count:
+        from cfindi import frames
+        from cfindi.cli.mock_groups import run_groups
+
+        ned = [(i * args.spacing, 0.0, 0.0) for i in range(args.count)]
+        return run_groups(args, starts or [tuple(float(c) for c in frames.ned_to_enu(p))
+                                           for p in ned])
+    world = None
+    if args.world_shm:
+        from mock.world import World
+
+        world = World(args.world_size, shm_name=args.world_shm, create=False)
     mocks = []
     try:
         mocks = start_many(
             args.count, args.port, args.host, args.spacing, persist=args.persist, starts=starts,
             speed=args.speed, faults=faults, vehicle=args.vehicle, seed=args.seed,
             controller=args.controller, noise=args.noise, require_arming=args.require_arming,
-            flow_deck=not args.no_flow_deck)
+            flow_deck=not args.no_flow_deck, world=world, world_first=args.world_first)
         for m in mocks:
             print(m.uri, flush=True)
         stop = threading.Event()
@@ -149,6 +167,8 @@ def run_mock(args: argparse.Namespace) -> int:
     finally:
         for m in mocks:
             m.stop()
+        if world is not None:
+            world.close()
     return 0
 
 

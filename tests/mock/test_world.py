@@ -103,3 +103,25 @@ def test_a_shared_memory_world_spans_processes():
         assert w.positions()[1] == pytest.approx([0.3, 0.4, -0.5])
     finally:
         w.close()
+
+
+def test_cfindi_mock_groups_share_one_world_across_processes():
+    """`cfindi mock --count 4 --group-size 2`: two processes; the closest pair (vehicles 1 and 2)
+    spans them, and both groups see its true 0.3 m."""
+    import os
+    import re
+    import subprocess
+    import sys
+
+    starts = ["-1,1,0", "0,0,0", "0.3,0,0", "1,-1,0"]
+    cmd = [sys.executable, "-m", "cfindi.cli.main", "mock", "--port", "0", "--count", "4",
+           "--group-size", "2", "--duration", "1"]
+    for s in starts:
+        cmd.append(f"--start={s}")  # "=": a leading minus is not an option
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=90,
+                         env={**os.environ, "PYTHONPATH": os.getcwd()})
+    assert out.returncode == 0, out.stderr[-2000:]
+    uris = [ln for ln in out.stdout.splitlines() if ln.startswith("udp://")]
+    assert len(uris) == 4 and len(set(uris)) == 4
+    seps = [float(x) for x in re.findall(r"true minimum separation ([0-9.]+) m", out.stderr)]
+    assert seps == [pytest.approx(0.3, abs=1e-3)] * 2, out.stderr[-2000:]
