@@ -23,7 +23,7 @@ FOR_COMMAND: dict[str, tuple[str, ...]] = {
     "gui": ("mock", "offboard"),
     "mock": ("mock",),
     "tune": ("mock", "offboard", "sim_firmware"),
-    "bench": ("sim_thesis", "sim_firmware", "sim_batch", "mock", "offboard"),
+    "bench": ("sim_thesis", "sim_firmware", "sim_batch", "sim_fused", "mock", "offboard"),
 }
 
 
@@ -46,6 +46,12 @@ def _sim_batch() -> None:
     from cfindi.sim.scenarios import run_scenario
 
     run_scenario("montecarlo", load_vehicle("thesis"), "thesis", duration=0.05, n=3)
+
+
+def _sim_fused() -> None:
+    from cfindi.sim.montecarlo import warm_up as warm_fused
+
+    warm_fused()  # the fused single/parallel loops of simulate(engine="fused")
 
 
 def _mock() -> None:
@@ -72,7 +78,7 @@ def _offboard() -> None:
 
 FAMILIES: dict[str, Callable[[], None]] = {
     "sim_thesis": _sim_thesis, "sim_firmware": _sim_firmware, "sim_batch": _sim_batch,
-    "mock": _mock, "offboard": _offboard,
+    "sim_fused": _sim_fused, "mock": _mock, "offboard": _offboard,
 }
 
 

@@ -54,6 +54,8 @@ class VehicleOptions:
     battery_soc: float = 1.0
     flow_deck: bool = True  #: a Flow deck v2 is fitted (deck.bcFlow2 = 1), as the thesis flew
     name: str = field(default="cf")
+    usdlog: str | None = None  #: record the flight as a µSD-deck log here (mock/usdlog_writer.py)
+    usdlog_preset: str = "brushed-cf21-rpm"  #: variable list (cfindi.logs.usdwriter.PRESETS)
 
 
 class Sensed:
@@ -104,6 +106,11 @@ class Vehicle:
         self.nearest = math.inf  #: true distance to the nearest other vehicle of the world [m]
         self.push_param: Callable[[str], None] = lambda name: None  # set by the core
         self.reboot()
+        self.usd = None
+        if options.usdlog:
+            from mock.usdlog_writer import MockUsdRecorder
+
+            self.usd = MockUsdRecorder(self, options.usdlog, options.usdlog_preset)
 
     # -- TOC contributions ------------------------------------------------------------------
     def getter(self, name: str):
@@ -314,6 +321,8 @@ class Vehicle:
         if self.k % 2 == 0 or mode == "off":
             self.u[0, :] = actuators.pwm_to_rotor_speed(np.asarray(self.pwm, float), self.vp,
                                                         max(self.battery.v_term, 0.5))
+            if self.vp.motor_scale != (1.0, 1.0, 1.0, 1.0):  # a weak motor: thrust x scale
+                self.u[0, :] *= np.sqrt(self.vp.motor_scale)
         self._disturbance(now / 1e3)
         sf = self.stepper.advance(self.x, self.u, self.d)
         if self.world is not None:
@@ -321,6 +330,8 @@ class Vehicle:
         vp, w = self.vp, self.x[0, 13:17].tolist()
         self.battery.step([vp.thrust_lin * wi + vp.thrust_quad * wi * wi for wi in w], SIM_DT)
         self._sense(sf[0])
+        if self.usd is not None:
+            self.usd.tick()
         if fault is not None:
             raise fault  # recorded by the server loop, which keeps stepping
 

@@ -17,7 +17,7 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--count", type=int, default=1, help="number of instances (consecutive ports)")
     p.add_argument("--host", default="127.0.0.1",
                    help="address to bind (default loopback; another address only when asked)")
-    p.add_argument("--vehicle", default="cf21", help="vehicle parameter set (vehicles.toml)")
+    p.add_argument("--vehicle", default="cf21", help="vehicle: a name in vehicles.toml (cf21, heavy, weak_motor, ...) or FILE.toml")
     p.add_argument("--speed", default="realtime",
                    help="realtime | max | a factor such as 2 (sim time vs wall time)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (instance i uses seed+i)")
@@ -46,6 +46,8 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--require-arming", action="store_true",
                    help="motors need an arming command (CONFIG_MOTORS_REQUIRE_ARMING=y)")
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
+    p.add_argument("--usdlog", help="record the flight as a firmware-format micro-SD log "
+                   "(500 Hz brushed CF2.1 + RPM deck preset; config.txt next to it; instance i: FILE.i when --count > 1)")
     g = p.add_argument_group(
         "link faults (changeable at run time through sim.* params)",
         "With the radio model (default when a loss is given) --loss-in/--loss-out are "
@@ -138,7 +140,8 @@ def run_mock(args: argparse.Namespace) -> int:
             args.count, args.port, args.host, args.spacing, persist=args.persist, starts=starts,
             speed=args.speed, faults=faults, vehicle=args.vehicle, seed=args.seed,
             controller=args.controller, noise=args.noise, require_arming=args.require_arming,
-            flow_deck=not args.no_flow_deck, world=world, world_first=args.world_first)
+            flow_deck=not args.no_flow_deck, usdlog=args.usdlog, world=world,
+            world_first=args.world_first)
         for m in mocks:
             print(m.uri, flush=True)
         stop = threading.Event()

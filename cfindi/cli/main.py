@@ -21,11 +21,13 @@ COMMAND_MODULES: tuple[str, ...] = (
     "cfindi.cli.cmd_bench",
     "cfindi.cli.cmd_mock",
     "cfindi.cli.cmd_estimate",
+    "cfindi.cli.cmd_log",
     "cfindi.cli.cmd_analyze",
     "cfindi.cli.cmd_params",
     "cfindi.cli.cmd_fly",
     "cfindi.cli.cmd_swarm",
     "cfindi.cli.cmd_demo",
+    "cfindi.cli.cmd_tune",
     "cfindi.cli.cmd_gui",
 )
 

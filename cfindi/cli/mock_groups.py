@@ -41,8 +41,9 @@ def run_groups(args: argparse.Namespace, starts: list[tuple[float, float, float]
     """Start the groups, print every URI, serve until interrupted or --duration."""
     from mock.world import World
 
-    if args.persist:
-        raise ConfigError("--persist with --group-size: not supported (one store per process)")
+    if args.persist or getattr(args, "usdlog", None):
+        raise ConfigError("--persist/--usdlog with --group-size: not supported (files per "
+                          "process)")
     g = args.group_size
     world = World(args.count, shm_name=f"cfindi_mock_{os.getpid()}")
     procs: list[subprocess.Popen] = []

@@ -9,7 +9,10 @@ Column choice (firmware names, first present wins):
   effectiveness per unit is controller-independent;
 * collective thrust command [motor units]: ``ctrlINDI.cmd_thrust``, ``controller.cmd_thrust``,
   ``stabilizer.thrust``;
-* specific force: ``acc.x/y/z`` [g FLU].
+* specific force: ``acc.x/y/z`` [g FLU];
+* without command columns: the commands reconstructed from motor PWM (``motor.m*`` or
+  ``pwm.m*_pwm`` with ``pm.vbat``/``pm.vbatMV``) by :mod:`cfindi.ident.motors`
+  (``derived.cmd_*``); logged commands are preferred when present.
 """
 from __future__ import annotations
 
@@ -19,15 +22,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from cfindi import frames
-from cfindi.control.filters import actuator_filter, butterworth2_fw_coeffs, lowpass2_filter
+from scipy.signal import lfilter
+
+from cfindi.control.filters import actuator_alpha, butterworth2_fw_coeffs, lowpass2_filter
 from cfindi.errors import EstimationError, LogFormatError
 from cfindi.fw import ident_names as FN
 from cfindi.fw import names as _fwn
 from cfindi.logs import FlightLog
 
 GYRO = (FN.GYRO, FN.STATE_Z_RATES)
-CMD_RPY = (FN.CMD_RPY_INDI, FN.CMD_RPY_PID)
-CMD_THRUST = (FN.CMD_THRUST_INDI, FN.CMD_THRUST_PID, FN.THRUST)
+CMD_RPY = (FN.CMD_RPY_INDI, FN.CMD_RPY_PID, FN.DERIVED_RPY)
+CMD_THRUST = (FN.CMD_THRUST_INDI, FN.CMD_THRUST_PID, FN.THRUST, FN.DERIVED_THRUST)
 ACC = FN.ACC_BODY
 ACT_DYN = FN.ACT_DYN
 #: firmware INDI rate [Hz] (ATTITUDE_RATE; act_dyn α and g2 are per 2 ms step)
@@ -36,6 +41,31 @@ FW_RATE_HZ = float(_fwn.ATTITUDE_RATE)
 FW_ACT_DYN_DEFAULT = float(_fwn.PARAM_BY_NAME[FN.ACT_DYN[0]].default)
 #: the firmware's 9.81 [m/s^2] (acc.* are in these g)
 GRAVITY = float(_fwn.GRAVITY_FW)
+
+
+def ensure_commands(log: FlightLog, vbat_filtered: bool = True
+                    ) -> tuple[FlightLog, dict | None, list[str]]:
+    """``log`` itself if it has logged commands, else a copy with commands reconstructed from
+    motor PWM (``vbat_filtered``: see cfindi.ident.motors.motor_commands); also the
+    reconstruction's description (or None) and its warnings."""
+    if any(all(n in log for n in g) for g in CMD_RPY[:2]):
+        return log, None, []
+    from cfindi.ident.motors import add_motor_commands, pwm_columns
+
+    if pwm_columns(log) is None:
+        return log, None, []
+    out, info = add_motor_commands(log, vbat_filtered)
+    return out, info.to_dict(), list(info.warnings)
+
+
+def segment_rows(seg, trim_s: float) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+    """(segment index, t, X, keep) per segment; ``keep`` drops ``trim_s`` [s] at both ends
+    (filter and actuator-model start-up after every gap)."""
+    out = []
+    for i, (t, X) in enumerate(seg.segments):
+        keep = (t >= t[0] + trim_s) & (t <= t[-1] - trim_s)
+        out.append((i, t, X, keep))
+    return out
 
 
 def pick(log: FlightLog, groups: tuple[tuple[str, ...], ...], what: str) -> tuple[str, ...]:
@@ -103,6 +133,14 @@ def actuator_tau_for(log: FlightLog, tau: float | None, axis: int = 0) -> tuple[
     return tau_from_alpha(FW_ACT_DYN_DEFAULT), f"firmware default act_dyn = {FW_ACT_DYN_DEFAULT}"
 
 
+def lag(tau: float, ts: float, u: np.ndarray) -> np.ndarray:
+    """cfindi.control.filters.actuator_filter (y[n+1] = y[n] + α(u[n] − y[n]), y[0] = 0) along
+    axis 0 as one scipy ``lfilter`` call (the loop there costs ~8 ms per 30 000 samples; the
+    bootstrap and the RPM τ search call it hundreds of times)."""
+    a = actuator_alpha(tau, ts)
+    return lfilter([0.0, a], [1.0, -(1.0 - a)], np.asarray(u, dtype=float), axis=0)
+
+
 @dataclass(frozen=True)
 class Prep:
     """Filtering/differentiation settings: H cutoff [Hz] and sample rate [Hz]."""
@@ -123,7 +161,7 @@ class Prep:
     def A(self, u: np.ndarray, tau: float) -> np.ndarray:
         """Actuator model A'(z) (ZOH first-order lag, τ [s]) along axis 0, started at u[0]."""
         u = np.asarray(u, dtype=float)
-        return actuator_filter(tau, self.dt, u - u[:1]) + u[:1]
+        return lag(tau, self.dt, u - u[:1]) + u[:1]
 
     def D(self, x: np.ndarray) -> np.ndarray:
         """Time derivative [1/s] along axis 0 (central differences)."""

@@ -4,7 +4,7 @@ Format (every position in the world NED frame [m]: altitude is ``-z``; heights a
 
     [mission]
     name = "demo"
-    mode = "offboard"              # "onboard" (firmware INDI outer loop) or "offboard" (host loop)
+    mode = "offboard"              # required: "onboard" (firmware INDI outer loop) or "offboard"
     params = "indi.toml"           # optional INDI parameter set uploaded before flight (onboard)
     vehicle = "cf21"               # vehicle parameters for the default thrust mapping (offboard)
     thrust_map = "ident.toml"      # optional identification output with K_cmd (offboard)
@@ -16,7 +16,8 @@ Format (every position in the world NED frame [m]: altitude is ``-z``; heights a
     fence_min = [-2.0, -2.0, -2.0]
 
     [[steps]]
-    type = "takeoff"               # arm | takeoff | hover | goto | steps | excite | disturb | wait | land
+    type = "takeoff"               # arm | takeoff | hover | goto | steps | excite | disturb |
+                                   # thrust_steps | wait | land
     height = 0.5
     duration = 2.0
     criteria = { settle = { tol = 0.05, within = 3.0 } }
@@ -35,7 +36,7 @@ from typing import Any
 
 from cfindi.errors import ConfigError
 from cfindi.mission.criteria import Criterion, parse_criteria
-from cfindi.offboard.safety import SafetyConfig
+from cfindi.offboard.safety import SafetyConfig, offboard_heading_error
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -59,6 +60,8 @@ STEP_FIELDS: dict[str, dict[str, tuple[str, bool, Any]]] = {
                "f0": ("float", False, 0.2), "f1": ("float", False, 2.0)},
     "disturb": {"action": ("str", True, None), "mass": ("float", False, 0.005),
                 "wind_ned": ("vec3", False, (0.0, 0.0, 0.0)), "duration": ("float", True, None)},
+    "thrust_steps": {"amplitude": ("float", False, 0.1), "hold": ("float", False, 0.4),
+                     "repeat": ("float", False, 2.0), "settle": ("float", False, 1.0)},
     "wait": {"duration": ("float", True, None)},
     "land": {"duration": ("float", False, 2.0)},
 }
@@ -114,6 +117,7 @@ class Mission:
             return self
         if mode not in MODES:
             raise ConfigError(f"mode must be one of {MODES}, got {mode!r}")
+        _check_headings(self.steps, mode, self.source)
         return Mission(**{f.name: getattr(self, f.name) for f in fields(self)} | {"mode": mode})
 
 
@@ -194,6 +198,11 @@ def parse_step(index: int, raw: Any, safety: SafetyConfig, src: str) -> Step:
             raise ConfigError(f"{where}.amplitude: must be within (0, 0.5] m")
         if not 0 < args["f0"] < args["f1"] <= 10:
             raise ConfigError(f"{where}: need 0 < f0 < f1 <= 10 Hz")
+    if typ == "thrust_steps":  # open-loop thrust levels: bounded, short, symmetric
+        if not 0.02 <= args["amplitude"] <= 0.2 or not 0.2 <= args["hold"] <= 0.8 \
+                or args["repeat"] not in (1.0, 2.0, 3.0, 4.0) or not 0.5 <= args["settle"] <= 5:
+            raise ConfigError(f"{where}: need amplitude 0.02..0.2 (fraction of hover thrust), "
+                              "hold 0.2..0.8 s, repeat 1..4, settle 0.5..5 s")
     if typ == "disturb":
         if args["action"] not in DISTURB_ACTIONS:
             raise ConfigError(f"{where}.action: one of {DISTURB_ACTIONS}, got {args['action']!r}")
@@ -211,6 +220,16 @@ def parse_step(index: int, raw: Any, safety: SafetyConfig, src: str) -> Step:
     return Step(index=index, type=typ, args=args, criteria=criteria, label=label)
 
 
+def _check_headings(steps: tuple[Step, ...], mode: str, src: str) -> None:
+    """Offboard flights cannot command a heading (:func:`offboard_heading_error`): refused."""
+    if mode != "offboard":
+        return
+    for s in steps:
+        why = offboard_heading_error(getattr(s, "yaw", None))
+        if why:
+            raise ConfigError(f"{src}: step {s.index + 1} ({s.type}): {why}")
+
+
 def _flight_order(steps: tuple[Step, ...], src: str) -> None:
     airborne = False
     for s in steps:
@@ -222,27 +241,40 @@ def _flight_order(steps: tuple[Step, ...], src: str) -> None:
             if not airborne:
                 raise ConfigError(f"{src}: step {s.index + 1}: land before takeoff")
             airborne = False
-        elif s.type in ("hover", "goto", "steps", "excite", "disturb") and not airborne:
+        elif s.type in ("hover", "goto", "steps", "excite", "disturb", "thrust_steps") \
+                and not airborne:
             raise ConfigError(f"{src}: step {s.index + 1} ({s.type}) needs the vehicle airborne "
                               "(add a takeoff step before it)")
     if airborne:
         raise ConfigError(f"{src}: the mission ends airborne; add a land step")
 
 
-def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: Path | None = None) -> Mission:
-    """Validate a mission given as a dict (the TOML structure); paths relative to ``base``."""
+def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: Path | None = None,
+                      mode: str | None = None) -> Mission:
+    """Validate a mission given as a dict (the TOML structure); paths relative to ``base``.
+
+    The flight mode comes from ``[mission] mode`` or from ``mode`` (the caller's explicit
+    choice, e.g. ``cfindi fly --mode``, which wins); with neither the mission is refused."""
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: mission must be a table")
     unknown = sorted(set(data) - {"mission", "steps"})
     if unknown:
         raise ConfigError(f"{source}: unknown top-level key(s) {unknown}")
+    if "mission" in data and not isinstance(data["mission"], dict):
+        raise ConfigError(f"{source}: 'mission' must be the [mission] table")
+    if "mission" not in data and mode is None:
+        raise ConfigError(f"{source}: no [mission] table: a mission must state its mode "
+                          "(mode = \"onboard\" or \"offboard\", or --mode); nothing is assumed")
     head = dict(data.get("mission", {}))
     allowed = {"name", "mode", "params", "thrust_map", "vehicle", "telemetry_rate_hz", "safety",
                "gains", "log"}
     bad = sorted(set(head) - allowed)
     if bad:
         raise ConfigError(f"{source}: [mission] unknown key(s) {bad}; allowed {sorted(allowed)}")
-    mode = head.get("mode", "offboard")
+    if "mode" not in head and mode is None:
+        raise ConfigError(f"{source}: [mission] has no mode: say mode = \"onboard\" or "
+                          "\"offboard\" (or give --mode); a flight mode is never a silent default")
+    mode = head["mode"] if mode is None else mode
     if mode not in MODES:
         raise ConfigError(f"{source}: [mission] mode must be one of {MODES}, got {mode!r}")
     try:
@@ -260,6 +292,14 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
         raise ConfigError(f"{source}: no [[steps]]")
     steps = tuple(parse_step(i, s, safety, source) for i, s in enumerate(raw_steps))
     _flight_order(steps, source)
+    _check_headings(steps, mode, source)
+    log = _log_names(head.get("log"), source)
+    if any(s.type == "thrust_steps" for s in steps):
+        from cfindi.fw import ident_names as FN
+
+        if FN.CMD_THRUST_INDI not in log:
+            raise ConfigError(f"{source}: thrust_steps need {FN.CMD_THRUST_INDI} in the mission "
+                              "log (log = \"identification\")")
 
     def path(key: str) -> Path | None:
         v = head.get(key)
@@ -278,7 +318,7 @@ def mission_from_dict(data: dict[str, Any], *, source: str = "<python>", base: P
                    safety=safety, params=path("params"), thrust_map=path("thrust_map"),
                    vehicle=str(head.get("vehicle", "cf21")), telemetry_rate_hz=rate, source=source,
                    gains=None if head.get("gains") is None else str(head["gains"]),
-                   log=_log_names(head.get("log"), source))
+                   log=log)
 
 
 def _log_names(v: Any, source: str) -> tuple[str, ...]:
@@ -295,8 +335,9 @@ def _log_names(v: Any, source: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(v))
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission TOML file (raises ConfigError, never sends anything)."""
+def load_mission(path: str | Path, *, mode: str | None = None) -> Mission:
+    """Read and validate a mission TOML file (raises ConfigError, never sends anything);
+    ``mode``: an explicit flight mode that overrides (or supplies) ``[mission] mode``."""
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
@@ -304,4 +345,11 @@ def load_mission(path: str | Path) -> Mission:
         raise ConfigError(f"mission file not found: {p}") from exc
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
-    return mission_from_dict(data, source=str(p), base=p.parent)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not a text file (byte {exc.start} is not UTF-8): a mission is "
+                          "a TOML text file") from exc
+    except IsADirectoryError as exc:
+        raise ConfigError(f"{p}: is a directory, not a mission file") from exc
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read the mission file: {exc.strerror or exc}") from exc
+    return mission_from_dict(data, source=str(p), base=p.parent, mode=mode)

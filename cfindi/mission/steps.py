@@ -15,6 +15,7 @@ import numpy as np
 from cfindi import frames
 from cfindi.errors import MissionAbort
 from cfindi.fw import link_names as N
+from cfindi.offboard.landing import IDLE_S, begin_landing
 
 if TYPE_CHECKING:
     from cfindi.mission.flight import Flight
@@ -98,6 +99,70 @@ def step_excite(f: Flight, step: Step) -> list[Window]:
     return [Window(now, f.clock(), target, f"{step.kind} on {step.axis}")]
 
 
+def step_thrust_steps(f: Flight, step: Step) -> list[Window]:
+    """Open-loop thrust levels hover·(1+a, 1−a, 1, 1−a, 1+a, 1) held ``hold`` s each, level
+    attitude (no net vertical speed per period): clean steps for the actuator estimator
+    (eq 3.11) and excitation for the thrust map (eq 3.17). The hover command is the median
+    ``ctrlINDI.cmd_thrust`` over ``settle`` s of closed-loop hover first. The levels stop early
+    (closed loop again) if the vehicle leaves 0.3 m around where they started."""
+    from cfindi.fw.ident_names import CMD_THRUST_INDI
+    from cfindi.link.setpoints import AttitudeSetpoint
+
+    extra = f.recorder.extra
+    if extra is None or CMD_THRUST_INDI not in extra.names:
+        raise MissionAbort(f"thrust_steps: {CMD_THRUST_INDI} is not logged")
+    target = _tup(f.reference.target())
+    now = f.clock()
+    f.reference.hold(target, now=now)
+    seen: list[float] = []
+
+    def collect(s) -> None:
+        seen.append(float(s.values[CMD_THRUST_INDI]))
+
+    extra.on_sample.connect(collect)
+    try:
+        f.wait(step.settle)
+    finally:
+        extra.on_sample.disconnect(collect)
+    if f.stopping:
+        return []
+    hover = float(np.median(seen)) if seen else float("nan")
+    if not 5000.0 <= hover <= 55000.0:
+        raise MissionAbort(f"thrust_steps: implausible hover command {hover:.0f} "
+                           f"({len(seen)} samples)")
+    a = step.amplitude
+    levels = [1 + a, 1 - a, 1.0, 1 - a, 1 + a, 1.0] * int(step.repeat)
+    p0 = _pos(f)
+    t0 = f.clock()
+    stop = [False]
+
+    def override(t: float, st) -> AttitudeSetpoint | None:
+        k = int((t - t0) / step.hold)
+        if stop[0] or k >= len(levels) or st is None or \
+                float(np.linalg.norm(st.pos - p0)) > 0.3:
+            stop[0] = True
+            return None
+        return AttitudeSetpoint(0.0, 0.0, 0.0, int(min(60000.0, hover * levels[k])))
+
+    f.recorder.event(t0, "thrust_steps", hover_cmd=hover, amplitude=a, hold=step.hold,
+                     levels=len(levels))
+    f.say(f"  thrust steps around {hover:.0f}: ±{a:.0%}, {len(levels)} x {step.hold:g} s")
+    # the firmware locks RPYT thrust until one zero-thrust RPYT after position setpoints
+    # (crtp_commander_rpyt.c): the streamer sends it right before the first level. Armed
+    # BEFORE the override: a level pushed first would go out locked (thrust 0, a fall)
+    f.vehicle.streamer.send(AttitudeSetpoint(0.0, 0.0, 0.0, int(hover * levels[0])), unlock=True)
+    f.ctrl.open_loop = override
+    try:
+        f.wait(len(levels) * step.hold)
+    finally:
+        f.ctrl.open_loop = None
+        f.reference.hold(target, now=f.clock())
+    if stop[0] and f.clock() - t0 < len(levels) * step.hold - 0.05:
+        f.say("  thrust steps stopped early: the vehicle left 0.3 m around the start")
+        f.recorder.event(f.clock(), "thrust_steps_stopped", after_s=f.clock() - t0)
+    return [Window(now, f.clock(), target, "thrust steps")]
+
+
 def _set_sim(f: Flight, name: str, value: float) -> None:
     f.vehicle.params.set(name, float(value))
 
@@ -127,23 +192,26 @@ def step_wait(f: Flight, step: Step) -> list[Window]:
 
 
 def step_land(f: Flight, step: Step | None, duration: float = 2.0) -> list[Window]:
-    """Ramp the reference to the ground, then motors off and release the setpoint stream."""
+    """Ramp the reference to the ground, then motors off and release the setpoint stream
+    (:mod:`cfindi.offboard.landing`; a failsafe taking over ends the wait)."""
     dur = duration if step is None else step.duration
-    p = f.reference.target()
-    ground = (float(p[0]), float(p[1]), f.ground_z)
     now = f.clock()
-    f.reference.ramp_to(ground, dur, now)
-    f.wait(dur, honour_cancel=False)
-    deadline = f.clock() + 2.0
-    while f.clock() < deadline and f.ctrl.state is not None \
-            and f.ground_z - f.ctrl.state.pos[2] > 0.03 and not f.failsafe_active:
+
+    def pos() -> np.ndarray | None:
+        st = f.ctrl.state
+        return None if st is None else st.pos
+
+    landing = begin_landing(f.reference, f.ground_z, dur, now, pos, f.ctrl)
+    while landing(f.clock()) is None:
+        if f.failsafe_active:
+            landing.motors_off(f.clock())  # as before: the failsafe's setpoints win anyway
+            f.wait(IDLE_S, honour_cancel=False)
+            break
         f.wait(0.05, honour_cancel=False)
-    f.ctrl.ground_idle = True
-    f.wait(0.3, honour_cancel=False)  # stop setpoints go out
     f.airborne = False
-    return [Window(now, f.clock(), ground, "land")]
+    return [Window(now, f.clock(), landing.ground, "land")]
 
 
 RUNNERS = {"arm": step_arm, "takeoff": step_takeoff, "hover": step_hover, "goto": step_goto,
            "steps": step_steps, "excite": step_excite, "disturb": step_disturb,
-           "wait": step_wait, "land": step_land}
+           "thrust_steps": step_thrust_steps, "wait": step_wait, "land": step_land}
