@@ -23,6 +23,7 @@ _EXPORTS = {
     "start_many": "mock.instance",
     "FaultConfig": "mock.faults",
     "MockProcess": "mock.process",
+    "World": "mock.world",
     "add_mock_arguments": "mock.cli",
     "run_mock": "mock.cli",
 }

@@ -31,9 +31,10 @@ LAYER_OF = {
     UI: "gui",
     "cfindi.cli": "apps", "cfindi.bench": "apps", "cfindi.reliability": "apps",
     "cfindi.warmup": "apps",
-    "cfindi.tune": "tune",
+    "cfindi.tune": "procedures", "cfindi.swarm": "procedures",
     # entry points (argument parsing, process start, kernel warm-up) sit with the applications
-    MOCK + ".cli": "apps", MOCK + ".__main__": "apps", UI + ".app": "apps",
+    MOCK + ".cli": "apps", MOCK + ".cli_groups": "apps", MOCK + ".__main__": "apps",
+    UI + ".app": "apps",
 }
 
 #: layer -> the layers its modules may import (besides its own)
@@ -45,9 +46,9 @@ ALLOWED = {
     "link": {"base", "firmware"},
     "flight": {"base", "models", "firmware", "sim", "link"},
     "mock": {"base", "models", "firmware", "sim"},
-    "tune": {"base", "models", "firmware", "sim", "link", "flight"},
-    "gui": {"base", "models", "firmware", "sim", "link", "flight", "tune", "mock"},
-    "apps": {"base", "models", "firmware", "sim", "link", "flight", "tune", "mock", "gui"},
+    "procedures": {"base", "models", "firmware", "sim", "link", "flight"},
+    "gui": {"base", "models", "firmware", "sim", "link", "flight", "procedures", "mock"},
+    "apps": {"base", "models", "firmware", "sim", "link", "flight", "procedures", "mock", "gui"},
 }
 
 
