@@ -148,14 +148,18 @@ def stopping_point(pos: NDArray[np.float64], vel: NDArray[np.float64] | None,
                    cfg: SafetyConfig) -> NDArray[np.float64]:
     """Where the vehicle at ``pos`` [m NED] moving at ``vel`` [m/s NED] comes to rest when the
     braking starts now: per axis ``p + v t_lat + v |v| / (2 a)`` with ``t_lat`` =
-    ``brake_latency`` and ``a`` = :attr:`SafetyConfig.brake_accel` (``vel`` None: ``pos``)."""
+    ``brake_latency`` and ``a`` = :attr:`SafetyConfig.brake_accel` (``vel`` None: ``pos``).
+    A descent comes to rest on the ground at the latest: the stop is never below ``ground_z``
+    (a landing's touchdown is not a fence breach)."""
     p = np.asarray(pos, float)
     if vel is None:
         return p.copy()
     v = np.asarray(vel, float)
     if not np.all(np.isfinite(v)):
         return p.copy()
-    return p + v * cfg.brake_latency + v * np.abs(v) / (2.0 * cfg.brake_accel)
+    stop = p + v * cfg.brake_latency + v * np.abs(v) / (2.0 * cfg.brake_accel)
+    stop[2] = min(stop[2], max(cfg.ground_z, p[2]))
+    return stop
 
 
 def hold_point(pos: NDArray[np.float64], vel: NDArray[np.float64] | None,

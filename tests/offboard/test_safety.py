@@ -120,6 +120,17 @@ def test_fence_acts_on_the_predicted_stop_before_the_breach():
     assert away.mode == Mode.NOMINAL  # near the fence but moving away from it
 
 
+def test_a_landing_descent_is_not_a_predicted_breach():
+    """Regression: a vehicle descending onto the ground had its stopping point predicted below
+    the ground and outside a fence whose floor is the ground (seen flying a swarm landing)."""
+    cfg = SafetyConfig(fence_min=(-2.0, -2.0, -2.0), fence_max=(2.0, 2.0, 0.05))
+    pos, vel = np.array([0.0, 0.0, -0.10]), np.array([0.0, 0.0, 0.6])  # 10 cm up, 0.6 m/s down
+    assert stopping_point(pos, vel, cfg)[2] == pytest.approx(cfg.ground_z)
+    assert safety_step(SafetyState(), ok(0.0, pos=pos, vel=vel), cfg).mode == Mode.NOMINAL
+    up = stopping_point(np.array([0.0, 0.0, -1.5]), np.array([0.0, 0.0, -1.0]), cfg)
+    assert up[2] < -1.5 - 0.3  # a climb is still predicted (the ceiling is checked)
+
+
 def test_reference_outside_the_fence_is_a_failsafe_before_the_vehicle_moves():
     s = safety_step(SafetyState(), ok(0.0, ref=np.array([3.0, 0.0, -1.0])), CFG)
     assert s.mode == Mode.HOVER and "reference" in s.reason
