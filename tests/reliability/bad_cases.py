@@ -86,7 +86,7 @@ PARAM_VALUES: list[tuple[str, str, object, str]] = [
 
 #: log files given to ``cfindi estimate effectiveness FILE --no-plots``: exit 2, one error line
 LOGS: list[tuple[str, bytes | None, str]] = [
-    ("log-missing-file", None, "cannot open"),
+    ("log-missing-file", None, "no such file"),
     ("log-empty", b"", "empty"),
     ("log-binary-garbage", bytes(range(256)) * 4, ""),
     ("log-header-only", b"time,gyro.x,gyro.y,gyro.z\n", ""),
