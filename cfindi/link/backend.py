@@ -49,7 +49,7 @@ def init_drivers() -> None:
             import cflib.crtp
 
             cflib.crtp.init_drivers()
-            from cfindi.link import udp_buffer
+            from cfindi.link.cflib_compat import enlarge_udp_receive_buffer
 
-            udp_buffer.install()  # bursts from the vehicle must not overflow cflib's socket
+            enlarge_udp_receive_buffer()  # bursts from the vehicle must not overflow its socket
             _initialised = True

@@ -14,12 +14,20 @@ Patches (all verified against cflib 0.1.34):
   (cflib/crazyflie/param.py starts that thread during the param TOC download).
 * :func:`silence_commander` replaces ``cf.commander.send_setpoint`` on one instance, so closing a
   discarded link does not send cflib's closing zero setpoint.
+* :func:`enlarge_udp_receive_buffer` wraps ``UdpDriver.connect`` so every cflib UDP socket asks
+  for :data:`UDP_RCVBUF_BYTES`: cflib creates it with the OS default (Linux
+  ``net.core.rmem_default``, 208 KiB, ~300 small datagrams), and a burst from the vehicle — 1000
+  echo replies in cflib's own bandwidth system test, TOC and log bursts — overflowed it while
+  cflib's receive thread waited for the GIL (measured: 87.8 % of 1000 and 58.3 % of 5000
+  back-to-back echoes came back; 100 % of 5000 with the large buffer). Over the radio nothing is
+  lost (the Crazyradio's send queue blocks the sender), so the UDP link must not lose them either.
 """
 from __future__ import annotations
 
 import importlib.metadata
 import logging
 import os
+import socket
 import threading
 from typing import Any
 
@@ -34,7 +42,9 @@ PATCHES = (
     "defer_link_errors: Crazyflie._link_error_cb",
     "release_param_fetchers: cflib.crazyflie.param._ExtendedTypeFetcher._close()",
     "silence_commander: Commander.send_setpoint on one instance",
+    "enlarge_udp_receive_buffer: cflib.crtp.udpdriver.UdpDriver.connect (its .socket)",
 )
+UDP_RCVBUF_BYTES = 8 << 20  #: SO_RCVBUF requested for cflib's UDP sockets [bytes]
 
 
 def installed_cflib_version() -> str:
@@ -126,3 +136,38 @@ def silence_commander(cf: Any) -> None:
 
 
 check_cflib_version()
+
+
+_udp_lock = threading.Lock()
+
+
+def enlarge_udp_receive_buffer() -> None:
+    """Idempotent: cflib UDP links opened from now on request :data:`UDP_RCVBUF_BYTES` of
+    receive buffer (the kernel caps it at net.core.rmem_max)."""
+    from cflib.crtp.udpdriver import UdpDriver
+
+    with _udp_lock:
+        original = _require(UdpDriver, "connect", PATCHES[3])
+        if getattr(original, "_cfindi_rcvbuf", False):
+            return
+
+        def connect(self, uri, *args, **kwargs):
+            result = original(self, uri, *args, **kwargs)
+            sock = getattr(self, "socket", None)
+            if isinstance(sock, socket.socket):
+                try:
+                    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, UDP_RCVBUF_BYTES)
+                except OSError as exc:  # pragma: no cover - the OS default then
+                    _log.warning("cflib UDP socket keeps the default receive buffer: %s", exc)
+            return result
+
+        connect._cfindi_rcvbuf = True  # type: ignore[attr-defined]
+        UdpDriver.connect = connect
+
+
+def receive_buffer_bytes(link: Any) -> int | None:
+    """SO_RCVBUF the kernel granted a cflib UDP link's socket (None: not a UDP link)."""
+    sock = getattr(link, "socket", None)
+    if not isinstance(sock, socket.socket):
+        return None
+    return sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)

@@ -107,15 +107,10 @@ def stage_preflight(run: TuneRun) -> dict:
 def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0):
     """The mission of ``path`` in the tune's mode, safety overrides applied, disturbance steps
     dropped off the mock, excitation scaled by ``scale`` (re-excitation: within the limits)."""
-    import sys
-
+    from cfindi import tomlio
     from cfindi.mission.spec import mission_from_dict
 
-    if sys.version_info >= (3, 11):
-        import tomllib
-    else:  # pragma: no cover
-        import tomli as tomllib
-    data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    data = tomlio.load_file(path, "tune mission")
     head = dict(data["mission"])
     head["mode"] = run.opts.mode
     head["safety"] = {**head.get("safety", {}), **run.opts.safety}

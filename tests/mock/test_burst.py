@@ -11,7 +11,8 @@ import cflib.crtp
 from cflib.crtp.crtpstack import CRTPPacket
 
 from cfindi.link.backend import init_drivers
-from cfindi.link.udp_buffer import RCVBUF_BYTES, receive_buffer_bytes
+from cfindi.link.cflib_compat import UDP_RCVBUF_BYTES as RCVBUF_BYTES
+from cfindi.link.cflib_compat import receive_buffer_bytes
 from mock.process import MockProcess
 
 N = 5000

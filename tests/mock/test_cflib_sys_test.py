@@ -5,7 +5,7 @@ Run unmodified, from the installed package: the link latency/bandwidth tests of
 memory-mapping and logging tests of ``swarm_test_rig`` (their rig of radio URIs replaced by
 mock processes; "restarting" a device is a no-op: every mock is freshly started). Each mock runs
 in its own process, as a Crazyflie is a separate device. The ground station's one cflib patch
-for UDP (:mod:`cfindi.link.udp_buffer`, installed by ``cfindi.link.backend.init_drivers``) is
+for UDP (:func:`cfindi.link.cflib_compat.enlarge_udp_receive_buffer`, installed by ``cfindi.link.backend.init_drivers``) is
 active, as in every cfindi process.
 """
 from __future__ import annotations
