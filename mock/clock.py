@@ -2,7 +2,10 @@
 
 * ``realtime`` (or a float factor): sim time follows the wall clock (x factor);
 * ``max``: as fast as the CPU allows;
-* ``stepped``: only when :meth:`SimClock.advance` is called (deterministic tests).
+* ``stepped``: only when :meth:`SimClock.advance` is called (deterministic tests);
+* ``lockstep``: stepped, the steps granted by the ground station's acknowledgements over the
+  link (:mod:`cfindi.lockstep_wire`, docs/lockstep.md): sim time advances only when the ground
+  station has acted on the previous period.
 Inactivity timeouts of the link always use the wall clock (they are a property of the client).
 """
 from __future__ import annotations
@@ -16,20 +19,21 @@ SIM_DT = 1e-3  #: main-loop period [s] (fw RATE_MAIN_LOOP = 1 kHz)
 
 
 def parse_speed(speed: str | float) -> float:
-    """'realtime' -> 1.0, 'max' -> inf, 'stepped' -> 0.0, a number -> that factor (> 0)."""
+    """'realtime' -> 1.0, 'max' -> inf, 'stepped'/'lockstep' -> 0.0, a number -> that factor."""
     if isinstance(speed, (int, float)):
         f = float(speed)
     elif speed == "realtime":
         f = 1.0
     elif speed == "max":
         f = math.inf
-    elif speed == "stepped":
+    elif speed in ("stepped", "lockstep"):
         f = 0.0
     else:
         try:
             f = float(speed)
         except ValueError:
-            raise ConfigError(f"speed {speed!r}: use realtime, max, stepped or a factor") from None
+            raise ConfigError(f"speed {speed!r}: use realtime, max, stepped, lockstep or a factor"
+                              ) from None
     if math.isnan(f) or f < 0:
         raise ConfigError(f"speed {speed!r} must be >= 0")
     return f
@@ -40,6 +44,7 @@ class SimClock:
 
     def __init__(self, speed: str | float = "realtime") -> None:
         self.factor = parse_speed(speed)
+        self.lockstep = speed == "lockstep"  #: steps granted by ground-station acks
         self.steps = 0
         self._wall0 = time.perf_counter()
         self._step0 = 0

@@ -22,6 +22,7 @@ import traceback
 from collections.abc import Callable
 from typing import Any
 
+from cfindi import lockstep_wire as lw
 from cfindi.errors import LinkError
 from mock import crtp
 from mock.clock import SimClock
@@ -85,6 +86,7 @@ class MockServer:
         self.log_sends: collections.deque[tuple[int, int, float]] | None = None
         self._later: list[tuple[float, int, bytes, tuple]] = []
         self._later_seq = itertools.count()
+        self._ls_addr: tuple | None = None  #: lockstep: who acknowledges the periods
         core.attach(self)
 
     # -- public API (any thread) ------------------------------------------------------------
@@ -162,7 +164,12 @@ class MockServer:
                     except Exception:  # noqa: BLE001 - keep serving the link; record it
                         self._record(traceback.format_exc(limit=4))
                     clock.steps += 1
+                    edge = self._ls_addr is not None and clock.steps == clock.target_steps
+                    if edge:  # lockstep: BEGIN, this instant's log data, END (docs/lockstep.md)
+                        self._ls_send(lw.BEGIN)
                     self._emit_logs()
+                    if edge:
+                        self._ls_send(lw.END)
                     if i % POLL_EVERY == POLL_EVERY - 1:
                         self._poll(time.perf_counter())
                 self._resolve_waiters()
@@ -237,8 +244,29 @@ class MockServer:
                 continue
             self.client = addr
             self.last_rx = now
-
+            if (self.clock.lockstep and pkt.port == crtp.Port.LINK and pkt.channel == lw.CHANNEL
+                    and self._lockstep(pkt.data, addr)):
+                continue
             self._guard(self.core.dispatch, pkt, _Reply(self, addr))
+
+    # -- lockstep pacing (docs/lockstep.md) ---------------------------------------------------
+    def _lockstep(self, payload: bytes, addr: tuple) -> bool:
+        """A lockstep query/ack from the ground station (True if it was one)."""
+        msg = lw.decode(payload)
+        if msg is None:
+            return False
+        kind, ms = msg
+        self._ls_addr = addr
+        if kind == lw.ACK and ms > self.clock.steps:
+            self.clock.target_steps = max(self.clock.target_steps, ms)
+        elif kind in (lw.ACK, lw.QUERY):  # reached already (or a query): say where we are
+            self._ls_send(lw.END)
+        return True
+
+    def _ls_send(self, kind: bytes) -> None:
+        if self._ls_addr is not None:
+            self._send(bytes((crtp.header(crtp.Port.LINK, lw.CHANNEL),))
+                       + lw.encode(kind, self.clock.steps), self._ls_addr)
 
     def send_later(self, delay_s: float, datagram: bytes, addr: tuple) -> None:
         """Send ``datagram`` to ``addr`` after ``delay_s`` of wall time."""

@@ -37,7 +37,8 @@ class Sample:
 
     Attributes:
         t_cf: Crazyflie time [s] (unwrapped 24-bit ms log timestamp; newest block of the frame).
-        t_host: host ``time.monotonic()`` [s] when the frame was complete.
+        t_host: the vehicle's clock [s] when the frame was complete (``time.monotonic`` for a
+            :class:`~cfindi.clock.WallClock`, sim time against a lockstep mock).
         values: requested firmware name -> value, in that variable's firmware unit.
     """
 
@@ -75,7 +76,7 @@ class TelemetryStream:
         if out is None:
             return
         t_frame, merged = out
-        now = time.monotonic()
+        now = getattr(self._tel._vehicle, "clock", time.monotonic)()
         sample = Sample(t_frame, now, merged)
         with self._new:
             self._latest = sample

@@ -130,12 +130,18 @@ class Vehicle(VehicleCommands):
         loss_timeout: silence [s] after which the link is declared lost (default 0.35 s).
         setpoint_rate_hz: rate of the setpoint streamer [Hz].
         name: label used in logs and by multi-vehicle code.
+        clock: the ground station's :class:`~cfindi.clock.Clock` (telemetry time stamps, the
+            setpoint streamer, the link monitor); a :class:`~cfindi.clock.LockstepClock` is
+            attached to the link on connect and drives a lockstep mock (docs/lockstep.md).
     """
 
     def __init__(self, uri: str, *, cache_dir: str | Path | None | bool = None,
                  loss_timeout: float = 0.35, setpoint_rate_hz: float = 100.0,
-                 name: str | None = None) -> None:
+                 name: str | None = None, clock: Any = None) -> None:
+        from cfindi.clock import as_clock
+
         scheme_of(uri)  # validate early
+        self.clock = as_clock(clock)
         self.uri = uri
         self.name = name or uri
         if cache_dir is False:
@@ -219,10 +225,12 @@ class Vehicle(VehicleCommands):
             self._abort_connect()
             raise LinkError(f"{self.uri}: connection failed: {msg}")
         self._connect_time = time.monotonic() - t0
-        self._last_rx = time.monotonic()
+        self._last_rx = self.clock()
+        if getattr(self.clock, "lockstep", False):
+            self.clock.attach(self.cf)
         self._set_state(LinkState.CONNECTED)
         if self.streamer is None:
-            self.streamer = SetpointStreamer(self, self._setpoint_rate)
+            self.streamer = SetpointStreamer(self, self._setpoint_rate, clock=self.clock)
         self._start_monitor()
         return self
 
@@ -230,6 +238,8 @@ class Vehicle(VehicleCommands):
         # cflib's close_link joins its receive thread (up to ~1.5 s): do it in the background on
         # a discarded Crazyflie so a timeout returns on time; the next connect makes a new one.
         cf, self.cf = self.cf, None
+        if getattr(self.clock, "lockstep", False):
+            self.clock.detach()
         if cf is not None:
             # close_link() first sends a zero RPYT setpoint: from a discarded link it can reach
             # the vehicle once the radio recovers and cut the motors mid-air
@@ -276,6 +286,8 @@ class Vehicle(VehicleCommands):
             self.streamer = None
         for s in self.telemetry.streams():
             s.stop()
+        if getattr(self.clock, "lockstep", False):
+            self.clock.detach()
         cf = self.cf
         if cf is not None and cf.link is not None:
             if not _close_in_background(cf, silent=False).wait(timeout):
@@ -307,14 +319,14 @@ class Vehicle(VehicleCommands):
         self._connected_ev.set()
 
     def _on_rx(self, _pk: object) -> None:
-        now = time.monotonic()
+        now = self.clock()
         self._last_rx = now
         self._rx += 1
         self._rx_times.append(now)
 
     def _on_tx(self, _pk: object) -> None:
         self._tx += 1
-        self._tx_times.append(time.monotonic())
+        self._tx_times.append(self.clock())
 
     def _on_quality(self, q: float) -> None:
         self._link_quality = float(q)
@@ -347,7 +359,7 @@ class Vehicle(VehicleCommands):
         while not self._monitor_stop.wait(poll):
             if self._state != LinkState.CONNECTED:
                 continue
-            silent = time.monotonic() - self._last_rx
+            silent = self.clock() - self._last_rx
             if silent > self.loss_timeout:
                 self._on_lost(f"no packet for {silent * 1000:.0f} ms")
                 return
@@ -355,7 +367,7 @@ class Vehicle(VehicleCommands):
     # -- statistics -----------------------------------------------------------------------------
     def stats(self) -> LinkStats:
         """Current link statistics."""
-        now = time.monotonic()
+        now = self.clock()
 
         def rate(times: deque[float]) -> float:
             arr = np.fromiter(times, float, len(times))

@@ -49,12 +49,9 @@ class Flight:
 
     def wait(self, seconds: float, honour_cancel: bool = True) -> None:
         """Wait ``seconds`` of flight; returns early on cancel or failsafe."""
-        deadline = self.clock() + seconds
-        while True:
-            left = deadline - self.clock()
-            if left <= 0 or self.failsafe_active or (honour_cancel and self.runner._cancel.is_set()):
-                return
-            self.runner._wake.wait(min(left, 0.05))
+        cancel = self.runner._cancel
+        self.clock.wait_for(lambda: self.failsafe_active or (honour_cancel and cancel.is_set()),
+                            seconds, wake=self.runner._wake)
 
     def say(self, text: str) -> None:
         self.runner._emit(-1, "", "info", text)

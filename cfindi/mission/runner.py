@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
+from cfindi.clock import Clock, as_clock, is_lockstep
 from cfindi.control.gains import ThesisGains, resolve_gains
 from cfindi.errors import ConfigError
 from cfindi.fw import link_names as N
@@ -50,7 +50,7 @@ class MissionRunner:
     def __init__(self, mission: Mission, *, uri: str | None = None, vehicle=None,
                  mode: str | None = None, out_dir: str | Path | None = None,
                  gains: str | ThesisGains | None = None, connect_timeout: float = 10.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] | Clock | None = None) -> None:
         if (uri is None) == (vehicle is None):
             raise ValueError("give exactly one of uri= or vehicle=")
         self.mission = mission.with_mode(mode)
@@ -66,12 +66,14 @@ class MissionRunner:
         self.gains = gains if gains is not None else (self.mission.gains or "firmware_like")
         self.gains_name = self.gains if isinstance(self.gains, str) else self.gains.name
         self.connect_timeout = connect_timeout
-        self.clock = clock
+        #: the one clock of this flight (wall time, or a lockstep mock's sim time): a plain
+        #: ``() -> float`` callable is wrapped (waits on wall time)
+        self.clock: Clock = as_clock(clock)
         self.progress: Signal[Progress] = Signal("mission.progress")
         self._cancel = threading.Event()
         self._wake = threading.Event()
         self._thread: threading.Thread | None = None
-        self._t0 = clock()
+        self._t0 = self.clock()
         self.report = MissionReport(self.mission.name, self.mission.mode, self.uri)
         self.flight: Flight | None = None
 
@@ -109,6 +111,8 @@ class MissionRunner:
     def run(self) -> MissionReport:
         """Fly the mission; never raises for flight problems (they end up in the report)."""
         rep = self.report
+        if is_lockstep(self.clock):  # sim time waits for this thread between its clock waits
+            self.clock.participate()
         self._t0 = self.clock()
         try:
             self._run()
@@ -131,7 +135,7 @@ class MissionRunner:
 
         if self._vehicle is None:
             self._emit(-1, "", "info", f"connecting to {self.uri}")
-            self._vehicle = Vehicle(self.uri)
+            self._vehicle = Vehicle(self.uri, clock=self.clock)
             self._vehicle.connect(self.connect_timeout)
         return self._vehicle
 
@@ -288,9 +292,8 @@ class MissionRunner:
         cfg = self.mission.safety
         self.report.status = "aborted"
         self.report.reason = f.ctrl.safety.reason
-        limit = self.clock() + cfg.hover_s + 12.0
-        while f.ctrl.safety.mode not in (Mode.STOPPED, Mode.ESTOP) and self.clock() < limit:
-            self._wake.wait(0.05)
+        self.clock.wait_for(lambda: f.ctrl.safety.mode in (Mode.STOPPED, Mode.ESTOP),
+                            cfg.hover_s + 12.0, wake=self._wake)
         f.airborne = False
 
     def _finish(self) -> None:

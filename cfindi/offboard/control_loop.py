@@ -9,7 +9,6 @@ used by :class:`cfindi.mission.MissionRunner` and :class:`cfindi.offboard.sessio
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -78,18 +77,21 @@ class ControlLoop:
     def __init__(self, vehicle: Any, *, mode: str, setup: OuterLoopSetup | None,
                  safety: SafetyConfig | None, rate_hz: float = 100.0,
                  names: Sequence[str] = STATE_VARS, name: str = "flight",
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] | None = None) -> None:
+        from cfindi.clock import as_clock
+
+        self.clock = as_clock(clock if clock is not None else getattr(vehicle, "clock", None))
         self.vehicle = vehicle
         self.setup = setup
         self.stream = vehicle.telemetry.subscribe(list(names), rate_hz, name=name)
-        if self.stream.wait_next(0, 2.0) is None:
+        if not self.clock.wait_for(lambda: self.stream.sequence > 0, 2.0):
             self.stream.stop()
             raise LinkError("no telemetry within 2 s")
         self.reference = ReferenceTrack()
         self.ctrl = FlightController(vehicle, self.stream, mode=mode, reference=self.reference,
                                      outer=None if setup is None else setup.outer,
                                      thrust_map=None if setup is None else setup.thrust_map,
-                                     safety=safety, rate_hz=rate_hz, clock=clock)
+                                     safety=safety, rate_hz=rate_hz, clock=self.clock)
         self.ctrl.ground_idle = True
 
     def start(self, timeout: float = 2.0) -> None:
@@ -103,7 +105,7 @@ class ControlLoop:
         self.ctrl.start()
         self.stream.on_sample.connect(seen)
         try:
-            if not ready.wait(timeout):
+            if not self.clock.wait_for(ready.is_set, timeout, wake=ready):
                 raise LinkError(f"the flight controller received no state within {timeout:g} s")
         finally:
             self.stream.on_sample.disconnect(seen)
