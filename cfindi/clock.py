@@ -67,15 +67,16 @@ class WallClock:
     def wait_for(self, pred: Callable[[], bool], timeout: float, *,
                  wake: threading.Event | None = None) -> bool:
         deadline = self._now() + timeout
-        ev = wake or threading.Event()
+        idle = threading.Event()  # never set: a plain poll
         while True:
             if pred():
                 return True
             left = deadline - self._now()
             if left <= 0:
                 return bool(pred())
-            if ev.wait(min(left, self.poll)) and wake is not None:
-                wake.clear()
+            # ``wake`` is never cleared here (it may be what ``pred`` reads); once set, poll
+            ev = wake if wake is not None and not wake.is_set() else idle
+            ev.wait(min(left, self.poll))
 
     def sleep(self, seconds: float) -> None:
         self.wait_for(lambda: False, seconds)
@@ -244,6 +245,15 @@ class LockstepClock:
                     return False
                 self._cond.wait(min(left, 0.05))
             return False
+
+    def _wait_blocked_for_test(self, thread: threading.Thread, stop: threading.Event,
+                               timeout: float = 2.0) -> None:
+        """Tests: wait (wall) until ``thread`` is blocked in a clock wait or has ended."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while (thread.is_alive() and thread not in self._blocked and not stop.is_set()
+                   and time.monotonic() < deadline):
+                self._cond.wait(0.01)
 
     def _tick(self, sim_ms: int, stop: threading.Event) -> None:
         self._set_sim(sim_ms)

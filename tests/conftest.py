@@ -47,3 +47,23 @@ def pytest_terminal_summary(terminalreporter) -> None:
         terminalreporter.write_line(f"--- {nodeid}")
         for line in text.strip().splitlines()[-25:]:
             terminalreporter.write_line("    " + line)
+
+
+@pytest.fixture
+def lockstep_pair(mock_factory):
+    """``lockstep_pair(seed=1, **kw) -> (mock, clock)``: a lockstep mock and a fresh
+    :class:`~cfindi.clock.LockstepClock` to fly it with (docs/lockstep.md); the clock is checked
+    at teardown: no settle timeout (a test that had one was not guaranteed deterministic)."""
+    from cfindi.clock import LockstepClock
+
+    clocks: list[LockstepClock] = []
+
+    def make(seed: int = 1, **kw):
+        clk = LockstepClock()
+        clocks.append(clk)
+        return mock_factory(speed="lockstep", seed=seed, **kw), clk
+
+    yield make
+    for clk in clocks:
+        clk.detach()
+        assert clk.settle_timeouts == 0, "a participant blocked outside the clock"
