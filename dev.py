@@ -3,7 +3,10 @@
 
 Usage:
     python3 dev.py demo [ARGS...]   # create .venv if needed, install, run `cfindi demo`
-    python3 dev.py test [ARGS...]   # create .venv if needed, install, run the test suite (2 workers)
+    python3 dev.py test [ARGS...]   # create .venv if needed, install, run the test suite:
+                                    #   the deterministic part (-m "not realtime", 2 workers,
+                                    #   never rerun), then the -m realtime set alone (one
+                                    #   rerun, reported); with -m EXPR only that selection
     python3 dev.py run CMD [ARGS]   # run any command inside the virtual environment
 
 The virtual environment lives in ``.venv`` next to this file. Dependencies are
@@ -46,6 +49,40 @@ def ensure_env() -> None:
     STAMP.write_text(want)
 
 
+NO_TESTS = 5  #: pytest's exit code when the selection is empty
+
+
+def _marker_expr(args: list[str]) -> str | None:
+    """The ``-m`` expression among pytest ``args`` (None if there is none)."""
+    for i, a in enumerate(args):
+        if a == "-m" and i + 1 < len(args):
+            return args[i + 1]
+        if a.startswith("-m") and len(a) > 2:
+            return a[2:]
+    return None
+
+
+def test_commands(args: list[str]) -> list[list[str]]:
+    """The pytest invocations of ``dev.py test ARGS`` (see the module docstring)."""
+    base = [str(PY), "-m", "pytest", "-q", "-rR"]
+    expr = _marker_expr(args)
+    if expr is not None:  # the user's selection, as given; reruns only for the realtime set
+        return [base + (["--reruns", "1"] if expr.strip() == "realtime" else []) + args]
+    return [base + ["-n", "2", "-m", "not realtime", *args],
+            # alone (no other worker beside it): its limits are wall-clock ones
+            base + ["-p", "no:xdist", "-m", "realtime", "--reruns", "1", *args]]
+
+
+def run_tests(args: list[str], env: dict) -> int:
+    """Run every invocation (all of them, even after a failure); exit code: the first nonzero
+    one, where "no tests selected" (5) counts as success unless every invocation selected none."""
+    codes = [subprocess.call(cmd, cwd=ROOT, env=env) for cmd in test_commands(args)]
+    real = [c for c in codes if c not in (0, NO_TESTS)]
+    if real:
+        return real[0]
+    return NO_TESTS if all(c == NO_TESTS for c in codes) else 0
+
+
 def main(argv: list[str]) -> int:
     if not argv or argv[0] not in {"demo", "test", "run"}:
         print(__doc__)
@@ -62,8 +99,7 @@ def main(argv: list[str]) -> int:
         rc = subprocess.call([str(PY), "-m", "cfindi.warmup"], cwd=ROOT, env=env)
         if rc != 0:
             return rc
-        # -rR: name every test that needed its rerun in the summary
-        args = [str(PY), "-m", "pytest", "-q", "-rR", "-n", "2", "--reruns", "1", *rest]
+        return run_tests(rest, env)
     else:
         if not rest:
             print("usage: python3 dev.py run CMD [ARGS...]")

@@ -29,6 +29,17 @@ def mock_factory():
         assert not errors, errors[0]
 
 
+def pytest_collection_modifyitems(config, items) -> None:
+    """``hardware`` tests run only when the ``-m`` expression names them (an explicit
+    ``-m "not realtime"`` replaces the ``-m 'not hardware'`` of the pytest config)."""
+    if "hardware" in (config.option.markexpr or ""):
+        return
+    skip = pytest.mark.skip(reason="needs a real Crazyflie: select with -m hardware")
+    for item in items:
+        if item.get_closest_marker("hardware") is not None:
+            item.add_marker(skip)
+
+
 _RERUNS: list[tuple[str, str]] = []
 
 

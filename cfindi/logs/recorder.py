@@ -75,7 +75,19 @@ class QueuedLogRecorder(abc.ABC):
                 continue
             self._dispatch(item)
 
+    def sync(self, timeout: float = 5.0) -> bool:
+        """Wait (wall time) until every item queued before this call has been written, so that
+        what a reader sees next includes them (False on timeout or when the thread has ended)."""
+        if not self._thread.is_alive():
+            return False
+        done = threading.Event()
+        self._q.put(done)
+        return done.wait(timeout)
+
     def _dispatch(self, item: Any) -> None:
+        if isinstance(item, threading.Event):  # a sync() marker
+            item.set()
+            return
         try:
             if isinstance(item, _Event):
                 self.writer.add_event(item.t_cf, item.kind, host_t=item.t_host, **item.fields)

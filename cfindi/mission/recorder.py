@@ -85,7 +85,10 @@ class FlightRecorder(QueuedLogRecorder):
             self.writer.append(s.t_cf, row)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """Recorded data so far: t_cf, t_host (N,), pos, ref, truth (N, 3) NED, mode (N,)."""
+        """Recorded data so far: t_cf, t_host (N,), pos, ref, truth (N, 3) NED, mode (N,);
+        includes every sample delivered before the call (the writer thread is synced first:
+        a lockstep flight outruns it)."""
+        self.sync()
         with self._lock:
             a = np.array(self._rows) if self._rows else np.empty((0, 12))
         return {"t_cf": a[:, 0], "t_host": a[:, 1], "pos": a[:, 2:5], "ref": a[:, 5:8],

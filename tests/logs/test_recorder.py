@@ -91,3 +91,27 @@ def test_events_are_written_by_the_writer_thread_and_a_failing_item_does_not_sto
     assert log.events("failsafe")[0]["reason"] == "link lost"
     np.testing.assert_allclose(log.time, [1.0, 1.02, 3.0])  # rows after the broken one are there
     assert rec.arrays()["t_cf"].size == 0  # keep_arrays=False: nothing held in memory
+
+
+def test_flight_arrays_include_every_sample_delivered_before_the_call(tmp_path):
+    """Regression (found by the lockstep demo test: 'no telemetry in this step'): criteria read
+    the arrays right after a step, while the writer thread could still hold its samples."""
+    stream = _Stream()
+    stream.names = ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z")
+    ctrl = SimpleNamespace(reference=SimpleNamespace(at=lambda t: (np.zeros(3), None)),
+                           last_command={}, safety=SimpleNamespace(mode=Mode.NOMINAL))
+    rec = FlightRecorder(None, stream, ctrl, LogMeta(source="test"))
+    slow = rec._write
+    gate = threading.Event()
+
+    def write(item):  # a writer thread that is behind (as under load / in lockstep)
+        gate.wait(0.01)
+        slow(item)
+
+    rec._write = write
+    pos = {"stateEstimate.x": 0.0, "stateEstimate.y": 0.0, "stateEstimate.z": 0.5}
+    for k in range(50):
+        stream.emit(Sample(1.0 + 0.01 * k, 101.0 + 0.01 * k, pos))
+    a = rec.arrays()
+    assert len(a["t_host"]) == 50 and a["t_host"][-1] == 101.49
+    rec.close()
