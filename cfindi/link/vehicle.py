@@ -286,14 +286,15 @@ class Vehicle(VehicleCommands):
             self.streamer = None
         for s in self.telemetry.streams():
             s.stop()
-        if getattr(self.clock, "lockstep", False):
-            self.clock.detach()
         cf = self.cf
         if cf is not None and cf.link is not None:
+            # (a lockstep clock keeps ticking meanwhile: its packets end cflib's receive wait)
             if not _close_in_background(cf, silent=False).wait(timeout):
                 _log.warning("%s: cflib close_link did not return within %.1f s; link abandoned",
                              self.uri, timeout)
                 _release_cflib_fetchers(cf)
+        if getattr(self.clock, "lockstep", False):
+            self.clock.detach()
         self._set_state(LinkState.CLOSED)
 
     def __enter__(self) -> Vehicle:

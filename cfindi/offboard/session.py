@@ -24,7 +24,6 @@ import logging
 import math
 import queue
 import threading
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -65,7 +64,8 @@ class FlightSession:
                  safety: SafetyConfig | None = None, rate_hz: float = 100.0,
                  vehicle_name: str = "cf21", thrust_map: Any = None, settle_tol: float = 0.05,
                  settle_s: float = 5.0, log_path: str | Path | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] | None = None) -> None:
+        from cfindi.clock import as_clock
         from cfindi.control.gains import resolve_gains
 
         if mode not in ("offboard", "onboard"):
@@ -79,7 +79,8 @@ class FlightSession:
         self.vehicle_name = vehicle_name
         self.thrust_map = thrust_map
         self.settle_tol, self.settle_s = float(settle_tol), float(settle_s)
-        self.clock = clock
+        #: the vehicle's clock unless given (wall time, or a lockstep mock's sim time)
+        self.clock = as_clock(clock if clock is not None else getattr(vehicle, "clock", None))
         self.log_path = None if log_path is None else Path(log_path)
         self._rec: Any = None  #: the flight log's FlightRecorder while the session runs
         self.events: Signal[SessionEvent] = Signal("session.events")
@@ -88,7 +89,7 @@ class FlightSession:
         self.loop: ControlLoop | None = None
         self.ground_z = 0.0
         self.airborne = False
-        self._t0 = clock()
+        self._t0 = self.clock()
         self._q: queue.Queue = queue.Queue()
         #: the motion command in progress: (handle, completion check, what to do when it ends)
         self._pending: (tuple[Command, Callable[[float], Verdict], Callable[[bool], None]]
@@ -200,9 +201,13 @@ class FlightSession:
         return cmd
 
     def _worker(self) -> None:
+        if getattr(self.clock, "lockstep", False):  # commands act at defined sim instants
+            self.clock.participate()
         while True:
+            # every 20 ms of the clock, or at once for a queued command
+            self.clock.wait_for(lambda: not self._q.empty(), 0.02)
             try:
-                item = self._q.get(timeout=0.02)
+                item = self._q.get_nowait()
             except queue.Empty:
                 item = None
             if item is _CLOSE:

@@ -1,6 +1,6 @@
 """Interactive FlightSession against the mock through real cflib over UDP: offboard take-off,
-hover (the mock's true state), go-to, land with motors off; the emergency stop wins; link loss
-hands over to the failsafe."""
+hover (the mock's true state), go-to, land with motors off; the emergency stop wins (lockstep);
+link loss hands over to the failsafe (real time)."""
 from __future__ import annotations
 
 import logging
@@ -23,7 +23,18 @@ SAFETY = SafetyConfig(stale_s=0.45)
 
 
 @pytest.fixture
-def vehicle(mock_factory, tmp_path, monkeypatch):
+def vehicle(lockstep_pair, tmp_path, monkeypatch):
+    """A lockstep mock and a Vehicle on its clock (the session takes the vehicle's clock)."""
+    monkeypatch.setenv("CFINDI_CACHE", str(tmp_path / "cache"))
+    m, clk = lockstep_pair(seed=3)
+    v = Vehicle(m.uri, clock=clk)
+    v.connect(10.0)
+    yield m, v
+    v.close()
+
+
+@pytest.fixture
+def rt_vehicle(mock_factory, tmp_path, monkeypatch):
     monkeypatch.setenv("CFINDI_CACHE", str(tmp_path / "cache"))
     m = mock_factory(speed="realtime", seed=3)
     v = Vehicle(m.uri)
@@ -176,8 +187,9 @@ def test_estop_wins_and_bad_targets_are_refused(vehicle, tmp_path):
     assert s.controller.safety.mode.value == "estop"  # still latched after close
 
 
-def test_link_loss_hands_over_to_the_failsafe(vehicle, tmp_path):
-    m, v = vehicle
+@pytest.mark.realtime
+def test_link_loss_hands_over_to_the_failsafe(rt_vehicle, tmp_path):
+    m, v = rt_vehicle
     s = FlightSession(v, "offboard", safety=SAFETY, log_path=tmp_path / "loss.csv")
     z0 = float(_truth(m)[2])
     assert s.takeoff(0.4, 1.0).wait(15.0)
