@@ -1,5 +1,7 @@
 """Arming through the supervisor, HL commander take-off / go_to / land with the hand-over from
-streamed setpoints (notify_setpoint_stop), against the mock over UDP."""
+streamed setpoints (notify_setpoint_stop), against a lockstep mock over UDP (its sim time
+advances while the vehicle's LockstepClock is attached: the flights take a fraction of their
+flight time, and the verdicts do not depend on the machine's load)."""
 from __future__ import annotations
 
 import threading
@@ -7,6 +9,7 @@ import threading
 import numpy as np
 
 from cfindi import frames
+from cfindi.clock import LockstepClock
 from cfindi.fw import link_names as N
 from cfindi.link import PositionSetpoint, Vehicle
 from mock import MockCrazyflie
@@ -29,11 +32,14 @@ def _wait_alt(stream, pred, timeout):
 
 
 def test_arm_takeoff_handover_goto_land(tmp_path):
-    m = MockCrazyflie(port=0, seed=5, require_arming=True)
-    v = Vehicle(m.uri, cache_dir=tmp_path)
+    m = MockCrazyflie(port=0, seed=5, require_arming=True, speed="lockstep")
+    v = Vehicle(m.uri, cache_dir=tmp_path, clock=LockstepClock())
     try:
         v.connect(10.0)
         assert not v.supervisor_state()["is_armed"]
+        # a lockstep mock's time starts with the link: its supervisor passes the pre-flight
+        # checks (25 Hz) a few periods later; arming before that is refused, as the firmware does
+        assert v.clock.wait_for(lambda: v.supervisor_state()["can_be_armed"], 1.0)
         v.arm()
         assert v.supervisor_state()["is_armed"]
         v.params.set(N.CONTROLLER, N.CONTROLLER_INDI)
@@ -61,8 +67,8 @@ def test_arm_takeoff_handover_goto_land(tmp_path):
 
 
 def test_emergency_stop_cuts_the_motors_and_latches(tmp_path):
-    m = MockCrazyflie(port=0, seed=6)
-    v = Vehicle(m.uri, cache_dir=tmp_path)
+    m = MockCrazyflie(port=0, seed=6, speed="lockstep")
+    v = Vehicle(m.uri, cache_dir=tmp_path, clock=LockstepClock())
     try:
         v.connect(10.0)
         tel = v.telemetry.subscribe(list(N.POS), 50)
@@ -73,9 +79,20 @@ def test_emergency_stop_cuts_the_motors_and_latches(tmp_path):
         ok, z = _wait_alt(tel, lambda z: z < 0.02, 4.0)
         assert ok, z
         assert m.read(lambda veh: max(veh.pwm)) == 0
-        v.streamer.send(PositionSetpoint((0.0, 0.0, -0.5)))  # refused: latched
-        assert v.streamer.held is not None and v.streamer.estopped
-        assert v.supervisor_state()["is_locked"] or m.read(lambda veh: max(veh.pwm)) == 0
+        held = v.streamer.held
+        fresh = PositionSetpoint((0.0, 0.0, -0.5))
+        v.streamer.send(fresh)  # refused by the ground station: latched
+        assert v.streamer.estopped and v.streamer.held is held and held is not fresh
+        # the vehicle latched too: a take-off setpoint sent past the streamer (straight through
+        # cflib) every 10 ms for 0.5 s of flight time never starts the motors
+        t_end = v.clock() + 0.5
+        while v.clock() < t_end:
+            v.cf.commander.send_position_setpoint(0.0, 0.0, 0.5, 0.0)
+            t = v.clock()
+            v.clock.wait_for(lambda: v.clock() >= t + 0.01, 1.0)
+            assert m.read(lambda veh: max(veh.pwm)) == 0
+        assert v.supervisor_state()["is_locked"]
+        assert m.read(lambda veh: float(veh.x[0, 2])) > -0.02  # still on the ground (NED z)
     finally:
         v.close()
         m.stop()
