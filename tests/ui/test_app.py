@@ -16,6 +16,13 @@ def test_cfindi_gui_with_embedded_mock_quits_cleanly(tmp_path):
                        capture_output=True, text=True, timeout=60, env=env, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert "Traceback" not in p.stderr and "Fatal" not in p.stderr, p.stderr[-2000:]
+    # it really connected: cflib fetched both TOCs from the embedded mock and cached them
+    # (log and param TOC, keyed by their CRCs) in the GUI's cache directory
+    cached = sorted((tmp_path / "toc").glob("*.json"))
+    assert len(cached) == 2, cached
+    tocs = [json.loads(f.read_text()) for f in cached]
+    groups = set().union(*(t.keys() for t in tocs))
+    assert {"stateEstimate", "ctrlINDI", "stabilizer"} <= groups, groups
 
 
 @pytest.mark.parametrize("source", ["synthetic", "mock"])

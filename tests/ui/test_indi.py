@@ -59,6 +59,6 @@ def test_unsafe_values_are_refused_and_nothing_sent(qtbot, window, mock_cf):
         ip.set_new_value("ctrlINDI.g1_q", bad)
         qtbot.mouseClick(ip.upload_btn, LEFT)
         assert len(win.test_errors) == k + 1 and "INDI validate" in win.test_errors[k], bad
-        assert ip.status_of("ctrlINDI.g1_q") == "refused" or bad == "abc"
+        assert ip.status_of("ctrlINDI.g1_q") == "refused", bad
         assert "nothing sent" in ip.message.toPlainText()
     assert _onboard(mock_cf, "ctrlINDI.g1_q") == pytest.approx(0.0052125, rel=1e-5)
