@@ -120,12 +120,33 @@ def test_console_text_is_ascii(mock_factory, cflib_connect):
     assert wait_until(lambda: "LOCKED" in "".join(text))
 
 
-def test_cli_mock_runs_and_exits():
-    out = subprocess.run([sys.executable, "-m", "mock", "--port", "0", "--count", "2",
-                          "--duration", "0.3"], capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0, out.stderr
-    uris = out.stdout.split()
-    assert len(uris) == 2 and all(u.startswith("udp://127.0.0.1:") for u in uris)
+def test_cli_mock_runs_and_exits(tmp_path):
+    """``python -m mock --count 2``: two vehicles, both reachable by unmodified cflib (each
+    answers a full connect and counts its own datagrams), and a clean exit on SIGINT."""
+    import re
+    import signal
+
+    from tests.mock.conftest import close, connect
+
+    p = subprocess.Popen([sys.executable, "-m", "mock", "--port", "0", "--count", "2",
+                          "--duration", "120"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        uris = [p.stdout.readline().strip() for _ in range(2)]
+        assert all(u.startswith("udp://127.0.0.1:") for u in uris) and uris[0] != uris[1], uris
+        for k, uri in enumerate(uris):
+            cf = connect(uri, str(tmp_path / f"cache{k}"), timeout=20.0)
+            assert cf.param.get_value("stabilizer.controller") is not None
+            close(cf)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 0, err
+    for uri in uris:  # each instance served its own client (a connect is hundreds of datagrams)
+        m = re.search(re.escape(uri) + r": rx (\d+) tx (\d+)", err)
+        assert m and int(m.group(1)) > 50 and int(m.group(2)) > 50, err
     from mock.__main__ import main
 
     assert main(["--loss-in", "2"]) == 2  # bad fault value: clear error, exit code 2
