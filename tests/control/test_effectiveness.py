@@ -114,14 +114,42 @@ def test_thesis_eq_2_32_as_printed_is_minus_the_jacobian() -> None:
     np.testing.assert_allclose(outer_G(phi, theta, psi, T, 1.0), -printed, atol=1e-14)
 
 
-def test_firmware_outer_G_equals_ours_with_T_over_m_equal_g() -> None:
-    # firmware (position_controller_indi.c): angle columns use g = 9.81, thrust column +R e_z for
-    # the input −T/m; ours uses T0/m and T. Same matrix up to the thrust-column scaling −m.
-    phi, theta, psi, m = 0.1, 0.05, -0.4, 0.029
-    G = outer_G(phi, theta, psi, m * 9.81, m)
-    Gf = G.copy()
-    Gf[:, 2] *= -m
-    R3 = np.array([np.cos(psi) * np.sin(theta) * np.cos(phi) + np.sin(psi) * np.sin(phi),
-                   np.sin(psi) * np.sin(theta) * np.cos(phi) - np.cos(psi) * np.sin(phi),
-                   np.cos(theta) * np.cos(phi)])
-    np.testing.assert_allclose(Gf[:, 2], R3, atol=1e-14)
+def _fw_outer_R_G(phi: float, theta: float, psi: float) -> tuple[np.ndarray, np.ndarray]:
+    """The firmware-form outer loop's own rotation M_OB and effectiveness G (3x3, columns
+    d/dphi, d/dtheta, d/d(-T/m)), from one call of its kernel at steady filtered angles."""
+    from cfindi.fw import names as fwn
+    from cfindi.fw.indi import FirmwareINDI
+    from cfindi.fw.indi_kernel import _outer, fw_preload_in_flight_kernel
+    from cfindi.fw.indi_layout import FI_ACC, FI_ATT, FS_WK, N_FI, N_FSP
+
+    ctrl = FirmwareINDI()
+    st = ctrl.init()
+    inp = np.zeros(N_FI)
+    inp[FI_ATT:FI_ATT + 3] = np.degrees([phi, theta, -psi])  # fw: yaw + CCW (ENU)
+    inp[FI_ACC + 2] = 1.0
+    fw_preload_in_flight_kernel(st, inp)  # filter histories at steady state: filtered = input
+    _outer(st, ctrl._prm(), inp, np.zeros(N_FSP))
+    assert fwn.GRAVITY_FW == pytest.approx(9.81)
+    return st[FS_WK:FS_WK + 9].reshape(3, 3).copy(), st[FS_WK + 9:FS_WK + 18].reshape(3, 3).copy()
+
+
+@pytest.mark.parametrize("angles", [(0.1, 0.05, -0.4), (-0.3, 0.2, 2.5), (0.0, 0.0, 0.0)])
+def test_firmware_outer_G_matches_finite_differences_of_the_firmware_form_code(angles) -> None:
+    """The firmware's G (position_controller_indi.c, angle columns with g for T/m) against
+    central differences of the specific force its own code models, a = M_OB(phi, theta, psi)
+    [0, 0, u] with u = -T/m = -g at hover; and ours equals it (thrust column scaled by -m)."""
+    phi, theta, psi = angles
+    g, h, m = 9.81, 1e-6, 0.029
+    R0, Gfw = _fw_outer_R_G(phi, theta, psi)
+
+    def acc(ph: float, th: float, u: float) -> np.ndarray:
+        return _fw_outer_R_G(ph, th, psi)[0] @ np.array([0.0, 0.0, u])
+
+    fd = np.column_stack([(acc(phi + h, theta, -g) - acc(phi - h, theta, -g)) / (2 * h),
+                          (acc(phi, theta + h, -g) - acc(phi, theta - h, -g)) / (2 * h),
+                          (acc(phi, theta, -g + h) - acc(phi, theta, -g - h)) / (2 * h)])
+    np.testing.assert_allclose(Gfw, fd, atol=1e-6)
+    # ours, with T = m g: the same matrix once the thrust column is scaled to the input -T/m
+    G = outer_G(phi, theta, psi, m * g, m)
+    G[:, 2] *= -m
+    np.testing.assert_allclose(G, Gfw, atol=1e-9)
