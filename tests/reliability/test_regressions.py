@@ -29,11 +29,12 @@ with MockHost(seed=1) as m:  # the mock (and its numba) in another process
     ctrl.ground_idle = True
     ctrl.start()
     n0 = len(gaps)
-    threading.Event().wait(1.0)
+    # 1 s of telemetry after the start (100 samples at 100 Hz), or 5 s at most
+    v.clock.wait_for(lambda: len(gaps) >= n0 + 100 or v.state != LinkState.CONNECTED, 5.0)
     state = v.state
     ctrl.stop(); v.close()
 print(json.dumps({"max_gap_after_start_s": max(gaps[n0:]), "state": state.value,
-                  "losses": v.stats().losses}))
+                  "losses": v.stats().losses, "samples": len(gaps) - n0}))
 """
 
 
@@ -44,5 +45,5 @@ def test_first_sample_after_controller_start_does_not_stall_the_cflib_thread():
     out = subprocess.run([sys.executable, "-c", _COLD_START], capture_output=True, text=True,
                          timeout=120, check=True).stdout
     r = json.loads(out.strip().splitlines()[-1])
-    assert r["state"] == "connected" and r["losses"] == 0
+    assert r["state"] == "connected" and r["losses"] == 0 and r["samples"] >= 100, r
     assert r["max_gap_after_start_s"] < 0.2, r
