@@ -32,6 +32,7 @@ from cfindi.link.events import Signal
 from cfindi.link.setpoints import AttitudeSetpoint, PositionSetpoint, Setpoint, StopSetpoint
 from cfindi.link.state import LinkState
 from cfindi.offboard import gcfreeze
+from cfindi.offboard.pacing import PacingConfig, PacingState, pacing_step
 from cfindi.offboard.reference import ReferenceTrack
 from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, land_target,
                                     limit_command, safety_step)
@@ -89,6 +90,8 @@ class LoopMetrics:
     missed: int  #: periods > 1.5 x nominal
     cf_jitter_p99_ms: float = math.nan  #: same statistic on the Crazyflie log timestamps
     #: (the vehicle's own pacing); loop jitter above it is delivery (OS/UDP/GIL), not the loop
+    skipped: int = 0  #: samples that arrived late and were not stepped on (no catch-up burst)
+    measured_dt_max_ms: float = math.nan  #: longest Crazyflie time between stepped samples
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -145,6 +148,13 @@ class FlightController:
         self.airborne = True
         self.ground_idle = False  # True: on the ground, motors off (StopSetpoint) until takeoff
         self._running = False
+        #: late scheduling (cfindi.offboard.pacing): late samples skipped, rate monitored,
+        #: the failsafe when the offboard rate stays below its limit
+        self.pacing_cfg = PacingConfig.for_rate(rate_hz)
+        self.pacing = PacingState()
+        self._loop_slow = False
+        self._dt_max = 0.0
+        self.pacing_warnings: list[str] = []
 
     # -- life cycle -------------------------------------------------------------------------
     def start(self, *, initial_thrust: float | None = None) -> None:
@@ -189,6 +199,8 @@ class FlightController:
         self._t_steps.clear()
         self._comp.clear()
         self._t_cf.clear()
+        self.pacing = PacingState()
+        self._dt_max = 0.0
 
     @property
     def state(self) -> NedState | None:
@@ -201,6 +213,15 @@ class FlightController:
         streamer = self.vehicle.streamer
         if streamer is None or not self._running:
             return
+        self.pacing, d = pacing_step(self.pacing, sample.t_cf, sample.t_host, self.pacing_cfg)
+        if d.warning:
+            self.pacing_warnings.append(d.warning)
+            _log.warning("%s", d.warning)
+        self._loop_slow = d.slow and self.mode == "offboard" and not self.ground_idle
+        if not d.step:  # late: a newer sample is queued behind this one
+            return
+        if d.dt == d.dt:
+            self._dt_max = max(self._dt_max, d.dt)
         t_step = self._clock()
         sp = self.produce(t_step)
         if sp is not None and streamer.push(sp):
@@ -228,7 +249,8 @@ class FlightController:
         prev = self.safety.mode
         self.safety = safety_step(self.safety, SafetyInputs(
             now=now, pos=None if st is None else st.pos, tilt=math.nan if st is None else st.tilt,
-            telemetry_age=age, link_ok=link_ok, estop=self._estop_req.is_set()), self.safety_cfg)
+            telemetry_age=age, link_ok=link_ok, estop=self._estop_req.is_set(),
+            loop_slow=self._loop_slow), self.safety_cfg)
         mode = self.safety.mode
         if mode != prev:
             _log.warning("failsafe: %s -> %s (%s)", prev.value, mode.value, self.safety.reason)
@@ -293,4 +315,5 @@ class FlightController:
             steps=len(t), rate_hz=(len(t) - 1) / float(t[-1] - t[0]), period_p50_ms=med,
             jitter_p99_ms=pct(np.abs(dt - med), 99), latency_p50_ms=pct(lat, 50),
             latency_p99_ms=pct(lat, 99), compute_p99_ms=pct(comp, 99),
-            missed=int(np.count_nonzero(dt > 1.5 * self.period * 1e3)), cf_jitter_p99_ms=cf_j)
+            missed=int(np.count_nonzero(dt > 1.5 * self.period * 1e3)), cf_jitter_p99_ms=cf_j,
+            skipped=self.pacing.skipped, measured_dt_max_ms=self._dt_max * 1e3)

@@ -74,6 +74,8 @@ class SafetyInputs:
     telemetry_age: float
     link_ok: bool = True
     estop: bool = False
+    #: the offboard loop's rate stayed below its limit (cfindi.offboard.pacing): failsafe
+    loop_slow: bool = False
 
 
 @dataclass(frozen=True)
@@ -119,6 +121,8 @@ def safety_step(state: SafetyState, inp: SafetyInputs, cfg: SafetyConfig) -> Saf
             reason = "link lost"
         elif not inp.telemetry_age <= cfg.stale_s:
             reason = f"stale telemetry ({inp.telemetry_age * 1000:.0f} ms)"
+        elif inp.loop_slow:
+            reason = "offboard loop too slow (scheduled late)"
         elif pos is not None and not inside_fence(pos, cfg):
             reason = "geofence breach at " + ", ".join(f"{v:.2f}" for v in pos)
         if reason:
