@@ -326,6 +326,8 @@ class MissionRunner:
             if reconnect is not None:  # else it outlives the mission (with its cflib threads)
                 reconnect.join(timeout=10.0)
             if self._owns_vehicle:
+                if is_lockstep(self.clock):  # log closed: closing the link must not hold time
+                    self.clock.leave()
                 self._vehicle.close()
         if self.out_dir is not None:
             rep.write_json(self.out_dir / f"{self.mission.name}_{self.mission.mode}_report.json")

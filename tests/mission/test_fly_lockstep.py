@@ -21,7 +21,7 @@ def test_same_seed_gives_bit_identical_flight_logs(lockstep_pair, tmp_path):
     rep1, log1, clk1 = _fly(lockstep_pair, tmp_path / "a", mission, seed=7)
     rep2, log2, clk2 = _fly(lockstep_pair, tmp_path / "b", mission, seed=7)
     assert log1 == log2
-    assert clk1.ticks == clk2.ticks > 500
+    assert rep1.duration_s == rep2.duration_s > 5.0  # sim time, to the bit
     # the loop ran at exactly one step per period of sim time
     assert rep1.loop["rate_hz"] == rep2.loop["rate_hz"]
     assert abs(rep1.loop["rate_hz"] - 100.0) < 1e-6 and rep1.loop["missed"] == 0

@@ -79,9 +79,10 @@ def _truth_until_done(m, runner, timeout: float = 30.0) -> list[tuple[float, flo
     return out
 
 
-#: a controlled failsafe landing descends at hover_s/land_s ramp speeds (0.5 m in >= 1 s:
-#: <= 0.6 m/s measured); a fall from 0.5 m reaches ~3 m/s. 1.0 m/s separates the two.
-MAX_LANDING_DESCENT_MS = 1.0
+#: a failsafe landing descends at land_speed (0.3 m/s) and cuts the motors below stop_height
+#: (0.05 m): that last drop reaches sqrt(2 g 0.05) = 1.0 m/s; a fall from the 0.5 m hover
+#: reaches 3.1 m/s. 2.0 m/s (a drop from 0.2 m) separates the two.
+MAX_LANDING_DESCENT_MS = 2.0
 
 
 @pytest.mark.realtime
