@@ -2,11 +2,16 @@
 job): mock in its own process over real UDP, every step matched to the vehicle's send time."""
 from __future__ import annotations
 
+import pytest
+
 import argparse
 
 import numpy as np
 
 from cfindi.bench import offboard
+
+#: the offboard bench flies a real-time mock in its own process and times it
+pytestmark = pytest.mark.realtime
 
 
 def test_bench_offboard_flies_and_splits_the_timing(tmp_path):

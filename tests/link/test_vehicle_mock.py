@@ -108,6 +108,7 @@ def test_persistent_store_where_supported(vehicle):
         vehicle.params.persist("ctrlINDI.g1_p")
 
 
+@pytest.mark.realtime  # link-loss detection on wall time
 def test_link_loss_is_detected_within_half_a_second(vehicle, mock_cf):
     lost = threading.Event()
     when = []
@@ -120,6 +121,7 @@ def test_link_loss_is_detected_within_half_a_second(vehicle, mock_cf):
     assert vehicle.state == LinkState.LOST
 
 
+@pytest.mark.realtime  # link-loss detection on wall time
 def test_reconnect_after_loss_restarts_telemetry(vehicle, mock_cf):
     stream = vehicle.telemetry.subscribe(list(N.POS), rate_hz=100)
     lost = threading.Event()

@@ -43,6 +43,7 @@ def test_unsafe_parameter_file_is_refused_after_connect_before_any_write(mocks, 
     assert m.read(lambda v: max(v.pwm)) == 0
 
 
+@pytest.mark.realtime  # a `cfindi fly` process against the real-time mock, signals on wall time
 def test_sigkill_mid_flight_leaves_a_readable_log(mocks, tmp_path):
     m = mocks()
     out = tmp_path / "out"
@@ -69,6 +70,7 @@ def test_sigkill_mid_flight_leaves_a_readable_log(mocks, tmp_path):
     assert "stateEstimate.z" in log and "host.ref_d" in log
 
 
+@pytest.mark.realtime  # a `cfindi fly` process against the real-time mock, signals on wall time
 def test_ctrl_c_lands_and_exits_1(mocks, tmp_path):
     import json
 

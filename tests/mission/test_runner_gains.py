@@ -11,12 +11,14 @@ from cfindi.mission import MissionRunner, mission_from_dict
 from .conftest import hover_only
 
 
-def test_runner_flies_an_edited_gain_object(mocks, tmp_path):
+def test_runner_flies_an_edited_gain_object(lockstep_pair, tmp_path):
     g = edit_outer_gains(load_gains("firmware_like"), {"k_xi.n": 1.2, "k_xi.e": 1.2})
     short = hover_only("offboard", 0.5)
     short["steps"][1].update(duration=1.0, hold=0.2)
     short["steps"][-1]["duration"] = 1.0
-    runner = MissionRunner(mission_from_dict(short), uri=mocks().uri, gains=g, out_dir=tmp_path)
+    m, clk = lockstep_pair()
+    runner = MissionRunner(mission_from_dict(short), uri=m.uri, gains=g, out_dir=tmp_path,
+                           clock=clk)
     rep = runner.run()
     assert rep.status == "completed", rep.reason
     assert runner.flight.ctrl.outer.gains.k_xi == (1.2, 1.2, 1.0)  # the loop flew these gains

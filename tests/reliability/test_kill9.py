@@ -1,7 +1,12 @@
 """kill -9 of `cfindi fly` (its own process) mid-mission against a mock in a third process."""
 from __future__ import annotations
 
+import pytest
+
 from cfindi.reliability.kill import run_kill
+
+#: kill -9 of a real ground-station process against the real-time mock (wall clock)
+pytestmark = pytest.mark.realtime
 
 
 def test_sigkill_ground_station_log_readable_and_vehicle_fails_safe(tmp_path, numbers):

@@ -10,6 +10,9 @@ import pytest
 
 from cfindi.reliability.faults import HOVER_LIMIT_M, run_abort, run_degraded
 
+#: link faults (loss, latency, silence) against the real-time mock: wall-clock behaviour
+pytestmark = pytest.mark.realtime
+
 MODES = ("onboard", "offboard")
 
 

@@ -2,7 +2,12 @@
 ``python -m cfindi.reliability soak --duration 600`` (docs/reliability.md)."""
 from __future__ import annotations
 
+import pytest
+
 from cfindi.reliability.soak import run_soak
+
+#: a soak run in real time (leaks, threads, sample loss over wall time)
+pytestmark = pytest.mark.realtime
 
 
 def test_soak_no_leak_no_thread_growth_no_unexplained_sample_loss(tmp_path, numbers):

@@ -1,6 +1,8 @@
 """Take off, step, land and emergency-stop through the GUI's buttons against the mock (real UDP)."""
 from __future__ import annotations
 
+import pytest
+
 from PySide6 import QtCore
 
 from cfindi.logs import read_log
@@ -15,6 +17,7 @@ def _z(win):
     return win.ctx.store.latest("stateEstimate.z") or 0.0
 
 
+@pytest.mark.realtime  # GUI flight, real-time mock
 def test_takeoff_step_land_then_estop(qtbot, window, mock_cf, tmp_path):
     win = window
     session = connect(qtbot, win, mock_cf.uri)

@@ -34,6 +34,7 @@ duration = 1.0
 """
 
 
+@pytest.mark.realtime  # GUI flight, real-time mock
 @pytest.mark.parametrize("mode", ["onboard"])  # offboard: test_quick_goto_flight_offboard_...
 def test_mission_runs_with_progress_and_report(qtbot, window, mock_cf, tmp_path, mode):
     win = window
@@ -78,6 +79,7 @@ def test_bad_mission_file_refused_before_sending(qtbot, window, mock_cf, tmp_pat
     assert box.run_btn.isEnabled()
 
 
+@pytest.mark.realtime  # GUI flight, real-time mock
 def test_emergency_stop_during_a_mission_aborts_it(qtbot, window, mock_cf, tmp_path):
     win = window
     connect(qtbot, win, mock_cf.uri)
@@ -101,6 +103,7 @@ def test_emergency_stop_during_a_mission_aborts_it(qtbot, window, mock_cf, tmp_p
                     timeout=3000)  # motors really stopped (latched)
 
 
+@pytest.mark.realtime  # GUI flight, real-time mock
 def test_quick_goto_flight_offboard_from_the_flight_panel(qtbot, window, mock_cf):
     win = window
     connect(qtbot, win, mock_cf.uri)

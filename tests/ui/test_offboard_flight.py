@@ -3,6 +3,8 @@ applied set used by the next flight), and an offboard take-off -> hover -> land 
 flight panel's buttons on the mock (real UDP) with the host outer loop doing the flying."""
 from __future__ import annotations
 
+import pytest
+
 import numpy as np
 from PySide6 import QtCore
 
@@ -11,6 +13,9 @@ from cfindi.fw import link_names as N
 from cfindi.offboard.safety import SafetyConfig
 from tests.ui.conftest import connect, wait_for
 from tests.ui.pixels import grab
+
+#: GUI flights against the real-time mock (Qt event loop on wall time)
+pytestmark = pytest.mark.realtime
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
 
