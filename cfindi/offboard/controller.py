@@ -213,7 +213,8 @@ class FlightController:
         streamer = self.vehicle.streamer
         if streamer is None or not self._running:
             return
-        self.pacing, d = pacing_step(self.pacing, sample.t_cf, sample.t_host, self.pacing_cfg)
+        self.pacing, d = pacing_step(self.pacing, sample.t_cf, sample.t_host, self.pacing_cfg,
+                                     self._backlog())
         if d.warning:
             self.pacing_warnings.append(d.warning)
             _log.warning("%s", d.warning)
@@ -227,6 +228,14 @@ class FlightController:
         if sp is not None and streamer.push(sp):
             t_sent = self._clock()
             self._timing.append((sample.t_cf, sample.t_host, t_step, t_sent))
+
+    def _backlog(self) -> bool | None:
+        """Packets already waiting in the link behind the sample being handled (cflib's
+        driver queue; None where it cannot be seen)."""
+        try:
+            return self.vehicle.cf.link.in_queue.qsize() > 0
+        except Exception:  # noqa: BLE001 - no link / a driver without that queue
+            return None
 
     # -- the producer (cflib thread per sample; streamer thread when samples are missing) --
     def produce(self, now: float) -> Setpoint | None:

@@ -7,18 +7,20 @@ arrival time ``t_host`` [s]:
 
 * **lag** = (t_host - t_cf) - baseline, where the baseline is the smallest offset seen (the
   delivery latency of an on-time sample; it may creep up by ``baseline_creep`` s per s, for
-  clock drift). A sample later than ``late_s`` (default 1.5 periods), or more than half a period
-  late while arriving within a quarter period of the previous one (a burst), is **skipped** (a
-  newer one is queued behind it), unless the last step is already ``max_gap_s`` of Crazyflie
-  time old: no catch-up bursts, and a setpoint at least every ``max_gap_s``.
-* **measured dt**: Crazyflie time between the samples actually stepped on; its exponential
-  average (time constant ``rate_tau_s``) gives the loop **rate** [Hz].
+  clock drift). A sample is **skipped** when a newer one is waiting behind it: ``backlog`` True
+  (packets queued in the link) and later than ``late_s`` (half a period); when the backlog is not
+  known (None), when later than ``skip_s`` (5 periods); never when the backlog is known empty
+  (it is the newest: a late sample on a jittery link is still stepped on). In every case a step
+  at least every ``max_gap_s`` of Crazyflie time: no catch-up bursts, and setpoints keep going.
+* **measured dt**: Crazyflie time between the samples actually stepped on; the loop **rate**
+  [Hz] is 1 / its average over about ``rate_tau_s`` of steps.
 * **warning** once per episode when the rate drops below ``warn_rate_hz`` or samples are skipped;
   **slow** (-> the failsafe) when the rate stays below ``min_rate_hz`` for ``slow_s``.
 
-Defaults (100 Hz loop): warn below 80 Hz, failsafe below 50 Hz for 0.5 s. 50 Hz is where the
-thesis outer loop's margins are gone (its gains are designed at 100 Hz; half the rate doubles
-the loop delay), and 0.5 s matches the firmware's own setpoint watchdog level-out.
+Defaults (100 Hz loop): warn below 80 Hz, failsafe below 30 Hz for 1 s. Not higher: a flight
+with 20 % datagram loss each way (~64 telemetry samples/s, rate windows dipping to ~45 Hz) is
+required to hover within 10 cm without a failsafe (tests/reliability/test_link_faults.py), and
+does. Below 30 Hz the outer loop (gains designed at 100 Hz) runs with over 3x its design delay.
 """
 from __future__ import annotations
 
@@ -33,21 +35,22 @@ class PacingConfig:
     """Limits of the loop's pacing [s, Hz] (see the module docstring)."""
 
     period_s: float = 0.01
-    late_s: float = 0.015
+    late_s: float = 0.005
+    skip_s: float = 0.05
     max_gap_s: float = 0.1
     rate_tau_s: float = 0.2
     warn_rate_hz: float = 80.0
-    min_rate_hz: float = 50.0
-    slow_s: float = 0.5
+    min_rate_hz: float = 30.0
+    slow_s: float = 1.0
     baseline_creep: float = 0.01
 
     def __post_init__(self) -> None:
-        vals = (self.period_s, self.late_s, self.max_gap_s, self.rate_tau_s, self.warn_rate_hz,
-                self.min_rate_hz, self.slow_s, self.baseline_creep)
+        vals = (self.period_s, self.late_s, self.skip_s, self.max_gap_s, self.rate_tau_s,
+                self.warn_rate_hz, self.min_rate_hz, self.slow_s, self.baseline_creep)
         if not all(math.isfinite(v) and v > 0 for v in vals):
             raise ConfigError(f"pacing limits must be finite and > 0: {vals}")
-        if not self.period_s < self.late_s < self.max_gap_s:
-            raise ConfigError("need period_s < late_s < max_gap_s")
+        if not self.late_s <= self.skip_s < self.max_gap_s or self.skip_s <= self.period_s:
+            raise ConfigError("need late_s <= skip_s < max_gap_s and skip_s > period_s")
         if not self.min_rate_hz <= self.warn_rate_hz:
             raise ConfigError("need min_rate_hz <= warn_rate_hz")
 
@@ -55,8 +58,9 @@ class PacingConfig:
     def for_rate(rate_hz: float) -> PacingConfig:
         """Defaults scaled to a loop at ``rate_hz`` [Hz]."""
         p = 1.0 / rate_hz
-        return PacingConfig(period_s=p, late_s=1.5 * p, max_gap_s=10 * p,
-                            warn_rate_hz=0.8 * rate_hz, min_rate_hz=0.5 * rate_hz)
+        return PacingConfig(period_s=p, late_s=0.5 * p, skip_s=5 * p, max_gap_s=10 * p,
+                            rate_tau_s=20 * p, warn_rate_hz=0.8 * rate_hz,
+                            min_rate_hz=0.3 * rate_hz)
 
 
 @dataclass(frozen=True)
@@ -64,7 +68,7 @@ class PacingState:
     baseline: float = math.inf  #: smallest t_host - t_cf seen [s]
     t_host_prev: float = math.nan
     t_cf_step: float = math.nan  #: Crazyflie time of the last sample stepped on [s]
-    rate_hz: float = math.nan  #: averaged loop rate [Hz]
+    gap_avg: float = math.nan  #: averaged Crazyflie time between steps [s]
     slow_since: float = math.nan  #: Crazyflie time the rate went below min_rate_hz [s]
     warned: bool = False
     steps: int = 0
@@ -81,9 +85,10 @@ class PacingDecision:
     warning: str = ""  #: non-empty once when an episode of lateness starts
 
 
-def pacing_step(st: PacingState, t_cf: float, t_host: float,
-                cfg: PacingConfig) -> tuple[PacingState, PacingDecision]:
-    """One telemetry sample; returns the new state and what to do with the sample."""
+def pacing_step(st: PacingState, t_cf: float, t_host: float, cfg: PacingConfig,
+                backlog: bool | None = None) -> tuple[PacingState, PacingDecision]:
+    """One telemetry sample (``backlog``: more packets already queued behind it, None if not
+    known); returns the new state and what to do with the sample."""
     offset = t_host - t_cf
     base = st.baseline
     if math.isfinite(base) and math.isfinite(st.t_host_prev):
@@ -91,16 +96,14 @@ def pacing_step(st: PacingState, t_cf: float, t_host: float,
     base = min(base, offset)
     lag = offset - base
     gap = t_cf - st.t_cf_step if math.isfinite(st.t_cf_step) else math.inf
-    # in a burst (this sample right behind the previous one) even half a period late is stale
-    burst = math.isfinite(st.t_host_prev) and t_host - st.t_host_prev < 0.25 * cfg.period_s
-    stale = lag > cfg.late_s or (burst and lag > 0.5 * cfg.period_s)
+    stale = (lag > cfg.late_s if backlog else False) if backlog is not None else lag > cfg.skip_s
     step = not (stale and gap < cfg.max_gap_s - 1e-6)  # (1 µs: float rounding)
-    rate, slow_since, warned = st.rate_hz, st.slow_since, st.warned
+    g, slow_since, warned = st.gap_avg, st.slow_since, st.warned
     warning = ""
     if step and math.isfinite(gap) and gap > 0:
-        a = min(1.0, gap / cfg.rate_tau_s)
-        inst = 1.0 / gap
-        rate = inst if not math.isfinite(rate) else rate + a * (inst - rate)
+        a = min(1.0, cfg.period_s / cfg.rate_tau_s)
+        g = gap if not math.isfinite(g) else g + a * (gap - g)
+    rate = 1.0 / g if math.isfinite(g) and g > 0 else math.nan
     if math.isfinite(rate) and rate < cfg.min_rate_hz:
         slow_since = t_cf if math.isnan(slow_since) else slow_since
     else:
@@ -115,7 +118,7 @@ def pacing_step(st: PacingState, t_cf: float, t_host: float,
                    f"{cfg.min_rate_hz:.0f} Hz for {cfg.slow_s:g} s")
     elif not late and warned and lag <= cfg.late_s and rate >= cfg.warn_rate_hz:
         warned = False  # episode over: the next one warns again
-    new = replace(st, baseline=base, t_host_prev=t_host, rate_hz=rate, slow_since=slow_since,
+    new = replace(st, baseline=base, t_host_prev=t_host, gap_avg=g, slow_since=slow_since,
                   warned=warned, steps=st.steps + step, skipped=st.skipped + (not step),
                   t_cf_step=t_cf if step else st.t_cf_step)
     return new, PacingDecision(step, gap if step else math.nan, lag, rate, slow, warning)
