@@ -1,6 +1,7 @@
 """The offboard loop starved of CPU in flight (real time, real cflib, the in-process mock): it
 skips the late samples instead of bursting, warns, and hands over to the failsafe (HOVER ->
-LAND -> STOPPED) once its rate stays below 50 Hz for 0.5 s; the vehicle lands under control."""
+LAND -> STOPPED) once its data is stale (age includes how late a sample arrives) or its rate
+stays below 30 Hz for 1 s; the vehicle lands under control."""
 from __future__ import annotations
 
 import threading
@@ -36,7 +37,9 @@ def test_a_starved_offboard_loop_fails_safe_and_lands(mock_factory, tmp_path):
         vz_max = max(vz_max, m.read(lambda v: float(v.x[0, 5])))  # NED: + = down
         threading.Event().wait(0.02)
     rep = runner.join(5.0)
-    assert rep.status == "aborted" and "too slow" in rep.reason, (rep.status, rep.reason)
+    # the data falls behind first (stale: its age includes how late it arrives), then the rate
+    assert rep.status == "aborted" and ("too slow" in rep.reason or "stale" in rep.reason), \
+        (rep.status, rep.reason)
     modes = [e[1] for e in rep.failsafe_events]
     assert modes[:1] == ["hover"] and modes[-1] == "stopped", modes
     assert ctrl.pacing.skipped > 10  # late samples were skipped, not stepped on in bursts
