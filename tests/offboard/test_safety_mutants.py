@@ -1,0 +1,65 @@
+"""Failsafe behaviour that mutation testing (cosmic-ray on cfindi/offboard/safety.py,
+docs/lockstep.md) showed no test checked: a link lost during a failsafe is recorded, STOPPED is
+absorbing, the default descent rate, immutable limits and states, the stale-telemetry message."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, land_target,
+                                    safety_step)
+
+POS = np.array([0.0, 0.0, -1.0])
+
+
+def _inp(t: float, **kw) -> SafetyInputs:
+    kw.setdefault("telemetry_age", 0.01)
+    return SafetyInputs(now=t, pos=kw.pop("pos", POS), tilt=0.0, **kw)
+
+
+def test_a_link_lost_during_the_failsafe_is_recorded_once():
+    cfg = SafetyConfig()
+    s = safety_step(SafetyState(), _inp(0.0, telemetry_age=1.0), cfg)
+    assert s.mode == Mode.HOVER and s.reason.startswith("stale telemetry")
+    s = safety_step(s, _inp(0.1, link_ok=False), cfg)
+    assert s.mode == Mode.HOVER and s.reason.endswith("; link lost")
+    assert s.events[-1] == (0.1, "hover", "link lost") and len(s.events) == 2
+    s = safety_step(s, _inp(0.2, link_ok=False), cfg)
+    assert len(s.events) == 2 and s.reason.count("link lost") == 1
+
+
+def test_stopped_is_absorbing():
+    cfg = SafetyConfig(hover_s=0.0)
+    s = safety_step(SafetyState(), _inp(0.0, link_ok=False), cfg)
+    s = safety_step(s, _inp(0.1, link_ok=False), cfg)  # LAND
+    s = safety_step(s, _inp(0.2, pos=np.array([0.0, 0.0, -0.01])), cfg)
+    assert s.mode == Mode.STOPPED
+    n = len(s.events)
+    for k in range(50):  # the link comes back, the vehicle is moved, the fence is left ...
+        s = safety_step(s, _inp(0.3 + 0.01 * k, pos=np.array([9.0, 0.0, -1.0])), cfg)
+    assert s.mode == Mode.STOPPED and len(s.events) == n
+
+
+def test_default_landing_descends_at_0_3_m_per_s():
+    cfg = SafetyConfig()
+    s = safety_step(SafetyState(), _inp(0.0, link_ok=False), cfg)
+    s = safety_step(s, _inp(cfg.hover_s, link_ok=False), cfg)
+    assert s.mode == Mode.LAND
+    z0 = land_target(s, s.since, cfg)[2]
+    assert land_target(s, s.since + 1.0, cfg)[2] - z0 == pytest.approx(0.3)
+
+
+def test_limits_and_states_are_immutable():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        SafetyConfig().tilt_max = 1.0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        SafetyState().mode = Mode.ESTOP  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        _inp(0.0).now = 1.0  # type: ignore[misc]
+
+
+def test_stale_message_says_the_age_in_ms():
+    s = safety_step(SafetyState(), _inp(0.0, telemetry_age=0.45), SafetyConfig())
+    assert s.reason == "stale telemetry (450 ms)"
