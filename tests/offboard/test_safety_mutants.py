@@ -37,8 +37,9 @@ def test_stopped_is_absorbing():
     s = safety_step(s, _inp(0.2, pos=np.array([0.0, 0.0, -0.01])), cfg)
     assert s.mode == Mode.STOPPED
     n = len(s.events)
-    for k in range(50):  # the link comes back, the vehicle is moved, the fence is left ...
-        s = safety_step(s, _inp(0.3 + 0.01 * k, pos=np.array([9.0, 0.0, -1.0])), cfg)
+    for t in (*(0.3 + 0.01 * k for k in range(50)), 100.0):  # the link back, the vehicle
+        s = safety_step(s, _inp(t, pos=np.array([9.0, 0.0, -1.0])), cfg)  # moved, fence left
+        s = safety_step(s, _inp(t + 0.005, pos=np.array([0.0, 0.0, 0.0])), cfg)  # on the ground
     assert s.mode == Mode.STOPPED and len(s.events) == n
 
 
@@ -61,5 +62,5 @@ def test_limits_and_states_are_immutable():
 
 
 def test_stale_message_says_the_age_in_ms():
-    s = safety_step(SafetyState(), _inp(0.0, telemetry_age=0.45), SafetyConfig())
-    assert s.reason == "stale telemetry (450 ms)"
+    s = safety_step(SafetyState(), _inp(0.0, telemetry_age=2.0), SafetyConfig())
+    assert s.reason == "stale telemetry (2000 ms)"
