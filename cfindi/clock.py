@@ -43,7 +43,9 @@ class Clock(Protocol):
     def wait_for(self, pred: Callable[[], bool], timeout: float, *,
                  wake: threading.Event | None = None) -> bool:
         """Until ``pred()`` (True) or ``timeout`` [s] of this clock (False). ``wake``: an event
-        set when ``pred`` may have become true (wall clock: wakes the wait at once)."""
+        set when ``pred`` may have become true (wall clock: wakes the wait at once). ``pred``
+        must be cheap and never block (a lockstep clock evaluates it at each tick on its driver
+        thread): read state, do not ask the vehicle."""
 
     def sleep(self, seconds: float) -> None:
         """Let ``seconds`` [s] of this clock pass."""

@@ -13,6 +13,7 @@ from cfindi.clock import LockstepClock
 from cfindi.fw import link_names as N
 from cfindi.link import PositionSetpoint, Vehicle
 from mock import MockCrazyflie
+from tests.mock.conftest import wait_until
 
 
 def _wait_alt(stream, pred, timeout):
@@ -39,7 +40,7 @@ def test_arm_takeoff_handover_goto_land(tmp_path):
         assert not v.supervisor_state()["is_armed"]
         # a lockstep mock's time starts with the link: its supervisor passes the pre-flight
         # checks (25 Hz) a few periods later; arming before that is refused, as the firmware does
-        assert v.clock.wait_for(lambda: v.supervisor_state()["can_be_armed"], 1.0)
+        assert wait_until(lambda: v.supervisor_state()["can_be_armed"], 2.0)
         v.arm()
         assert v.supervisor_state()["is_armed"]
         v.params.set(N.CONTROLLER, N.CONTROLLER_INDI)
