@@ -113,6 +113,7 @@ def _free(port: int) -> bool:
         s.close()
 
 
+@pytest.mark.realtime  # link-loss detection on wall time, GUI
 def test_link_loss_is_shown_and_reconnect_resumes_telemetry(qtbot, window, mock_cf):
     win = window
     connect(qtbot, win, mock_cf.uri)
