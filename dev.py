@@ -66,8 +66,11 @@ def test_commands(args: list[str]) -> list[list[str]]:
     """The pytest invocations of ``dev.py test ARGS`` (see the module docstring)."""
     base = [str(PY), "-m", "pytest", "-q", "-rR"]
     expr = _marker_expr(args)
-    if expr is not None:  # the user's selection, as given; reruns only for the realtime set
-        return [base + (["--reruns", "1"] if expr.strip() == "realtime" else []) + args]
+    if expr is not None:  # the user's selection, as given; reruns only for the realtime set,
+        # and the deterministic part on 2 workers as in the full run
+        extra = {"realtime": ["-p", "no:xdist", "--reruns", "1"],
+                 "not realtime": ["-n", "2"]}.get(expr.strip(), [])
+        return [base + extra + args]
     return [base + ["-n", "2", "-m", "not realtime", *args],
             # alone (no other worker beside it): its limits are wall-clock ones
             base + ["-p", "no:xdist", "-m", "realtime", "--reruns", "1", *args]]

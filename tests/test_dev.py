@@ -24,6 +24,9 @@ def test_without_arguments_two_invocations_reruns_only_for_realtime():
 def test_explicit_marker_expression_is_one_invocation_as_given():
     (cmd,) = dev.test_commands(["-m", "not realtime", "tests/test_frames.py"])
     assert cmd[-3:] == ["-m", "not realtime", "tests/test_frames.py"] and "--reruns" not in cmd
+    assert cmd[cmd.index("-n") + 1] == "2"
+    (cmd,) = dev.test_commands(["-m", "slow"])
+    assert "--reruns" not in cmd and "-n" not in cmd
     (cmd,) = dev.test_commands(["-mrealtime"])
     assert "--reruns" in cmd
     a, b = dev.test_commands(["-k", "lockstep"])  # other arguments go to both invocations
