@@ -5,7 +5,7 @@ Usage:
     python3 dev.py demo [ARGS...]   # create .venv if needed, install, run `cfindi demo`
     python3 dev.py test [ARGS...]   # create .venv if needed, install, run the test suite:
                                     #   the deterministic part (-m "not realtime", 2 workers,
-                                    #   never rerun), then the -m realtime set alone (one
+                                    #   never rerun), then the -m realtime set (2 workers, one
                                     #   rerun, reported); with -m EXPR only that selection
     python3 dev.py run CMD [ARGS]   # run any command inside the virtual environment
 
@@ -68,12 +68,13 @@ def test_commands(args: list[str]) -> list[list[str]]:
     expr = _marker_expr(args)
     if expr is not None:  # the user's selection, as given; reruns only for the realtime set,
         # and the deterministic part on 2 workers as in the full run
-        extra = {"realtime": ["-p", "no:xdist", "--reruns", "1"],
+        extra = {"realtime": ["-n", "2", "--reruns", "1"],
                  "not realtime": ["-n", "2"]}.get(expr.strip(), [])
         return [base + extra + args]
+    # both on 2 workers (the whole run must stay under 8 min on 2 cores; the realtime flights
+    # mostly wait on wall time, and their limits allow for a neighbour worker)
     return [base + ["-n", "2", "-m", "not realtime", *args],
-            # alone (no other worker beside it): its limits are wall-clock ones
-            base + ["-p", "no:xdist", "-m", "realtime", "--reruns", "1", *args]]
+            base + ["-n", "2", "-m", "realtime", "--reruns", "1", *args]]
 
 
 def run_tests(args: list[str], env: dict) -> int:

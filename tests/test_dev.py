@@ -17,7 +17,7 @@ def test_without_arguments_two_invocations_reruns_only_for_realtime():
     assert _marker(det) == "not realtime" and "--reruns" not in det
     assert "-n" in det  # the deterministic part on 2 workers
     assert _marker(rt) == "realtime" and rt[rt.index("--reruns") + 1] == "1"
-    assert "no:xdist" in rt  # the realtime set alone: its limits are wall-clock ones
+    assert rt[rt.index("-n") + 1] == "2"
     assert "-rR" in det and "-rR" in rt  # reruns named in the summary
 
 
