@@ -64,3 +64,33 @@ def test_limits_and_states_are_immutable():
 def test_stale_message_says_the_age_in_ms():
     s = safety_step(SafetyState(), _inp(0.0, telemetry_age=2.0), SafetyConfig())
     assert s.reason == "stale telemetry (2000 ms)"
+
+
+def _landing(cfg: SafetyConfig) -> SafetyState:
+    """In LAND from a 1 m hover (link lost at t = 0, back at once)."""
+    s = safety_step(SafetyState(), _inp(0.0, link_ok=False), cfg)
+    s = safety_step(s, _inp(cfg.hover_s + 0.01), cfg)
+    assert s.mode == Mode.LAND
+    return s
+
+
+def test_land_stops_on_fresh_low_altitude_only():
+    cfg = SafetyConfig()
+    s = _landing(cfg)
+    s2 = safety_step(s, _inp(s.since + 0.1, pos=np.array([0.0, 0.0, -1.0])), cfg)
+    assert s2.mode == Mode.LAND  # 1 m up, fresh telemetry: keep descending
+    s2 = safety_step(s, _inp(s.since + 0.1, pos=np.array([0.0, 0.0, -0.03])), cfg)
+    assert s2.mode == Mode.STOPPED  # 3 cm: motors off
+    # a low position that is not fresh (stale, or the link down) does not stop the motors
+    for kw in ({"telemetry_age": 1.0}, {"link_ok": False}):
+        s2 = safety_step(s, _inp(s.since + 0.1, pos=np.array([0.0, 0.0, -0.01]), **kw), cfg)
+        assert s2.mode == Mode.LAND, kw
+
+
+@pytest.mark.parametrize("bad", [{"stale_s": -0.1}, {"land_speed": 0.0}, {"thrust_min": -0.5},
+                                 {"hover_s": -1.0}])
+def test_limits_that_cannot_be_flown_are_refused(bad):
+    from cfindi.errors import ConfigError
+
+    with pytest.raises(ConfigError):
+        SafetyConfig(**bad)
