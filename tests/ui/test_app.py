@@ -10,6 +10,7 @@ import sys
 import pytest
 
 
+@pytest.mark.realtime  # quits after 3 s of wall time: the connect must fit (GUI, own-process mock)
 def test_cfindi_gui_with_embedded_mock_quits_cleanly(tmp_path):
     env = dict(os.environ, QT_QPA_PLATFORM="offscreen", CFINDI_CACHE=str(tmp_path))
     p = subprocess.run([sys.executable, "-m", "cfindi.cli.main", "gui", "--mock", "--quit-after", "3"],
