@@ -94,3 +94,32 @@ def test_limits_that_cannot_be_flown_are_refused(bad):
 
     with pytest.raises(ConfigError):
         SafetyConfig(**bad)
+
+
+def test_a_breach_holds_inside_the_fence_on_the_low_side_too():
+    cfg = SafetyConfig(fence_min=(-1.0, -1.0, -2.0), fence_max=(1.0, 1.0, 0.5), fence_margin=0.1)
+    s = safety_step(SafetyState(), _inp(0.0, pos=np.array([-1.2, 0.0, -1.0])), cfg)
+    assert s.mode == Mode.HOVER and "geofence" in s.reason
+    assert s.hold_pos == pytest.approx((-0.9, 0.0, -1.0))
+
+
+def test_command_limits_scale_an_excess_tilt_to_the_limit_and_pass_small_ones():
+    import math
+
+    from cfindi.offboard.safety import limit_command
+
+    cfg = SafetyConfig()
+    r, p, t = limit_command(0.05, -0.02, 0.3, cfg)
+    assert (r, p, t) == (0.05, -0.02, 0.3)  # inside the limits: unchanged
+    r, p, _ = limit_command(0.6, 0.3, 0.3, cfg)
+    tilt = math.acos(math.cos(r) * math.cos(p))
+    assert tilt == pytest.approx(cfg.tilt_max, rel=0.02) and r / p == pytest.approx(2.0)
+
+
+def test_tilt_limit_above_the_abort_tilt_is_refused():
+    import math
+
+    from cfindi.errors import ConfigError
+
+    with pytest.raises(ConfigError):
+        SafetyConfig(tilt_max=math.radians(70.0), tilt_abort=math.radians(60.0))
