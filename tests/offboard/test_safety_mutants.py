@@ -123,3 +123,34 @@ def test_tilt_limit_above_the_abort_tilt_is_refused():
 
     with pytest.raises(ConfigError):
         SafetyConfig(tilt_max=math.radians(70.0), tilt_abort=math.radians(60.0))
+
+
+def test_landing_without_fresh_data_stops_when_its_time_is_used_up_not_before():
+    cfg = SafetyConfig()  # 1 m up, 0.3 m/s: 1/0.3 + 1 = 4.33 s of LAND at most
+    t0 = 100.0  # a failsafe late in a flight
+    s = safety_step(SafetyState(), _inp(t0, link_ok=False), cfg)
+    s = safety_step(s, _inp(t0 + cfg.hover_s, link_ok=False), cfg)
+    assert s.mode == Mode.LAND
+    late = safety_step(s, _inp(s.since + 4.2, link_ok=False), cfg)
+    assert late.mode == Mode.LAND
+    late = safety_step(s, _inp(s.since + 4.4, link_ok=False), cfg)
+    assert late.mode == Mode.STOPPED
+
+
+def test_an_absurd_tilt_command_is_limited_to_the_tilt_limit():
+    import math
+
+    from cfindi.offboard.safety import limit_command
+
+    cfg = SafetyConfig()
+    r, p, _ = limit_command(2.0, 0.0, 0.3, cfg)  # 115 deg of roll asked for
+    assert r == pytest.approx(cfg.tilt_max) and p == 0.0
+    assert math.degrees(r) == pytest.approx(20.0)
+
+
+@pytest.mark.parametrize("bad", [{"land_speed": -0.3}, {"tilt_max": 1.0, "tilt_abort": 1.0}])
+def test_more_unflyable_limits_are_refused(bad):
+    from cfindi.errors import ConfigError
+
+    with pytest.raises(ConfigError):
+        SafetyConfig(**bad)
