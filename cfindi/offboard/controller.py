@@ -153,7 +153,9 @@ class FlightController:
         self.pacing_cfg = PacingConfig.for_rate(rate_hz)
         self.pacing = PacingState()
         self._loop_slow = False
-        self._lag = 0.0  #: how late the newest sample arrived [s] (pacing): part of its age
+        #: host time the newest decoded sample would have arrived on time [s] (its arrival
+        #: minus its pacing lag): the data's age counts from here
+        self._data_t = -math.inf
         self._dt_max = 0.0
         self.pacing_warnings: list[str] = []
 
@@ -220,7 +222,7 @@ class FlightController:
             self.pacing_warnings.append(d.warning)
             _log.warning("%s", d.warning)
         self._loop_slow = d.slow and self.mode == "offboard" and not self.ground_idle
-        self._lag = d.lag if d.lag == d.lag else 0.0
+        self._data_t = sample.t_host - (d.lag if d.lag == d.lag else 0.0)
         if not d.step:  # late: a newer sample is queued behind this one
             return
         if d.dt == d.dt:
@@ -256,8 +258,9 @@ class FlightController:
             self._t_cf.append(sample.t_cf)
         st = self._last
         link_ok = self.vehicle.state == LinkState.CONNECTED
-        # the data's age: since it was decoded, plus how late it was decoded (a queue in cflib)
-        age = now - self._last_sample_t + self._lag
+        # the data's age: since the newest sample should have arrived (a queue in cflib makes
+        # data old even when it is decoded now)
+        age = now - (self._data_t if self._data_t > -math.inf else self._last_sample_t)
         prev = self.safety.mode
         self.safety = safety_step(self.safety, SafetyInputs(
             now=now, pos=None if st is None else st.pos, tilt=math.nan if st is None else st.tilt,
