@@ -154,3 +154,46 @@ def test_more_unflyable_limits_are_refused(bad):
 
     with pytest.raises(ConfigError):
         SafetyConfig(**bad)
+
+
+def test_hover_holds_still_and_land_descends_at_its_speed_late_in_a_flight():
+    cfg = SafetyConfig()
+    s = safety_step(SafetyState(), _inp(100.0, link_ok=False), cfg)
+    assert s.mode == Mode.HOVER
+    assert land_target(s, 100.9, cfg) == land_target(s, 100.0, cfg) == (0.0, 0.0, -1.0)
+    s = safety_step(s, _inp(100.0 + cfg.hover_s, link_ok=False), cfg)
+    assert land_target(s, s.since + 0.5, cfg)[2] == pytest.approx(-1.0 + 0.15)
+
+
+def test_landing_time_is_scaled_to_the_altitude():
+    cfg = SafetyConfig()  # from 0.5 m: 0.5/0.3 + 1 = 2.67 s
+    s = safety_step(SafetyState(), _inp(0.0, link_ok=False, pos=np.array([0.0, 0.0, -0.5])), cfg)
+    s = safety_step(s, _inp(cfg.hover_s, link_ok=False), cfg)
+    assert safety_step(s, _inp(s.since + 2.6, link_ok=False), cfg).mode == Mode.LAND
+    assert safety_step(s, _inp(s.since + 2.75, link_ok=False), cfg).mode == Mode.STOPPED
+
+
+def test_a_vehicle_tipped_over_after_the_stop_stays_stopped():
+    cfg = SafetyConfig(hover_s=0.0)
+    s = safety_step(SafetyState(), _inp(0.0, link_ok=False), cfg)
+    s = safety_step(s, _inp(0.1, link_ok=False), cfg)
+    s = safety_step(s, _inp(0.2, pos=np.array([0.0, 0.0, -0.01])), cfg)
+    assert s.mode == Mode.STOPPED
+    s = safety_step(s, SafetyInputs(now=0.3, pos=np.zeros(3), tilt=3.0, telemetry_age=0.01), cfg)
+    assert s.mode == Mode.STOPPED
+
+
+@pytest.mark.parametrize("bad", [{"stale_s": 0.0}, {"thrust_min": 0.2, "thrust_max": 0.2},
+                                 {"tilt_max": 0.0}])
+def test_edge_limits_are_refused(bad):
+    from cfindi.errors import ConfigError
+
+    with pytest.raises(ConfigError):
+        SafetyConfig(**bad)
+
+
+def test_edge_limits_that_are_valid_are_accepted():
+    import math
+
+    SafetyConfig(thrust_min=0.1)
+    SafetyConfig(tilt_abort=math.pi)
