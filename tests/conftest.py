@@ -29,6 +29,17 @@ def mock_factory():
         assert not errors, errors[0]
 
 
+def pytest_collection_modifyitems(config, items) -> None:
+    """``hardware`` tests run only when the ``-m`` expression names them (an explicit
+    ``-m "not realtime"`` replaces the ``-m 'not hardware'`` of the pytest config)."""
+    if "hardware" in (config.option.markexpr or ""):
+        return
+    skip = pytest.mark.skip(reason="needs a real Crazyflie: select with -m hardware")
+    for item in items:
+        if item.get_closest_marker("hardware") is not None:
+            item.add_marker(skip)
+
+
 _RERUNS: list[tuple[str, str]] = []
 
 
@@ -47,3 +58,23 @@ def pytest_terminal_summary(terminalreporter) -> None:
         terminalreporter.write_line(f"--- {nodeid}")
         for line in text.strip().splitlines()[-25:]:
             terminalreporter.write_line("    " + line)
+
+
+@pytest.fixture
+def lockstep_pair(mock_factory):
+    """``lockstep_pair(seed=1, **kw) -> (mock, clock)``: a lockstep mock and a fresh
+    :class:`~cfindi.clock.LockstepClock` to fly it with (docs/lockstep.md); the clock is checked
+    at teardown: no settle timeout (a test that had one was not guaranteed deterministic)."""
+    from cfindi.clock import LockstepClock
+
+    clocks: list[LockstepClock] = []
+
+    def make(seed: int = 1, **kw):
+        clk = LockstepClock()
+        clocks.append(clk)
+        return mock_factory(speed="lockstep", seed=seed, **kw), clk
+
+    yield make
+    for clk in clocks:
+        clk.detach()
+        assert clk.settle_timeouts == 0, "a participant blocked outside the clock"

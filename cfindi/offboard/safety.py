@@ -111,6 +111,8 @@ class SafetyInputs:
     ref: NDArray[np.float64] | None = None
     command_ok: bool = True
     on_ground: bool = False  #: motors off on the ground (before take-off / after landing)
+    #: the offboard loop's rate stayed below its limit (cfindi.offboard.pacing): failsafe
+    loop_slow: bool = False
 
 
 @dataclass(frozen=True)
@@ -182,6 +184,8 @@ def _nominal_reason(inp: SafetyInputs, pos: NDArray[np.float64] | None,
         return "link lost"
     if not inp.telemetry_age <= cfg.stale_s:
         return f"stale telemetry ({inp.telemetry_age * 1000:.0f} ms)"
+    if inp.loop_slow:
+        return "offboard loop too slow (scheduled late)"
     if not inp.command_ok:
         return "controller output not finite (held the last command for one period)"
     if pos is None:
