@@ -55,7 +55,7 @@ def _sim_fused() -> None:
 
 
 def _mock() -> None:
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
 
     for controller in (1, 3):  # PID and INDI onboard controllers (the core warms both too)
         with MockCrazyflie(port=0, speed="stepped", controller=controller) as m:

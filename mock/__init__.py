@@ -2,7 +2,7 @@
 
 In-process use (tests, tools)::
 
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
     with MockCrazyflie(port=0, speed="stepped", seed=1) as cf:   # ephemeral port
         uri = cf.uri                      # "udp://127.0.0.1:NNNNN" for cflib
         cf.advance(2.0)                   # stepped clock: run 2 s of simulation
@@ -19,13 +19,13 @@ from typing import Any
 
 #: public name -> the submodule defining it
 _EXPORTS = {
-    "MockCrazyflie": "mock.instance",
-    "start_many": "mock.instance",
-    "FaultConfig": "mock.faults",
-    "MockProcess": "mock.process",
-    "World": "mock.world",
-    "add_mock_arguments": "mock.cli",
-    "run_mock": "mock.cli",
+    "MockCrazyflie": "cfindi.mock.instance",
+    "start_many": "cfindi.mock.instance",
+    "FaultConfig": "cfindi.mock.faults",
+    "MockProcess": "cfindi.mock.process",
+    "World": "cfindi.mock.world",
+    "add_mock_arguments": "cfindi.mock.cli",
+    "run_mock": "cfindi.mock.cli",
 }
 
 __all__ = sorted(_EXPORTS)

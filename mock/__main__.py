@@ -1,4 +1,4 @@
-"""`python -m mock` (also the `cfindi-mock` script): same options as `cfindi mock`."""
+"""`python -m cfindi.mock` (also the `cfindi-mock` script): same options as `cfindi mock`."""
 from __future__ import annotations
 
 import argparse
@@ -8,9 +8,9 @@ from cfindi.errors import CfindiError
 
 
 def main(argv: list[str] | None = None) -> int:
-    from mock.cli import add_mock_arguments, run_mock
+    from cfindi.mock.cli import add_mock_arguments, run_mock
 
-    p = argparse.ArgumentParser(prog="python -m mock", description=__doc__)
+    p = argparse.ArgumentParser(prog="python -m cfindi.mock", description=__doc__)
     add_mock_arguments(p)
     args = p.parse_args(argv)
     try:

@@ -1,4 +1,4 @@
-"""Command line of the mock: `python -m mock`, the `cfindi-mock` script and `cfindi mock` (which
+"""Command line of the mock: `python -m cfindi.mock`, the `cfindi-mock` script and `cfindi mock` (which
 registers these options) run N simulated Crazyflies on udp://HOST:PORT..PORT+N-1 until
 interrupted."""
 from __future__ import annotations
@@ -14,7 +14,7 @@ from cfindi.errors import ConfigError
 
 
 def add_mock_arguments(p: argparse.ArgumentParser) -> None:
-    """Options shared by `cfindi mock` and `python -m mock`."""
+    """Options shared by `cfindi mock` and `python -m cfindi.mock`."""
     p.add_argument("--port", type=int, default=19850, help="first UDP port (default 19850)")
     p.add_argument("--count", type=int, default=1, help="number of instances (consecutive ports)")
     p.add_argument("--host", default="127.0.0.1",
@@ -111,8 +111,8 @@ def _starts(args: argparse.Namespace) -> list[tuple[float, float, float]] | None
 
 def run_mock(args: argparse.Namespace) -> int:
     """Start the instances, print their URIs, serve until SIGINT/SIGTERM or --duration."""
-    from mock.faults import FaultConfig
-    from mock.instance import start_many
+    from cfindi.mock.faults import FaultConfig
+    from cfindi.mock.instance import start_many
 
     starts = _starts(args)
     if args.count < 1 or args.count > 64:
@@ -126,14 +126,14 @@ def run_mock(args: argparse.Namespace) -> int:
     ensure_kernels("mock")  # before the first instance serves its link
     if 0 < args.group_size < args.count:
         from cfindi import frames
-        from mock.cli_groups import run_groups
+        from cfindi.mock.cli_groups import run_groups
 
         ned = [(i * args.spacing, 0.0, 0.0) for i in range(args.count)]
         return run_groups(args, starts or [tuple(float(c) for c in frames.ned_to_enu(p))
                                            for p in ned])
     world = None
     if args.world_shm:
-        from mock.world import World
+        from cfindi.mock.world import World
 
         world = World(args.world_size, shm_name=args.world_shm, create=False)
     mocks = []

@@ -1,8 +1,8 @@
 """`cfindi mock --count N --group-size G`: the N mocks in ceil(N/G) processes, one shared world.
 
 A mock vehicle's 1 kHz loop costs ~10 % of a core (measured, docs/swarm.md): eight in one
-interpreter saturate its GIL and fall behind real time. Groups run as ``python -m mock``
-children joined by a shared-memory :class:`mock.world.World`; this process creates the world,
+interpreter saturate its GIL and fall behind real time. Groups run as ``python -m cfindi.mock``
+children joined by a shared-memory :class:`cfindi.mock.world.World`; this process creates the world,
 relays the children's URI lines (in vehicle order) and stops them on SIGINT/SIGTERM/--duration.
 """
 from __future__ import annotations
@@ -23,8 +23,8 @@ _PASS = ("host", "vehicle", "speed", "controller", "noise", "link_model", "loss_
 
 def child_args(args: argparse.Namespace, first: int, count: int,
                starts: list[tuple[float, float, float]], shm: str) -> list[str]:
-    """``python -m mock`` arguments of the group of vehicles ``first .. first+count-1``."""
-    out = [sys.executable, "-m", "mock", "--count", str(count),
+    """``python -m cfindi.mock`` arguments of the group of vehicles ``first .. first+count-1``."""
+    out = [sys.executable, "-m", "cfindi.mock", "--count", str(count),
            "--port", str(args.port + first if args.port else 0), "--seed", str(args.seed + first),
            "--world-shm", shm, "--world-size", str(args.count), "--world-first", str(first)]
     for name in _PASS:
@@ -39,7 +39,7 @@ def child_args(args: argparse.Namespace, first: int, count: int,
 
 def run_groups(args: argparse.Namespace, starts: list[tuple[float, float, float]]) -> int:
     """Start the groups, print every URI, serve until interrupted or --duration."""
-    from mock.world import World
+    from cfindi.mock.world import World
 
     if args.persist or getattr(args, "usdlog", None):
         raise ConfigError("--persist/--usdlog with --group-size: not supported (files per "

@@ -1,6 +1,6 @@
 """The simulated Crazyflie behind one UDP port: TOCs, params, log blocks, services, vehicle.
 
-:class:`Core` is transport-free (the :class:`mock.server.MockServer` feeds it packets and calls
+:class:`Core` is transport-free (the :class:`cfindi.mock.server.MockServer` feeds it packets and calls
 :meth:`Core.step` at 1 kHz), so the packet handlers can be fuzzed without sockets.
 """
 from __future__ import annotations
@@ -9,22 +9,22 @@ from collections.abc import Callable
 from typing import Any
 
 from cfindi.fw import toc as fwtoc
-from mock import crtp
-from mock.ctrl_adapters import warm_kernels
-from mock.logblocks import LogBlocks
-from mock.params import ParamStore
-from mock.services.commander import CommanderService
-from mock.services.console import ConsoleService
-from mock.services.hl_commander import HighLevelService
-from mock.services.link import LinkService
-from mock.services.localization import LocalizationService
-from mock.services.log import LogService
-from mock.services.mem import MemService
-from mock.services.param import ParamService
-from mock.services.platform import PlatformService
-from mock.services.supervisor import SupervisorService
-from mock.toc import LogToc, ParamToc
-from mock.vehicle import Vehicle, VehicleOptions
+from cfindi.mock import crtp
+from cfindi.mock.ctrl_adapters import warm_kernels
+from cfindi.mock.logblocks import LogBlocks
+from cfindi.mock.params import ParamStore
+from cfindi.mock.services.commander import CommanderService
+from cfindi.mock.services.console import ConsoleService
+from cfindi.mock.services.hl_commander import HighLevelService
+from cfindi.mock.services.link import LinkService
+from cfindi.mock.services.localization import LocalizationService
+from cfindi.mock.services.log import LogService
+from cfindi.mock.services.mem import MemService
+from cfindi.mock.services.param import ParamService
+from cfindi.mock.services.platform import PlatformService
+from cfindi.mock.services.supervisor import SupervisorService
+from cfindi.mock.toc import LogToc, ParamToc
+from cfindi.mock.vehicle import Vehicle, VehicleOptions
 
 
 class Core:

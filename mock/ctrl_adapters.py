@@ -5,7 +5,7 @@
 ``stabilizer.controller``; 0 (auto) and unknown values select PID, as the firmware does. An
 adapter runs its firmware-form controller's ``tick`` once per 1 kHz stabilizer step on a state
 vector that lives as long as the vehicle is powered; ``switch_init`` is the firmware's controller
-init on a switch. The parameters are a live view of the mock's :class:`mock.params.ParamStore`
+init on a switch. The parameters are a live view of the mock's :class:`cfindi.mock.params.ParamStore`
 (:class:`LiveParams`, updated by every param write), so gains act at the next tick while
 ``filt_cutoff`` only acts in the init (a controller switch), as on board.
 """
@@ -31,7 +31,7 @@ class LiveParams:
 
     Presents the part of :class:`cfindi.fw.params.FwParams` the firmware-form controllers use
     (``in``, ``vector``): the values themselves stay in the one store of the mock, with the
-    firmware's semantics (a NaN or a 0 is stored as written; see :mod:`mock.params`).
+    firmware's semantics (a NaN or a 0 is stored as written; see :mod:`cfindi.mock.params`).
     """
 
     def __init__(self, store, names: tuple[str, ...]) -> None:
@@ -60,7 +60,7 @@ def fw_inputs(sensed, out: np.ndarray) -> np.ndarray:
 
 
 def fw_setpoint(sp, out: np.ndarray) -> np.ndarray:
-    """setpoint_t vector from a :class:`mock.setpoint.Setpoint`."""
+    """setpoint_t vector from a :class:`cfindi.mock.setpoint.Setpoint`."""
     out[L.FSP_MODE:L.FSP_MODE + 6] = (sp.mode_x, sp.mode_y, sp.mode_z, sp.mode_roll,
                                       sp.mode_pitch, sp.mode_yaw)
     out[L.FSP_POS:L.FSP_POS + 3] = sp.position

@@ -8,7 +8,7 @@ processed/sent twice; ``silent_until``: wall time until which the link is dead i
 
 ``link``: how the loss and latency figures act. ``"raw"``: on single UDP datagrams (a stress
 test: cflib never resends over UDP, so one lost handshake packet stalls the connection);
-``"radio"``: through :class:`mock.radio.RadioLink`, where ``loss_in``/``loss_out`` are the
+``"radio"``: through :class:`cfindi.mock.radio.RadioLink`, where ``loss_in``/``loss_out`` are the
 packet error rates of the uplink packet and of its ack per radio attempt (retried, so they
 become latency), ``latency_ms``/``jitter_ms`` are added per delivered packet, and one radio's
 packet budget applies; ``dup_*`` do not apply (safelink discards duplicates on board).
@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, fields
 
 from cfindi.errors import ConfigError
-from mock.radio import RadioLink
+from cfindi.mock.radio import RadioLink
 
 
 LINK_MODELS = ("raw", "radio")
@@ -38,7 +38,7 @@ class FaultConfig:
     jitter_ms: float = 0.0
     dup_in: float = 0.0
     dup_out: float = 0.0
-    link: str = "raw"  #: "raw" (datagram faults) or "radio" (:mod:`mock.radio`)
+    link: str = "raw"  #: "raw" (datagram faults) or "radio" (:mod:`cfindi.mock.radio`)
 
     def validate(self) -> FaultConfig:
         if self.link not in LINK_MODELS:

@@ -7,12 +7,12 @@ from typing import Any
 import numpy as np
 
 from cfindi.errors import ConfigError
-from mock.clock import SimClock
-from mock.core import Core
-from mock.faults import FaultConfig, Faults
-from mock.server import MockServer
-from mock.vehicle import VehicleOptions
-from mock.world import World
+from cfindi.mock.clock import SimClock
+from cfindi.mock.core import Core
+from cfindi.mock.faults import FaultConfig, Faults
+from cfindi.mock.server import MockServer
+from cfindi.mock.vehicle import VehicleOptions
+from cfindi.mock.world import World
 
 
 class MockCrazyflie:
@@ -21,10 +21,10 @@ class MockCrazyflie:
     ``speed``: "realtime", "max", "stepped" (advance only via :meth:`advance`) or a factor.
     A "max" mock keeps its thread busy: a cflib client in the same process then gets the GIL
     only every switch interval (its connect measured 2-3 s instead of 0.25 s); run it in its
-    own process (``python -m mock``) or use "stepped" for fast in-process simulation.
+    own process (``python -m cfindi.mock``) or use "stepped" for fast in-process simulation.
     ``faults``: a :class:`FaultConfig` (changeable later via :meth:`set_faults`).
     ``persist``: JSON file of the persistent-param store (None = in memory).
-    ``world``/``world_index``: a shared :class:`mock.world.World` this vehicle reports its truth
+    ``world``/``world_index``: a shared :class:`cfindi.mock.world.World` this vehicle reports its truth
     to (see :func:`start_many`).
     Extra keyword arguments go to :class:`VehicleOptions` (vehicle, seed, start, controller,
     noise, require_arming, battery_soc).
@@ -111,7 +111,7 @@ def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
                usdlog: str | None = None, **kwargs: Any) -> list[MockCrazyflie]:
     """``count`` instances on consecutive ports (or ephemeral ones if base_port == 0), placed
     ``spacing`` m apart along x, or at ``starts`` (one firmware-world ENU position [m] per
-    instance). With ``shared_world`` (default) they share one :class:`mock.world.World`
+    instance). With ``shared_world`` (default) they share one :class:`cfindi.mock.world.World`
     (``mocks[0].world``): each knows the others' true positions (``sim.nearest``,
     ``sim.minSep``); ``world``/``world_first``: join an existing (e.g. shared-memory) world as
     its vehicles ``world_first``.. instead. Seeds are ``seed + i``; with ``persist`` the

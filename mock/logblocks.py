@@ -10,8 +10,8 @@ import math
 import struct
 from dataclasses import dataclass, field
 
-from mock.crtp import E2BIG, EEXIST, ENOENT, ENOMEM
-from mock.toc import LOG_CODE_TYPES, LogEntry, LogToc
+from cfindi.mock.crtp import E2BIG, EEXIST, ENOENT, ENOMEM
+from cfindi.mock.toc import LOG_CODE_TYPES, LogEntry, LogToc
 
 LOG_MAX_BLOCKS = 16
 LOG_MAX_OPS = 128

@@ -15,7 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from cfindi.errors import ConfigError, ParamError
-from mock.toc import ParamEntry, ParamToc, coerce
+from cfindi.mock.toc import ParamEntry, ParamToc, coerce
 
 
 class ParamStore:

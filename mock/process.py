@@ -1,4 +1,4 @@
-"""The mock as a child process (``python -m mock --port 0``), owned by the GUI or the demo.
+"""The mock as a child process (``python -m cfindi.mock --port 0``), owned by the GUI or the demo.
 
 A child process keeps the simulated vehicle's 1 kHz Python loop off the ground station's
 interpreter (a real vehicle never shares its GIL), and a mock crash cannot take the ground
@@ -17,12 +17,12 @@ from cfindi.errors import LinkError, LinkTimeout
 
 
 class MockProcess:
-    """Start ``python -m mock`` on an ephemeral port; :attr:`uri` once it listens."""
+    """Start ``python -m cfindi.mock`` on an ephemeral port; :attr:`uri` once it listens."""
 
     def __init__(self, *, controller: int = 3, seed: int = 0,
                  faults: Mapping[str, float] | None = None, timeout: float = 10.0,
                  extra_args: tuple[str, ...] = ()) -> None:
-        args = [sys.executable, "-m", "mock", "--port", "0", "--controller", str(int(controller)),
+        args = [sys.executable, "-m", "cfindi.mock", "--port", "0", "--controller", str(int(controller)),
                 "--seed", str(int(seed)), *extra_args]
         for k, v in (faults or {}).items():
             args += ["--" + k.replace("_", "-"), repr(float(v))]

@@ -26,9 +26,9 @@ from typing import Any
 
 from cfindi import lockstep_wire as lw
 from cfindi.errors import LinkError
-from mock import crtp
-from mock.clock import SimClock
-from mock.faults import Faults
+from cfindi.mock import crtp
+from cfindi.mock.clock import SimClock
+from cfindi.mock.faults import Faults
 
 CLIENT_TIMEOUT_S = 1.0  #: fw RADIO_ACTIVITY_TIMEOUT_MS: client gone after 1 s of silence
 #: requested socket buffers [bytes] (Linux caps them at net.core.rmem_max/wmem_max and doubles
@@ -57,7 +57,7 @@ class _Reply:
 
 
 class MockServer:
-    """Binds ``host:port`` (port 0 = ephemeral) and runs ``core`` (a :class:`mock.core.Core`)."""
+    """Binds ``host:port`` (port 0 = ephemeral) and runs ``core`` (a :class:`cfindi.mock.core.Core`)."""
 
     def __init__(self, core: Any, host: str = "127.0.0.1", port: int = 19850,
                  clock: SimClock | None = None, faults: Faults | None = None) -> None:

@@ -4,10 +4,10 @@ Per 1 kHz step (fw ``stabilizer.c`` order): sensors (gyro 80 Hz / accel 30 Hz lp
 plant's specific force and rates + BMI088-like noise) -> estimate (truth + flow-deck-like
 Gauss-Markov errors) -> high-level commander (100 Hz) -> supervisor (watchdog, arming, tumble,
 emergency stop) -> controller (the firmware-form INDI/PID of :mod:`cfindi.fw` through
-:mod:`mock.ctrl_adapters`; they count the stabilizer tick for their 500 Hz sub-rate) -> PWM
+:mod:`cfindi.mock.ctrl_adapters`; they count the stabilizer tick for their 500 Hz sub-rate) -> PWM
 -> rotor-speed command (``pwm_to_rotor_speed`` at the battery voltage) -> plant step (RK4,
 1 ms) -> battery. A controller exception never skips the plant step.
-Internally SI, NED/FRD; firmware-unit views are in :mod:`mock.vehicle_io`.
+Internally SI, NED/FRD; firmware-unit views are in :mod:`cfindi.mock.vehicle_io`.
 """
 from __future__ import annotations
 
@@ -25,18 +25,18 @@ from cfindi.dynamics.sensors import SensorConfig
 from cfindi.dynamics.state import NDIST, NX
 from cfindi.fw.toc import CONTROLLER_PID, FLOW_DECK_PARAM
 from cfindi.params.vehicle import load_vehicle
-from mock.battery import Battery
-from mock.clock import SIM_DT
-from mock.faults import Faults
-from mock.ctrl_adapters import indi_log_vars, indi_params, live_params, make_controller
-from mock.hlcommander import HighLevelCommander
-from mock.imu import EstimateNoise, Lpf2p, WhiteNoise
-from mock.setpoint import (
+from cfindi.mock.battery import Battery
+from cfindi.mock.clock import SIM_DT
+from cfindi.mock.faults import Faults
+from cfindi.mock.ctrl_adapters import indi_log_vars, indi_params, live_params, make_controller
+from cfindi.mock.hlcommander import HighLevelCommander
+from cfindi.mock.imu import EstimateNoise, Lpf2p, WhiteNoise
+from cfindi.mock.setpoint import (
     ABS, DISABLE, PRIORITY_CRTP, PRIORITY_DISABLE, PRIORITY_HIGHLEVEL, VELOCITY, Commander,
     Setpoint,
 )
-from mock.supervisor import Supervisor
-from mock.vehicle_io import VehicleIO
+from cfindi.mock.supervisor import Supervisor
+from cfindi.mock.vehicle_io import VehicleIO
 
 RPYT_THRUST_MIN, RPYT_THRUST_MAX = 1000, 60000  # fw crtp_commander_rpyt.c
 SUPERVISOR_DIV = 40  # 1 kHz / 25 Hz (fw supervisor rate)
@@ -102,14 +102,14 @@ class Vehicle:
         self.link_actions: list[Callable[[], None]] = []  # run after the reply has been sent
         self.active_setpoint = Setpoint()
         self.server = None
-        self.world = None  #: a shared :class:`mock.world.World` (several vehicles), or None
+        self.world = None  #: a shared :class:`cfindi.mock.world.World` (several vehicles), or None
         self.world_index = 0
         self.nearest = math.inf  #: true distance to the nearest other vehicle of the world [m]
         self.push_param: Callable[[str], None] = lambda name: None  # set by the core
         self.reboot()
         self.usd = None
         if options.usdlog:
-            from mock.usdlog_writer import MockUsdRecorder
+            from cfindi.mock.usdlog_writer import MockUsdRecorder
 
             self.usd = MockUsdRecorder(self, options.usdlog, options.usdlog_preset)
 

@@ -12,7 +12,7 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 def mock_factory():
     """Make in-process mocks (ephemeral UDP port by default); stops them and checks that none
     recorded a handler error."""
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
 
     made: list[MockCrazyflie] = []
 

@@ -14,8 +14,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: import name -> source folder of each package tree
-PACKAGES = {"cfindi": "cfindi", "mock": "mock", "ui": "ui"}
-MOCK, UI = "mock", "ui"  # import names of the mock and the GUI
+PACKAGES = {"cfindi": "cfindi", "cfindi.mock": "mock", "cfindi.ui": "ui"}
+MOCK, UI = "cfindi.mock", "cfindi.ui"  # import names of the mock and the GUI
 
 #: layer of a module: the longest matching prefix wins
 LAYER_OF = {

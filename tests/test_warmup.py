@@ -40,7 +40,7 @@ def test_warm_up_runs_every_kernel_family_and_a_flight_compiles_nothing_more():
     assert sum(before.values()) > 10  # the kernels were found (and compiled or loaded)
     from cfindi.control.base import pack_reference
     from cfindi.offboard.control_loop import build_outer_loop
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
 
     for controller in (1, 3):
         with MockCrazyflie(port=0, speed="stepped", controller=controller) as m:

@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     import pyqtgraph as pg
     from PySide6 import QtCore
 
-    from ui.main_window import MainWindow
+    from cfindi.ui.main_window import MainWindow
     from cfindi.warmup import ensure_kernels
 
     ensure_kernels("gui")  # numba kernels ready before the window and any link (cold: a line)

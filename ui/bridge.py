@@ -7,7 +7,7 @@ the call to the UI thread because the bridge lives there (cfclient's rule: "alwa
 from the Crazyflie API through Qt signal/slots"). Panels connect only to the bridge.
 
 High-rate telemetry is the one exception by design: samples are written into the thread-safe
-:class:`ui.viewmodels.TelemetryStore` on the link thread (a numpy row copy, no Qt), and plots pull
+:class:`cfindi.ui.viewmodels.TelemetryStore` on the link thread (a numpy row copy, no Qt), and plots pull
 from it on their ``QTimer`` — never one Qt signal or redraw per packet. The bridge still counts
 them and re-emits a throttled ``telemetry_rate`` for the status bar.
 """
@@ -20,7 +20,7 @@ from typing import Any
 
 from PySide6 import QtCore
 
-from ui.viewmodels import TelemetryStore
+from cfindi.ui.viewmodels import TelemetryStore
 
 
 class LinkBridge(QtCore.QObject):

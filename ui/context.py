@@ -7,10 +7,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ui.bridge import LinkBridge
-from ui.tasks import TaskRunner
-from ui.viewmodels import TelemetryStore
-from ui.widgets.scrolling_plot import PlotRefresher
+from cfindi.ui.bridge import LinkBridge
+from cfindi.ui.tasks import TaskRunner
+from cfindi.ui.viewmodels import TelemetryStore
+from cfindi.ui.widgets.scrolling_plot import PlotRefresher
 
 
 def default_out_dir(kind: str) -> Path:
@@ -33,7 +33,7 @@ def fresh_path(folder: str | Path, prefix: str, suffix: str = "") -> Path:
 class AppContext:
     """Shared, explicitly passed GUI state (no singletons).
 
-    ``session`` is the connected ``ui.session.Session`` (or None); ``mock`` the embedded mock
+    ``session`` is the connected ``cfindi.ui.session.Session`` (or None); ``mock`` the embedded mock
     server handle when the GUI started one.
     """
 

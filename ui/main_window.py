@@ -1,7 +1,7 @@
 """Main window: connect bar (with the emergency stop) on top, live plots in the centre, docks.
 
 Panels are registered in :data:`DOCKS` (cfclient's ``tabs/__init__.py`` list idea); each is built
-with the shared :class:`ui.context.AppContext` and only binds widgets to `cfindi` logic.
+with the shared :class:`cfindi.ui.context.AppContext` and only binds widgets to `cfindi` logic.
 """
 from __future__ import annotations
 
@@ -10,24 +10,24 @@ import importlib
 from PySide6 import QtCore, QtGui, QtWidgets
 
 from cfindi.offboard import gcfreeze
-from ui.bridge import LinkBridge
-from ui.context import AppContext
-from ui.panels.console import ConsolePanel
-from ui.panels.plots import PlotsPanel
-from ui.tasks import TaskRunner
-from ui.viewmodels import TelemetryStore
-from ui.widgets.scrolling_plot import PlotRefresher
+from cfindi.ui.bridge import LinkBridge
+from cfindi.ui.context import AppContext
+from cfindi.ui.panels.console import ConsolePanel
+from cfindi.ui.panels.plots import PlotsPanel
+from cfindi.ui.tasks import TaskRunner
+from cfindi.ui.viewmodels import TelemetryStore
+from cfindi.ui.widgets.scrolling_plot import PlotRefresher
 
 #: (module, class, dock title, area); a missing module is skipped and reported in the console.
 DOCKS: tuple[tuple[str, str, str, str], ...] = (
-    ("ui.panels.vehicle", "VehiclePanel", "Vehicle", "right"),
-    ("ui.panels.flight", "FlightPanel", "Flight", "right"),
-    ("ui.panels.indi", "IndiPanel", "INDI parameters", "left"),
-    ("ui.panels.ident", "IdentPanel", "Identification", "left"),
-    ("ui.panels.disturbance", "DisturbancePanel", "Disturbance", "left"),
-    ("ui.panels.tune", "TunePanel", "Tune", "left"),
-    ("ui.panels.recording", "RecordingPanel", "Log recording", "bottom"),
-    ("ui.panels.params_all", "ParamsPanel", "Parameters, log blocks", "left"),
+    ("cfindi.ui.panels.vehicle", "VehiclePanel", "Vehicle", "right"),
+    ("cfindi.ui.panels.flight", "FlightPanel", "Flight", "right"),
+    ("cfindi.ui.panels.indi", "IndiPanel", "INDI parameters", "left"),
+    ("cfindi.ui.panels.ident", "IdentPanel", "Identification", "left"),
+    ("cfindi.ui.panels.disturbance", "DisturbancePanel", "Disturbance", "left"),
+    ("cfindi.ui.panels.tune", "TunePanel", "Tune", "left"),
+    ("cfindi.ui.panels.recording", "RecordingPanel", "Log recording", "bottom"),
+    ("cfindi.ui.panels.params_all", "ParamsPanel", "Parameters, log blocks", "left"),
 )
 
 DEFAULT_PLOTS: tuple[tuple[str, ...], ...] = (
@@ -91,7 +91,7 @@ class MainWindow(QtWidgets.QMainWindow):
     # ---- layout -----------------------------------------------------------------------------
     def _build_connect_bar(self) -> None:
         try:
-            from ui.panels.connect_bar import ConnectBar
+            from cfindi.ui.panels.connect_bar import ConnectBar
         except ModuleNotFoundError as exc:
             self.ctx.bridge.log(f"connect bar not available: {exc}")
             self.connect_bar = None

@@ -1,8 +1,8 @@
 """A live connection as the GUI sees it: one ``cfindi.link.Vehicle`` wired to the bridge.
 
 Glue only: every action is a `cfindi.link` call, every callback is forwarded through
-:class:`ui.bridge.LinkBridge`. Blocking calls (connect, subscribe, parameter writes) are made by
-panels through :class:`ui.tasks.TaskRunner`, never on the UI thread.
+:class:`cfindi.ui.bridge.LinkBridge`. Blocking calls (connect, subscribe, parameter writes) are made by
+panels through :class:`cfindi.ui.tasks.TaskRunner`, never on the UI thread.
 """
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from typing import Any
 from cfindi.fw import link_names as N
 from cfindi.link import LinkState, Vehicle
 from cfindi.link.commands import SUPERVISOR_BITS
-from ui.bridge import LinkBridge
+from cfindi.ui.bridge import LinkBridge
 
 #: Variables the status bar and vehicle view need (one stream, 50 Hz).
 STATUS_VARS: tuple[str, ...] = N.POS + N.RPY + (N.VBAT, "pm.state", "supervisor.info")

@@ -92,8 +92,8 @@ class _MockSource:
         self._v0 = 0
 
     def start(self) -> None:
-        from mock import MockProcess
-        from ui.session import Session
+        from cfindi.mock import MockProcess
+        from cfindi.ui.session import Session
 
         self.mock = MockProcess(controller=3)
         self.session = Session(self.mock.uri, self.win.ctx.bridge, cache_dir=False).open(5.0)
@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> dict:
     import pyqtgraph as pg
     from PySide6 import QtCore
 
-    from ui.main_window import MainWindow
+    from cfindi.ui.main_window import MainWindow
 
     duration = args.gui_duration or (3.0 if getattr(args, "quick", False) else 10.0)
     n_curves = int(args.gui_curves)

@@ -1,6 +1,6 @@
 """`cfindi bench link`: unmodified cflib against the mock over real UDP on 127.0.0.1.
 
-The mock runs as ``python -m mock`` in its own process (``--link-mode subprocess``, default: as
+The mock runs as ``python -m cfindi.mock`` in its own process (``--link-mode subprocess``, default: as
 a Crazyflie is a separate device) or in this process (``inprocess``: cflib then shares the GIL
 with it). Figures (each next to its target): cold/cached connect time, cflib echo round trip
 p50/p99 (15:0 packets through ``Crazyflie.send_packet`` and a port callback, i.e. including
@@ -141,7 +141,7 @@ class _InProcess:
     mode = "inprocess"
 
     def __init__(self) -> None:
-        from mock import MockCrazyflie
+        from cfindi.mock import MockCrazyflie
 
         self.m = MockCrazyflie(port=0, seed=1)
         self.uri = self.m.uri
@@ -161,7 +161,7 @@ class _InProcess:
 
 
 class _Subprocess:
-    """``python -m mock`` in its own process, as the CLI runs it (a separate device)."""
+    """``python -m cfindi.mock`` in its own process, as the CLI runs it (a separate device)."""
 
     mode = "subprocess"
 
@@ -169,7 +169,7 @@ class _Subprocess:
         import subprocess
         import sys
 
-        self.p = subprocess.Popen([sys.executable, "-m", "mock", "--port", "0", "--seed", "1"],
+        self.p = subprocess.Popen([sys.executable, "-m", "cfindi.mock", "--port", "0", "--seed", "1"],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         line = self.p.stdout.readline().strip()
         if not line.startswith("udp://"):

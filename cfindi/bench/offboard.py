@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> dict:
             rt_ok = set_realtime(host.pid, rt)
         host.request("log_sends_start")
     else:
-        from mock import MockCrazyflie
+        from cfindi.mock import MockCrazyflie
 
         mock_cf = MockCrazyflie(port=0, seed=1)
         rt_ok = False  # the mock shares this process

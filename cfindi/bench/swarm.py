@@ -48,7 +48,7 @@ class _Mocks:
     """The N mocks in ``groups`` child processes sharing one world (shared memory)."""
 
     def __init__(self, n: int, groups: int) -> None:
-        from mock import World
+        from cfindi.mock import World
 
         groups = max(1, min(groups, n))
         self.world = World(n, shm_name=f"cfindi_bench_{os.getpid()}_{n}") if groups > 1 else None

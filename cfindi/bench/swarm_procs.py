@@ -35,8 +35,8 @@ def _cpu() -> float:
 def _mocks(n: int, first: int, count: int, shm: str) -> int:
     from cfindi import frames
     from cfindi.bench.swarm import grid_ned
-    from mock import start_many
-    from mock import World
+    from cfindi.mock import start_many
+    from cfindi.mock import World
 
     starts = [tuple(float(c) for c in frames.ned_to_enu(p)) for p in grid_ned(n)]
     world = None if shm == "-" else World(n, shm_name=shm, create=False)

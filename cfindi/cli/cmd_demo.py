@@ -1,7 +1,7 @@
 """`cfindi demo`: the whole project in one command.
 
 Loads (or, on a cold cache, compiles) the numba kernels first, then starts the mock Crazyflie in
-its own process (``python -m mock``: an ephemeral UDP port, real CRTP through cflib; a real
+its own process (``python -m cfindi.mock``: an ephemeral UDP port, real CRTP through cflib; a real
 vehicle never shares the ground station's GIL) for each mode,
 flies the demo mission (take-off, the thesis' position steps, the 5 g mass drop, landing) first
 with the firmware INDI onboard, then with the thesis INDI outer loop on this computer (offboard),
@@ -36,7 +36,7 @@ def run_demo(out: Path, modes: tuple[str, ...], *, seed: int = 1, quiet: bool = 
     """Fly the demo in each mode on a fresh mock process; returns the combined report."""
     from cfindi.cli.cmd_fly import fly
     from cfindi.warmup import ensure_kernels
-    from mock import MockProcess
+    from cfindi.mock import MockProcess
 
     mission = load_demo_mission()
     combined: dict = {"mission": mission.name, "modes": {}}

@@ -5,14 +5,14 @@ import argparse
 
 
 def _cmd(args: argparse.Namespace) -> int:
-    from ui.app import run
+    from cfindi.ui.app import run
 
     return run(args)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the `gui` sub-command."""
-    from ui.app import add_arguments
+    from cfindi.ui.app import add_arguments
 
     p = sub.add_parser("gui", help="start the desktop ground station (PySide6 + pyqtgraph)")
     add_arguments(p)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from mock import add_mock_arguments, run_mock
+from cfindi.mock import add_mock_arguments, run_mock
 
 
 def register(sub: argparse._SubParsersAction) -> None:

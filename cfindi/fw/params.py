@@ -2,8 +2,8 @@
 
 Values are held as the firmware holds them (:func:`cfindi.fw.toc.c_value`: float params
 rounded to float32, integer params as ints of their C type). Unlike the mock's store
-(:mod:`mock.params`, which stores what the firmware would store, NaN included, and feeds the
-same controllers through ``mock.ctrl_adapters.LiveParams``), bad writes here (unknown name,
+(:mod:`cfindi.mock.params`, which stores what the firmware would store, NaN included, and feeds the
+same controllers through ``cfindi.mock.ctrl_adapters.LiveParams``), bad writes here (unknown name,
 NaN/inf, out of range, non-number) raise :class:`cfindi.errors.ParamError` and leave the store
 unchanged: a simulation must not run on a value no one could have meant.
 """

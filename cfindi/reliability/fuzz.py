@@ -299,7 +299,7 @@ def run_fuzz(n: int, seed: int = 7, batch: int = 64) -> dict:
     """The whole campaign on a fresh in-process mock (realtime clock, real UDP)."""
     import cflib.crtp
 
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
 
     cflib.crtp.init_drivers()
     out: dict[str, Any] = {}

@@ -10,10 +10,10 @@ Child (``python -m cfindi.reliability.mockhost [--seed S] [--controller C]``) pr
 * ``{"cmd": "state"}`` -> the vehicle now (see :func:`_snapshot`);
 * ``{"cmd": "trace_start", "period": 0.01}`` / ``{"cmd": "trace"}`` -> snapshots every period
   [s] of wall time (sampled on the mock's loop thread), returned and cleared by ``trace``;
-* ``{"cmd": "faults", "loss_in": 0.2, ...}`` (:class:`mock.faults.FaultConfig` fields),
+* ``{"cmd": "faults", "loss_in": 0.2, ...}`` (:class:`cfindi.mock.faults.FaultConfig` fields),
   ``{"cmd": "silent", "s": 1.0}``;
 * ``{"cmd": "log_sends_start"}`` / ``{"cmd": "log_sends"}`` -> ``[[block, timestamp_ms,
-  t_send], ...]`` of every log packet since the start (:meth:`mock.server.MockServer.record_log_sends`);
+  t_send], ...]`` of every log packet since the start (:meth:`cfindi.mock.server.MockServer.record_log_sends`);
 * ``{"cmd": "stats"}`` -> packets in/out, faults' drop counters, handler errors, RSS, threads;
 * ``{"cmd": "quit"}``.
 
@@ -84,7 +84,7 @@ def _rss_kib(pid: int | str = "self") -> int:
 
 
 def _child(argv: list[str] | None = None) -> int:
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
 
     p = argparse.ArgumentParser(prog="python -m cfindi.reliability.mockhost")
     p.add_argument("--seed", type=int, default=1)

@@ -1,7 +1,7 @@
 """Ports 3 and 7: legacy RPYT commander (fw ``crtp_commander_rpyt.c``) and the generic
 commander (fw ``crtp_commander_generic.c``): setpoint decoders (7:0) and meta commands (7:1).
 
-Decoders build a :class:`mock.setpoint.Setpoint` in firmware units and hand it to the vehicle
+Decoders build a :class:`cfindi.mock.setpoint.Setpoint` in firmware units and hand it to the vehicle
 at priority CRTP. Packets of the wrong length for their type are ignored (fw: the decoder is
 only called when the size matches), so no state changes on malformed input.
 """
@@ -11,8 +11,8 @@ import math
 import struct
 
 from cfindi.frames import quat_decompress
-from mock.crtp import Port
-from mock.setpoint import ABS, VELOCITY, Setpoint
+from cfindi.mock.crtp import Port
+from cfindi.mock.setpoint import ABS, VELOCITY, Setpoint
 
 (STOP, VEL_WORLD_LEGACY, ZDIST_LEGACY, CPPM_EMU, ALT_HOLD, HOVER_LEGACY, FULL_STATE, POSITION,
  VEL_WORLD, ZDIST, HOVER, MANUAL) = range(12)

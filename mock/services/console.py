@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from mock.crtp import MAX_PAYLOAD, Port
+from cfindi.mock.crtp import MAX_PAYLOAD, Port
 
 
 class ConsoleService:

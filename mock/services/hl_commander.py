@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import struct
 
-from mock.crtp import EINVAL, Port
+from cfindi.mock.crtp import EINVAL, Port
 
 (SET_GROUP_MASK, TAKEOFF, LAND, STOP, GO_TO, START_TRAJECTORY, DEFINE_TRAJECTORY, TAKEOFF_2,
  LAND_2, TAKEOFF_VEL, LAND_VEL, SPIRAL, GO_TO_2, START_TRAJECTORY_2) = range(14)

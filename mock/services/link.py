@@ -2,8 +2,8 @@
 from __future__ import annotations
 
 from cfindi.fw.toc import LINK_SOURCE_NAME
-from mock.crtp import MAX_PAYLOAD, Port
-from mock.services import Reply
+from cfindi.mock.crtp import MAX_PAYLOAD, Port
+from cfindi.mock.services import Reply
 
 ECHO, SOURCE, SINK, NULL = 0, 1, 2, 3
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import struct
 
-from mock.crtp import Port
+from cfindi.mock.crtp import Port
 
 RANGE_STREAM, LPP_SHORT, EMERGENCY_STOP, EMERGENCY_STOP_WDT, EXT_POSE, EXT_POSE_PACKED = (
     0, 2, 3, 4, 8, 9)

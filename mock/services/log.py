@@ -4,9 +4,9 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable
 
-from mock.crtp import ENOEXEC, Port
-from mock.logblocks import LOG_MAX_BLOCKS, LOG_MAX_OPS, LogBlocks
-from mock.services import Reply
+from cfindi.mock.crtp import ENOEXEC, Port
+from cfindi.mock.logblocks import LOG_MAX_BLOCKS, LOG_MAX_OPS, LogBlocks
+from cfindi.mock.services import Reply
 
 CH_TOC, CH_CONTROL, CH_DATA = 0, 1, 2
 TOC_ITEM_V2, TOC_INFO_V2 = 2, 3

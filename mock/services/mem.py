@@ -12,8 +12,8 @@ import struct
 
 from cflib.crazyflie.mem.memory_element import MemoryElement
 
-from mock.crtp import EIO, Port
-from mock.services import Reply
+from cfindi.mock.crtp import EIO, Port
+from cfindi.mock.services import Reply
 
 CH_INFO, CH_READ, CH_WRITE = 0, 1, 2
 CMD_NBR, CMD_DETAILS = 1, 2

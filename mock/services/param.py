@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import struct
 
-from mock.crtp import EACCES, EINVAL, ENOENT, Port
-from mock.params import ParamStore
-from mock.services import Reply
-from mock.toc import STRUCT_FMT, ParamEntry
+from cfindi.mock.crtp import EACCES, EINVAL, ENOENT, Port
+from cfindi.mock.params import ParamStore
+from cfindi.mock.services import Reply
+from cfindi.mock.toc import STRUCT_FMT, ParamEntry
 
 CH_TOC, CH_READ, CH_WRITE, CH_MISC = 0, 1, 2, 3
 TOC_ITEM_V2, TOC_INFO_V2 = 2, 3

@@ -4,8 +4,8 @@ from __future__ import annotations
 import struct
 
 from cfindi.fw.toc import CRTP_PROTOCOL_VERSION, DEVICE_TYPE_NAME, FIRMWARE_TAG
-from mock.crtp import Port
-from mock.services import Reply
+from cfindi.mock.crtp import Port
+from cfindi.mock.services import Reply
 
 CH_COMMAND, CH_VERSION, CH_APP = 0, 1, 2
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import struct
 
-from mock.crtp import Port
+from cfindi.mock.crtp import Port
 
 GET_STATE_BITFIELD = 0x0C
 CMD_ARM, CMD_RECOVER, CMD_EMERGENCY_STOP, CMD_ESTOP_WDT = 1, 2, 3, 4

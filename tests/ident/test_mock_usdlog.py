@@ -17,7 +17,7 @@ from tests.mock.conftest import close, connect
 
 @pytest.fixture(scope="module")
 def mock_usd(tmp_path_factory):
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
 
     path = tmp_path_factory.mktemp("usd") / "flight.bin"
     m = MockCrazyflie(port=0, speed="stepped", seed=4, controller=3, usdlog=str(path))

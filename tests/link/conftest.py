@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 
 
 @pytest.fixture

@@ -12,7 +12,7 @@ from cfindi import frames
 from cfindi.clock import LockstepClock
 from cfindi.fw import link_names as N
 from cfindi.link import PositionSetpoint, Vehicle
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 from tests.mock.conftest import wait_until
 
 

@@ -5,7 +5,7 @@ import logging
 
 import pytest
 
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 
 logging.getLogger("cflib").setLevel(logging.CRITICAL)
 

@@ -17,7 +17,7 @@ import pytest
 import cflib.crtp
 from cflib.crazyflie import Crazyflie
 
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 
 cflib.crtp.init_drivers()
 

@@ -13,7 +13,7 @@ from cflib.crtp.crtpstack import CRTPPacket
 from cfindi.link.backend import init_drivers
 from cfindi.link.cflib_compat import UDP_RCVBUF_BYTES as RCVBUF_BYTES
 from cfindi.link.cflib_compat import receive_buffer_bytes
-from mock.process import MockProcess
+from cfindi.mock.process import MockProcess
 
 N = 5000
 

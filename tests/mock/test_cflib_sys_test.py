@@ -20,7 +20,7 @@ import pytest
 sys_test = pytest.importorskip("sys_test")
 
 from cfindi.link.backend import init_drivers  # noqa: E402
-from mock.process import MockProcess  # noqa: E402
+from cfindi.mock.process import MockProcess  # noqa: E402
 
 SYS_TEST = Path(sys_test.__file__).parent
 

@@ -121,14 +121,14 @@ def test_console_text_is_ascii(mock_factory, cflib_connect):
 
 
 def test_cli_mock_runs_and_exits(tmp_path):
-    """``python -m mock --count 2``: two vehicles, both reachable by unmodified cflib (each
+    """``python -m cfindi.mock --count 2``: two vehicles, both reachable by unmodified cflib (each
     answers a full connect and counts its own datagrams), and a clean exit on SIGINT."""
     import re
     import signal
 
     from tests.mock.conftest import close, connect
 
-    p = subprocess.Popen([sys.executable, "-m", "mock", "--port", "0", "--count", "2",
+    p = subprocess.Popen([sys.executable, "-m", "cfindi.mock", "--port", "0", "--count", "2",
                           "--duration", "120"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     try:
@@ -147,7 +147,7 @@ def test_cli_mock_runs_and_exits(tmp_path):
     for uri in uris:  # each instance served its own client (a connect is hundreds of datagrams)
         m = re.search(re.escape(uri) + r": rx (\d+) tx (\d+)", err)
         assert m and int(m.group(1)) > 50 and int(m.group(2)) > 50, err
-    from mock.__main__ import main
+    from cfindi.mock.__main__ import main
 
     assert main(["--loss-in", "2"]) == 2  # bad fault value: clear error, exit code 2
 

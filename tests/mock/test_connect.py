@@ -13,7 +13,7 @@ from cflib.crazyflie import Crazyflie
 
 from cfindi.errors import LinkError
 from cfindi.fw import toc as fwtoc
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 from tests.mock.conftest import close, connect, recv_reply
 
 

@@ -7,7 +7,7 @@ import time
 import pytest
 from cflib.crazyflie.log import LogConfig
 
-from mock.faults import FaultConfig
+from cfindi.mock.faults import FaultConfig
 from tests.mock.conftest import recv_reply, wait_until
 
 

@@ -8,10 +8,10 @@ import struct
 
 import numpy as np
 
-from mock import crtp
-from mock.core import Core
-from mock.logblocks import LOG_MAX_BLOCKS, LOG_MAX_OPS
-from mock.vehicle import VehicleOptions
+from cfindi.mock import crtp
+from cfindi.mock.core import Core
+from cfindi.mock.logblocks import LOG_MAX_BLOCKS, LOG_MAX_OPS
+from cfindi.mock.vehicle import VehicleOptions
 from tests.mock.conftest import close, connect, wait_until
 
 _PORTS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 from cflib.crazyflie.swarm import CachedCfFactory, Swarm
 
-from mock import start_many
+from cfindi.mock import start_many
 from tests.mock.conftest import close, wait_until
 from tests.mock.test_setpoints import _stream, _truth
 
@@ -156,7 +156,7 @@ def test_tumble_logic_crash_and_recovery(mock_factory, cflib_connect):
     """The plant keeps a vehicle on the floor level (and in flight the accelerometer always
     reads thrust along body z), so a physical tumble cannot happen in the sim: the tumble
     condition is driven with synthetic accelerometer values, the recovery goes through cflib."""
-    from mock.supervisor import State, Supervisor
+    from cfindi.mock.supervisor import State, Supervisor
 
     sup = Supervisor()
     for _ in range(10):

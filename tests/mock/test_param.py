@@ -6,7 +6,7 @@ import threading
 import numpy as np
 import pytest
 
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 from tests.mock.conftest import close, connect, wait_until
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import threading
 
-from mock.process import MockProcess
+from cfindi.mock.process import MockProcess
 from tests.mock.conftest import close, connect, wait_until
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from cfindi.errors import ConfigError
-from mock.faults import FaultConfig, Faults
-from mock.process import MockProcess
-from mock.radio import ARC, EXCHANGE_S, RadioLink
+from cfindi.mock.faults import FaultConfig, Faults
+from cfindi.mock.process import MockProcess
+from cfindi.mock.radio import ARC, EXCHANGE_S, RadioLink
 
 LOSSY = ("--loss-in", "0.2", "--loss-out", "0.2")
 

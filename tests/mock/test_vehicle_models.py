@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from mock.imu import EstimateNoise, Lpf2p
-from mock.logblocks import LogBlocks, convert
-from mock.toc import LogToc
+from cfindi.mock.imu import EstimateNoise, Lpf2p
+from cfindi.mock.logblocks import LogBlocks, convert
+from cfindi.mock.toc import LogToc
 from tests.mock.conftest import recv_reply
 from tests.mock.test_setpoints import _stream
 

@@ -11,8 +11,8 @@ from cflib.crazyflie.log import LogConfig
 
 from cfindi.errors import ConfigError
 from cfindi.fw import link_names as N
-from mock import start_many
-from mock.world import World
+from cfindi.mock import start_many
+from cfindi.mock.world import World
 from tests.mock.conftest import close, connect
 
 
@@ -92,7 +92,7 @@ def test_a_shared_memory_world_spans_processes():
     w = World(2, shm_name=name)
     try:
         w.place(0, np.array([0.0, 0.0, -0.5]))
-        code = ("import numpy as np; from mock.world import World; "
+        code = ("import numpy as np; from cfindi.mock.world import World; "
                 f"w = World(2, shm_name={name!r}, create=False); "
                 "print(w.update(1, np.array([0.3, 0.4, -0.5]), 1.0)); w.close()")
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

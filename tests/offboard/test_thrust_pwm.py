@@ -96,7 +96,7 @@ def test_thrust_map_is_reported_never_uploaded(stand_file, capsys):
 
 
 def test_params_diff_and_show_report_the_map(stand_file, capsys):
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
 
     m = MockCrazyflie(port=0, speed="realtime", seed=2)
     try:

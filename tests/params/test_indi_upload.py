@@ -58,7 +58,7 @@ def test_controller_goes_last():
 @pytest.fixture
 def vehicle(tmp_path):
     from cfindi.link import Vehicle
-    from mock import MockCrazyflie
+    from cfindi.mock import MockCrazyflie
 
     m = MockCrazyflie(port=0, speed="realtime", seed=2)
     v = Vehicle(m.uri, cache_dir=tmp_path / "toc")

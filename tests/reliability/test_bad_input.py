@@ -14,7 +14,7 @@ import pytest
 
 from cfindi.cli.main import main
 from cfindi.errors import ConfigError, ParamError
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 from tests.reliability import bad_cases as C
 
 KNOWN_DEFECTS: dict[str, str] = {}  # case -> open defect id in docs/reliability.md

@@ -6,7 +6,7 @@ import logging
 import pytest
 
 from cfindi import frames
-from mock import start_many
+from cfindi.mock import start_many
 
 logging.getLogger("cflib").setLevel(logging.CRITICAL)
 

@@ -9,7 +9,7 @@ import pytest
 from cfindi.logs import read_log
 from cfindi.mission.runner import MissionRunner
 from cfindi.mission.spec import mission_from_dict
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 
 logging.getLogger("cflib").setLevel(logging.CRITICAL)
 MOTORS = ["motor.m1", "motor.m2", "motor.m3", "motor.m4"]

@@ -12,7 +12,7 @@ import pytest
 from cfindi.fw import ident_names as FN
 from cfindi.params import load_vehicle
 from cfindi.tune import TuneOptions, TuneRun
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 
 sys.path.insert(0, str(Path(__file__).parent))
 from truth import truth  # noqa: E402

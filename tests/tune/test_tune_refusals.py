@@ -13,7 +13,7 @@ from cfindi.errors import ParamError
 from cfindi.fw import ident_names as FN
 from cfindi.tune import TuneOptions, TuneRun
 from cfindi.tune import stages as S
-from mock import MockCrazyflie
+from cfindi.mock import MockCrazyflie
 
 logging.getLogger("cflib").setLevel(logging.CRITICAL)
 SAFETY = {"stale_s": 0.45}

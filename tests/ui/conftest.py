@@ -11,7 +11,7 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 @pytest.fixture
 def mock_cf(tmp_path, monkeypatch):
     """A running embedded mock (real-time, onboard INDI) on 127.0.0.1:<ephemeral>."""
-    from mock.instance import MockCrazyflie
+    from cfindi.mock.instance import MockCrazyflie
 
     monkeypatch.setenv("CFINDI_CACHE", str(tmp_path / "cache"))
     m = MockCrazyflie(port=0, speed="realtime", controller=3, seed=1)
@@ -28,7 +28,7 @@ def window(request, qtbot, tmp_path, monkeypatch):
     A test's mock is set up first so that it is stopped only after the window has closed its
     link (a peer vanishing while cflib closes a link can deadlock cflib).
     """
-    from ui.main_window import MainWindow
+    from cfindi.ui.main_window import MainWindow
 
     if "mock_cf" in request.fixturenames:
         request.getfixturevalue("mock_cf")

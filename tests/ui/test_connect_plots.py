@@ -7,7 +7,7 @@ from PySide6 import QtCore
 
 from tests.ui.conftest import connect
 from tests.ui.pixels import color_mask, grab, widget_rect_in
-from ui.widgets.scrolling_plot import COLORS
+from cfindi.ui.widgets.scrolling_plot import COLORS
 
 
 def test_connect_stream_plot_and_status(qtbot, window, mock_cf):
@@ -63,7 +63,7 @@ def test_connect_timeout_is_shown(qtbot, window):
 
 
 def test_scan_lists_the_mock_and_embedded_mock_button_connects(qtbot, window):
-    from mock.instance import MockCrazyflie
+    from cfindi.mock.instance import MockCrazyflie
 
     win = window
     bar = win.connect_bar

@@ -1,7 +1,7 @@
 """Where the GUI writes its files: $CFINDI_OUT, and never over an earlier flight's file."""
 from __future__ import annotations
 
-from ui.context import default_out_dir, fresh_path
+from cfindi.ui.context import default_out_dir, fresh_path
 
 
 def test_out_dir_and_fresh_paths(tmp_path, monkeypatch):

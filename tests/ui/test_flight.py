@@ -8,7 +8,7 @@ from PySide6 import QtCore
 from cfindi.logs import read_log
 from tests.ui.conftest import connect, wait_for
 from tests.ui.pixels import color_mask, grab
-from ui.session import supervisor_flags
+from cfindi.ui.session import supervisor_flags
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
 

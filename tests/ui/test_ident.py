@@ -10,7 +10,7 @@ from cfindi.logs import write_log
 from tests.ident.synth import linear_log
 from tests.ui.conftest import connect
 from tests.ui.pixels import color_mask, grab, widget_rect_in
-from ui.viewmodels.ident_figures import effectiveness_figures
+from cfindi.ui.viewmodels.ident_figures import effectiveness_figures
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
 TRUTH_G1 = (0.0072, 0.0070, 0.00175)

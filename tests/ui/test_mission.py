@@ -97,7 +97,7 @@ def test_emergency_stop_during_a_mission_aborts_it(qtbot, window, mock_cf, tmp_p
     # the runner ends an e-stopped mission as "aborted" or (timing) "cancelled": never a PASS
     assert report.status in ("aborted", "cancelled") and not report.passed
     assert box.result_lbl.text().startswith("FAIL")
-    from ui.session import supervisor_flags
+    from cfindi.ui.session import supervisor_flags
 
     qtbot.waitUntil(lambda: supervisor_flags(win.ctx.store.latest("supervisor.info")).get("is_locked"),
                     timeout=3000)  # motors really stopped (latched)

@@ -12,7 +12,7 @@ LEFT = QtCore.Qt.MouseButton.LeftButton
 
 @pytest.fixture
 def heavy_mock():
-    from mock.instance import MockCrazyflie
+    from cfindi.mock.instance import MockCrazyflie
 
     m = MockCrazyflie(port=0, speed="realtime", controller=3, seed=4, vehicle="heavy")
     try:

@@ -6,7 +6,7 @@ import threading
 import numpy as np
 import pytest
 
-from ui.viewmodels import RingBuffer, TelemetryStore
+from cfindi.ui.viewmodels import RingBuffer, TelemetryStore
 
 
 def test_ring_buffer_keeps_newest_in_order_after_wrap():

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from tests.ui.pixels import color_mask, grab, widget_rect_in
-from ui.viewmodels import TelemetryStore
-from ui.widgets.attitude_indicator import GROUND, SKY, AttitudeIndicator
-from ui.widgets.position_view import PositionView
-from ui.widgets.scrolling_plot import COLORS, PlotRefresher, ScrollingPlot
+from cfindi.ui.viewmodels import TelemetryStore
+from cfindi.ui.widgets.attitude_indicator import GROUND, SKY, AttitudeIndicator
+from cfindi.ui.widgets.position_view import PositionView
+from cfindi.ui.widgets.scrolling_plot import COLORS, PlotRefresher, ScrollingPlot
 
 
 @pytest.fixture
@@ -133,7 +133,7 @@ def test_refresher_reports_a_failing_view_once_and_keeps_the_others(qtbot, store
 
 
 def test_task_errors_and_failing_handlers_are_reported(qtbot):
-    from ui.tasks import TaskRunner
+    from cfindi.ui.tasks import TaskRunner
 
     tr = TaskRunner()
     failed = []

@@ -11,8 +11,8 @@ from typing import Any
 from PySide6 import QtCore, QtWidgets
 
 from cfindi.fw import link_names as N
-from ui.context import AppContext
-from ui.session import Session, scan, supervisor_flags
+from cfindi.ui.context import AppContext
+from cfindi.ui.session import Session, scan, supervisor_flags
 
 DEFAULT_URI = "udp://127.0.0.1:19850"
 
@@ -27,7 +27,7 @@ def _spin(lo: float, hi: float, val: float, suffix: str, decimals: int = 1) -> Q
 
 
 class MockOptions(QtWidgets.QWidget):
-    """Options of the embedded mock: controller, seed, link faults (``mock.faults.FaultConfig``)."""
+    """Options of the embedded mock: controller, seed, link faults (``cfindi.mock.faults.FaultConfig``)."""
 
     def __init__(self, parent: QtWidgets.QWidget | None = None) -> None:
         super().__init__(parent)
@@ -56,7 +56,7 @@ class MockOptions(QtWidgets.QWidget):
         form.addRow("wind x at start (world)", self.wind_x)
 
     def fault_kwargs(self) -> dict[str, float]:
-        """Keyword arguments of ``mock.faults.FaultConfig`` (probabilities 0..1, ms)."""
+        """Keyword arguments of ``cfindi.mock.faults.FaultConfig`` (probabilities 0..1, ms)."""
         return {"loss_in": self.loss_in.value() / 100.0, "loss_out": self.loss_out.value() / 100.0,
                 "latency_ms": self.latency.value(), "jitter_ms": self.jitter.value()}
 
@@ -206,17 +206,17 @@ class ConnectBar(QtWidgets.QWidget):
         separate = opts.separate.isChecked()
 
         def work(progress: Any) -> Any:
-            from mock import FaultConfig
+            from cfindi.mock import FaultConfig
 
             faults = FaultConfig(**opts.fault_kwargs()).validate()
             progress(0.2, "starting mock")
             if separate:
-                from mock import MockProcess
+                from cfindi.mock import MockProcess
 
                 return MockProcess(controller=int(opts.controller.currentData()),
                                    seed=int(opts.seed.value()),
                                    faults={k: v for k, v in opts.fault_kwargs().items() if v})
-            from mock import MockCrazyflie
+            from cfindi.mock import MockCrazyflie
 
             return MockCrazyflie(port=0, speed="realtime", controller=int(opts.controller.currentData()),
                                  seed=int(opts.seed.value()), faults=faults)

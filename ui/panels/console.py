@@ -5,7 +5,7 @@ import time
 
 from PySide6 import QtGui, QtWidgets
 
-from ui.bridge import LinkBridge
+from cfindi.ui.bridge import LinkBridge
 
 
 class ConsolePanel(QtWidgets.QWidget):

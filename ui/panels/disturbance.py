@@ -18,10 +18,10 @@ from PySide6 import QtCore, QtWidgets
 from cfindi.errors import CfindiError
 from cfindi.fw import link_names as N
 from cfindi.plotting import Curve, Panel
-from ui.context import AppContext
-from ui.panels.recorded_flight import fly_while_recording, mission_and_recorder
-from ui.widgets.browse_button import browse_button
-from ui.widgets.figure_view import FigureView
+from cfindi.ui.context import AppContext
+from cfindi.ui.panels.recorded_flight import fly_while_recording, mission_and_recorder
+from cfindi.ui.widgets.browse_button import browse_button
+from cfindi.ui.widgets.figure_view import FigureView
 
 DIST_MISSION = Path(__file__).resolve().parents[2] / "missions" / "disturbance.toml"
 

@@ -10,7 +10,7 @@ missions are refused. While it flies it is the UI session's ``mission`` (disconn
 e-stop and window close handled as for a mission). Arm / disarm / select INDI call
 `cfindi.link.Vehicle` in a worker. Positions are typed in the firmware world frame shown by the
 vehicle view (x, y, z up) and converted to the link's NED with ``cfindi.frames.enu_to_ned``.
-Missions: :mod:`ui.panels.mission_box`.
+Missions: :mod:`cfindi.ui.panels.mission_box`.
 """
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ from cfindi import frames
 from cfindi.errors import CfindiError
 from cfindi.fw import link_names as N
 from cfindi.offboard.safety import SafetyConfig
-from ui.context import AppContext, default_out_dir, fresh_path
+from cfindi.ui.context import AppContext, default_out_dir, fresh_path
 
 
 def _spin(lo: float, hi: float, val: float, suffix: str, step: float = 0.1) -> QtWidgets.QDoubleSpinBox:
@@ -131,7 +131,7 @@ class FlightPanel(QtWidgets.QWidget):
         lay.addWidget(goto)
         lay.addWidget(mode)
         try:
-            from ui.panels.mission_box import MissionBox
+            from cfindi.ui.panels.mission_box import MissionBox
         except ModuleNotFoundError:
             self.mission_box = None
         else:

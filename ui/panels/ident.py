@@ -11,11 +11,11 @@ from typing import Any
 from PySide6 import QtCore, QtWidgets
 
 from cfindi.errors import CfindiError
-from ui.context import AppContext
-from ui.panels.recorded_flight import fly_while_recording, mission_and_recorder
-from ui.viewmodels.ident_figures import actuator_figure, effectiveness_figures, thrust_map_figure
-from ui.widgets.browse_button import browse_button
-from ui.widgets.figure_view import FigureView
+from cfindi.ui.context import AppContext
+from cfindi.ui.panels.recorded_flight import fly_while_recording, mission_and_recorder
+from cfindi.ui.viewmodels.ident_figures import actuator_figure, effectiveness_figures, thrust_map_figure
+from cfindi.ui.widgets.browse_button import browse_button
+from cfindi.ui.widgets.figure_view import FigureView
 
 #: the identification flight of `cfindi tune` (excitation per axis + thrust steps: feeds every
 #: estimator; missions/identification.toml has no clean thrust steps)

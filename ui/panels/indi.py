@@ -1,6 +1,6 @@
 """INDI parameter panel: onboard ``ctrlINDI.*`` / ``posCtrlIndi.*`` (read, edit, validate, upload
 with read-back, persist, load/save a parameter file) and the offboard outer-loop gain editor
-(:mod:`ui.panels.offboard_gains`).
+(:mod:`cfindi.ui.panels.offboard_gains`).
 
 Binds to ``cfindi.params`` (``ParamSet``, ``validate``, ``upload`` in firmware order with
 ``stabilizer.controller = 3`` last, ``show``, ``load_param_set``), ``cfindi.ident.paramfile``
@@ -16,7 +16,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 from cfindi.errors import CfindiError
 from cfindi.fw import names as fwn
 from cfindi.params.indi_set import ParamSet, load_param_set, validate
-from ui.context import AppContext
+from cfindi.ui.context import AppContext
 
 COL_NAME, COL_UNIT, COL_DEFAULT, COL_VEHICLE, COL_NEW, COL_STATUS = range(6)
 OK_BG = QtGui.QColor("#d8f5d8")
@@ -56,7 +56,7 @@ class IndiPanel(QtWidgets.QWidget):
         self.message = QtWidgets.QPlainTextEdit()
         self.message.setReadOnly(True)
         self.message.setMaximumHeight(110)
-        from ui.panels.offboard_gains import OffboardGainsEditor
+        from cfindi.ui.panels.offboard_gains import OffboardGainsEditor
 
         self.offboard = OffboardGainsEditor(ctx)  #: per-gain offboard editor (ctx.extras)
 

@@ -12,8 +12,8 @@ from typing import Any
 from PySide6 import QtCore, QtWidgets
 
 from cfindi.errors import CfindiError
-from ui.context import AppContext, default_out_dir, fresh_path
-from ui.widgets.browse_button import browse_button
+from cfindi.ui.context import AppContext, default_out_dir, fresh_path
+from cfindi.ui.widgets.browse_button import browse_button
 
 
 class MissionBox(QtWidgets.QGroupBox):

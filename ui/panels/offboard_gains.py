@@ -18,7 +18,7 @@ from PySide6 import QtCore, QtGui, QtWidgets
 from cfindi.control.gains import (OUTER_GAIN_RANGES, describe_outer_gains, edit_outer_gains,
                                   gain_set_names, load_gains, outer_gain_values)
 from cfindi.errors import CfindiError
-from ui.context import AppContext
+from cfindi.ui.context import AppContext
 
 DEFAULT_SET = "firmware_like"  #: as `cfindi fly` (met every demo criterion offboard)
 COL_KEY, COL_UNIT, COL_RANGE, COL_SET, COL_NEW, COL_STATUS = range(6)

@@ -12,7 +12,7 @@ from typing import Any
 from PySide6 import QtCore, QtWidgets
 
 from cfindi.errors import CfindiError
-from ui.context import AppContext
+from cfindi.ui.context import AppContext
 
 
 class ParamsPanel(QtWidgets.QWidget):

@@ -5,8 +5,8 @@ from collections.abc import Callable, Sequence
 
 from PySide6 import QtCore, QtWidgets
 
-from ui.viewmodels import TelemetryStore
-from ui.widgets.scrolling_plot import PlotRefresher, ScrollingPlot
+from cfindi.ui.viewmodels import TelemetryStore
+from cfindi.ui.widgets.scrolling_plot import PlotRefresher, ScrollingPlot
 
 
 class PlotsPanel(QtWidgets.QWidget):

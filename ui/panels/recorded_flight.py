@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Callable
 
-from ui.context import AppContext
+from cfindi.ui.context import AppContext
 
 
 def mission_and_recorder(ctx: AppContext, who: str) -> tuple[Any, Any] | None:

@@ -16,7 +16,7 @@ from PySide6 import QtCore, QtWidgets
 from cfindi.errors import CfindiError
 from cfindi.fw import link_names as N
 from cfindi.fw import names as fwn
-from ui.context import AppContext, default_out_dir, fresh_path
+from cfindi.ui.context import AppContext, default_out_dir, fresh_path
 
 #: what identification and the disturbance analysis need, plus pose and motors
 DEFAULT_VARS: tuple[str, ...] = (N.POS + N.RPY + N.GYRO + N.ACC_BODY + N.MOTOR

@@ -11,8 +11,8 @@ import numpy as np
 from PySide6 import QtCore, QtWidgets
 
 from cfindi.plotting import Curve, Panel
-from ui.context import AppContext, default_out_dir, fresh_path
-from ui.widgets.figure_view import FigureView
+from cfindi.ui.context import AppContext, default_out_dir, fresh_path
+from cfindi.ui.widgets.figure_view import FigureView
 
 #: seconds the tune waits for Confirm / Reject before it refuses the upload
 CONFIRM_TIMEOUT_S = 600.0

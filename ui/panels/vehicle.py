@@ -13,9 +13,9 @@ from PySide6 import QtWidgets
 
 from cfindi import frames
 from cfindi.fw import link_names as N
-from ui.context import AppContext
-from ui.widgets.attitude_indicator import AttitudeIndicator
-from ui.widgets.position_view import PositionView
+from cfindi.ui.context import AppContext
+from cfindi.ui.widgets.attitude_indicator import AttitudeIndicator
+from cfindi.ui.widgets.position_view import PositionView
 
 
 class VehiclePanel(QtWidgets.QWidget):

@@ -4,7 +4,7 @@ Everything here is unit-testable without a display and safe to feed from cflib t
 """
 from __future__ import annotations
 
-from ui.viewmodels.ring_buffer import RingBuffer
-from ui.viewmodels.telemetry_store import TelemetryStore
+from cfindi.ui.viewmodels.ring_buffer import RingBuffer
+from cfindi.ui.viewmodels.telemetry_store import TelemetryStore
 
 __all__ = ["RingBuffer", "TelemetryStore"]

@@ -12,7 +12,7 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from ui.viewmodels.ring_buffer import RingBuffer
+from cfindi.ui.viewmodels.ring_buffer import RingBuffer
 
 
 class TelemetryStore:

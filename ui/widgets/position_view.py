@@ -11,7 +11,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtWidgets
 
-from ui.viewmodels.ring_buffer import RingBuffer
+from cfindi.ui.viewmodels.ring_buffer import RingBuffer
 
 
 class PositionView(QtWidgets.QWidget):

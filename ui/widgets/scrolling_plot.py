@@ -1,6 +1,6 @@
 """Scrolling live plot of telemetry variables, redrawn on a timer from numpy ring buffers.
 
-The pyqtgraph ``scrollingPlots.py`` idiom: the data live in :class:`ui.viewmodels.TelemetryStore`
+The pyqtgraph ``scrollingPlots.py`` idiom: the data live in :class:`cfindi.ui.viewmodels.TelemetryStore`
 (fed from any thread); a :class:`PlotRefresher` ``QTimer`` on the UI thread calls
 :meth:`ScrollingPlot.refresh`, which copies the visible window and calls ``setData``. Nothing is
 drawn per packet, and a curve whose buffer did not change is not touched.
@@ -14,7 +14,7 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6 import QtCore, QtWidgets
 
-from ui.viewmodels import TelemetryStore
+from cfindi.ui.viewmodels import TelemetryStore
 
 #: Okabe-Ito colour cycle (same as cfindi.plotting) extended with darker tones for > 8 curves.
 COLORS: tuple[str, ...] = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9",
