@@ -28,9 +28,11 @@ from cfindi.fw.science_form import (  # noqa: F401  (re-exported: public names o
 )
 
 PARAM_ORDER: tuple[str, ...] = N.INDI_PARAM_NAMES + tuple(p.name for p in N.PID_POS_PARAMS)
-assert len(N.INDI_PARAM_NAMES) == N_IP
-assert N.INDI_PARAM_NAMES[17] == "ctrlINDI.outerLoopActive"
-assert N.INDI_PARAM_NAMES[24] == "posCtrlIndi.pq_clamping"
+# the kernel's parameter vector is indexed by position: its layout must match the names
+if (len(N.INDI_PARAM_NAMES) != N_IP or N.INDI_PARAM_NAMES[17] != "ctrlINDI.outerLoopActive"
+        or N.INDI_PARAM_NAMES[24] != "posCtrlIndi.pq_clamping"):
+    raise ImportError("cfindi.fw.names.INDI_PARAM_NAMES does not match the INDI kernel's "
+                      f"parameter layout (N_IP = {N_IP}): fix one of them")
 
 #: Extra (non-INDI-group) logs the controller provides, firmware spelling.
 OUTPUT_LOGS = ("stabilizer.thrust", "motor.m1", "motor.m2", "motor.m3", "motor.m4",

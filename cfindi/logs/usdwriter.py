@@ -136,7 +136,10 @@ class UsdStreamWriter:
         head = bytearray([MAGIC]) + struct.pack("<HH", 2, len(events))
         for eid, (name, variables) in enumerate(events.items(), start=1):
             codes = "".join(CTYPE_CODES[firmware_type(v)] for v in variables)
-            assert all(c in _VALID_TYPES for c in codes)
+            bad = sorted({v for v, c in zip(variables, codes) if c not in _VALID_TYPES})
+            if bad:
+                self._fh.close()
+                raise LogFormatError(f"{self.path}: no micro-SD type code for {bad}")
             head += struct.pack("<H", eid) + name.encode() + b"\x00"
             head += struct.pack("<H", len(variables))
             for v, c in zip(variables, codes):
