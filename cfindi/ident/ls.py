@@ -36,6 +36,17 @@ class LsFit:
             return np.abs(self.ci95 / self.theta)
 
 
+def _bartlett_meat(g: np.ndarray, lags: int) -> np.ndarray:
+    """Newey-West "meat" of the sandwich: the long-run covariance of the score rows ``g``
+    (n x k) with Bartlett weights up to ``lags`` (clipped to n - 1)."""
+    S = g.T @ g
+    L = int(max(0, min(lags, g.shape[0] - 1)))
+    for lag in range(1, L + 1):
+        w = 1.0 - lag / (L + 1.0)
+        G = g[lag:].T @ g[:-lag]
+        S += w * (G + G.T)
+    return S
+
 def ols_hac(X: np.ndarray, y: np.ndarray, lags: int) -> LsFit:
     """Fit y = X θ by least squares; Newey-West covariance with ``lags`` Bartlett lags."""
     X = np.asarray(X, dtype=float)
@@ -55,19 +66,13 @@ def ols_hac(X: np.ndarray, y: np.ndarray, lags: int) -> LsFit:
     fitted = Xs @ theta_s
     res = y - fitted
     XtX_inv = np.linalg.inv(Xs.T @ Xs)
-    g = Xs * res[:, None]
-    S = g.T @ g
-    L = int(max(0, min(lags, n - 1)))
-    for l in range(1, L + 1):
-        w = 1.0 - l / (L + 1.0)
-        G = g[l:].T @ g[:-l]
-        S += w * (G + G.T)
+    S = _bartlett_meat(Xs * res[:, None], lags)
     cov = XtX_inv @ S @ XtX_inv
     se = np.sqrt(np.maximum(np.diag(cov), 0.0)) / scale
     theta = theta_s / scale
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(np.sum(res ** 2)) / ss_tot if ss_tot > 0 else float("nan")
-    return LsFit(theta, se, Z95 * se, r2, res, fitted, n, L)
+    return LsFit(theta, se, Z95 * se, r2, res, fitted, n, int(max(0, min(lags, n - 1))))
 
 
 def iv_hac(X: np.ndarray, Z: np.ndarray, y: np.ndarray, lags: int) -> LsFit:
@@ -96,16 +101,10 @@ def iv_hac(X: np.ndarray, Z: np.ndarray, y: np.ndarray, lags: int) -> LsFit:
     fitted = Xs @ theta_s
     res = y - fitted
     A_inv = np.linalg.inv(A)
-    g = Zs * res[:, None]
-    S = g.T @ g
-    L = int(max(0, min(lags, n - 1)))
-    for l in range(1, L + 1):
-        w = 1.0 - l / (L + 1.0)
-        G = g[l:].T @ g[:-l]
-        S += w * (G + G.T)
+    S = _bartlett_meat(Zs * res[:, None], lags)
     cov = A_inv @ S @ A_inv.T
     se = np.sqrt(np.maximum(np.diag(cov), 0.0)) / scale
     theta = theta_s / scale
     ss_tot = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - float(np.sum(res ** 2)) / ss_tot if ss_tot > 0 else float("nan")
-    return LsFit(theta, se, Z95 * se, r2, res, fitted, n, L)
+    return LsFit(theta, se, Z95 * se, r2, res, fitted, n, int(max(0, min(lags, n - 1))))

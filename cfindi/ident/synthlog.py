@@ -45,7 +45,9 @@ def _lpf(x: np.ndarray, fc: float, rate: float) -> np.ndarray:
     return lowpass2_filter(butterworth2_fw_coeffs(fc, 1.0 / rate), x - x[:1]) + x[:1]
 
 
-def _lag(u: np.ndarray, tau: float, dt: float) -> np.ndarray:
+def lag(u: np.ndarray, tau: float, dt: float) -> np.ndarray:
+    """Exact first-order lag ``tau`` [s] of a piecewise-constant (ZOH) command sampled every
+    ``dt`` [s], started at ``u[0]``."""
     a = 1.0 - np.exp(-dt / tau)
     y = np.empty_like(u)
     y[0] = u[0]
@@ -54,7 +56,9 @@ def _lag(u: np.ndarray, tau: float, dt: float) -> np.ndarray:
     return y
 
 
-def _doublets(rng: np.random.Generator, n: int, amp: float, lo: int, hi: int) -> np.ndarray:
+def doublets(rng: np.random.Generator, n: int, amp: float, lo: int = 50,
+             hi: int = 250) -> np.ndarray:
+    """``n`` samples of random steps: levels N(0, amp²) held for ``lo..hi`` samples each."""
     u = np.zeros(n)
     k = 0
     while k < n:
@@ -76,9 +80,9 @@ def real_shaped_log(seed: int = 0, *, duration: float = 30.0, rate: float = 500.
     n = int(duration * rate)
     t = np.arange(n) * dt
     hover = 47000.0 * 0.62                        # mixer command at hover (before battery comp)
-    rpy = np.column_stack([_doublets(rng, n, 900.0, 60, 300), _doublets(rng, n, 900.0, 60, 300),
-                           _doublets(rng, n, 1800.0, 60, 300)])
-    thrust = hover + _doublets(rng, n, 1200.0, 200, 600)
+    rpy = np.column_stack([doublets(rng, n, 900.0, 60, 300), doublets(rng, n, 900.0, 60, 300),
+                           doublets(rng, n, 1800.0, 60, 300)])
+    thrust = hover + doublets(rng, n, 1200.0, 200, 600)
     vbat = 3.6 - 0.35 * t / duration + rng.normal(size=n) * 0.004
     vmv = np.round(vbat * 1000.0)
     vf = firmware_vbat_filter(t, vmv / 1000.0)
@@ -88,7 +92,7 @@ def real_shaped_log(seed: int = 0, *, duration: float = 30.0, rate: float = 500.
     from cfindi.ident.motors import invert_battery_comp, invert_mixer
 
     c_real = invert_mixer(invert_battery_comp(pwm, vf[:, None]))             # T, r, p, y
-    ua = np.column_stack([_lag(c_real[:, k], truth.tau, dt) for k in range(4)])
+    ua = np.column_stack([lag(c_real[:, k], truth.tau, dt) for k in range(4)])
     d = np.zeros((n, 3))
     phi = np.exp(-dt / dist_tau)
     e = rng.normal(size=(n, 3)) * dist_std * np.sqrt(1 - phi * phi)
@@ -106,7 +110,7 @@ def real_shaped_log(seed: int = 0, *, duration: float = 30.0, rate: float = 500.
     acc = np.column_stack([rng.normal(size=n) * acc_std_g, rng.normal(size=n) * acc_std_g,
                            f / G + rng.normal(size=n) * acc_std_g])
     cm = invert_battery_comp(pwm, vf[:, None])
-    rpm = np.column_stack([_lag(truth.rpm_per_sqrt_cmd * np.sqrt(cm[:, k]), truth.tau, dt)
+    rpm = np.column_stack([lag(truth.rpm_per_sqrt_cmd * np.sqrt(cm[:, k]), truth.tau, dt)
                            for k in range(4)]) + rng.normal(size=(n, 4)) * rpm_std
     if "rpm_fraction" in faults:
         rpm[:, 2] *= 0.4

@@ -4,29 +4,11 @@ from __future__ import annotations
 import numpy as np
 
 from cfindi import frames
+from cfindi.ident.synthlog import doublets as random_doublets
+from cfindi.ident.synthlog import lag
 from cfindi.logs import FlightLog, LogMeta
 
 G = 9.81
-
-
-def lag(u: np.ndarray, tau: float, dt: float) -> np.ndarray:
-    """Exact first-order lag of a piecewise-constant (ZOH) command, started at u[0]."""
-    a = 1.0 - np.exp(-dt / tau)
-    y = np.empty_like(u)
-    y[0] = u[0]
-    for k in range(1, u.shape[0]):
-        y[k] = y[k - 1] + a * (u[k - 1] - y[k - 1])
-    return y
-
-
-def random_doublets(rng, n: int, amp: float, lo: int = 50, hi: int = 250) -> np.ndarray:
-    u = np.zeros(n)
-    k = 0
-    while k < n:
-        L = int(rng.integers(lo, hi))
-        u[k:k + L] = rng.normal() * amp
-        k += L
-    return u
 
 
 def linear_log(*, g1=(0.0072, 0.0070, 0.00175), g2=2.9e-5, tau=0.0617, k_cmd=2.526e-4,
