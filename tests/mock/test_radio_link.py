@@ -101,7 +101,7 @@ def test_raw_datagram_loss_stalls_cflib_and_the_connect_is_refused():
 def test_cli_link_model_default_meaning_of_loss(argv, expect):
     import argparse
 
-    from cfindi.cli.cmd_mock import add_mock_arguments, link_model
+    from cfindi.mock.cli import add_mock_arguments, link_model
 
     p = argparse.ArgumentParser()
     add_mock_arguments(p)

@@ -116,7 +116,7 @@ def test_vehicle_from_file(tmp_path):
     with pytest.raises(ConfigError, match="2 vehicle tables"):
         load_vehicle(str(two))
     assert load_vehicle(f"{two}:other").name == "other"
-    with pytest.raises(ConfigError, match="cannot read"):
+    with pytest.raises(ConfigError, match="vehicle file not found"):
         load_vehicle(str(tmp_path / "missing.toml"))
 
 

@@ -44,7 +44,7 @@ def test_mock_start_positions_from_a_swarm_file_and_from_start_options():
 
     import pytest
 
-    from cfindi.cli.cmd_mock import _starts
+    from cfindi.mock.cli import _starts
     from cfindi.errors import ConfigError
 
     a = argparse.Namespace(mission=PAIR, start=None, count=1)
