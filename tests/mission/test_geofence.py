@@ -1,7 +1,9 @@
 """Predictive geofence against the mock through real cflib (issue 13 item 1): a faulty reference
 drives the vehicle at a given speed towards the fence; the fence acts on the stopping point
 and the onboard position loop brakes, so the vehicle stops within 0.1 m past the fence, for
-approach speeds up to the safety limit ``speed_max``, in several directions, in both modes."""
+approach speeds up to the safety limit ``speed_max``, in several directions, in both modes.
+The flights run in lockstep (docs/lockstep.md): the verdict does not depend on the machine's
+load, and they run faster than real time."""
 from __future__ import annotations
 
 import threading
@@ -30,7 +32,7 @@ def _mission(mode: str, start: np.ndarray) -> dict:
         {"type": "hover", "duration": 12.0}, {"type": "land", "duration": 1.5}]}
 
 
-def fly_at_the_fence(mocks, tmp_path, mode: str, direction: tuple[float, float],
+def fly_at_the_fence(lockstep_pair, tmp_path, mode: str, direction: tuple[float, float],
                      speed: float | None) -> dict:
     """Hover at ``START`` along ``direction``, then the faulty reference: a ramp at ``speed``
     [m/s] to 1.5 m beyond the fence, or (``speed`` None) a step to 5 cm inside the fence, which
@@ -38,8 +40,9 @@ def fly_at_the_fence(mocks, tmp_path, mode: str, direction: tuple[float, float],
     the fence the vehicle got (truth, < 0: it stayed inside) and its peak ground speed."""
     d = np.array([*direction, 0.0])
     start = START * d / np.abs(d).max()
-    m = mocks()
-    runner = MissionRunner(mission_from_dict(_mission(mode, start)), uri=m.uri, out_dir=tmp_path)
+    m, clk = lockstep_pair()
+    runner = MissionRunner(mission_from_dict(_mission(mode, start)), uri=m.uri, out_dir=tmp_path,
+                           clock=clk)
     hovering = threading.Event()
     runner.progress.connect(lambda p: hovering.set() if p.kind == "start" and "hover" in p.title
                             else None)
@@ -73,11 +76,11 @@ def _check(out: dict) -> None:
     ("offboard", (1.0, 0.0), 0.5), ("offboard", (0.0, -1.0), 1.0),
     ("onboard", (1.0, 0.0), 1.0), ("onboard", (-1.0, 1.0), 0.7),
 ])
-def test_faulty_reference_leaving_the_fence_stops_the_vehicle_inside(mocks, tmp_path, mode,
-                                                                     direction, speed):
+def test_faulty_reference_leaving_the_fence_stops_the_vehicle_inside(lockstep_pair, tmp_path,
+                                                                     mode, direction, speed):
     """Regression: a reference leaving the fence flew the vehicle 0.65 m past it (x reached
     1.05 m with a 0.4 m fence) before the failsafe held where the vehicle then was."""
-    out = fly_at_the_fence(mocks, tmp_path, mode, direction, speed)
+    out = fly_at_the_fence(lockstep_pair, tmp_path, mode, direction, speed)
     _check(out)
     rep = out["report"]
     assert rep.status == "aborted" and "geofence" in rep.reason, (rep.status, rep.reason)
@@ -87,8 +90,8 @@ def test_faulty_reference_leaving_the_fence_stops_the_vehicle_inside(mocks, tmp_
 
 
 @pytest.mark.parametrize("mode,direction", [("offboard", (1.0, 0.0)), ("onboard", (-1.0, 1.0))])
-def test_stopping_point_alone_brakes_in_time_at_the_speed_limit(mocks, tmp_path, monkeypatch,
-                                                                mode, direction):
+def test_stopping_point_alone_brakes_in_time_at_the_speed_limit(lockstep_pair, tmp_path,
+                                                                monkeypatch, mode, direction):
     """The stopping-point prediction by itself (the reference check, which acts first on a
     ramp, switched off here) at the design speed ``speed_max`` = 1 m/s: the onboard position
     loop brakes from the predicted stop and the vehicle stays within 0.1 m past the fence."""
@@ -97,14 +100,15 @@ def test_stopping_point_alone_brakes_in_time_at_the_speed_limit(mocks, tmp_path,
     full = S._nominal_reason
     monkeypatch.setattr(S, "_nominal_reason",
                         lambda inp, pos, cfg: full(replace(inp, ref=None), pos, cfg))
-    out = fly_at_the_fence(mocks, tmp_path, mode, direction, S.SafetyConfig().speed_max)
+    out = fly_at_the_fence(lockstep_pair, tmp_path, mode, direction, S.SafetyConfig().speed_max)
     _check(out)
     assert "predicted stop" in out["report"].reason
     assert out["peak_speed"] > 0.9
 
 
 @pytest.mark.parametrize("mode,direction", [("offboard", (1.0, 1.0)), ("onboard", (0.0, 1.0))])
-def test_fast_step_to_just_inside_the_fence_does_not_cross_it(mocks, tmp_path, mode, direction):
+def test_fast_step_to_just_inside_the_fence_does_not_cross_it(lockstep_pair, tmp_path, mode,
+                                                              direction):
     """A 2.75 m step to 5 cm inside the fence (peak speeds 1.3-1.9 m/s): the vehicle's own
     loop or, if its stop is predicted outside, the failsafe keeps it within 0.1 m."""
-    _check(fly_at_the_fence(mocks, tmp_path, mode, direction, None))
+    _check(fly_at_the_fence(lockstep_pair, tmp_path, mode, direction, None))
