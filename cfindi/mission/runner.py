@@ -134,6 +134,8 @@ class MissionRunner:
         finally:
             rep.duration_s = self.clock() - self._t0
             self._finish()
+            if is_lockstep(self.clock):  # the flight is over: sim time need not wait for us
+                self.clock.leave()
         self._emit(-1, "", "end", f"mission {rep.status}: {'PASS' if rep.passed else 'FAIL'}")
         return rep
 

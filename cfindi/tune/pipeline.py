@@ -47,6 +47,9 @@ class TuneOptions:
     identification: Path = MISSIONS / "tune_identification.toml"
     validation: Path = MISSIONS / "tune_validation.toml"
     safety: dict[str, Any] = field(default_factory=dict)  #: [mission.safety] overrides
+    #: the ground station's clock (None: wall time; a cfindi.clock.LockstepClock flies a
+    #: lockstep mock: docs/lockstep.md)
+    clock: Any = None
 
     def __post_init__(self) -> None:
         if self.mode not in ("onboard", "offboard"):
@@ -102,7 +105,7 @@ class TuneRun:
 
             self.say("preflight", f"connecting to {self.opts.uri}")
             if self._vehicle is None:
-                self._vehicle = Vehicle(self.opts.uri)
+                self._vehicle = Vehicle(self.opts.uri, clock=self.opts.clock)
             self._vehicle.connect(10.0)
         return self._vehicle
 

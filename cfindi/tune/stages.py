@@ -137,7 +137,7 @@ def _fly(run: TuneRun, stage: str, mission, out: Path) -> dict:
     v = run.vehicle
     if not _await_landed(v):
         raise ConfigError("the vehicle is flying: land it first")
-    r = MissionRunner(mission, vehicle=v, out_dir=out)
+    r = MissionRunner(mission, vehicle=v, out_dir=out, clock=v.clock)
     r.progress.connect(lambda p: run.say(stage, p.text) if p.kind != "start" else None)
     run._runner = r
     try:
