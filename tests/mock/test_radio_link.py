@@ -66,6 +66,7 @@ def test_fault_config_link_model_is_checked():
     assert f.radio.per_up == 0.0  # sim.lossIn/lossOut change the radio's PER at run time
 
 
+@pytest.mark.realtime  # the radio model retries on wall time; hover under its latency
 def test_connect_and_hover_within_10_cm_at_20_percent_per_with_the_radio_model(tmp_path):
     from cfindi.cli.cmd_fly import fly
     from cfindi.mission.spec import load_mission

@@ -80,6 +80,7 @@ def test_separation_breach_puts_every_vehicle_into_failsafe(world_mocks, tmp_pat
         assert m.read(lambda v: float(v.x[0, 2])) > -0.1  # on the ground
 
 
+@pytest.mark.realtime  # link loss: wall-time failsafe
 def test_link_loss_fails_safe_one_vehicle_holds_the_other_then_land_all(world_mocks, tmp_path):
     """b's link dies: b fails safe by itself, a holds its position; "land all" (cancel) during
     the hold lands a at once."""

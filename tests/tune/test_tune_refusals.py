@@ -70,6 +70,7 @@ def test_unidentifiable_refused_nothing_uploaded(mock_cf, tmp_path, short):
     assert {n: mock_cf.read(lambda v, n=n: v.params.get(n)) for n in FN.G1} == before
 
 
+@pytest.mark.realtime  # link loss: the failsafe runs on wall time
 def test_link_lost_mid_tune_then_resume(mock_cf, tmp_path, short):
     """The link goes silent during the baseline flight: the failsafe lands, the stage fails
     (exit 1), the state is kept; --resume re-flies the baseline and continues."""

@@ -21,6 +21,7 @@ def heavy_mock():
         m.stop()
 
 
+@pytest.mark.realtime  # GUI tune against the real-time mock
 @pytest.mark.slow  # a whole tune in real time (~70 s)
 def test_tune_panel_end_to_end(qtbot, heavy_mock, window, tmp_path):
     win = window
