@@ -43,10 +43,14 @@ class PacingConfig:
     min_rate_hz: float = 30.0
     slow_s: float = 1.0
     baseline_creep: float = 0.01
+    #: an episode of lateness ends (and the next one warns again) only after this long on time
+    #: [s of Crazyflie time]: scattered late samples on a loaded host are one episode, one line
+    quiet_s: float = 5.0
 
     def __post_init__(self) -> None:
         vals = (self.period_s, self.late_s, self.skip_s, self.max_gap_s, self.rate_tau_s,
-                self.warn_rate_hz, self.min_rate_hz, self.slow_s, self.baseline_creep)
+                self.warn_rate_hz, self.min_rate_hz, self.slow_s, self.baseline_creep,
+                self.quiet_s)
         if not all(math.isfinite(v) and v > 0 for v in vals):
             raise ConfigError(f"pacing limits must be finite and > 0: {vals}")
         if not self.late_s <= self.skip_s < self.max_gap_s or self.skip_s <= self.period_s:
@@ -71,6 +75,7 @@ class PacingState:
     gap_avg: float = math.nan  #: averaged Crazyflie time between steps [s]
     slow_since: float = math.nan  #: Crazyflie time the rate went below min_rate_hz [s]
     warned: bool = False
+    late_t: float = math.nan  #: Crazyflie time of the last late sample of the episode [s]
     steps: int = 0
     skipped: int = 0
 
@@ -110,15 +115,17 @@ def pacing_step(st: PacingState, t_cf: float, t_host: float, cfg: PacingConfig,
         slow_since = math.nan
     slow = not math.isnan(slow_since) and t_cf - slow_since >= cfg.slow_s
     late = (not step) or (math.isfinite(rate) and rate < cfg.warn_rate_hz)
+    late_t = t_cf if late else st.late_t
     if late and not warned:
         warned = True
         what = (f"a sample {lag * 1e3:.0f} ms late skipped (no catch-up burst)" if not step else
                 f"loop rate {rate:.0f} Hz below {cfg.warn_rate_hz:.0f} Hz")
         warning = (f"offboard loop scheduled late: {what}; failsafe if below "
                    f"{cfg.min_rate_hz:.0f} Hz for {cfg.slow_s:g} s")
-    elif not late and warned and lag <= cfg.late_s and rate >= cfg.warn_rate_hz:
-        warned = False  # episode over: the next one warns again
+    elif (not late and warned and lag <= cfg.late_s and rate >= cfg.warn_rate_hz
+          and t_cf - late_t >= cfg.quiet_s):
+        warned = False  # episode over (on time for quiet_s): the next one warns again
     new = replace(st, baseline=base, t_host_prev=t_host, gap_avg=g, slow_since=slow_since,
-                  warned=warned, steps=st.steps + step, skipped=st.skipped + (not step),
+                  warned=warned, late_t=late_t, steps=st.steps + step, skipped=st.skipped + (not step),
                   t_cf_step=t_cf if step else st.t_cf_step)
     return new, PacingDecision(step, gap if step else math.nan, lag, rate, slow, warning)

@@ -96,6 +96,23 @@ def test_rate_below_the_limit_for_a_second_means_failsafe_and_only_then():
     assert not any(d.slow for d in ds3) and 55 < ds3[-1].rate_hz < 80
 
 
+def test_scattered_late_samples_are_one_episode_with_one_warning():
+    """Regression: on a loaded host (a demo beside four CPU burners) every isolated late sample
+    started a new episode: 66 warning lines in one flight. Late samples closer together than
+    quiet_s are one episode; after quiet_s on time the next one warns again."""
+    t_cf = 0.01 * np.arange(2000)  # 20 s at 100 Hz
+    t_host = 50.0 + t_cf + 0.002
+    late = np.zeros(2000, bool)
+    late[[100, 250, 400, 550, 700]] = True  # one late sample every 1.5 s ...
+    late[1900] = True  # ... and one after 12 s on time
+    t_host[late] += 0.08
+    backlog = [bool(x) for x in late]
+    _, ds = _run(t_cf, t_host, backlog)
+    warned_at = [i for i, d in enumerate(ds) if d.warning]
+    assert sum(not d.step for d in ds) == 6
+    assert warned_at == [100, 1900], warned_at
+
+
 def test_bad_pacing_limits_are_refused():
     with pytest.raises(ConfigError):
         PacingConfig(late_s=0.08)
