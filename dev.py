@@ -99,12 +99,17 @@ def check_installed(rest: list[str]) -> int:
                  "assert 'cfindi-installed-' in cfindi.__file__, cfindi.__file__; "
                  "assert hasattr(cfindi.mock, 'MockCrazyflie'); "
                  "print('[dev] installed:', cfindi.__file__, '| PyPI mock:', mock.__file__)")
-        pytest = [str(fpy), "-m", "pytest", "-q", "-rR", "-p", "no:cacheprovider", "--reruns", "1"]
+        pytest = [str(fpy), "-m", "pytest", "-q", "-rR", "-p", "no:cacheprovider"]
+        # the two tests of the source tree itself (its layout and import graph) have no tree here
+        tree_only = ["--ignore", "tests/test_architecture.py",
+                     "--ignore", "tests/test_checkout_layout.py"]
         steps = [[str(fpy), "-c", probe],
                  [str(fbin / "cfindi-mock"), "--port", "0", "--duration", "0.5"]]
         if full:  # the kernels compile on first use in a fresh install (see `dev.py test`)
+            # as `dev.py test`: the deterministic part never rerun, the realtime set once
             steps += [[str(fpy), "-m", "cfindi.warmup"], [str(fbin / "cfindi"), "demo"],
-                      pytest + ["-n", "2", "tests"]]
+                      pytest + ["-n", "2", "-m", "not realtime", *tree_only, "tests"],
+                      pytest + ["-n", "2", "-m", "realtime", "--reruns", "1", "tests"]]
         else:
             steps += [pytest + (rest or INSTALLED_TESTS)]
         for step in steps:

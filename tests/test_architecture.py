@@ -167,8 +167,8 @@ def layer_violations(graph: dict[str, set[str]]) -> list[str]:
 
 @pytest.fixture(scope="module")
 def graph() -> dict[str, set[str]]:
-    if not all((ROOT / folder).is_dir() for folder in PACKAGES.values()):
-        pytest.skip("no source tree next to tests/ (an installed-package run)")
+    # a source-tree test: `dev.py installed` does not run it against the wheel
+    assert all((ROOT / folder).is_dir() for folder in PACKAGES.values()), ROOT
     return import_graph()
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
-import pytest
 
 import cfindi
 
@@ -12,8 +11,7 @@ ROOT = Path(cfindi.__file__).resolve().parents[1]
 
 
 def test_subpackages_resolve_to_the_checkout_folders() -> None:
-    if (Path(cfindi.__file__).parent / "mock").is_dir():
-        pytest.skip("an installed wheel: cfindi/mock is a real folder, nothing to map")
+    """(A source-tree test: `dev.py installed` does not run it against the wheel.)"""
     for name, folder in cfindi.CHECKOUT_FOLDERS.items():
         spec = importlib.util.find_spec(name)
         assert spec is not None and Path(spec.origin) == ROOT / folder / "__init__.py"

@@ -16,11 +16,10 @@ import unittest
 from pathlib import Path
 
 import pytest
+import sys_test  # cflib's own system tests, shipped in the cflib distribution
 
-sys_test = pytest.importorskip("sys_test")
-
-from cfindi.link.backend import init_drivers  # noqa: E402
-from cfindi.mock.process import MockProcess  # noqa: E402
+from cfindi.link.backend import init_drivers
+from cfindi.mock.process import MockProcess
 
 SYS_TEST = Path(sys_test.__file__).parent
 

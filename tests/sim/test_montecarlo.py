@@ -60,7 +60,7 @@ def test_cli_chunked_run_writes_per_vehicle_results(tmp_path, capsys):
 
 
 def test_dask_local_cluster_survives_a_killed_worker(tmp_path, capsys):
-    distributed = pytest.importorskip("distributed")
+    import distributed
     from cfindi.sim import montecarlo_dask as md
 
     spec = mc.MonteCarloSpec(load_vehicle("thesis"), n=480, seed=1, duration=3.0)
