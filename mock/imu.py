@@ -92,3 +92,18 @@ class WhiteNoise:
             self._k = 0
         self._k += 1
         return self._buf[self._k - 1]
+
+class Sensed:
+    """What the firmware's state estimator and IMU give the controller (NED/FRD, SI).
+
+    ``pos/vel/quat/gyro/acc`` are 1-D views of the (1, n) arrays ``pos2``... (kernel inputs).
+    gyro: filtered body rates [rad/s FRD]; acc: filtered specific force [m/s^2 FRD].
+    """
+
+    def __init__(self, g: float = 9.81) -> None:
+        self.pos2, self.vel2, self.gyro2 = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3))
+        self.quat2 = np.array([[0.0, 0.0, 0.0, 1.0]])
+        self.acc2 = np.array([[0.0, 0.0, -g]])
+        self.pos, self.vel, self.quat = self.pos2[0], self.vel2[0], self.quat2[0]
+        self.gyro, self.acc = self.gyro2[0], self.acc2[0]
+        self.vbat = 4.2

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from cfindi.mock.setpoint import ABS, DISABLE, VELOCITY, Setpoint
+
 WDT_STABILIZE_MS = 500.0
 WDT_SHUTDOWN_MS = 2000.0
 ESTOP_WDT_MS = 1000.0
@@ -225,3 +227,15 @@ class Supervisor:
         else:
             self._no_thrust_ms += dt_ms
         self.is_flying = self._ever_thrust and self._no_thrust_ms < LANDED_NO_THRUST_MS
+
+
+def level_out(sp: Setpoint) -> Setpoint:
+    """fw supervisor WarningLevelOut: x/y off, roll = pitch = 0, yaw rate 0, z kept."""
+    out = sp.copy()
+    out.mode_x = out.mode_y = DISABLE
+    out.mode_roll = out.mode_pitch = ABS
+    out.attitude[0] = out.attitude[1] = 0.0
+    out.mode_yaw = VELOCITY
+    out.attitude_rate[2] = 0.0
+    out.source = "level-out"
+    return out

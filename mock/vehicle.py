@@ -23,6 +23,7 @@ from cfindi.dynamics.plant import PlantStepper
 from cfindi.dynamics.rotations import quat_to_euler
 from cfindi.dynamics.sensors import SensorConfig
 from cfindi.dynamics.state import NDIST, NX
+from cfindi.fw.link_names import RPYT_THRUST_MAX, RPYT_THRUST_MIN
 from cfindi.fw.toc import CONTROLLER_PID, FLOW_DECK_PARAM
 from cfindi.params.vehicle import load_vehicle
 from cfindi.mock.battery import Battery
@@ -30,15 +31,14 @@ from cfindi.mock.clock import SIM_DT
 from cfindi.mock.faults import Faults
 from cfindi.mock.ctrl_adapters import indi_log_vars, indi_params, live_params, make_controller
 from cfindi.mock.hlcommander import HighLevelCommander
-from cfindi.mock.imu import EstimateNoise, Lpf2p, WhiteNoise
+from cfindi.mock.imu import EstimateNoise, Lpf2p, Sensed, WhiteNoise
 from cfindi.mock.setpoint import (
-    ABS, DISABLE, PRIORITY_CRTP, PRIORITY_DISABLE, PRIORITY_HIGHLEVEL, VELOCITY, Commander,
+    ABS, PRIORITY_CRTP, PRIORITY_DISABLE, PRIORITY_HIGHLEVEL, VELOCITY, Commander,
     Setpoint,
 )
-from cfindi.mock.supervisor import Supervisor
+from cfindi.mock.supervisor import Supervisor, level_out
 from cfindi.mock.vehicle_io import VehicleIO
 
-RPYT_THRUST_MIN, RPYT_THRUST_MAX = 1000, 60000  # fw crtp_commander_rpyt.c
 SUPERVISOR_DIV = 40  # 1 kHz / 25 Hz (fw supervisor rate)
 
 
@@ -58,21 +58,6 @@ class VehicleOptions:
     usdlog: str | None = None  #: record the flight as a µSD-deck log here (mock/usdlog_writer.py)
     usdlog_preset: str = "brushed-cf21-rpm"  #: variable list (cfindi.logs.usdwriter.PRESETS)
 
-
-class Sensed:
-    """What the firmware's state estimator and IMU give the controller (NED/FRD, SI).
-
-    ``pos/vel/quat/gyro/acc`` are 1-D views of the (1, n) arrays ``pos2``... (kernel inputs).
-    gyro: filtered body rates [rad/s FRD]; acc: filtered specific force [m/s^2 FRD].
-    """
-
-    def __init__(self, g: float = 9.81) -> None:
-        self.pos2, self.vel2, self.gyro2 = np.zeros((1, 3)), np.zeros((1, 3)), np.zeros((1, 3))
-        self.quat2 = np.array([[0.0, 0.0, 0.0, 1.0]])
-        self.acc2 = np.array([[0.0, 0.0, -g]])
-        self.pos, self.vel, self.quat = self.pos2[0], self.vel2[0], self.quat2[0]
-        self.gyro, self.acc = self.gyro2[0], self.acc2[0]
-        self.vbat = 4.2
 
 
 class Vehicle:
@@ -303,7 +288,7 @@ class Vehicle:
         if mode == "off":
             sp = _NULL
         elif mode == "level":
-            sp = _level_out(sp)
+            sp = level_out(sp)
         self.active_setpoint = sp
         fault: Exception | None = None
         if self.controller is not None:
@@ -400,15 +385,3 @@ class Vehicle:
 
 
 _NULL = Setpoint(source="null")
-
-
-def _level_out(sp: Setpoint) -> Setpoint:
-    """fw supervisor WarningLevelOut: x/y off, roll = pitch = 0, yaw rate 0, z kept."""
-    out = sp.copy()
-    out.mode_x = out.mode_y = DISABLE
-    out.mode_roll = out.mode_pitch = ABS
-    out.attitude[0] = out.attitude[1] = 0.0
-    out.mode_yaw = VELOCITY
-    out.attitude_rate[2] = 0.0
-    out.source = "level-out"
-    return out

@@ -4,7 +4,6 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
-
 import cfindi
 
 ROOT = Path(cfindi.__file__).resolve().parents[1]

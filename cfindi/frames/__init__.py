@@ -386,22 +386,7 @@ def fw_state_to_ned(values13):
     return np.asarray(values13, dtype=float) * FW_STATE_TO_NED
 
 
-# --- motor-level log units (cfindi.ident.motors, issue 11) ------------------------------------
-def mv_to_v(mv):
-    """Millivolts (``pm.vbatMV``) -> volts."""
-    return np.asarray(mv, dtype=float) * 1e-3
-
-
-def rpm_to_rad_s(rpm):
-    """Rotor speed [rpm] (RPM deck ``rpm.m*``) -> [rad/s]."""
-    return np.asarray(rpm, dtype=float) * (2.0 * np.pi / 60.0)
-
-
-def grams_force_to_newton(g_f, g: float = 9.81):
-    """Load-cell grams-force -> newtons (thrust-stand ``weight[g]``)."""
-    return np.asarray(g_f, dtype=float) * 1e-3 * g
-
-
-def rad_s_to_rpm(w):
-    """Rotor speed [rad/s] -> [rpm] (RPM deck units)."""
-    return np.asarray(w, dtype=float) * (60.0 / (2.0 * np.pi))
+# motor-level log units (RPM deck, pm.vbatMV, thrust stand): cfindi/frames/motor_units.py
+from cfindi.frames.motor_units import (  # noqa: E402,F401  (part of this module's API)
+    grams_force_to_newton, mv_to_v, rad_s_to_rpm, rpm_to_rad_s,
+)
