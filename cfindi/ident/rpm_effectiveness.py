@@ -46,6 +46,16 @@ from cfindi.logs.segments import segment_log
 TAU_MEASURED = 1e-4
 
 
+def _rpm_tau(log: FlightLog) -> float:
+    """The PWM -> rotor-speed lag [s] from the RPM deck; refuses a log with a faulty channel."""
+    r = estimate_tau_rpm(log)
+    if r.faulty:
+        raise EstimationError(f"{log.path or 'flight log'}: RPM channel(s) faulty "
+                              f"({', '.join(f'{k}: {v}' for k, v in r.faulty.items())}); "
+                              f"identification from rotor speed needs all four")
+    return r.tau
+
+
 def rotor_speed_commands(log: FlightLog, tau: float | None = None
                          ) -> tuple[np.ndarray, np.ndarray, float]:
     """(time [s], (N, 4) measured command-equivalents ĉ_i = ω_i²/c [motor units], c).
@@ -55,12 +65,7 @@ def rotor_speed_commands(log: FlightLog, tau: float | None = None
         raise LogFormatError(f"{log.path or 'flight log'}: no RPM-deck columns "
                              f"({', '.join(FN.RPM)})")
     if tau is None:
-        r = estimate_tau_rpm(log)
-        if r.faulty:
-            raise EstimationError(f"{log.path or 'flight log'}: RPM channel(s) faulty "
-                                  f"({', '.join(f'{k}: {v}' for k, v in r.faulty.items())}); "
-                                  f"identification from rotor speed needs all four")
-        tau = r.tau
+        tau = _rpm_tau(log)
     t_m, M, _ = motor_commands(log, vbat_filtered=False)
     W = np.column_stack([np.interp(t_m, *log.series(n), left=np.nan, right=np.nan)
                          for n in FN.RPM])
@@ -97,12 +102,7 @@ def estimate_effectiveness_rpm(log: FlightLog, *, tau: float | None = None,
     (τ from the RPM deck unless given): an IV fit, because the RPM deck's noise is in the
     regressors. Newey-West 95 % intervals. Errors as estimate_effectiveness."""
     if tau is None:
-        r = estimate_tau_rpm(log)
-        if r.faulty:
-            raise EstimationError(f"{log.path or 'flight log'}: RPM channel(s) faulty "
-                                  f"({', '.join(f'{k}: {v}' for k, v in r.faulty.items())}); "
-                                  f"identification from rotor speed needs all four")
-        tau = r.tau
+        tau = _rpm_tau(log)
     t, C, c = rotor_speed_commands(log, tau)
     R = invert_mixer(C)
     log2, inputs, warnings = ensure_commands(log, vbat_filtered=False)
