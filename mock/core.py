@@ -9,10 +9,11 @@ from collections.abc import Callable
 from typing import Any
 
 from cfindi.fw import toc as fwtoc
+from cfindi.fw.params import ParamStore, Policy
 from cfindi.mock import crtp
 from cfindi.mock.ctrl_adapters import warm_kernels
 from cfindi.mock.logblocks import LogBlocks
-from cfindi.mock.params import ParamStore
+from cfindi.mock.params import Eeprom
 from cfindi.mock.services.commander import CommanderService
 from cfindi.mock.services.console import ConsoleService
 from cfindi.mock.services.hl_commander import HighLevelService
@@ -34,7 +35,8 @@ class Core:
                  persist_path: str | None = None) -> None:
         self.options = options or VehicleOptions()
         self.log_toc = LogToc()
-        self.param_toc = ParamToc()
+        self.params = ParamStore(policy=Policy.FIRMWARE)  #: the one parameter store
+        self.param_toc = ParamToc(self.params)
         self.server: Any = None
         self._now_ms: Callable[[], float] = lambda: 0.0
         self.console = ConsoleService(self._send)
@@ -46,21 +48,17 @@ class Core:
         for spec in fwtoc.LOG_VARS:
             self.log_toc.add(spec.name, spec.ctype,
                              own.get(spec.name) or self.vehicle.getter(spec.name))
-        for spec in fwtoc.PARAMS:
-            self.param_toc.add(spec.name, spec.ctype, spec.default, readonly=spec.readonly,
-                               persistent=spec.persistent, core=spec.core)
         for name, ctype, getter in self.vehicle.extra_log_vars():
             self.log_toc.add(name, ctype, getter)
-        for name, ctype, default, ro, persistent in self.vehicle.extra_params():
-            self.param_toc.add(name, ctype, default, readonly=ro, persistent=persistent)
-        self.params = ParamStore(self.param_toc, persist_path)
+        for spec in (*fwtoc.PARAMS, *self.vehicle.extra_params()):
+            self.params.add_spec(spec)
+        self.eeprom = Eeprom(self.params, persist_path)
         self.params.on_change("memTst.resetW",
                               lambda e: setattr(self.mem.tester, "reset_requested", int(e.value)))
-        self.mem.tester.on_reset = lambda: setattr(self.param_toc.by_name["memTst.resetW"],
-                                                   "value", 0)
+        self.mem.tester.on_reset = lambda: setattr(self.params.entry("memTst.resetW"), "value", 0)
         self.logs = LogBlocks(self.log_toc)
         self.vehicle.bind_params(self.params)
-        self.params.apply_stored()
+        self.eeprom.apply_stored()
         self.vehicle.step()  # warm-up: load/compile the numba kernels before the first client
         warm_kernels(self.vehicle)  # ... of the controller that is not active too
         self.vehicle.reboot()
@@ -68,7 +66,8 @@ class Core:
         services = [
             LinkService(lambda: self.params.get("crtpsrv.echoDelay")),
             PlatformService(self.vehicle.supervisor),
-            LogService(self.logs, lambda: self._now_ms()), ParamService(self.params), self.mem,
+            LogService(self.logs, lambda: self._now_ms()),
+            ParamService(self.params, self.eeprom, self.param_toc), self.mem,
             CommanderService(self.vehicle), HighLevelService(self.vehicle),
             LocalizationService(self.vehicle), SupervisorService(self.vehicle), self.console,
         ]
@@ -87,7 +86,7 @@ class Core:
     def push_param(self, name: str) -> None:
         """Tell the client a param changed on board (misc VALUE_UPDATED ``[01, id, value]``),
         as the firmware's paramSetInt/paramSetFloat do."""
-        e = self.param_toc.by_name[name]
+        e = self.params.entry(name)
         self._send(crtp.Port.PARAM, 3, bytes((1, e.ident & 0xFF, e.ident >> 8)) + e.pack())
 
     def _send(self, port: int, ch: int, payload: bytes) -> None:

@@ -5,9 +5,10 @@
 ``stabilizer.controller``; 0 (auto) and unknown values select PID, as the firmware does. An
 adapter runs its firmware-form controller's ``tick`` once per 1 kHz stabilizer step on a state
 vector that lives as long as the vehicle is powered; ``switch_init`` is the firmware's controller
-init on a switch. The parameters are a live view of the mock's :class:`cfindi.mock.params.ParamStore`
-(:class:`LiveParams`, updated by every param write), so gains act at the next tick while
-``filt_cutoff`` only acts in the init (a controller switch), as on board.
+init on a switch. Both controllers read the mock's one parameter store
+(:class:`cfindi.fw.params.ParamStore`, ``Policy.FIRMWARE``: a NaN or a 0 is stored as written)
+through its ``vector``, so gains act at the next tick while ``filt_cutoff`` only acts in the
+init (a controller switch), as on board.
 """
 from __future__ import annotations
 
@@ -21,33 +22,10 @@ from cfindi import frames
 from cfindi.fw import indi_layout as L
 from cfindi.fw import names as N
 from cfindi.fw import pid as P
-from cfindi.fw.indi import PARAM_ORDER, FirmwareINDI
-from cfindi.fw.pid_controller import PID_PARAM_ORDER, FirmwarePID
+from cfindi.fw.indi import FirmwareINDI
+from cfindi.fw.pid_controller import FirmwarePID
+from cfindi.fw.params import ParamStore
 from cfindi.fw.toc import CONTROLLER_INDI, CONTROLLER_PID
-
-
-class LiveParams:
-    """The kernel parameter vector (``names`` order) kept equal to the mock's store values.
-
-    Presents the part of :class:`cfindi.fw.params.FwParams` the firmware-form controllers use
-    (``in``, ``vector``): the values themselves stay in the one store of the mock, with the
-    firmware's semantics (a NaN or a 0 is stored as written; see :mod:`cfindi.mock.params`).
-    """
-
-    def __init__(self, store, names: tuple[str, ...]) -> None:
-        self.names = names
-        self.vec = np.array([float(store.get(n)) for n in names])
-        for i, n in enumerate(names):
-            store.on_change(n, lambda e, i=i: self.vec.__setitem__(i, float(e.value)))
-
-    def __contains__(self, name: object) -> bool:
-        return name in self.names
-
-    def vector(self, names: tuple[str, ...]) -> np.ndarray:
-        """The live vector (only for the order it was built with)."""
-        if names != self.names:
-            raise KeyError(f"LiveParams holds {len(self.names)} names in another order")
-        return self.vec
 
 
 def fw_inputs(sensed, out: np.ndarray) -> np.ndarray:
@@ -130,7 +108,7 @@ class _Adapter(abc.ABC):
 class IndiAdapter(_Adapter):
     """stabilizer.controller = 3."""
 
-    def __init__(self, vehicle, params: LiveParams) -> None:
+    def __init__(self, vehicle, params: ParamStore) -> None:
         super().__init__(vehicle, FirmwareINDI(params))
 
     def reset(self) -> None:
@@ -157,7 +135,7 @@ class PidAdapter(_Adapter):
     N_STATE = P.N_PS
     PWM, MREQ, CTRL, STEP, VBATF = P.PS_PWM, P.PS_MREQ, P.PS_CTRL, P.PS_STEP, P.PS_VBATF
 
-    def __init__(self, vehicle, params: LiveParams) -> None:
+    def __init__(self, vehicle, params: ParamStore) -> None:
         super().__init__(vehicle, FirmwarePID(params))
 
     def reset(self) -> None:
@@ -193,20 +171,14 @@ def make_controller(value: int, vehicle, adapters: dict | None = None):
     kind = CONTROLLER_INDI if value == CONTROLLER_INDI else CONTROLLER_PID  # auto/unknown: PID
     adapters = {} if adapters is None else adapters
     if kind not in adapters:
-        adapters[kind] = (PidAdapter(vehicle, vehicle.pid_prm) if kind == CONTROLLER_PID
-                          else IndiAdapter(vehicle, vehicle.indi_prm))
+        adapters[kind] = (PidAdapter(vehicle, vehicle.params) if kind == CONTROLLER_PID
+                          else IndiAdapter(vehicle, vehicle.params))
     return adapters[kind], kind
 
 
-def live_params(store) -> tuple[LiveParams, LiveParams]:
-    """(INDI kernel params, PID kernel params) as live views of ``store``."""
-    return LiveParams(store, PARAM_ORDER), LiveParams(store, PID_PARAM_ORDER)
-
-
-def indi_params() -> list[tuple[str, str, float | int, bool, bool]]:
-    """(name, ctype, default, readonly, persistent) of the INDI and PID params (fw/names.py)."""
-    return [(p.name, p.ctype, p.default, False, p.persistent)
-            for p in N.INDI_PARAMS + N.PID_PARAMS]
+def indi_params() -> tuple[N.FwParam, ...]:
+    """The INDI and PID params of the onboard controllers (fw/names.py, with their sources)."""
+    return N.INDI_PARAMS + N.PID_PARAMS
 
 
 def indi_log_vars(vehicle) -> list[tuple[str, str, object]]:

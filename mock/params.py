@@ -1,28 +1,32 @@
-"""Parameter values with firmware semantics: defaults, change callbacks, persistent store.
+"""The firmware's persistent parameter store (EEPROM) next to the mock's one parameter store.
 
-The persistent store models the firmware's EEPROM key/value store (fw ``param_logic.c``
-paramPersistentStore/Clear/GetState): a stored value survives a reboot of the instance and is
-applied at boot. With ``path`` set, the store is a JSON file (``{"group.name": value}``) so it
-also survives a process restart; otherwise it lives as long as the :class:`ParamStore`.
+The values themselves live in :class:`cfindi.fw.params.ParamStore` (``Policy.FIRMWARE``, built by
+:class:`cfindi.mock.core.Core`). :class:`Eeprom` models the firmware's EEPROM key/value store
+(fw ``param_logic.c`` paramPersistentStore/Clear/GetState): a stored value survives a reboot of
+the instance and is applied at boot. With ``path`` set, it is a JSON file
+(``{"group.name": value}``) so it also survives a process restart; otherwise it lives as long as
+the :class:`Eeprom`.
 """
 from __future__ import annotations
 
 import json
-import math
+import logging
 import os
 import tempfile
-from collections.abc import Callable
 from pathlib import Path
 
-from cfindi.errors import ConfigError, ParamError
-from cfindi.mock.toc import ParamEntry, ParamToc, coerce
+from cfindi.errors import ConfigError
+from cfindi.fw.params import ParamEntry, ParamStore
+from cfindi.fw.toc import c_value
+
+_log = logging.getLogger(__name__)
 
 
-class ParamStore:
-    """Current values of a :class:`ParamToc` and its persistent store."""
+class Eeprom:
+    """Persistent values of a :class:`ParamStore`'s persistent params (by full name)."""
 
-    def __init__(self, toc: ParamToc, path: str | os.PathLike | None = None) -> None:
-        self.toc = toc
+    def __init__(self, params: ParamStore, path: str | os.PathLike | None = None) -> None:
+        self.params = params
         self.path = Path(path) if path else None
         self.stored: dict[str, float | int] = {}
         if self.path and self.path.exists():
@@ -37,35 +41,10 @@ class ParamStore:
     def apply_stored(self) -> None:
         """Boot: set every persistent param that has a stored value (unknown names ignored)."""
         for name, value in self.stored.items():
-            e = self.toc.by_name.get(name)
+            e = self.params.by_name.get(name)
             if e is not None and e.persistent:
-                self.set(e, value)
+                self.params.set(e, value)
 
-    def on_change(self, name: str, fn: Callable[[ParamEntry], None]) -> None:
-        """Call ``fn(entry)`` after every change of ``name`` (link write or local set)."""
-        self.toc.by_name[name].on_change.append(fn)
-
-    def get(self, name: str) -> float | int:
-        return self.toc.by_name[name].value
-
-    def set(self, entry: ParamEntry | str, value: float | int) -> float | int:
-        """Store ``value`` converted to the param's C type and run its callbacks.
-
-        Raises ParamError for an unknown name. NaN is accepted for floats as the firmware does
-        (consumers validate); integer params reject NaN/inf.
-        """
-        e = self.toc.by_name.get(entry) if isinstance(entry, str) else entry
-        if e is None:
-            raise ParamError(f"unknown parameter {entry!r}")
-        if isinstance(value, float) and not math.isfinite(value) and e.ctype not in (
-                "float", "double", "FP16"):
-            raise ParamError(f"{e.full_name}: {value} for an integer parameter")
-        e.value = coerce(e.ctype, value)
-        for fn in list(e.on_change):
-            fn(e)
-        return e.value
-
-    # -- persistent store (fw misc commands 3/4/5) ---------------------------------------
     def store(self, e: ParamEntry) -> bool:
         """Persist the current value; False if the param is not persistent."""
         if not e.persistent:
@@ -82,7 +61,7 @@ class ParamStore:
 
     def stored_value(self, e: ParamEntry) -> float | int | None:
         v = self.stored.get(e.full_name)
-        return None if v is None else coerce(e.ctype, v)
+        return None if v is None else c_value(e.ctype, v)
 
     def _save(self) -> bool:
         if self.path is None:
@@ -94,5 +73,6 @@ class ParamStore:
                 json.dump(self.stored, fh, indent=1, sort_keys=True)
             os.replace(tmp, self.path)
             return True
-        except OSError:
+        except OSError as exc:  # the firmware answers a failed EEPROM write with an error code
+            _log.warning("persistent param store %s not written: %s", self.path, exc)
             return False

@@ -29,7 +29,7 @@ from cfindi.params.vehicle import load_vehicle
 from cfindi.mock.battery import Battery
 from cfindi.mock.clock import SIM_DT
 from cfindi.mock.faults import Faults
-from cfindi.mock.ctrl_adapters import indi_log_vars, indi_params, live_params, make_controller
+from cfindi.mock.ctrl_adapters import indi_log_vars, indi_params, make_controller
 from cfindi.mock.hlcommander import HighLevelCommander
 from cfindi.mock.imu import EstimateNoise, Lpf2p, Sensed, WhiteNoise
 from cfindi.mock.setpoint import (
@@ -106,7 +106,7 @@ class Vehicle:
         return indi_log_vars(self) + self.io.extra_log_vars()
 
     def extra_params(self):
-        return indi_params() + self.io.extra_params()
+        return (*indi_params(), *self.io.extra_params())
 
     def pid_log(self, var: str) -> float:
         """``controller.<var>`` of controller_pid.c: the PID's static variables (0 until the
@@ -153,11 +153,10 @@ class Vehicle:
         """Hook firmware params (controller select, stop, ...) and the sim.* group."""
         self.params = store
         self.io.bind(store)
-        self.indi_prm, self.pid_prm = live_params(store)
         if self.opt.flow_deck:  # deck flags are read-only: set at boot by the deck driver
-            store.toc.by_name[FLOW_DECK_PARAM].value = 1
+            store.entry(FLOW_DECK_PARAM).value = 1
         if int(store.get("stabilizer.estimator")) == 0:  # fw: auto -> the Kalman filter (2)
-            store.toc.by_name["stabilizer.estimator"].value = 2  # with a flow deck, silently
+            store.entry("stabilizer.estimator").value = 2  # with a flow deck, silently
         if self._want_controller:
             store.set("stabilizer.controller", self._want_controller)
         self._select_controller(int(store.get("stabilizer.controller")))
@@ -173,7 +172,7 @@ class Vehicle:
             ctrl.switch_init(vbat_f)
         self.controller, self.controller_kind = ctrl, kind
         if self.params is not None and int(self.params.get("stabilizer.controller")) != kind:
-            self.params.toc.by_name["stabilizer.controller"].value = kind  # fw: no notification
+            self.params.entry("stabilizer.controller").value = kind  # fw: no notification
 
     def request_controller(self, value: int) -> None:
         if value != self.controller_kind:

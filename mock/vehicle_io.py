@@ -24,11 +24,14 @@ import numpy as np
 
 from cfindi import frames
 from cfindi.dynamics.rotations import quat_to_euler
+from cfindi.fw.toc import ParamSpec
 
 _SIM_LOGS = ("x y z vx vy vz roll pitch yaw rateRoll ratePitch rateYaw w1 w2 w3 w4 t current "
              "vbatTerm mass lag nearest minSep").split()
 _SIM_FLOAT_PARAMS = ("addMass windX windY windZ forceX forceY forceZ gustX gustY gustZ gustDur "
                      "lossIn lossOut dupIn dupOut latencyMs jitterMs").split()
+#: source of the sim.* params: the mock's own group (defaults: no disturbance, 1 s gust)
+SRC_SIM = "cfindi mock sim.* group (mock/vehicle_io.py docstring)"
 _FAULT_MAP = {"lossIn": "loss_in", "lossOut": "loss_out", "dupIn": "dup_in", "dupOut": "dup_out",
               "latencyMs": "latency_ms", "jitterMs": "jitter_ms"}
 
@@ -193,13 +196,13 @@ class VehicleIO:
         srv = getattr(self.v, "server", None)
         return 0.0 if srv is None else srv.clock.lag(__import__("time").perf_counter()) * 1e3
 
-    def extra_params(self):
-        out = [("sim." + n, "float", 1.0 if n == "gustDur" else 0.0, False, False)
-               for n in _SIM_FLOAT_PARAMS]
-        out += [("sim.gustGo", "uint8_t", 0, False, False),
-                ("sim.silentMs", "uint16_t", 0, False, False),
-                ("sim.reboot", "uint8_t", 0, False, False)]
-        return out
+    def extra_params(self) -> tuple[ParamSpec, ...]:
+        """The sim.* params (after the firmware's in the TOC)."""
+        return (*(ParamSpec("sim." + n, "float", 1.0 if n == "gustDur" else 0.0, source=SRC_SIM)
+                  for n in _SIM_FLOAT_PARAMS),
+                ParamSpec("sim.gustGo", "uint8_t", 0, source=SRC_SIM),
+                ParamSpec("sim.silentMs", "uint16_t", 0, source=SRC_SIM),
+                ParamSpec("sim.reboot", "uint8_t", 0, source=SRC_SIM))
 
     def bind(self, store) -> None:
         self.store = store
@@ -241,7 +244,7 @@ class VehicleIO:
                            f"tumbled {int(sup.tumbled)}\n")
 
     def _reboot(self) -> None:
-        self.store.toc.by_name["sim.reboot"].value = 0
+        self.store.entry("sim.reboot").value = 0
         self.v.reboot()
         self.v.push_param("sim.reboot")
 
@@ -251,7 +254,7 @@ class VehicleIO:
 
     def gust_finished(self) -> None:
         if self.store is not None:
-            self.store.toc.by_name["sim.gustGo"].value = 0
+            self.store.entry("sim.gustGo").value = 0
             self.v.push_param("sim.gustGo")
 
     def _vec(self, kind: str, target: np.ndarray) -> None:

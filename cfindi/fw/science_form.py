@@ -19,7 +19,7 @@ from cfindi.fw import names as N
 from cfindi.fw.indi_layout import (
     FI_VBAT, FSP_ATT, FSP_MODE, FSP_POS, FSP_THRUST, FSP_VEL, N_FI, N_FSP,
 )
-from cfindi.fw.params import FwParams
+from cfindi.fw.params import FwParams, ParamStore
 
 
 def setpoint_from_reference(ref: np.ndarray) -> np.ndarray:
@@ -77,7 +77,7 @@ class FirmwareScienceForm(PureStepMixin):
     _param_order: tuple[str, ...]
     _pwm_slot: int
 
-    def __init__(self, params: FwParams | None = None) -> None:
+    def __init__(self, params: ParamStore | None = None) -> None:
         self.params = params if params is not None else FwParams()
         missing = [n for n in self._param_order if n not in self.params]
         if missing:

@@ -36,9 +36,8 @@ def c_value(ctype: str, value: float | int) -> float | int:
     """``value`` as C stores it in ``ctype``: floats rounded to the type's width (out of range
     -> ±inf), integers truncated and wrapped to the type's size (two's complement).
 
-    The one C-type conversion of the project: the mock's param store (firmware semantics) and
-    :class:`cfindi.fw.params.FwParams` (which first refuses non-finite and out-of-range values)
-    both use it.
+    The one C-type conversion of the project: :class:`cfindi.fw.params.ParamStore` stores every
+    value through it (under either policy) and the log TOC packs with the same formats.
     """
     import struct
 
@@ -71,6 +70,9 @@ PARAM_CORE = 0x20  #: type flag: core parameter (stable API)
 PARAM_RO = 0x40  #: type flag: read-only
 EXTENDED_PERSISTENT = 0x01  #: extended-type bit: stored in EEPROM on request
 
+#: where the defaults of :data:`PARAMS` come from
+SRC_GENERAL = "crazyflie-firmware 2026.08 PARAM_GROUP definitions (files in this module's docstring)"
+
 
 @dataclass(frozen=True, slots=True)
 class LogVarSpec:
@@ -94,6 +96,7 @@ class ParamSpec:
     core: bool = False
     unit: str = ""
     doc: str = ""
+    source: str = SRC_GENERAL
 
 
 def _f(group: str, names: str, unit: str, doc: str = "", ctype: str = "float") -> list[LogVarSpec]:

@@ -8,28 +8,17 @@ float32/FP16 precision). Nothing here retries silently: a missing echo or a wron
 """
 from __future__ import annotations
 
-import math
-import struct
 import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-import numpy as np
-from cflib.crazyflie.param import ParamTocElement
-
 from cfindi.errors import LinkTimeout, ParamError
+from cfindi.fw.params import checked_value
+from cfindi.fw.params import same_value as fw_same_value
+from cfindi.fw.toc import FLOAT_TYPES
 
 if TYPE_CHECKING:
     from cfindi.link.owner import CfOwner
-
-#: struct format of each param TOC type (cflib's ``ParamTocElement.types``)
-_FORMATS: dict[str, str] = {name: fmt for name, fmt in ParamTocElement.types.values()}
-_FLOAT_TYPES = {t: f for t, f in _FORMATS.items() if f[1] in "efd"}
-#: [min, max] of each integer type, from its struct size and signedness
-_INT_RANGES: dict[str, tuple[int, int]] = {
-    t: ((-(1 << (8 * struct.calcsize(f) - 1)), (1 << (8 * struct.calcsize(f) - 1)) - 1)
-        if f[1].islower() else (0, (1 << (8 * struct.calcsize(f))) - 1))
-    for t, f in _FORMATS.items() if t not in _FLOAT_TYPES}
 
 
 @dataclass(frozen=True)
@@ -43,41 +32,22 @@ class ParamInfo:
 
     @property
     def is_float(self) -> bool:
-        return self.ctype in _FLOAT_TYPES
+        return self.ctype in FLOAT_TYPES
 
 
 def coerce(info: ParamInfo, value: object) -> int | float:
-    """Check ``value`` against the TOC type; returns the value as it will be stored.
+    """Check ``value`` against the TOC type; returns the value as it will be stored
+    (:func:`cfindi.fw.params.checked_value`, the validated policy of the parameter store).
 
     Raises:
         ParamError: NaN/inf, a non-integral value for an integer type, or out of range.
     """
-    if isinstance(value, bool):
-        value = int(value)
-    if not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ParamError(f"{info.name}: value {value!r} is not a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ParamError(f"{info.name}: value {value!r} is not finite")
-    if info.is_float:
-        packed = struct.unpack(_FLOAT_TYPES[info.ctype], struct.pack(_FLOAT_TYPES[info.ctype], v))[0] \
-            if abs(v) < 3.4e38 or info.ctype == "double" else math.inf
-        if not math.isfinite(packed):
-            raise ParamError(f"{info.name}: {value!r} overflows {info.ctype}")
-        return float(packed)
-    if v != int(v):
-        raise ParamError(f"{info.name} is {info.ctype}: {value!r} is not an integer")
-    lo, hi = _INT_RANGES[info.ctype]
-    if not lo <= int(v) <= hi:
-        raise ParamError(f"{info.name} is {info.ctype}: {value!r} outside [{lo}, {hi}]")
-    return int(v)
+    return checked_value(info.name, info.ctype, value)
 
 
 def same_value(info: ParamInfo, a: float, b: float) -> bool:
     """Equality at the TOC type's precision."""
-    if info.is_float:
-        return coerce(info, a) == coerce(info, b) or math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-12)
-    return int(a) == int(b)
+    return fw_same_value(info.ctype, a, b)
 
 
 def _parse(info: ParamInfo, text: str) -> int | float:

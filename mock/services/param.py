@@ -3,10 +3,12 @@ from __future__ import annotations
 
 import struct
 
+from cfindi.fw.params import ParamEntry, ParamStore
+from cfindi.fw.toc import STRUCT_FMT
 from cfindi.mock.crtp import EACCES, EINVAL, ENOENT, Port
-from cfindi.mock.params import ParamStore
+from cfindi.mock.params import Eeprom
 from cfindi.mock.services import Reply
-from cfindi.mock.toc import STRUCT_FMT, ParamEntry
+from cfindi.mock.toc import ParamToc
 
 CH_TOC, CH_READ, CH_WRITE, CH_MISC = 0, 1, 2, 3
 TOC_ITEM_V2, TOC_INFO_V2 = 2, 3
@@ -19,9 +21,10 @@ class ParamService:
 
     port = Port.PARAM
 
-    def __init__(self, store: ParamStore) -> None:
+    def __init__(self, store: ParamStore, eeprom: Eeprom, toc: ParamToc) -> None:
         self.store = store
-        self.toc = store.toc
+        self.eeprom = eeprom
+        self.toc = toc
         self.toc_item_requests = 0  #: TOC item requests served (0 on a TOC-cache hit)
 
     def _entry(self, data: bytes, offset: int) -> ParamEntry | None:
@@ -89,14 +92,14 @@ class ParamService:
         elif cmd == GET_DEFAULT_V2:
             out(Port.PARAM, CH_MISC, head + b"\0" + e.pack(e.default))
         elif cmd == PERSIST_STORE:
-            out(Port.PARAM, CH_MISC, head + bytes((0 if self.store.store(e) else ENOENT,)))
+            out(Port.PARAM, CH_MISC, head + bytes((0 if self.eeprom.store(e) else ENOENT,)))
         elif cmd == PERSIST_CLEAR:
-            out(Port.PARAM, CH_MISC, head + bytes((0 if self.store.clear(e) else ENOENT,)))
+            out(Port.PARAM, CH_MISC, head + bytes((0 if self.eeprom.clear(e) else ENOENT,)))
         elif cmd == PERSIST_GET_STATE:
             if not e.persistent:
                 out(Port.PARAM, CH_MISC, head + bytes((ENOENT,)))
                 return
-            stored = self.store.stored_value(e)
+            stored = self.eeprom.stored_value(e)
             body = b"\0" + e.pack(e.default) if stored is None else b"\x01" + e.pack(
                 e.default) + e.pack(stored)
             out(Port.PARAM, CH_MISC, head + body)

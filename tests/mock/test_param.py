@@ -100,6 +100,7 @@ def test_persistent_store_survives_restart(tmp_path):
 def test_controller_switch_and_filt_cutoff_on_reinit(mock_factory, cflib_connect):
     """Gains act at once; ctrlINDI.filt_cutoff only when the controller is (re)initialised."""
     from cfindi.fw import indi_layout as L
+    from cfindi.fw.indi import PARAM_ORDER
 
     m = mock_factory(speed="stepped", controller=3)
     cf = cflib_connect(m)
@@ -109,7 +110,9 @@ def test_controller_switch_and_filt_cutoff_on_reinit(mock_factory, cflib_connect
     c8 = coef()
     cf.param.set_value("ctrlINDI.filt_cutoff", 20.0)
     cf.param.set_value("ctrlINDI.g1_p", 0.007)
-    assert wait_until(lambda: m.read(lambda v: v.indi_prm.vec[2]) == pytest.approx(0.007))
+    g1_p = PARAM_ORDER.index("ctrlINDI.g1_p")  # the vector the INDI kernel reads
+    assert wait_until(lambda: m.read(lambda v: v.controller.ctrl.params.vector(PARAM_ORDER)[g1_p])
+                      == pytest.approx(0.007))
     m.advance(0.05)
     assert np.array_equal(coef(), c8)  # cutoff not applied in flight: no re-init
     cf.param.set_value("stabilizer.controller", 1)  # toggle 3 -> 1 -> 3 as the recipe says

@@ -39,7 +39,7 @@ def test_log_and_param_tocs_have_the_firmware_entries(mock_factory, cflib_connec
         assert par_el(f"deck.{n}").get_readable_access() == "RO"
     core = {s.name: s.core for s in fwtoc.PARAMS}
     assert core["pm.lowVoltage"] and core["pm.criticalLowVoltage"]  # PARAM_ADD_CORE in fw
-    assert m.read(lambda v: v.params.toc.by_name["pm.lowVoltage"].type_byte
+    assert m.read(lambda v: v.params.entry("pm.lowVoltage").type_byte
                   & fwtoc.PARAM_CORE)
     assert cf.param.get_value("deck.bcFlow2") == "1"  # default: a flow deck is fitted
     assert cf.param.get_value("deck.bcFlow") == "0" and cf.param.get_value("deck.bcLoco") == "0"
