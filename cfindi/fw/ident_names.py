@@ -27,7 +27,7 @@ RATE_D = ("ctrlINDI.rate_d[0]", "ctrlINDI.rate_d[1]", "ctrlINDI.rate_d[2]")  #: 
 ACC_REF_Z = "posCtrlIndi.accRef_z"              #: reference acceleration, NED z [m/s^2]
 ACC_FT_Z = "posCtrlIndi.accFT_z"                #: filtered acceleration, NED z (+g) [m/s^2]
 
-# motor-level inputs (issue 11: real logs hold no command columns)
+# motor-level inputs (real logs hold no command columns)
 MOTOR = _L.MOTOR                                #: uint16 PWM ratio after mixer + battery comp
 PWM = ("pwm.m1_pwm", "pwm.m2_pwm", "pwm.m3_pwm", "pwm.m4_pwm")  #: uint32, motors.c ``pwm`` group
 RPM = ("rpm.m1", "rpm.m2", "rpm.m3", "rpm.m4")  #: uint16 rotor speed [rpm], RPM deck

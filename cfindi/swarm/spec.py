@@ -38,18 +38,13 @@ Each vehicle's part is turned into an ordinary :class:`~cfindi.mission.spec.Miss
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from cfindi import tomlio
 from cfindi.errors import ConfigError
 from cfindi.mission.spec import MODES, Mission, mission_from_dict
-
-if sys.version_info >= (3, 11):
-    import tomllib
-else:  # pragma: no cover
-    import tomli as tomllib
 
 SWARM_HEAD = {"min_separation": 0.3, "hold_s": 5.0, "reach_tol": 0.1, "reach_timeout": 5.0,
               "start_tol": 0.3}
@@ -213,18 +208,13 @@ def swarm_from_dict(data: dict[str, Any], *, source: str = "<python>",
 def is_swarm_file(path: str | Path) -> bool:
     """True if the TOML file has a ``[[vehicles]]`` list (else it is a single-vehicle mission)."""
     try:
-        return "vehicles" in tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, tomllib.TOMLDecodeError):
+        return "vehicles" in tomlio.load_file(path)
+    except ConfigError:
         return False
 
 
 def load_swarm_mission(path: str | Path) -> SwarmMission:
     """Read and validate a swarm mission TOML file (raises ConfigError, never sends anything)."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError as exc:
-        raise ConfigError(f"mission file not found: {p}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{p}: not valid TOML: {exc}") from exc
+    data = tomlio.load_file(p, "mission file")
     return swarm_from_dict(data, source=str(p), base=p.parent)
