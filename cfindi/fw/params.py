@@ -235,7 +235,10 @@ class ParamStore:
 
     def get(self, name: str) -> float | int:
         """Current value (float32-rounded for float params)."""
-        return self.entry(name).value
+        try:
+            return self.by_name[name]._value  # inline: the mock reads params in its 1 kHz step
+        except KeyError:
+            raise ParamError(f"unknown parameter {name!r}") from None
 
     def set(self, name: ParamEntry | str, value: object) -> float | int:
         """Write ``value`` under the store's policy, run the change callbacks; returns the
