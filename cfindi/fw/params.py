@@ -90,7 +90,12 @@ def checked_value(name: str, ctype: str, value: object) -> float | int:
 
 def firmware_value(name: str, ctype: str, value: float | int) -> float | int:
     """``value`` as the firmware stores it in ``ctype`` (Policy.FIRMWARE): floats as written
-    (NaN/inf included), integers wrapped; ParamError for NaN/inf in an integer param."""
+    (NaN/inf included), integers wrapped; ParamError for a non-number or NaN/inf in an integer
+    param."""
+    if isinstance(value, bool):
+        value = int(value)
+    if not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParamError(f"{name}: value {value!r} is not a number")
     if ctype not in FLOAT_TYPES and isinstance(value, (float, np.floating)) \
             and not math.isfinite(value):
         raise ParamError(f"{name}: {value} for an integer parameter")
@@ -260,7 +265,8 @@ class ParamStore:
         self.entry(name).on_change.append(fn)
 
     def update(self, values: dict[str, float | int]) -> None:
-        """Set several parameters; if one is refused, none is written."""
+        """Set several parameters; if one is refused, none keeps its new value (the callbacks
+        of the writes before it have run)."""
         backup = {e.full_name: e.value for e in self.entries}
         version = self.version
         try:

@@ -54,6 +54,9 @@ def test_firmware_policy_stores_what_the_firmware_stores() -> None:
     assert s.set("grp.ro", 0) == 0  # the firmware's own code may write a read-only param
     with pytest.raises(ParamError):
         s.set("grp.u8", float("nan"))
+    for bad in (None, "1", [1]):  # bad local input: a clear error, not a TypeError
+        with pytest.raises(ParamError, match="not a number"):
+            s.set("grp.f", bad)
     with pytest.raises(ParamError):
         s.set("grp.none", 1)
 
