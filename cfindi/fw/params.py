@@ -191,6 +191,7 @@ class ParamStore:
         self.entries: list[ParamEntry] = []
         self.by_name: dict[str, ParamEntry] = {}
         self._cache: dict[tuple[str, ...], np.ndarray] = {}
+        self._last: tuple[tuple[str, ...], np.ndarray] | None = None
         self.version = 0
         for s in specs:
             if s.name not in self.by_name:
@@ -219,6 +220,7 @@ class ParamStore:
 
     def _changed(self) -> None:
         self._cache.clear()
+        self._last = None
         self.version += 1
 
     def names(self) -> list[str]:
@@ -275,7 +277,7 @@ class ParamStore:
         except ParamError:
             for e in self.entries:
                 e._value = backup[e.full_name]
-            self._cache.clear()
+            self._changed()
             self.version = version
             raise
 
@@ -287,11 +289,15 @@ class ParamStore:
 
     def vector(self, names: tuple[str, ...]) -> np.ndarray:
         """float64 vector of ``names`` in order (read-only view, cached until the next change)."""
+        last = self._last
+        if last is not None and last[0] is names:  # a kernel's own order tuple: no hashing
+            return last[1]
         v = self._cache.get(names)
         if v is None:
             v = np.array([float(self.get(n)) for n in names], dtype=np.float64)
             v.setflags(write=False)
             self._cache[names] = v
+        self._last = (names, v)
         return v
 
     def as_dict(self) -> dict[str, float | int]:
