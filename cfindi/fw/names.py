@@ -20,18 +20,23 @@ SRC_OUTER_LOG = "position_controller_indi.c LOG_GROUP posCtrlIndi (firmware-indi
 
 
 @dataclass(frozen=True, slots=True)
-class FwParam:
-    """A firmware parameter: full cflib name, C type, boot default, unit, meaning, source."""
+class ParamSpec:
+    """A firmware parameter definition: full cflib name, C type, boot default, unit, meaning,
+    the document the default comes from, the param.h flags. The one definition type of the
+    INDI/PID catalogue here and the general TOC (:data:`cfindi.fw.toc.PARAMS`)."""
 
     name: str
     ctype: str
     default: float | int
-    unit: str
-    doc: str
-    source: str
+    unit: str = ""
+    doc: str = ""
+    source: str = ""
     readonly: bool = False
     persistent: bool = False
     core: bool = False
+
+
+FwParam = ParamSpec  #: the name the INDI/PID catalogue's users know
 
 
 @dataclass(frozen=True, slots=True)

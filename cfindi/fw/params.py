@@ -49,8 +49,7 @@ class Policy(enum.Enum):
 
 
 class ParamDef(Protocol):
-    """What a parameter definition provides (:class:`cfindi.fw.names.FwParam`,
-    :class:`cfindi.fw.toc.ParamSpec`)."""
+    """What a parameter definition provides (:class:`cfindi.fw.names.ParamSpec`)."""
 
     name: str
     ctype: str

@@ -17,6 +17,10 @@ from dataclasses import dataclass
 from cflib.crazyflie.log import LogTocElement
 from cflib.crazyflie.param import ParamTocElement
 
+from cfindi.fw.names import (  # noqa: F401  (re-exported: the general TOC's names for them)
+    CONTROLLER_AUTO, CONTROLLER_INDI, CONTROLLER_MELLINGER, CONTROLLER_PID, ParamSpec,
+)
+
 def _cflib_type_codes(table: dict) -> dict[str, int]:
     """cflib's TOC type table ``{code: (name, struct format, size)}`` as ``{name: code}``."""
     return {name: code for code, (name, *_rest) in table.items()}
@@ -84,19 +88,9 @@ class LogVarSpec:
     doc: str = ""
 
 
-@dataclass(frozen=True, slots=True)
-class ParamSpec:
-    """A firmware parameter with its default value (the firmware's boot value) and flags."""
-
-    name: str
-    ctype: str
-    default: float | int
-    readonly: bool = False
-    persistent: bool = False
-    core: bool = False
-    unit: str = ""
-    doc: str = ""
-    source: str = SRC_GENERAL
+def _ps(name: str, ctype: str, default: float | int, **kw) -> ParamSpec:
+    """A general-TOC :class:`ParamSpec` (source :data:`SRC_GENERAL`)."""
+    return ParamSpec(name, ctype, default, source=SRC_GENERAL, **kw)
 
 
 def _f(group: str, names: str, unit: str, doc: str = "", ctype: str = "float") -> list[LogVarSpec]:
@@ -182,71 +176,70 @@ FLOW_DECK_PARAM = "deck.bcFlow2"
 
 #: General param TOC (everything but the INDI groups and sim.*).
 PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec("stabilizer.controller", _u8, 0, core=True,
+    _ps("stabilizer.controller", _u8, 0, core=True,
               doc="0 auto, 1 PID, 2 Mellinger, 3 INDI, 4 Brescianini, 5 Lee"),
-    ParamSpec("stabilizer.estimator", _u8, 0, core=True, doc="0 auto, 1 complementary, 2 kalman"),
-    ParamSpec("stabilizer.stop", _u8, 0, core=True, doc="!= 0: emergency stop"),
-    ParamSpec("commander.enHighLevel", _u8, 0, core=True,
+    _ps("stabilizer.estimator", _u8, 0, core=True, doc="0 auto, 1 complementary, 2 kalman"),
+    _ps("stabilizer.stop", _u8, 0, core=True, doc="!= 0: emergency stop"),
+    _ps("commander.enHighLevel", _u8, 0, core=True,
               doc="deprecated, no effect (fw commander.c); cfclient writes 1"),
-    ParamSpec("hlCommander.vtoff", "float", 0.5, core=True, unit="m/s",
+    _ps("hlCommander.vtoff", "float", 0.5, core=True, unit="m/s",
               doc="default take-off velocity (with-velocity commands, velocity <= 0)"),
-    ParamSpec("hlCommander.vland", "float", 0.5, core=True, unit="m/s",
+    _ps("hlCommander.vland", "float", 0.5, core=True, unit="m/s",
               doc="default landing velocity"),
-    ParamSpec("hlCommander.groupmask", _u8, 0, core=True, doc="group mask of this Crazyflie"),
-    ParamSpec("flightmode.althold", _u8, 0),
-    ParamSpec("flightmode.poshold", _u8, 0),
-    ParamSpec("flightmode.posSet", _u8, 0),
-    ParamSpec("flightmode.yawMode", _u8, 2, doc="0 carefree, 1 plus, 2 X (DEFAULT_YAW_MODE)"),
-    ParamSpec("flightmode.yawRst", _u8, 0, doc="carefree: reset front"),
-    ParamSpec("flightmode.stabModeRoll", _u8, 1, doc="RPYT: 1 angle, 0 rate"),
-    ParamSpec("flightmode.stabModePitch", _u8, 1, doc="RPYT: 1 angle, 0 rate"),
-    ParamSpec("flightmode.stabModeYaw", _u8, 0, doc="RPYT yaw: unused by the fw (always rate)"),
-    ParamSpec("cppm.rateRoll", "float", 720.0, persistent=True, unit="deg/s"),
-    ParamSpec("cppm.ratePitch", "float", 720.0, persistent=True, unit="deg/s"),
-    ParamSpec("cppm.rateYaw", "float", 400.0, persistent=True, unit="deg/s"),
-    ParamSpec("cppm.angRoll", "float", 50.0, persistent=True, unit="deg"),
-    ParamSpec("cppm.angPitch", "float", 50.0, persistent=True, unit="deg"),
-    ParamSpec("powerDist.idleThrust", "uint32_t", 0, persistent=True, doc="motor idle command"),
-    ParamSpec("motorPowerSet.enable", _u8, 0, doc="1: motors driven by m1..m4 below"),
-    ParamSpec("motorPowerSet.m1", "uint16_t", 0),
-    ParamSpec("motorPowerSet.m2", "uint16_t", 0),
-    ParamSpec("motorPowerSet.m3", "uint16_t", 0),
-    ParamSpec("motorPowerSet.m4", "uint16_t", 0),
-    ParamSpec("pm.lowVoltage", "float", 3.2, persistent=True, core=True, unit="V"),
-    ParamSpec("pm.criticalLowVoltage", "float", 3.0, persistent=True, core=True, unit="V"),
-    ParamSpec("supervisor.infdmp", _u8, 0, doc="1: dump the supervisor state to the console"),
-    ParamSpec("supervisor.prefltTimeout", "uint16_t", 30000, persistent=True, unit="ms",
+    _ps("hlCommander.groupmask", _u8, 0, core=True, doc="group mask of this Crazyflie"),
+    _ps("flightmode.althold", _u8, 0),
+    _ps("flightmode.poshold", _u8, 0),
+    _ps("flightmode.posSet", _u8, 0),
+    _ps("flightmode.yawMode", _u8, 2, doc="0 carefree, 1 plus, 2 X (DEFAULT_YAW_MODE)"),
+    _ps("flightmode.yawRst", _u8, 0, doc="carefree: reset front"),
+    _ps("flightmode.stabModeRoll", _u8, 1, doc="RPYT: 1 angle, 0 rate"),
+    _ps("flightmode.stabModePitch", _u8, 1, doc="RPYT: 1 angle, 0 rate"),
+    _ps("flightmode.stabModeYaw", _u8, 0, doc="RPYT yaw: unused by the fw (always rate)"),
+    _ps("cppm.rateRoll", "float", 720.0, persistent=True, unit="deg/s"),
+    _ps("cppm.ratePitch", "float", 720.0, persistent=True, unit="deg/s"),
+    _ps("cppm.rateYaw", "float", 400.0, persistent=True, unit="deg/s"),
+    _ps("cppm.angRoll", "float", 50.0, persistent=True, unit="deg"),
+    _ps("cppm.angPitch", "float", 50.0, persistent=True, unit="deg"),
+    _ps("powerDist.idleThrust", "uint32_t", 0, persistent=True, doc="motor idle command"),
+    _ps("motorPowerSet.enable", _u8, 0, doc="1: motors driven by m1..m4 below"),
+    _ps("motorPowerSet.m1", "uint16_t", 0),
+    _ps("motorPowerSet.m2", "uint16_t", 0),
+    _ps("motorPowerSet.m3", "uint16_t", 0),
+    _ps("motorPowerSet.m4", "uint16_t", 0),
+    _ps("pm.lowVoltage", "float", 3.2, persistent=True, core=True, unit="V"),
+    _ps("pm.criticalLowVoltage", "float", 3.0, persistent=True, core=True, unit="V"),
+    _ps("supervisor.infdmp", _u8, 0, doc="1: dump the supervisor state to the console"),
+    _ps("supervisor.prefltTimeout", "uint16_t", 30000, persistent=True, unit="ms",
               doc="armed time allowed before flying (fw supervisor.c)"),
-    ParamSpec("supervisor.landedTimeout", "uint16_t", 3000, persistent=True, unit="ms"),
-    ParamSpec("supervisor.tmblChckEn", _u8, 1, persistent=True, doc="tumble check enable"),
-    ParamSpec("supervisor.spinupTimeout", "uint16_t", 2000, persistent=True, unit="ms",
+    _ps("supervisor.landedTimeout", "uint16_t", 3000, persistent=True, unit="ms"),
+    _ps("supervisor.tmblChckEn", _u8, 1, persistent=True, doc="tumble check enable"),
+    _ps("supervisor.spinupTimeout", "uint16_t", 2000, persistent=True, unit="ms",
               doc="arming spin-up time (ARMING_SPINUP_TIMEOUT_MS)"),
-    ParamSpec("supervisor.crashDetectGs", "float", 0.0, persistent=True, unit="g",
+    _ps("supervisor.crashDetectGs", "float", 0.0, persistent=True, unit="g",
               doc="crash detection threshold on |acc| - 1 g (0: off)"),
-    ParamSpec("system.selftestPassed", "int8_t", 1, readonly=True, core=True),
-    ParamSpec("system.forceArm", _u8, 0),
-    ParamSpec("system.testLogParam", _u8, 0, doc="sets the sys.testLogParam log variable"),
-    ParamSpec("system.taskDump", _u8, 0),
-    ParamSpec("system.storageStats", _u8, 0),
-    ParamSpec("health.startPropTest", _u8, 0),
-    ParamSpec("health.startBatTest", _u8, 0),
-    ParamSpec("kalman.resetEstimation", _u8, 0, doc="1: reset the estimate (reads back 0)"),
-    ParamSpec("crtpsrv.echoDelay", "uint16_t", 0, unit="ms"),
-    ParamSpec("ring.effect", _u8, 6, persistent=True),
-    ParamSpec("ring.neffect", "uint32_t", 20, readonly=True),
-    ParamSpec("ring.headlightEnable", _u8, 0, doc="LED-ring headlight (read by cfclient)"),
-    ParamSpec("memTst.resetW", _u8, 0, doc="1: zero memTst.errCntW at the next tester write"),
-    *(ParamSpec(f"deck.{n}", _u8, 0, readonly=True, core=core) for n, core in DECK_PARAMS),
-    ParamSpec("firmware.revision0", "uint32_t", 0x2A18FC29, readonly=True, core=True,
+    _ps("system.selftestPassed", "int8_t", 1, readonly=True, core=True),
+    _ps("system.forceArm", _u8, 0),
+    _ps("system.testLogParam", _u8, 0, doc="sets the sys.testLogParam log variable"),
+    _ps("system.taskDump", _u8, 0),
+    _ps("system.storageStats", _u8, 0),
+    _ps("health.startPropTest", _u8, 0),
+    _ps("health.startBatTest", _u8, 0),
+    _ps("kalman.resetEstimation", _u8, 0, doc="1: reset the estimate (reads back 0)"),
+    _ps("crtpsrv.echoDelay", "uint16_t", 0, unit="ms"),
+    _ps("ring.effect", _u8, 6, persistent=True),
+    _ps("ring.neffect", "uint32_t", 20, readonly=True),
+    _ps("ring.headlightEnable", _u8, 0, doc="LED-ring headlight (read by cfclient)"),
+    _ps("memTst.resetW", _u8, 0, doc="1: zero memTst.errCntW at the next tester write"),
+    *(_ps(f"deck.{n}", _u8, 0, readonly=True, core=core) for n, core in DECK_PARAMS),
+    _ps("firmware.revision0", "uint32_t", 0x2A18FC29, readonly=True, core=True,
               doc="first 8 hex digits of the git revision (2a18fc29 = 2026.08)"),
-    ParamSpec("firmware.revision1", "uint16_t", 0, readonly=True, core=True),
-    ParamSpec("firmware.modified", _u8, 0, readonly=True, core=True),
-    ParamSpec("imu_sensors.BMI088", _u8, 1, readonly=True),
-    ParamSpec("imu_sensors.BMP3XX", _u8, 1, readonly=True),
+    _ps("firmware.revision1", "uint16_t", 0, readonly=True, core=True),
+    _ps("firmware.modified", _u8, 0, readonly=True, core=True),
+    _ps("imu_sensors.BMI088", _u8, 1, readonly=True),
+    _ps("imu_sensors.BMP3XX", _u8, 1, readonly=True),
 )
 
-#: Controller enum (fw ``controller.h`` ControllerType).
-CONTROLLER_AUTO, CONTROLLER_PID, CONTROLLER_MELLINGER, CONTROLLER_INDI = 0, 1, 2, 3
+#: Controller enum (fw ``controller.h`` ControllerType): :mod:`cfindi.fw.names`, imported above.
 
 #: Firmware identity answered on platform 13:1 (fw ``platformservice.c``; crtp.h).
 CRTP_PROTOCOL_VERSION = 12
