@@ -80,7 +80,13 @@ def exit_code(report) -> int:
 
 def _cmd(args: argparse.Namespace) -> int:
     from cfindi.mission.spec import load_mission
+    from cfindi.swarm.spec import is_swarm_file
 
+    if is_swarm_file(args.mission):  # one URI cannot fly several vehicles: say what can
+        from cfindi.errors import ConfigError
+
+        raise ConfigError(f"{args.mission} is a swarm mission ([[vehicles]]): fly it with "
+                          f"`cfindi swarm {args.mission}` (each vehicle's URI is in the file)")
     mission = load_mission(args.mission, mode=args.mode)  # refused here (exit 2) before anything is sent
     from cfindi.link.backend import scheme_of
 

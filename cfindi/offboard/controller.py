@@ -36,7 +36,8 @@ from cfindi.link.state import LinkState
 from cfindi.offboard import gcfreeze
 from cfindi.offboard.pacing import PacingConfig, PacingState, pacing_step
 from cfindi.offboard.reference import ReferenceTrack
-from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, land_target,
+from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState,
+                                    external_failsafe, land_target,
                                     limit_command, safety_step)
 from cfindi.offboard.thrust import ThrustMap
 
@@ -197,6 +198,23 @@ class FlightController:
         """Emergency stop: handled at the next tick AND sent now (never waits)."""
         self._estop_req.set()
         self.vehicle.emergency_stop()
+
+    def request_failsafe(self, reason: str, now: float | None = None) -> bool:
+        """Enter the failsafe now from any thread (:func:`~cfindi.offboard.safety.external_failsafe`:
+        HOVER at the estimated position, then LAND, or STOPPED on the ground); the next step
+        sends its setpoint. False (nothing changes) when a failsafe is already active."""
+        with self._step_lock:  # no loop step sees a half-made change
+            if self.safety.mode != Mode.NOMINAL:
+                return False
+            st = self._last
+            t = self._clock() if now is None else now
+            self.safety = external_failsafe(
+                self.safety, t, reason, None if st is None else st.pos,
+                math.nan if st is None else float(st.euler[2]), self.ground_idle, self.safety_cfg)
+            mode = self.safety.mode
+        _log.warning("failsafe: nominal -> %s (%s)", mode.value, reason)
+        self.on_mode.emit(mode)
+        return True
 
     def timing(self) -> np.ndarray:
         """(n, 4) array of the sample-driven steps: Crazyflie time of the sample, host time the

@@ -240,6 +240,28 @@ def safety_step(state: SafetyState, inp: SafetyInputs, cfg: SafetyConfig) -> Saf
     return state
 
 
+def external_failsafe(state: SafetyState, now: float, reason: str,
+                      pos: NDArray[np.float64] | None, yaw: float, on_ground: bool,
+                      cfg: SafetyConfig) -> SafetyState:
+    """A failsafe asked for from outside the loop (e.g. a swarm's separation monitor), from
+    NOMINAL only (any other state is returned unchanged): HOVER at ``pos`` [m NED] pulled inside
+    the fence, heading ``yaw`` [rad NED] (then LAND / STOPPED as every failsafe), or STOPPED
+    when the vehicle is on the ground or its position is unknown. The hold point is the
+    position itself, not the stopping point: a vehicle stopped because another is too close
+    must not be sent further along its path towards it."""
+    if state.mode != Mode.NOMINAL:
+        return state
+    if on_ground or pos is None:
+        return state._to(Mode.STOPPED, now, reason + (" on the ground" if on_ground else
+                                                      " before any position was known"))
+    p = np.asarray(pos, float)
+    if not np.all(np.isfinite(p)):
+        return state._to(Mode.STOPPED, now, reason + " (no finite position)")
+    hold = tuple(float(v) for v in clamp_to_fence(p, cfg))
+    return state._to(Mode.HOVER, now, reason, hold_pos=hold,
+                     hold_yaw=float(yaw) if math.isfinite(yaw) else 0.0)
+
+
 def _hold(state: SafetyState) -> tuple[float, float, float]:
     if state.hold_pos is None:  # SafetyState refuses HOVER/LAND without one: a caller bug
         raise ConfigError(f"no failsafe hold point in mode {state.mode.value}")

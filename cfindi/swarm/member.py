@@ -13,31 +13,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from cfindi.mission.runner import MissionRunner
-from cfindi.offboard.safety import Mode, clamp_to_fence
+from cfindi.offboard.safety import Mode
 
 if TYPE_CHECKING:
     from cfindi.mission.flight import Flight
     from cfindi.swarm.gate import StepGate
     from cfindi.swarm.spec import StepPlan, VehicleSpec
-
-
-def force_failsafe(ctrl, reason: str, now: float) -> bool:
-    """Put a :class:`~cfindi.offboard.controller.FlightController` into its failsafe now: HOVER at
-    its estimated position (then LAND after ``hover_s``, as for link loss), or STOPPED when it
-    is still on the ground. False if it already was in a failsafe."""
-    with ctrl._step_lock:  # the controller's own step lock: no step sees a half-made change
-        if ctrl.safety.mode != Mode.NOMINAL:
-            return False
-        st = ctrl.state
-        if ctrl.ground_idle or st is None:
-            ctrl.safety = ctrl.safety._to(Mode.STOPPED, now, reason)
-        else:
-            hold = clamp_to_fence(np.asarray(st.pos, float), ctrl.safety_cfg)
-            ctrl.safety = ctrl.safety._to(Mode.HOVER, now, reason,
-                                          hold_pos=tuple(float(v) for v in hold))
-        mode = ctrl.safety.mode
-    ctrl.on_mode.emit(mode)
-    return True
 
 
 class MemberRunner(MissionRunner):

@@ -32,7 +32,7 @@ import numpy as np
 from cfindi.errors import ConfigError
 from cfindi.link.events import Signal
 from cfindi.swarm.gate import StepGate
-from cfindi.swarm.member import MemberRunner, force_failsafe
+from cfindi.swarm.member import MemberRunner
 from cfindi.swarm.preflight import check_positions, read_position, shared_budget, vehicle_budget
 from cfindi.swarm.report import SwarmReport
 from cfindi.swarm.spec import SwarmMission
@@ -207,8 +207,8 @@ class SwarmRunner:
                             kind="separation", pair=[a, b], distance_m=d)
                 for m in self.members:
                     if m.flight is not None:
-                        force_failsafe(m.flight.ctrl, f"swarm separation {d:.2f} m "
-                                                      f"({a}/{b})", now)
+                        m.flight.ctrl.request_failsafe(f"swarm separation {d:.2f} m "
+                                                       f"({a}/{b})", now)
                     self.gate.leave(m.name)
         if self._tripped:
             return

@@ -55,3 +55,11 @@ def test_mock_start_positions_from_a_swarm_file_and_from_start_options():
         _starts(argparse.Namespace(mission=None, start=["1,2"], count=1))
     with pytest.raises(ConfigError, match="--count 3"):
         _starts(argparse.Namespace(mission=None, start=["0,0,0"], count=3))
+
+
+def test_fly_refuses_a_swarm_file_and_names_cfindi_swarm(capsys):
+    """`cfindi fly` takes one URI: a [[vehicles]] file is refused (exit 2) before any link
+    opens (the URI here does not exist), with the command that flies it."""
+    assert main(["fly", PAIR, "--uri", f"udp://127.0.0.1:{_closed_port()}"]) == 2
+    err = capsys.readouterr().err
+    assert "swarm mission" in err and f"cfindi swarm {PAIR}" in err
