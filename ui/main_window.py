@@ -28,6 +28,7 @@ DOCKS: tuple[tuple[str, str, str, str], ...] = (
     ("cfindi.ui.panels.tune", "TunePanel", "Tune", "left"),
     ("cfindi.ui.panels.recording", "RecordingPanel", "Log recording", "bottom"),
     ("cfindi.ui.panels.params_all", "ParamsPanel", "Parameters, log blocks", "left"),
+    ("cfindi.ui.panels.swarm", "SwarmPanel", "Swarm", "left"),
 )
 
 DEFAULT_PLOTS: tuple[tuple[str, ...], ...] = (

@@ -76,17 +76,37 @@ class SwarmRunner:
         self._handled: set[str] = set()
         self._t0 = clock()
         self._vehicles: dict = {}
+        self.landing: set[str] = set()  #: vehicles asked to land (land all / land one)
 
     # -- control (any thread) -----------------------------------------------------------------
     def cancel(self) -> None:
         """Land all: every vehicle skips its remaining steps and lands."""
         self._cancel.set()
+        self.landing.update(s.name for s in self.swarm.vehicles)
         for m in list(self.members):
             m.cancel()
         self.gate.wake()
 
-    def emergency_stop(self) -> None:
-        """Motors off on every vehicle now (latched)."""
+    def land(self, name: str) -> None:
+        """Land vehicle ``name`` only (its remaining steps are skipped; nobody waits for it at
+        a barrier any more; the others fly on)."""
+        m = self._member(name)
+        self.landing.add(name)
+        if m is not None:
+            m.cancel()
+            self.gate.leave(name)
+
+    def emergency_stop(self, name: str | None = None) -> None:
+        """Motors off now (latched) on every vehicle, or on vehicle ``name`` only (which then
+        counts as a vehicle in its own failsafe: the others hold, then land)."""
+        if name is not None:
+            m = self._member(name)
+            if m is not None:
+                m.emergency_stop()
+                self.gate.leave(name)
+            elif name in self._vehicles:  # still connecting / in preflight
+                self._vehicles[name].emergency_stop()
+            return
         self._estop.set()
         self._cancel.set()
         for m in list(self.members):
@@ -95,6 +115,11 @@ class SwarmRunner:
             for v in list(self._vehicles.values()):
                 v.emergency_stop()
         self.gate.wake()
+
+    def _member(self, name: str) -> MemberRunner | None:
+        if name not in {s.name for s in self.swarm.vehicles}:
+            raise ConfigError(f"no vehicle {name!r} in swarm {self.swarm.name}")
+        return next((m for m in list(self.members) if m.name == name), None)
 
     def _say(self, text: str) -> None:
         self.progress.emit("swarm", text)
@@ -181,6 +206,8 @@ class SwarmRunner:
                              vehicle=self._vehicles[s.name], mode=self.mode, out_dir=out,
                              clock=self.clock)
             m.progress.connect(lambda p, n=s.name: self.progress.emit(n, p))
+            if s.name in self.landing:  # asked to land before its flight began
+                m.cancel()
             self.members.append(m)
         if self._cancel.is_set():
             return
@@ -232,7 +259,7 @@ class SwarmRunner:
         st = [m.report.status for m in self.members]
         if self._estop.is_set() or self._tripped or "aborted" in st:
             return "aborted"
-        if self._cancel.is_set():
+        if self._cancel.is_set() or "cancelled" in st:  # land all / one vehicle landed
             return "cancelled"
         return "completed" if all(s == "completed" for s in st) else "aborted"
 
