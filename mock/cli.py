@@ -33,6 +33,9 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--group-size", type=int, default=0, metavar="G",
                    help="run the instances in processes of G vehicles each, one shared world "
                         "(0: all in this process; ~10 %% of a core per vehicle, docs/swarm.md)")
+    p.add_argument("--radio-budget", type=float, metavar="PPS",
+                   help="the instances are Crazyflies on ONE Crazyradio doing PPS exchanges/s in "
+                        "total (radio link model, shared; docs/swarm.md); one process only")
     p.add_argument("--world-shm", help=argparse.SUPPRESS)  # a group of --group-size: the world
     p.add_argument("--world-size", type=int, default=0, help=argparse.SUPPRESS)
     p.add_argument("--world-first", type=int, default=0, help=argparse.SUPPRESS)
@@ -124,7 +127,13 @@ def run_mock(args: argparse.Namespace) -> int:
     from cfindi.warmup import ensure_kernels
 
     ensure_kernels("mock")  # before the first instance serves its link
+    budget = getattr(args, "radio_budget", None)
+    if budget is not None and not (math.isfinite(budget) and budget > 0):
+        raise ConfigError(f"--radio-budget {budget:g}: packets per second must be > 0")
     if 0 < args.group_size < args.count:
+        if budget is not None:
+            raise ConfigError("--radio-budget: the vehicles of one radio run in one process "
+                              "(leave out --group-size)")
         from cfindi import frames
         from cfindi.mock.cli_groups import run_groups
 
@@ -143,7 +152,7 @@ def run_mock(args: argparse.Namespace) -> int:
             speed=args.speed, faults=faults, vehicle=args.vehicle, seed=args.seed,
             controller=args.controller, noise=args.noise, require_arming=args.require_arming,
             flow_deck=not args.no_flow_deck, usdlog=args.usdlog, world=world,
-            world_first=args.world_first)
+            world_first=args.world_first, radio_budget=budget)
         for m in mocks:
             print(m.uri, flush=True)
         stop = threading.Event()
@@ -161,6 +170,9 @@ def run_mock(args: argparse.Namespace) -> int:
             rec = mocks[0].world.min_separation
             print(f"shared world: true minimum separation {rec.distance:.3f} m between instances "
                   f"{rec.pair[0]} and {rec.pair[1]} at t = {rec.t:.2f} s", file=sys.stderr)
+        if budget is not None:
+            ex = sum(m.server.faults.radio.stats["exchanges"] for m in mocks)
+            print(f"shared radio: {ex} exchanges of {budget:g}/s budget", file=sys.stderr)
         for m in mocks:
             srv = m.server
             print(f"{m.uri}: rx {srv.rx_count} tx {srv.tx_count} datagrams, "

@@ -22,7 +22,7 @@ import time
 from dataclasses import dataclass, fields
 
 from cfindi.errors import ConfigError
-from cfindi.mock.radio import RadioLink
+from cfindi.mock.radio import RadioLink, SharedRadio
 
 
 LINK_MODELS = ("raw", "radio")
@@ -57,8 +57,11 @@ class FaultConfig:
 class Faults:
     """Applies a :class:`FaultConfig`; owns the delay queue of outgoing datagrams."""
 
-    def __init__(self, config: FaultConfig | None = None, seed: int = 0) -> None:
+    def __init__(self, config: FaultConfig | None = None, seed: int = 0,
+                 shared_radio: SharedRadio | None = None) -> None:
         self.config = (config or FaultConfig()).validate()
+        #: the Crazyradio this vehicle shares with others (its link is then always "radio")
+        self.shared_radio = shared_radio
         self._rng = random.Random(seed ^ 0x5EED)
         self._queue: list[tuple[float, int, bytes, tuple]] = []
         self._seq = 0
@@ -71,11 +74,11 @@ class Faults:
 
     def _apply_link(self) -> None:
         c = self.config
-        if c.link != "radio":
+        if c.link != "radio" and self.shared_radio is None:
             self.radio = None
             return
         if self.radio is None:
-            self.radio = RadioLink(seed=self._seed)
+            self.radio = RadioLink(seed=self._seed, shared=self.shared_radio)
         self.radio.configure(c.loss_in, c.loss_out, c.latency_ms * 1e-3, c.jitter_ms * 1e-3)
 
     def update(self, **changes: float) -> None:

@@ -10,6 +10,7 @@ from cfindi.errors import ConfigError
 from cfindi.mock.clock import SimClock
 from cfindi.mock.core import Core
 from cfindi.mock.faults import FaultConfig, Faults
+from cfindi.mock.radio import SharedRadio
 from cfindi.mock.server import MockServer
 from cfindi.mock.vehicle import VehicleOptions
 from cfindi.mock.world import World
@@ -25,7 +26,8 @@ class MockCrazyflie:
     ``faults``: a :class:`FaultConfig` (changeable later via :meth:`set_faults`).
     ``persist``: JSON file of the persistent-param store (None = in memory).
     ``world``/``world_index``: a shared :class:`cfindi.mock.world.World` this vehicle reports its truth
-    to (see :func:`start_many`).
+    to (see :func:`start_many`). ``shared_radio``: the :class:`cfindi.mock.radio.SharedRadio`
+    this vehicle's link shares with others (its link model is then the radio's).
     Extra keyword arguments go to :class:`VehicleOptions` (vehicle, seed, start, controller,
     noise, require_arming, battery_soc).
     """
@@ -33,7 +35,7 @@ class MockCrazyflie:
     def __init__(self, port: int = 19850, host: str = "127.0.0.1", speed: str | float = "realtime",
                  faults: FaultConfig | None = None, persist: str | None = None,
                  autostart: bool = True, world: World | None = None, world_index: int = 0,
-                 **vehicle_options: Any) -> None:
+                 shared_radio: SharedRadio | None = None, **vehicle_options: Any) -> None:
         opts = VehicleOptions(**vehicle_options)
         self.core = Core(opts, persist)
         self.world = world
@@ -41,7 +43,7 @@ class MockCrazyflie:
             self.core.vehicle.world, self.core.vehicle.world_index = world, world_index
             world.place(world_index, self.core.vehicle.x[0, 0:3])
         self.server = MockServer(self.core, host, port, SimClock(speed),
-                                 Faults(faults, seed=opts.seed))
+                                 Faults(faults, seed=opts.seed, shared_radio=shared_radio))
         if autostart:
             self.server.start()
 
@@ -108,7 +110,8 @@ def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
                spacing: float = 0.5, persist: str | None = None,
                starts: Sequence[Sequence[float]] | None = None, shared_world: bool = True,
                world: World | None = None, world_first: int = 0,
-               usdlog: str | None = None, **kwargs: Any) -> list[MockCrazyflie]:
+               usdlog: str | None = None, radio_budget: float | None = None,
+               **kwargs: Any) -> list[MockCrazyflie]:
     """``count`` instances on consecutive ports (or ephemeral ones if base_port == 0), placed
     ``spacing`` m apart along x, or at ``starts`` (one firmware-world ENU position [m] per
     instance). With ``shared_world`` (default) they share one :class:`cfindi.mock.world.World`
@@ -116,7 +119,9 @@ def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
     ``sim.minSep``); ``world``/``world_first``: join an existing (e.g. shared-memory) world as
     its vehicles ``world_first``.. instead. Seeds are ``seed + i``; with ``persist`` the
     persistent-param store of instance i is ``persist`` (one instance) or ``persist.i``;
-    likewise the micro-SD log file ``usdlog``."""
+    likewise the micro-SD log file ``usdlog``. ``radio_budget`` [packets/s]: all instances are
+    Crazyflies on ONE Crazyradio that does that many exchanges per second in total
+    (:class:`cfindi.mock.radio.SharedRadio`; each link uses the radio link model)."""
     seed = kwargs.pop("seed", 0)
     if starts is not None:
         pts = np.asarray(starts, dtype=float)
@@ -127,6 +132,7 @@ def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
         place = [(i * spacing, 0.0, 0.0) for i in range(count)]
     if world is None and shared_world:
         world, world_first = World(count), 0
+    radio = None if radio_budget is None else SharedRadio(radio_budget)
     out: list[MockCrazyflie] = []
     try:
         for i in range(count):
@@ -135,7 +141,7 @@ def start_many(count: int, base_port: int = 19850, host: str = "127.0.0.1",
             out.append(MockCrazyflie(port=base_port + i if base_port else 0, host=host,
                                      seed=seed + i, start=place[i], persist=store,
                                      usdlog=usd, world=world, world_index=world_first + i,
-                                     **kwargs))
+                                     shared_radio=radio, **kwargs))
     except Exception:
         for m in out:
             m.stop()

@@ -2,9 +2,12 @@
 
 Several Crazyflies on one Crazyradio (``radio://0/80/2M/E7E7E7E701``, ``...02``: same dongle,
 one channel, different addresses) share it: the dongle talks to one address at a time and a
-vehicle's downlink only rides on the acks of its own uplink packets, so the radio's downlink
-planning figure (:data:`cfindi.link.planner.DOWNLINK_BUDGET`, packets/s) is shared by all of
-its vehicles. Each UDP mock has a link of its own.
+vehicle's downlink only rides on the acks of its own uplink packets (cflib 0.1.34
+``radiodriver.py``: one ``_SharedRadio`` thread per dongle serialises every link's
+``send_packet``, each link waits for its ack). So the radio's planning figure
+(:data:`cfindi.link.planner.DOWNLINK_BUDGET`, packets/s) bounds the EXCHANGES of all of its
+vehicles: each vehicle needs max(uplink, downlink) of them per second. Each UDP mock has a link
+of its own (``cfindi mock --radio-budget`` models a shared radio in the mock).
 """
 from __future__ import annotations
 
@@ -40,11 +43,16 @@ class SharedBudget:
     def lines(self) -> list[str]:
         out = []
         for link, v in self.links.items():
-            share = "shared by " if len(v["vehicles"]) > 1 else ""
+            n = len(v["vehicles"])
+            share = "shared by " if n > 1 else ""
             out.append(f"link {link} ({share}{', '.join(v['vehicles'])}): downlink "
                        f"{v['downlink_packets_per_s']:.0f} of {v['budget_packets_per_s']:.0f} "
                        f"pkt/s, uplink {v['uplink_packets_per_s']:.0f} pkt/s"
-                       + ("" if v["ok"] else "  OVER BUDGET"))
+                       + (f", exchanges {v['exchanges_per_s']:.0f} of "
+                          f"{v['budget_packets_per_s']:.0f}/s "
+                          f"({v['budget_packets_per_s'] / n:.0f}/s per vehicle)" if n > 1 else "")
+                       + ("" if v["ok"] else "  OVER BUDGET: lower telemetry_rate_hz or use "
+                                             "another radio"))
         return out
 
 
@@ -59,8 +67,12 @@ def shared_budget(vehicles: dict[str, tuple[str, dict]]) -> SharedBudget:
         e["vehicles"].append(name)
         e["downlink_packets_per_s"] += b["downlink_packets_per_s"]
         e["uplink_packets_per_s"] += b["uplink_packets_per_s"]
+        # an exchange is one vehicle's: one uplink packet (or null poll) + its ack, which
+        # carries at most one downlink packet of THAT vehicle
+        e["exchanges_per_s"] = e.get("exchanges_per_s", 0.0) + max(
+            b["downlink_packets_per_s"], b["uplink_packets_per_s"])
     for e in links.values():
-        e["ok"] = e["downlink_packets_per_s"] <= e["budget_packets_per_s"]
+        e["ok"] = e["exchanges_per_s"] <= e["budget_packets_per_s"]
     return SharedBudget(links)
 
 

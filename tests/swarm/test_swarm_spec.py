@@ -93,6 +93,15 @@ def test_vehicles_on_one_radio_share_its_budget():
     three = shared_budget({n: (f"radio://0/80/2M/E7E7E7E70{i}", per) for i, n in enumerate("abc")})
     line = three.lines()[0]
     assert not three.ok and "OVER BUDGET" in line and "shared by a, b, c" in line
+    assert "exchanges 630 of 500/s (167/s per vehicle)" in line
+    # the uplink counts too: every exchange is one vehicle's packet and ack
+    up = {"downlink_packets_per_s": 100.0, "uplink_packets_per_s": 300.0}
+    two = shared_budget({n: (f"radio://0/80/2M/E7E7E7E70{i}", up) for i, n in enumerate("ab")})
+    r = two.links["radio://0"]
+    assert r["downlink_packets_per_s"] == 200.0 and r["exchanges_per_s"] == 600.0
+    assert not two.ok and "OVER BUDGET" in two.lines()[0]
+    solo = shared_budget({"a": ("udp://127.0.0.1:1", up)})  # a mock: a link of its own
+    assert solo.ok and "exchanges" not in solo.lines()[0]
 
 
 def test_preflight_positions_and_closest_pair():
