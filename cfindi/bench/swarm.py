@@ -35,6 +35,41 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--swarm-hover", type=float, default=5.0, help="hover time per run [s]")
     p.add_argument("--swarm-mocks-per-process", type=int, default=4,
                    help="mock vehicles per mock process (one shared-memory world for all)")
+    p.add_argument("--swarm-budget-s", type=float, default=0.0,
+                   help="wall-time budget of the whole bench [s]: a run that would not fit is "
+                        "skipped and reported as such (default 900, --quick 240)")
+
+
+def run_estimate_s(n: int, hover_s: float) -> float:
+    """Rough wall time of one run [s]: mock start, connect + preflight, take-off, hover,
+    landing and the per-vehicle start-up (an upper planning figure on a loaded 2-core host)."""
+    return 20.0 + hover_s + 6.5 + 2.5 * n
+
+
+def largest_passing(runs: list[dict], mode: str, key: str) -> int:
+    """Largest N of ``mode`` that passed ``key`` with every smaller tested N passing too
+    (0: the smallest failed or nothing ran; a skipped or failed size ends the sequence)."""
+    best = 0
+    for r in sorted((r for r in runs if r["mode"] == mode), key=lambda r: r["n"]):
+        if not r.get(key):
+            break
+        best = r["n"]
+    return best
+
+
+def summary(runs: list[dict]) -> dict:
+    """Per layout, per N: the worst vehicle's figures (raw / excluding machine stalls) and the
+    CPU per vehicle — how they grow with N."""
+    keys = ("min_rate_hz", "worst_host_added_jitter_p99_ms",
+            "worst_host_added_jitter_p99_ms_excluding_machine_stalls", "worst_latency_p99_ms",
+            "worst_latency_p99_ms_excluding_machine_stalls", "ground_cpu_per_vehicle_pct",
+            "mock_cpu_per_vehicle_pct", "pass_raw", "pass_excluding_machine_stalls")
+    out: dict = {}
+    for r in runs:
+        row = {k: r.get(k) for k in keys} if "error" not in r and "skipped" not in r else {
+            "error": r.get("error") or r.get("skipped")}
+        out.setdefault(r["mode"], {})[str(r["n"])] = row
+    return out
 
 
 def grid_ned(n: int, spacing: float = 0.6) -> list[tuple[float, float, float]]:
@@ -211,10 +246,19 @@ def run(args: argparse.Namespace) -> dict:
     modes = [m.strip() for m in str(getattr(args, "swarm_modes", "threads,processes")).split(",")]
     hover = 3.0 if getattr(args, "quick", False) else float(getattr(args, "swarm_hover", 5.0))
     per = max(1, int(getattr(args, "swarm_mocks_per_process", 4)))
+    budget = float(getattr(args, "swarm_budget_s", 0.0) or 0.0) or (
+        240.0 if getattr(args, "quick", False) else 900.0)
     load0 = os.getloadavg()
     runs = []
+    t_start = time.monotonic()
     for n in ns:
         for mode in modes:
+            left = budget - (time.monotonic() - t_start)
+            if run_estimate_s(n, hover) > left:  # bounded: the calm-machine run stays short
+                runs.append({"n": n, "mode": mode, "skipped": f"time budget: ~"
+                             f"{run_estimate_s(n, hover):.0f} s needed, {left:.0f} s left of "
+                             f"{budget:g} s (--swarm-budget-s)"})
+                continue
             try:
                 runs.append(run_one(n, mode, hover, per))
             except Exception as exc:  # noqa: BLE001 - one failed size keeps the others
@@ -224,12 +268,12 @@ def run(args: argparse.Namespace) -> dict:
                 "worst_host_added_jitter_p99_ms", "worst_latency_p99_ms",
                 "worst_latency_p99_ms_excluding_machine_stalls",
                 "ground_cpu_per_vehicle_pct", "error")}), file=sys.stderr, flush=True)
-    largest = {}
-    for mode in modes:
-        for key in ("pass_raw", "pass_excluding_machine_stalls"):
-            ok = [r["n"] for r in runs if r["mode"] == mode and r.get(key)]
-            largest.setdefault(mode, {})[key] = max(ok) if ok else 0
+    largest = {mode: {key: largest_passing(runs, mode, key)
+                      for key in ("pass_raw", "pass_excluding_machine_stalls")}
+               for mode in modes}
     return {"targets": {**TARGETS, "n": ">= 8"}, "hover_s": hover, "largest_n": largest,
+            "summary": summary(runs), "budget_s": budget,
+            "wall_s": round(time.monotonic() - t_start, 1),
             "load_average_before": [round(x, 2) for x in load0],
             "load_average_after": [round(x, 2) for x in os.getloadavg()],
             "cpus": os.cpu_count(), "runs": runs,

@@ -44,3 +44,39 @@ def test_vehicle_verdict_uses_host_added_jitter_latency_and_rate():
     rows, sends = _timing(500, np.full(500, 0.5), 1.5)
     slow = _vehicle({"timing": rows, "loop": {"rate_hz": 100.0}, "status": "completed"}, sends, [])
     assert not slow["pass_raw"] and slow["latency_p99_ms"] > 1.0
+
+
+def test_largest_n_needs_every_smaller_size_to_pass_and_skips_are_failures():
+    from cfindi.bench.swarm import largest_passing, summary
+
+    runs = [{"n": 1, "mode": "threads", "pass_raw": True},
+            {"n": 2, "mode": "threads", "pass_raw": True},
+            {"n": 4, "mode": "threads", "pass_raw": False},
+            {"n": 8, "mode": "threads", "pass_raw": True},  # a lucky run after a failure
+            {"n": 1, "mode": "processes", "pass_raw": False},
+            {"n": 2, "mode": "processes", "pass_raw": True},
+            {"n": 4, "mode": "processes", "skipped": "time budget"}]
+    assert largest_passing(runs, "threads", "pass_raw") == 2
+    assert largest_passing(runs, "processes", "pass_raw") == 0
+    assert largest_passing(runs, "threads", "pass_excluding_machine_stalls") == 0
+    s = summary(runs)
+    assert s["processes"]["4"] == {"error": "time budget"}
+    assert s["threads"]["2"]["pass_raw"] is True
+
+
+def test_the_bench_is_bounded_by_its_time_budget(capsys):
+    """A budget too small for any run: every run is skipped at once, with the numbers."""
+    import argparse
+    import time
+
+    from cfindi.bench.swarm import run, run_estimate_s
+
+    t0 = time.monotonic()
+    out = run(argparse.Namespace(swarm_n="1,8", swarm_modes="threads,processes",
+                                 swarm_hover=5.0, swarm_mocks_per_process=4,
+                                 swarm_budget_s=run_estimate_s(1, 5.0) - 1.0))
+    assert time.monotonic() - t0 < 5.0
+    assert [r["n"] for r in out["runs"]] == [1, 1, 8, 8]
+    assert all("time budget" in r["skipped"] for r in out["runs"])
+    assert out["largest_n"] == {m: {"pass_raw": 0, "pass_excluding_machine_stalls": 0}
+                                for m in ("threads", "processes")}
