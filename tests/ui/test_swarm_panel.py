@@ -116,6 +116,25 @@ def _recorded(rep):
     return motors, log.series(N.SIM_POS[2])[1]
 
 
+def _after(uris: list[str]) -> list[tuple[list[float], float]]:
+    """Connect again after the swarm closed its links (real cflib): each vehicle's motor
+    commands and true altitude [m] (``motor.m*``, ``sim.z`` telemetry) as the mock reports
+    them now."""
+    from cfindi.link import Vehicle
+
+    out = []
+    for uri in uris:
+        v = Vehicle(uri, cache_dir=False).connect(15.0)
+        try:
+            st = v.telemetry.subscribe(list(N.MOTOR) + [N.SIM_POS[2]], 20.0)
+            s = st.wait_next(0, 5.0)
+            assert s is not None, uri
+            out.append(([float(s.values[n]) for n in N.MOTOR], float(s.values[N.SIM_POS[2]])))
+        finally:
+            v.close()
+    return out
+
+
 def _true_altitude(panel, name: str) -> float:
     """The newest recorded true altitude [m] of ``name`` (the mock's ``sim.z`` telemetry)."""
     m = next(m for m in panel.runner.members if m.name == name)
@@ -141,9 +160,10 @@ def test_land_selected_then_land_all(qtbot, three):
         r = rep.vehicles[name]
         assert r.status == "cancelled" and not r.failsafe_events, r.lines()
         motors, z = _recorded(r)
-        assert np.nanmax(z) > 0.3 and np.all(z[-3:] < 0.05), (name, z[-3:])  # up, then down
-        assert np.max(motors) > 10000 and np.all(motors[-3:] == 0), (name, motors[-3:])
+        assert np.nanmax(z) > 0.3 and np.max(motors) > 10000, name  # it flew
     assert panel.run_btn.isEnabled() and "cancelled" in panel.result_lbl.text()
+    for name, (motors, z) in zip(NAMES, _after(uris)):  # landed: on the ground, motors off
+        assert motors == [0.0] * 4 and z < 0.05, (name, motors, z)
 
 
 def test_emergency_stop_all_stops_every_motor(qtbot, three):
@@ -157,6 +177,8 @@ def test_emergency_stop_all_stops_every_motor(qtbot, three):
     for name in NAMES:
         r = rep.vehicles[name]
         assert [e[1] for e in r.failsafe_events][-1:] == ["estop"], r.failsafe_events
-        motors, z = _recorded(r)
-        assert np.max(motors) > 10000 and np.all(motors[-3:] == 0), (name, motors[-3:])
+        motors, _ = _recorded(r)
+        assert np.max(motors) > 10000, name  # they were flying
     assert [panel.table.item(i, 2).text() for i in range(3)] == ["estop"] * 3
+    for name, (motors, z) in zip(NAMES, _after(uris)):  # latched: motors off, fallen
+        assert motors == [0.0] * 4 and z < 0.05, (name, motors, z)
