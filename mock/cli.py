@@ -124,16 +124,16 @@ def run_mock(args: argparse.Namespace) -> int:
         raise ConfigError("--speed stepped is for in-process tests (MockCrazyflie.advance)")
     faults = FaultConfig(args.loss_in, args.loss_out, args.latency_ms, args.jitter_ms,
                          args.dup_in, args.dup_out, link=link_model(args)).validate()
-    from cfindi.warmup import ensure_kernels
-
-    ensure_kernels("mock")  # before the first instance serves its link
     budget = getattr(args, "radio_budget", None)
     if budget is not None and not (math.isfinite(budget) and budget > 0):
         raise ConfigError(f"--radio-budget {budget:g}: packets per second must be > 0")
+    if budget is not None and 0 < args.group_size < args.count:
+        raise ConfigError("--radio-budget: the vehicles of one radio run in one process "
+                          "(leave out --group-size)")
+    from cfindi.warmup import ensure_kernels
+
+    ensure_kernels("mock")  # before the first instance serves its link
     if 0 < args.group_size < args.count:
-        if budget is not None:
-            raise ConfigError("--radio-budget: the vehicles of one radio run in one process "
-                              "(leave out --group-size)")
         from cfindi import frames
         from cfindi.mock.cli_groups import run_groups
 

@@ -103,3 +103,23 @@ def test_telemetry_over_cflib_is_capped_by_the_shared_radio():
             errors = m.errors
             m.stop()
             assert not errors, errors[0]
+
+
+def test_cfindi_mock_radio_budget_option():
+    """`cfindi mock --count 2 --radio-budget PPS` serves both on one radio and says so at exit;
+    a bad budget and a budget across processes (--group-size) are refused (exit 2)."""
+    import os
+    import subprocess
+    import sys
+
+    from cfindi.cli.main import main
+
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    out = subprocess.run([sys.executable, "-m", "cfindi.cli.main", "mock", "--port", "0",
+                          "--count", "2", "--radio-budget", "800", "--duration", "0.5"],
+                         capture_output=True, text=True, timeout=90, env=env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert len([ln for ln in out.stdout.splitlines() if ln.startswith("udp://")]) == 2
+    assert "of 800/s budget" in out.stderr
+    assert main(["mock", "--count", "2", "--radio-budget", "0"]) == 2
+    assert main(["mock", "--count", "4", "--group-size", "2", "--radio-budget", "500"]) == 2

@@ -111,3 +111,24 @@ def test_preflight_positions_and_closest_pair():
     assert any("from its start" in b for b in bad) and any("apart" in b for b in bad)
     d, a, b = closest_pair({**est, "c": np.array([0.0, 0.4, 0.0])})
     assert (a, b) == ("b", "c") and d == pytest.approx(np.hypot(0.05, 0.1))
+
+
+def test_status_board_before_the_flight_and_one_vehicle_commands():
+    """Nothing connected yet: every vehicle "waiting" with no position; the swarm's own
+    messages are collected; per-vehicle commands name only the swarm's vehicles."""
+    from cfindi.swarm import SwarmRunner
+    from cfindi.swarm.live import StatusBoard
+
+    run = SwarmRunner(load_swarm_mission(PAIR))
+    board = StatusBoard(run)
+    run.progress.emit("swarm", "connecting 2 vehicle(s)")
+    snap = board.snapshot()
+    assert [(s.name, s.phase, s.mode, s.pos_ned) for s in snap] == [
+        ("a", "waiting", "", None), ("b", "waiting", "", None)]
+    assert board.swarm_lines == ["connecting 2 vehicle(s)"]
+    with pytest.raises(ConfigError, match="no vehicle 'zz'"):
+        run.land("zz")
+    with pytest.raises(ConfigError, match="no vehicle 'zz'"):
+        run.emergency_stop("zz")
+    run.land("b")  # before its flight: remembered, its runner is cancelled when created
+    assert run.landing == {"b"}
