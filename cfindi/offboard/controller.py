@@ -200,9 +200,9 @@ class FlightController:
         self.vehicle.emergency_stop()
 
     def request_failsafe(self, reason: str, now: float | None = None) -> bool:
-        """Enter the failsafe now from any thread (:func:`~cfindi.offboard.safety.external_failsafe`:
-        HOVER at the estimated position, then LAND, or STOPPED on the ground); the next step
-        sends its setpoint. False (nothing changes) when a failsafe is already active."""
+        """Enter the failsafe now, from any thread: HOVER at the estimated position, then LAND,
+        or STOPPED on the ground (:func:`cfindi.offboard.safety.external_failsafe`); the next
+        step sends its setpoint. False (nothing changes) when a failsafe is already active."""
         with self._step_lock:  # no loop step sees a half-made change
             if self.safety.mode != Mode.NOMINAL:
                 return False

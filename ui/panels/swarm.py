@@ -138,8 +138,8 @@ class SwarmPanel(QtWidgets.QWidget):
             self.ctx.bridge.log("swarm: EMERGENCY STOP ALL")
 
     def _selected(self, act, what: str) -> list[str]:
-        names = [self.table.item(i.row(), 0).text() for i in self.table.selectionModel().selectedRows()
-                 if self.table.item(i.row(), 0) is not None]
+        rows = [i.row() for i in self.table.selectionModel().selectedRows()]
+        names = [self.table.item(r, 0).text() for r in rows if self.table.item(r, 0) is not None]
         if self.runner is not None:
             for n in names:
                 act(self.runner, n)
