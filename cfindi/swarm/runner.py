@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cfindi.errors import ConfigError
+from cfindi.errors import ConfigError, LinkError
 from cfindi.link.events import Signal
 from cfindi.swarm.gate import StepGate
 from cfindi.swarm.member import MemberRunner
@@ -77,6 +77,7 @@ class SwarmRunner:
         self._t0 = clock()
         self._vehicles: dict = {}
         self.landing: set[str] = set()  #: vehicles asked to land (land all / land one)
+        self.estopped: set[str] = set()  #: vehicles emergency-stopped one by one
 
     # -- control (any thread) -----------------------------------------------------------------
     def cancel(self) -> None:
@@ -101,6 +102,7 @@ class SwarmRunner:
         counts as a vehicle in its own failsafe: the others hold, then land)."""
         if name is not None:
             m = self._member(name)
+            self.estopped.add(name)
             if m is not None:
                 m.emergency_stop()
                 self.gate.leave(name)
@@ -142,16 +144,25 @@ class SwarmRunner:
         except ConfigError as exc:
             rep.status, rep.reason = "refused", str(exc)
             self._say(f"refused: {exc}")
+        except LinkError as exc:
+            if self.members:  # the members fly: they handle their own links; land all
+                self._error(exc)
+            else:  # a link lost while connecting / in preflight: nothing was flown
+                rep.status, rep.reason = "refused", f"nothing flown: {exc}"
+                self._say(f"refused: {rep.reason}")
         except Exception as exc:  # noqa: BLE001 - the report says it; every vehicle lands
-            rep.status, rep.reason = "error", f"{type(exc).__name__}: {exc}"
-            _log.exception("swarm error")
-            self.cancel()
-            for m in self.members:
-                m.join(60.0)
+            self._error(exc)
         finally:
             rep.duration_s = self.clock() - self._t0
             self._finish()
         return rep
+
+    def _error(self, exc: Exception) -> None:
+        self.report.status, self.report.reason = "error", f"{type(exc).__name__}: {exc}"
+        _log.error("swarm error", exc_info=exc)
+        self.cancel()
+        for m in self.members:
+            m.join(60.0)
 
     def _connect_all(self) -> None:
         from cfindi.link.vehicle import Vehicle
@@ -257,7 +268,7 @@ class SwarmRunner:
 
     def _overall(self) -> str:
         st = [m.report.status for m in self.members]
-        if self._estop.is_set() or self._tripped or "aborted" in st:
+        if self._estop.is_set() or self._tripped or self.estopped or "aborted" in st:
             return "aborted"
         if self._cancel.is_set() or "cancelled" in st:  # land all / one vehicle landed
             return "cancelled"

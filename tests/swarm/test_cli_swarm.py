@@ -63,3 +63,23 @@ def test_fly_refuses_a_swarm_file_and_names_cfindi_swarm(capsys):
     assert main(["fly", PAIR, "--uri", f"udp://127.0.0.1:{_closed_port()}"]) == 2
     err = capsys.readouterr().err
     assert "swarm mission" in err and f"cfindi swarm {PAIR}" in err
+
+
+def test_a_link_lost_in_preflight_refuses_the_swarm_nothing_flown(world_mocks, tmp_path):
+    """Regression: a vehicle whose link died between connect and the preflight's position
+    read ended the swarm as "error" (LinkError traceback); it is a refusal (nothing flown)."""
+    from cfindi.swarm import SwarmRunner, load_swarm_mission
+
+    sm = load_swarm_mission(PAIR)
+    mocks = world_mocks(sm)
+    run = SwarmRunner(sm, uris=[m.uri for m in mocks], out_dir=tmp_path)
+    seen = []
+
+    def on(name, p):  # the budget lines come after every connect, before the position reads
+        if isinstance(p, str) and p.startswith("link ") and not seen:
+            seen.append(p)
+            mocks[1].stop()  # b's mock goes away: its link is lost
+    run.progress.connect(on)
+    rep = run.run()
+    assert rep.status == "refused" and "nothing flown" in rep.reason, rep.lines()
+    assert rep.vehicles == {} or all(r.status != "completed" for r in rep.vehicles.values())

@@ -20,7 +20,6 @@ from cfindi import frames
 from cfindi.fw import link_names as N
 from cfindi.logs import read_log
 from cfindi.swarm import swarm_from_dict
-from tests.mission.conftest import TEST_STALE_S
 from tests.ui.conftest import wait_for
 
 logging.getLogger("cflib").setLevel(logging.CRITICAL)
@@ -28,9 +27,13 @@ pytestmark = pytest.mark.realtime  # SwarmRunner paces its monitor on wall time
 LEFT = QtCore.Qt.MouseButton.LeftButton
 NAMES = ("a", "b", "c")
 ROOT = Path(__file__).resolve().parents[2]
+#: this process hosts Qt and three flight loops on a shared 2-core VM: whole-process pauses of
+#: ~0.45 s were seen under load (all three vehicles "stale" at once); the panel is tested here,
+#: the stale-data failsafe in tests/offboard and tests/swarm
+STALE_S = 1.0
 
 
-def _swarm():
+def _swarm(**head):
     vehicles = [{"name": n, "uri": f"udp://x:{i + 1}", "start_ned": [0.0, 0.8 * (i - 1), 0.0],
                  "mode": "offboard" if n == "b" else "onboard"} for i, n in enumerate(NAMES)]
     steps = [{"type": "arm"}, {"type": "takeoff", "height": 0.4, "duration": 1.0, "hold": 0.5},
@@ -38,7 +41,7 @@ def _swarm():
              {"type": "land", "duration": 1.0}]
     return swarm_from_dict({"mission": {
         "name": "gui3", "mode": "onboard", "gains": "firmware_like", "min_separation": 0.3,
-        "safety": {"stale_s": TEST_STALE_S}, "log": list(N.MOTOR)},
+        "safety": {"stale_s": STALE_S}, "log": list(N.MOTOR), **head},
         "vehicles": vehicles, "steps": steps})
 
 
@@ -69,9 +72,10 @@ def _mock_process(starts_enu, seed: int = 1):
 
 
 @pytest.fixture
-def three(window):
-    """(window, swarm panel, swarm mission, URIs): 3 mocks at the file's starts, one world."""
-    sm = _swarm()
+def three(window, request):
+    """(window, swarm panel, swarm mission, URIs): 3 mocks at the file's starts, one world
+    (``@pytest.mark.parametrize("three", [{...}], indirect=True)``: mission head keys)."""
+    sm = _swarm(**getattr(request, "param", {}))
     proc, uris = _mock_process([tuple(float(c) for c in frames.ned_to_enu(v.start_ned))
                                 for v in sm.vehicles])
     try:
@@ -91,9 +95,10 @@ def three(window):
 
 def _fly_until_all_move(qtbot, win, panel, sm, uris):
     assert panel.run_swarm(sm, uris=uris)
-    wait_for(qtbot, win, lambda: all(s.phase == "flying" and s.pos_ned is not None
-                                     and s.pos_ned[2] < -0.25 for s in panel.board.snapshot()),
-             30000, "all three airborne")
+    wait_for(qtbot, win, lambda: panel.report is not None or all(
+        s.phase == "flying" and s.pos_ned is not None and s.pos_ned[2] < -0.25
+        for s in panel.board.snapshot()), 30000, "all three airborne")
+    assert panel.report is None, panel.report.lines()  # ended before all three flew
     wait_for(qtbot, win, lambda: all(panel.view.trail_length(n) > 0.25 for n in NAMES),
              15000, "all three trails growing")
     view = panel.view
@@ -181,4 +186,25 @@ def test_emergency_stop_all_stops_every_motor(qtbot, three):
         assert np.max(motors) > 10000, name  # they were flying
     assert [panel.table.item(i, 2).text() for i in range(3)] == ["estop"] * 3
     for name, (motors, z) in zip(NAMES, _after(uris)):  # latched: motors off, fallen
+        assert motors == [0.0] * 4 and z < 0.05, (name, motors, z)
+
+
+@pytest.mark.parametrize("three", [{"hold_s": 1.0}], indirect=True)
+def test_emergency_stop_selected_stops_one_the_others_hold_then_land(qtbot, three):
+    win, panel, sm, uris = three
+    _fly_until_all_move(qtbot, win, panel, sm, uris)
+    panel.select(["a"])
+    qtbot.mouseClick(panel.estop_one_btn, LEFT)
+    wait_for(qtbot, win, lambda: {s.name: s.phase for s in panel.board.snapshot()}.get("b")
+             in ("held", "landing", "completed", "cancelled"), 10000, "b held")
+    with qtbot.waitSignal(panel.finished, timeout=30000) as sig:
+        pass
+    rep = sig.args[0]
+    assert rep.status == "aborted", rep.lines()
+    assert [e[1] for e in rep.vehicles["a"].failsafe_events][-1:] == ["estop"]
+    assert any(e["kind"] == "vehicle_failsafe" and e["vehicle"] == "a" for e in rep.events)
+    for name in ("b", "c"):  # held where they were, then their normal landing
+        assert any("held" in n for n in rep.notes[name]), rep.notes
+        assert not rep.vehicles[name].failsafe_events, rep.vehicles[name].lines()
+    for name, (motors, z) in zip(NAMES, _after(uris)):
         assert motors == [0.0] * 4 and z < 0.05, (name, motors, z)
