@@ -78,6 +78,7 @@ def three(window, request):
     sm = _swarm(**getattr(request, "param", {}))
     proc, uris = _mock_process([tuple(float(c) for c in frames.ned_to_enu(v.start_ned))
                                 for v in sm.vehicles])
+    window.show_dock("Swarm")  # in front, as a user would have it
     try:
         yield window, window.panels["SwarmPanel"], sm, uris
     finally:
