@@ -14,13 +14,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import ndimage
 from PySide6 import QtCore
 
 from cfindi import frames
 from cfindi.fw import link_names as N
 from cfindi.logs import read_log
 from cfindi.swarm import swarm_from_dict
+from cfindi.ui.widgets.swarm_view import PHASE_COLOURS, TRAIL_COLOURS
 from tests.ui.conftest import wait_for
+from tests.ui.pixels import color_mask, grab
 
 logging.getLogger("cflib").setLevel(logging.CRITICAL)
 pytestmark = pytest.mark.realtime  # SwarmRunner paces its monitor on wall time
@@ -112,6 +115,14 @@ def _fly_until_all_move(qtbot, win, panel, sm, uris):
     assert np.min(np.diff(np.sort(xy[:, 1]))) > 0.5  # three separate vehicles, 0.8 m apart
     rows = {panel.table.item(i, 0).text(): panel.table.item(i, 1).text() for i in range(3)}
     assert rows == dict.fromkeys(NAMES, "flying")
+    # on screen: three separate markers in the "flying" colour, and each vehicle's trail
+    rgb = grab(panel.view, "swarm_top_view_flying")
+    marker = color_mask(rgb, PHASE_COLOURS["flying"], tol=30)
+    blobs, _ = ndimage.label(ndimage.binary_dilation(marker, iterations=3))  # a trail across
+    sizes = np.bincount(blobs[marker])[1:]  # a marker splits it: the pieces join again
+    assert np.sum(sizes >= 60) == 3, sorted(sizes.tolist())
+    for k in range(3):
+        assert np.sum(color_mask(rgb, TRAIL_COLOURS[k], tol=30)) >= 10, ("trail", NAMES[k])
 
 
 def _recorded(rep):

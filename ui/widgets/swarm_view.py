@@ -17,8 +17,9 @@ from cfindi.ui.viewmodels.ring_buffer import RingBuffer
 #: marker colour per displayed phase (Okabe-Ito); anything else is grey
 PHASE_COLOURS = {"flying": "#0072B2", "held": "#E69F00", "landing": "#56B4E9",
                  "failsafe": "#D55E00", "estop": "#CC0000", "completed": "#009E73"}
-TRAIL_COLOURS = ("#0072B2", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#D55E00", "#F0E442",
-                 "#000000")
+#: trail colour per vehicle, none of them close to a marker colour above
+TRAIL_COLOURS = ("#CC79A7", "#000000", "#F0E442", "#7F3C8D", "#80BA5A", "#E73F74", "#B497E7",
+                 "#A0522D")
 
 
 class _Track:
