@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cfindi.errors import ConfigError
+from cfindi.errors import ConfigError, LinkError
 from cfindi.link.events import Signal
 from cfindi.swarm.gate import StepGate
-from cfindi.swarm.member import MemberRunner, force_failsafe
+from cfindi.swarm.member import MemberRunner
 from cfindi.swarm.preflight import check_positions, read_position, shared_budget, vehicle_budget
 from cfindi.swarm.report import SwarmReport
 from cfindi.swarm.spec import SwarmMission
@@ -76,17 +76,39 @@ class SwarmRunner:
         self._handled: set[str] = set()
         self._t0 = clock()
         self._vehicles: dict = {}
+        self.landing: set[str] = set()  #: vehicles asked to land (land all / land one)
+        self.estopped: set[str] = set()  #: vehicles emergency-stopped one by one
 
     # -- control (any thread) -----------------------------------------------------------------
     def cancel(self) -> None:
         """Land all: every vehicle skips its remaining steps and lands."""
         self._cancel.set()
+        self.landing.update(s.name for s in self.swarm.vehicles)
         for m in list(self.members):
             m.cancel()
         self.gate.wake()
 
-    def emergency_stop(self) -> None:
-        """Motors off on every vehicle now (latched)."""
+    def land(self, name: str) -> None:
+        """Land vehicle ``name`` only (its remaining steps are skipped; nobody waits for it at
+        a barrier any more; the others fly on)."""
+        m = self._member(name)
+        self.landing.add(name)
+        if m is not None:
+            m.cancel()
+            self.gate.leave(name)
+
+    def emergency_stop(self, name: str | None = None) -> None:
+        """Motors off now (latched) on every vehicle, or on vehicle ``name`` only (which then
+        counts as a vehicle in its own failsafe: the others hold, then land)."""
+        if name is not None:
+            m = self._member(name)
+            self.estopped.add(name)
+            if m is not None:
+                m.emergency_stop()
+                self.gate.leave(name)
+            elif name in self._vehicles:  # still connecting / in preflight
+                self._vehicles[name].emergency_stop()
+            return
         self._estop.set()
         self._cancel.set()
         for m in list(self.members):
@@ -95,6 +117,11 @@ class SwarmRunner:
             for v in list(self._vehicles.values()):
                 v.emergency_stop()
         self.gate.wake()
+
+    def _member(self, name: str) -> MemberRunner | None:
+        if name not in {s.name for s in self.swarm.vehicles}:
+            raise ConfigError(f"no vehicle {name!r} in swarm {self.swarm.name}")
+        return next((m for m in list(self.members) if m.name == name), None)
 
     def _say(self, text: str) -> None:
         self.progress.emit("swarm", text)
@@ -117,16 +144,25 @@ class SwarmRunner:
         except ConfigError as exc:
             rep.status, rep.reason = "refused", str(exc)
             self._say(f"refused: {exc}")
+        except LinkError as exc:
+            if self.members:  # the members fly: they handle their own links; land all
+                self._error(exc)
+            else:  # a link lost while connecting / in preflight: nothing was flown
+                rep.status, rep.reason = "refused", f"nothing flown: {exc}"
+                self._say(f"refused: {rep.reason}")
         except Exception as exc:  # noqa: BLE001 - the report says it; every vehicle lands
-            rep.status, rep.reason = "error", f"{type(exc).__name__}: {exc}"
-            _log.exception("swarm error")
-            self.cancel()
-            for m in self.members:
-                m.join(60.0)
+            self._error(exc)
         finally:
             rep.duration_s = self.clock() - self._t0
             self._finish()
         return rep
+
+    def _error(self, exc: Exception) -> None:
+        self.report.status, self.report.reason = "error", f"{type(exc).__name__}: {exc}"
+        _log.error("swarm error", exc_info=exc)
+        self.cancel()
+        for m in self.members:
+            m.join(60.0)
 
     def _connect_all(self) -> None:
         from cfindi.link.vehicle import Vehicle
@@ -181,6 +217,8 @@ class SwarmRunner:
                              vehicle=self._vehicles[s.name], mode=self.mode, out_dir=out,
                              clock=self.clock)
             m.progress.connect(lambda p, n=s.name: self.progress.emit(n, p))
+            if s.name in self.landing:  # asked to land before its flight began
+                m.cancel()
             self.members.append(m)
         if self._cancel.is_set():
             return
@@ -207,8 +245,8 @@ class SwarmRunner:
                             kind="separation", pair=[a, b], distance_m=d)
                 for m in self.members:
                     if m.flight is not None:
-                        force_failsafe(m.flight.ctrl, f"swarm separation {d:.2f} m "
-                                                      f"({a}/{b})", now)
+                        m.flight.ctrl.request_failsafe(f"swarm separation {d:.2f} m "
+                                                       f"({a}/{b})", now)
                     self.gate.leave(m.name)
         if self._tripped:
             return
@@ -230,9 +268,9 @@ class SwarmRunner:
 
     def _overall(self) -> str:
         st = [m.report.status for m in self.members]
-        if self._estop.is_set() or self._tripped or "aborted" in st:
+        if self._estop.is_set() or self._tripped or self.estopped or "aborted" in st:
             return "aborted"
-        if self._cancel.is_set():
+        if self._cancel.is_set() or "cancelled" in st:  # land all / one vehicle landed
             return "cancelled"
         return "completed" if all(s == "completed" for s in st) else "aborted"
 

@@ -93,6 +93,15 @@ def test_vehicles_on_one_radio_share_its_budget():
     three = shared_budget({n: (f"radio://0/80/2M/E7E7E7E70{i}", per) for i, n in enumerate("abc")})
     line = three.lines()[0]
     assert not three.ok and "OVER BUDGET" in line and "shared by a, b, c" in line
+    assert "exchanges 630 of 500/s (167/s per vehicle)" in line
+    # the uplink counts too: every exchange is one vehicle's packet and ack
+    up = {"downlink_packets_per_s": 100.0, "uplink_packets_per_s": 300.0}
+    two = shared_budget({n: (f"radio://0/80/2M/E7E7E7E70{i}", up) for i, n in enumerate("ab")})
+    r = two.links["radio://0"]
+    assert r["downlink_packets_per_s"] == 200.0 and r["exchanges_per_s"] == 600.0
+    assert not two.ok and "OVER BUDGET" in two.lines()[0]
+    solo = shared_budget({"a": ("udp://127.0.0.1:1", up)})  # a mock: a link of its own
+    assert solo.ok and "exchanges" not in solo.lines()[0]
 
 
 def test_preflight_positions_and_closest_pair():
@@ -102,3 +111,24 @@ def test_preflight_positions_and_closest_pair():
     assert any("from its start" in b for b in bad) and any("apart" in b for b in bad)
     d, a, b = closest_pair({**est, "c": np.array([0.0, 0.4, 0.0])})
     assert (a, b) == ("b", "c") and d == pytest.approx(np.hypot(0.05, 0.1))
+
+
+def test_status_board_before_the_flight_and_one_vehicle_commands():
+    """Nothing connected yet: every vehicle "waiting" with no position; the swarm's own
+    messages are collected; per-vehicle commands name only the swarm's vehicles."""
+    from cfindi.swarm import SwarmRunner
+    from cfindi.swarm.live import StatusBoard
+
+    run = SwarmRunner(load_swarm_mission(PAIR))
+    board = StatusBoard(run)
+    run.progress.emit("swarm", "connecting 2 vehicle(s)")
+    snap = board.snapshot()
+    assert [(s.name, s.phase, s.mode, s.pos_ned) for s in snap] == [
+        ("a", "waiting", "", None), ("b", "waiting", "", None)]
+    assert board.swarm_lines == ["connecting 2 vehicle(s)"]
+    with pytest.raises(ConfigError, match="no vehicle 'zz'"):
+        run.land("zz")
+    with pytest.raises(ConfigError, match="no vehicle 'zz'"):
+        run.emergency_stop("zz")
+    run.land("b")  # before its flight: remembered, its runner is cancelled when created
+    assert run.landing == {"b"}
