@@ -76,6 +76,8 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
     nd = d_all.shape[0]
     shared_p = p.shape[0] == 1
     log_c = Lc.shape[0] > 0
+    nm = MEAS.shape[1]
+    ncs = CS.shape[1]
     done = k1
     for b in range(b0, b1):
         i0 = b * LANES
@@ -106,9 +108,11 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
                         Lsf[jl, i, c] = S[(_K.R_SF + c) * LANES + j]
                     for c in range(4):
                         Lu[jl, i, c] = U[i, c]
-                    Lm[jl, i, :] = MEAS[i]
+                    for c in range(nm):  # element loops: no slice views per tick (measured)
+                        Lm[jl, i, c] = MEAS[i, c]
                     if log_c:
-                        Lc[jl, i, :] = CS[i]
+                        for c in range(ncs):
+                            Lc[jl, i, c] = CS[i, c]
             if nd > 1:
                 for j in range(nb):
                     for c in range(NDIST):

@@ -6,6 +6,7 @@ One implementation for one vehicle or a batch (parameters may differ per vehicle
 """
 from __future__ import annotations
 
+import functools
 import inspect
 import time as _time
 from collections.abc import Callable, Sequence
@@ -28,6 +29,8 @@ from cfindi.params.vehicle import VehicleParams
 from cfindi.sim import _fused, _loop
 from cfindi.sim.result import ExitStatus, SimResult
 
+
+_IDEAL = SensorConfig.ideal()  # frozen: shared default (constructing one costs ~50 us)
 
 
 @dataclass(frozen=True)
@@ -56,13 +59,18 @@ def hold_reference(position: Sequence[float], yaw: float = 0.0) -> Callable[[np.
     return ref
 
 
-def _init_controller(controller, batch: tuple[int, ...], meas0: np.ndarray) -> np.ndarray:
+@functools.lru_cache(maxsize=64)
+def _init_takes_meas(cls: type) -> bool:
+    """Whether ``cls.init`` accepts ``meas=`` (inspect.signature costs ~0.1 ms: once per class)."""
     try:
-        sig = inspect.signature(controller.init)
-        if "meas" in sig.parameters:
-            return np.ascontiguousarray(controller.init(batch, meas=meas0), dtype=np.float64)
+        return "meas" in inspect.signature(cls.init).parameters
     except (TypeError, ValueError):
-        pass
+        return False
+
+
+def _init_controller(controller, batch: tuple[int, ...], meas0: np.ndarray) -> np.ndarray:
+    if _init_takes_meas(type(controller)):
+        return np.ascontiguousarray(controller.init(batch, meas=meas0), dtype=np.float64)
     return np.ascontiguousarray(controller.init(batch), dtype=np.float64)
 
 
@@ -96,6 +104,7 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
       used instead of packing ``params`` (which then only names the vehicle and gives gravity
       and the motor map): large Monte Carlo batches without n VehicleParams objects.
     """
+    t_setup0 = _time.perf_counter()
     if engine not in ("auto", "fused", "loop"):
         raise ConfigError(f"engine must be 'auto', 'fused' or 'loop', got {engine!r}")
     fusable = type(controller).__name__ == "ThesisINDI" and controller.output == OUTPUT_ROTOR_SPEED
@@ -138,7 +147,7 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
         packed = pack_params(plist[0] if len(plist) == 1 else plist).reshape(-1, NP)
     x = np.array(np.broadcast_to(hover_state(p0) if x0 is None else np.asarray(x0, float),
                                  (*bshape, NX)), dtype=np.float64).reshape(n, NX)
-    sensors = SensorConfig.ideal() if sensors is None else sensors
+    sensors = _IDEAL if sensors is None else sensors
     if vbat is None:
         vbat = p0.motor_map.vbat_nominal if p0.motor_map is not None else float("nan")
     n_ticks = int(round(duration * rate))
@@ -158,7 +167,7 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
         d_all = np.stack([dist.at(t) for t in t_ticks]).reshape(n_ticks, 1, NDIST)
     # ----- components --------------------------------------------------------------------------
     stepper = PlantStepper(packed, n, dt, int(round(ratio)) * int(rk4_substeps))
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(seed) if not sensors.noiseless else None  # only noise uses it
     cfg = sensors.vector()
     noisy = not sensors.noiseless
     block = max(1, min(n_ticks + 1, (1 << 21) // (n * N_NOISE))) if noisy else 1
@@ -254,7 +263,8 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
             k_done = k + 1
             if stop_on_failure and running == 0:
                 break
-    wall = _time.perf_counter() - wall0
+    t_loop1 = _time.perf_counter()
+    wall = t_loop1 - wall0
     idx = Lidx[:j]
     ctrl = {}
     if Lc is not None and j:
@@ -274,9 +284,14 @@ def simulate(controller: Controller, params: VehicleParams | Sequence[VehiclePar
             "simulated_s": k_done * dt, "log_every": int(log_every), "seed": seed,
             "gravity": p0.gravity, "vbat": vbat, "wall_s": wall,
             "realtime_factor": (k_done * dt / wall) if wall > 0 else float("inf"),
-            "batch_shape": list(bshape), "engine": "fused" if fusable and engine != "loop" else "loop", "sensors": sensors.__dict__,
+            "batch_shape": list(bshape), "engine": "fused" if fusable and engine != "loop" else "loop", "sensors": dict(sensors.__dict__),
             "overall_status": ExitStatus(int(status.max())).name}
-    return SimResult(t=idx * dt, x=shp(Lx, NX), u=shp(Lu, 4), rotor_cmd=shp(Lw, 4), ref=ref_log,
-                     meas=shp(Lm, N_MEAS), sf=shp(Lsf, 3), dist=d_log,
-                     status=status.reshape(bshape), status_time=status_time.reshape(bshape),
-                     x_final=x.reshape(*bshape, NX).copy(), ctrl=ctrl, info=info)
+    res = SimResult(t=idx * dt, x=shp(Lx, NX), u=shp(Lu, 4), rotor_cmd=shp(Lw, 4), ref=ref_log,
+                    meas=shp(Lm, N_MEAS), sf=shp(Lsf, 3), dist=d_log,
+                    status=status.reshape(bshape), status_time=status_time.reshape(bshape),
+                    x_final=x.reshape(*bshape, NX).copy(), ctrl=ctrl, info=info)
+    # where the time of this call went [s] (wall clock): setup before the loop, the loop,
+    # assembling the result (controller log decoding, reshapes, copies)
+    info["setup_s"] = wall0 - t_setup0
+    info["result_s"] = _time.perf_counter() - t_loop1
+    return res
