@@ -202,6 +202,41 @@ def _fused_vs_loop(vehicle, duration: float, big: int, window_s: float) -> dict:
     return out
 
 
+def _profile_single(vehicle, duration: float, repeats: int) -> dict:
+    """Where a single-vehicle fused run's time goes: CPU time per 2 ms tick with full logging,
+    without the controller-state log and without any log (best of ``repeats``, interleaved),
+    and the whole call split into setup / compiled loop / result assembly (wall, best run)."""
+    ref = step_reference(((1.0, 1.0),))
+    x0 = hover_state(vehicle, (0, 0, -1.0))
+    ctrl = make_controller("thesis", vehicle)
+    cfgs = {"logged": {}, "no_controller_log": {"record_ctrl": False},
+            "no_log": {"log_every": 0, "record_ctrl": False}}
+    cpu = {k: float("inf") for k in cfgs}
+    split: dict = {}
+    for _ in range(max(1, repeats)):
+        for name, kw in cfgs.items():
+            c0, t0 = time.process_time(), time.perf_counter()
+            r = simulate(ctrl, vehicle, duration=duration, reference=ref, x0=x0, **kw)
+            c, w = time.process_time() - c0, time.perf_counter() - t0
+            if name == "logged" and c < cpu[name]:
+                split = {"whole_s": w, "setup_s": r.info["setup_s"], "loop_s": r.info["wall_s"],
+                         "result_s": r.info["result_s"]}
+            cpu[name] = min(cpu[name], c)
+    ticks = duration * 500.0
+    us = {k: v / ticks * 1e6 for k, v in cpu.items()}
+    whole = split["whole_s"]
+    return {"cpu_us_per_tick": us,
+            "realtime_factor_per_cpu_s": {k: duration / v for k, v in cpu.items()},
+            "logging_fraction_of_cpu": 1.0 - us["no_log"] / us["logged"],
+            "controller_log_fraction_of_cpu": 1.0 - us["no_controller_log"] / us["logged"],
+            "whole_call_split_s": split,
+            "python_overhead_fraction": (whole - split["loop_s"]) / whole,
+            "result_assembly_fraction": split["result_s"] / whole,
+            "duration_s": duration,
+            "what": "fused engine, 1 vehicle, thesis INDI 500 Hz + RK4 1 kHz; per-tick CPU "
+                    "(time.process_time) is what the code costs whatever else runs"}
+
+
 def _accuracy(vehicle, duration: float) -> dict:
     ctrl = make_controller("thesis", vehicle)
     ref = step_reference(((1.0, 1.0),))
@@ -250,6 +285,7 @@ def run(args: argparse.Namespace) -> dict:
     out["fused_vs_loop"] = _fused_vs_loop(vehicle, 2.0 if quick else duration,
                                           int(getattr(args, "sim_big", 10000)),
                                           0.5 if quick else 8.0)
+    out["profile_single"] = _profile_single(vehicle, 2.0 if quick else 10.0, 2 if quick else 5)
     out["accuracy"] = _accuracy(vehicle, 3.0 if quick else 10.0)
     out["load_average_after"] = os.getloadavg()[0]
     try:

@@ -91,17 +91,33 @@ def _packed(spec: MonteCarloSpec, f: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return p, x0
 
 
+#: vehicles per simulate() call inside a chunk: bounds a chunk's memory (its metric logs take
+#: ~duration x 500/log_every x 400 B per vehicle, 40 MB for 1000 x 10 s) whatever the chunk size;
+#: per-vehicle results do not depend on it (counter noise streams, lanes independent)
+MAX_BATCH = 1000
+
+
 def run_chunk(spec: MonteCarloSpec, i0: int, i1: int) -> dict[str, np.ndarray]:
-    """Simulate vehicles i0..i1-1 of ``spec``; per-vehicle summaries (FIELDS) plus ``wall_s``."""
+    """Simulate vehicles i0..i1-1 of ``spec``; per-vehicle summaries (FIELDS) plus ``wall_s``.
+
+    The chunk runs in pieces of at most :data:`MAX_BATCH` vehicles (bounded memory)."""
+    if not (0 <= i0 < i1 <= spec.n):
+        raise ConfigError(f"chunk [{i0}, {i1}) outside 0..{spec.n}")
+    t0 = time.perf_counter()
+    step = max(1, int(MAX_BATCH))
+    pieces = [_run_piece(spec, a, min(i1, a + step)) for a in range(i0, i1, step)]
+    out = {k: np.concatenate([pc[k] for pc in pieces]) for k in pieces[0]}
+    out["wall_s"] = np.array([time.perf_counter() - t0])
+    return out
+
+
+def _run_piece(spec: MonteCarloSpec, i0: int, i1: int) -> dict[str, np.ndarray]:
     from cfindi.sim.scenarios import make_controller, step_reference
     from cfindi.sim.simulate import simulate
 
-    if not (0 <= i0 < i1 <= spec.n):
-        raise ConfigError(f"chunk [{i0}, {i1}) outside 0..{spec.n}")
     ids = np.arange(i0, i1, dtype=np.int64)
     f = factors(spec, ids)
     p, x0 = _packed(spec, f)
-    t0 = time.perf_counter()
     res = simulate(make_controller("thesis", spec.vehicle), spec.vehicle, duration=spec.duration,
                    reference=step_reference(((spec.step_time_s, spec.step_m),), HOVER_POS),
                    x0=x0, disturbance=Disturbance(wind=tuple(spec.wind)), sensors=spec.sensors,
@@ -114,8 +130,7 @@ def run_chunk(spec: MonteCarloSpec, i0: int, i1: int) -> dict[str, np.ndarray]:
             "status_time": res.status_time,
             "final_position_error_m": np.linalg.norm(res.x_final[:, 0:3] - res.ref[-1, 0:3], axis=-1),
             "max_position_error_m": err.max(axis=0),
-            "rms_tracking_error_m": np.sqrt(np.mean(err ** 2, axis=0)),
-            "wall_s": np.array([time.perf_counter() - t0])}
+            "rms_tracking_error_m": np.sqrt(np.mean(err ** 2, axis=0))}
 
 
 def chunks(n: int, chunk: int) -> list[tuple[int, int]]:

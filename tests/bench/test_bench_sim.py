@@ -29,3 +29,9 @@ def test_bench_sim_quick_smoke(tmp_path, capsys):
             assert fig["runs"] >= 2 and 0 < fig["median"] <= fig["best"]
             assert fig["stall_corrected_median"] >= fig["median"]  # pauses only ever left out
     assert fl["single_logged_realtime_factor"]["target"] == 1000.0
+    prof = rep["profile_single"]  # where a single-vehicle run's time goes (issue 16 profile)
+    us = prof["cpu_us_per_tick"]
+    assert us["logged"] > 0 and us["no_log"] > 0
+    assert 0.0 <= prof["python_overhead_fraction"] < 1.0
+    split = prof["whole_call_split_s"]
+    assert split["setup_s"] + split["loop_s"] + split["result_s"] <= split["whole_s"]

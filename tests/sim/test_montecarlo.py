@@ -38,6 +38,22 @@ def test_chunking_does_not_change_results():
     assert not np.array_equal(other["mass_factor"], one["mass_factor"])  # the seed matters
 
 
+def test_chunk_memory_is_bounded_by_sub_batches_with_the_same_results(monkeypatch):
+    # a chunk larger than MAX_BATCH runs as several simulate() calls of at most MAX_BATCH
+    # vehicles (bounded log memory); the per-vehicle numbers do not change
+    spec = mc.MonteCarloSpec(load_vehicle("thesis"), n=19, seed=2, duration=1.5)
+    whole = mc.run_chunk(spec, 0, 19)
+    sizes = []
+    piece = mc._run_piece
+    monkeypatch.setattr(mc, "_run_piece", lambda s, a, b: sizes.append(b - a) or piece(s, a, b))
+    monkeypatch.setattr(mc, "MAX_BATCH", 5)
+    split = mc.run_chunk(spec, 0, 19)
+    assert sizes == [5, 5, 5, 4]
+    whole.pop("wall_s"), split.pop("wall_s")
+    _equal(whole, split)
+    assert np.array_equal(split["ids"], np.arange(19))
+
+
 def test_bad_specs_are_refused():
     v = load_vehicle("thesis")
     for kw in (dict(n=0), dict(n=3, seed=-1), dict(n=3, spread=1.5), dict(n=3, duration=0.0)):
