@@ -7,7 +7,9 @@ Same spec (thesis INDI 500 Hz + RK4 1 kHz, Crazyflie sensor noise, +-20 % parame
 the run). Figures: wall time, vehicle-steps/s (1 kHz plant steps), raw and with the
 machine stalls seen by cfindi.bench.stalls left out, and the scaling efficiency
 dask / (workers x one-thread in-process). The three runs must give identical per-vehicle
-results (checked). Default N = 10^6 x 10 s takes about an hour per run on 2 cores (`bench all`
+results (checked). Progress per execution goes to stderr; the peak memory of this process and of every
+worker and the estimated wall time of the full N = 10^6 x 10 s case at the measured rate are
+reported. Default N = 10^6 x 10 s takes about an hour per run on 2 cores (`bench all`
 uses N = 20 000 unless ``--mc-n`` is given): use ``--mc-n`` for a shorter run
 (docs/core-plant-sim.md has a documented one).
 """
@@ -15,6 +17,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
+import sys
 import time
 
 import numpy as np
@@ -27,6 +31,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mc-chunk", type=int, default=5000, help="vehicles per chunk")
     p.add_argument("--mc-workers", type=int, default=2, help="LocalCluster worker processes")
     p.add_argument("--mc-address", default=None, help="existing Dask scheduler instead")
+
+
+FULL_N, FULL_DURATION = 1_000_000, 10.0  #: the issue-16 case (1e10 plant steps)
+
+
+def _progress(name: str, t0: float):
+    """stderr progress line of one execution: chunks done, elapsed, estimated remaining time."""
+    def show(done: int, total: int) -> None:
+        el = time.monotonic() - t0
+        eta = el / done * (total - done) if done else float("nan")
+        sys.stderr.write(f"\rmontecarlo {name}: {done}/{total} chunks, {el:.0f} s, "
+                         f"~{eta:.0f} s left ")
+        if done == total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def _peak_rss_mb() -> float:
+    """Peak resident memory of this process so far [MB] (ru_maxrss is in kB on Linux)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def run(args: argparse.Namespace) -> dict:
@@ -76,10 +101,12 @@ def run(args: argparse.Namespace) -> dict:
             start_s = time.monotonic() - c0
         probes = stalls.start_probe(est * 1.3 + 10.0)
         t0 = time.monotonic()
-        res, info = mc.run(spec, chunk=chunk, client=client, **kw)
+        res, info = mc.run(spec, chunk=chunk, client=client, progress=_progress(name, t0), **kw)
         t1 = time.monotonic()
+        info["peak_rss_mb"] = _peak_rss_mb()
         if client is not None:
             info["cluster_start_and_warm_up_s"] = start_s
+            info["worker_peak_rss_mb"] = sorted(client.run(_peak_rss_mb).values())
             client.close()
             if cluster is not None:
                 cluster.close()
@@ -90,6 +117,14 @@ def run(args: argparse.Namespace) -> dict:
                  "load_average_before": load_before, "numba_threads": threads,
                  "what": "thesis INDI 500 Hz + RK4 1 kHz float64, Crazyflie sensor noise, "
                          "+-20 % mass/inertia/thrust; counted in 1 kHz plant steps"}
+    full_steps = FULL_N * round(FULL_DURATION * spec.plant_rate_hz)
+    out["full_case"] = {"n": FULL_N, "duration_s": FULL_DURATION, "vehicle_steps": float(full_steps),
+                        "estimate": "from each execution's measured rate (wall time scales with "
+                                    "vehicle-steps: chunks are independent)"}
+    out["memory"] = {"max_batch_per_simulate": mc.MAX_BATCH,
+                     "what": "a chunk runs in simulate() calls of at most max_batch vehicles, so "
+                             "a worker's memory does not grow with the chunk or with n; the "
+                             "driver holds 8 float64 per vehicle (64 MB for 1e6)"}
     base = runs["in_process_1_thread"][2]
     for name, (t0, t1, res, info, rep) in runs.items():
         wall = t1 - t0
@@ -100,7 +135,13 @@ def run(args: argparse.Namespace) -> dict:
                      "identical_to_in_process": all(np.array_equal(res[k], base[k], equal_nan=True)
                                                     for k in base),
                      "executor": info.get("executor"), "workers": info.get("workers"),
-                     "cluster_start_and_warm_up_s": info.get("cluster_start_and_warm_up_s")}
+                     "cluster_start_and_warm_up_s": info.get("cluster_start_and_warm_up_s"),
+                     "peak_rss_mb_this_process": info["peak_rss_mb"],
+                     "worker_peak_rss_mb": info.get("worker_peak_rss_mb"),
+                     # the N = 1e6 x 10 s case at this run's rate (raw and stall-corrected)
+                     "estimated_full_case_wall_s": full_steps * wall / steps,
+                     "estimated_full_case_wall_s_stall_corrected":
+                         full_steps * max(wall - stall, 1e-9) / steps}
     one = out["in_process_1_thread"]["vehicle_steps_per_s"]
     k = out["dask"]["workers"] or workers
     out["scaling_efficiency"] = out["dask"]["vehicle_steps_per_s"] / (k * one)
