@@ -54,6 +54,13 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def _cpu_s(client=None) -> float:
+    """CPU seconds used so far by this process, or (``client``) summed over the Dask workers."""
+    if client is None:
+        return time.process_time()
+    return float(sum(client.run(time.process_time).values()))
+
+
 def run(args: argparse.Namespace) -> dict:
     """Run the three Monte Carlo executions and return JSON-ready figures."""
     import numba
@@ -100,9 +107,11 @@ def run(args: argparse.Namespace) -> dict:
             client.run(mc.warm_up)  # every worker loads the numba cache before the clock starts
             start_s = time.monotonic() - c0
         probes = stalls.start_probe(est * 1.3 + 10.0)
+        cpu0 = _cpu_s(client)
         t0 = time.monotonic()
         res, info = mc.run(spec, chunk=chunk, client=client, progress=_progress(name, t0), **kw)
         t1 = time.monotonic()
+        info["cpu_s"] = _cpu_s(client) - cpu0
         info["peak_rss_mb"] = _peak_rss_mb()
         if client is not None:
             info["cluster_start_and_warm_up_s"] = start_s
@@ -136,6 +145,10 @@ def run(args: argparse.Namespace) -> dict:
                                                     for k in base),
                      "executor": info.get("executor"), "workers": info.get("workers"),
                      "cluster_start_and_warm_up_s": info.get("cluster_start_and_warm_up_s"),
+                     "cpu_s": info["cpu_s"],
+                     # per CPU-second of the processes that simulated (this one / the workers):
+                     # what the code does per core whatever else runs on the machine
+                     "vehicle_steps_per_cpu_s": steps / max(info["cpu_s"], 1e-9),
                      "peak_rss_mb_this_process": info["peak_rss_mb"],
                      "worker_peak_rss_mb": info.get("worker_peak_rss_mb"),
                      # the N = 1e6 x 10 s case at this run's rate (raw and stall-corrected)
@@ -148,6 +161,10 @@ def run(args: argparse.Namespace) -> dict:
     out["scaling_efficiency_stall_corrected"] = (
         out["dask"]["vehicle_steps_per_s_stall_corrected"]
         / (k * out["in_process_1_thread"]["vehicle_steps_per_s_stall_corrected"]))
+    # CPU-time basis: 1.0 = the workers spend no more CPU per vehicle-step than one thread in
+    # process (Dask's serialisation/scheduling overhead and worker imports are what lowers it)
+    out["cpu_efficiency"] = (out["dask"]["vehicle_steps_per_cpu_s"]
+                             / out["in_process_1_thread"]["vehicle_steps_per_cpu_s"])
     out["stalls"] = {name: r[4].summary() for name, r in runs.items()}
     out["load_average_after"] = os.getloadavg()[0]
     return out

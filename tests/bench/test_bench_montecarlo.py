@@ -22,8 +22,9 @@ def test_bench_montecarlo_small_case(tmp_path, capsys):
         ratio = r["estimated_full_case_wall_s"] / r["wall_s"]
         assert abs(ratio - 1e10 / (48 * 400)) < 1e-6 * ratio
         assert r["peak_rss_mb_this_process"] > 0
+        assert r["cpu_s"] > 0 and r["vehicle_steps_per_cpu_s"] > 0
     assert rep["dask"]["workers"] == 2 and len(rep["dask"]["worker_peak_rss_mb"]) == 2
-    assert rep["scaling_efficiency"] > 0
+    assert rep["scaling_efficiency"] > 0 and rep["cpu_efficiency"] > 0
     err = capsys.readouterr().err
     for name in ("in_process_1_thread", "dask"):  # progress per execution on stderr
         assert f"montecarlo {name}: 3/3 chunks" in err
