@@ -27,6 +27,7 @@ MEAS_VBAT = 20
 N_MEAS = 21
 #: standard-normal draws per vehicle and sample: gyro 3, acc 3, attitude 3, pos 3, vel 3, rotor 4
 N_NOISE = 19
+Z_ROTOR = 15  #: first rotor-speed draw: a measurement without a rotor sensor uses draws 0..14
 
 
 class Measurement(NamedTuple):
@@ -206,8 +207,17 @@ def counter_normals(seed, vid, m, z):
     """z (N_NOISE,) <- standard-normal draws of sample ``m`` of vehicle ``vid`` (Box-Muller on
     counter_uniform streams 1 + 2m and 2 + 2m): the same numbers whatever batch or chunk the
     vehicle is simulated in."""
+    counter_normals_n(seed, vid, m, z, z.shape[0])
+
+
+@njit(cache=True, fastmath=False, nogil=True, error_model="numpy", inline="always")
+def counter_normals_n(seed, vid, m, z, nz):
+    """:func:`counter_normals` for the first ``nz`` entries only (rounded up to a Box-Muller
+    pair; each entry is a pure function of its index, so the computed ones are the same bits):
+    a measurement without a rotor-speed sensor needs draws 0..Z_ROTOR-1 (2 of 10 pairs fewer
+    of log/sqrt/sin/cos, the measured bulk of a noisy Monte Carlo's CPU time)."""
     key = _vehicle_key(seed, vid)
-    for c in range(0, z.shape[0], 2):
+    for c in range(0, min(nz, z.shape[0]), 2):
         u1 = 1.0 - _keyed_uniform(key, 1 + 2 * m, c)  # (0, 1]
         u2 = _keyed_uniform(key, 2 + 2 * m, c)
         r = np.sqrt(-2.0 * np.log(u1))

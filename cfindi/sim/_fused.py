@@ -69,7 +69,8 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
     g3 = np.empty((2, 3, 3))
     xi = np.empty(NX)
     sfi = np.empty(3)
-    zc = np.empty(noise.shape[2])
+    zc = np.zeros(noise.shape[2])
+    nz = zc.shape[0] if cfg[12] != 0.0 else _S.Z_ROTOR  # no rotor sensor: its draws unused
     h = dt / substeps
     nr = 1 if ref_rows.shape[1] > 1 else 0
     nn = 1 if noise.shape[1] > 1 else 0
@@ -136,7 +137,7 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
                     else:
                         running += 1
                 if noisy == 2:
-                    _S.counter_normals(nseed, nids[i], k + 1, zc)
+                    _S.counter_normals_n(nseed, nids[i], k + 1, zc, nz)
                     _S.measure1(xi, sfi, zc, cfg, vbat, MEAS[i])
                 else:
                     _S.measure1(xi, sfi, noise[zrow, i * nn], cfg, vbat, MEAS[i])

@@ -165,6 +165,26 @@ def test_counter_streams_follow_their_definition():
     assert z[4] == pytest.approx(math.sqrt(-2 * math.log(u1)) * math.cos(2 * math.pi * u2), rel=1e-15)
 
 
+def test_counter_normals_prefix_is_the_same_bits():
+    # the fused loop draws only the first Z_ROTOR normals when there is no rotor sensor: they
+    # must be exactly the full draw's, and the rotor draws must really be unused then
+    from cfindi.dynamics.sensors import Z_ROTOR, counter_normals, counter_normals_n, measure1
+
+    full, part = np.empty(19), np.full(19, -7.0)
+    for vid, m in ((0, 0), (3, 17), (999_999, 5000)):
+        counter_normals(9, vid, m, full)
+        counter_normals_n(9, vid, m, part, Z_ROTOR)
+        assert np.array_equal(part[:Z_ROTOR], full[:Z_ROTOR])
+        assert np.all(part[Z_ROTOR + 1:] == -7.0)  # the last two pairs were not computed
+    cfg = SensorConfig.crazyflie().vector()
+    x = np.zeros(17)
+    x[9], x[13:17] = 1.0, 2000.0
+    o1, o2 = np.empty(21), np.empty(21)
+    measure1(x, np.zeros(3), full, cfg, 3.7, o1)
+    measure1(x, np.zeros(3), part, cfg, 3.7, o2)
+    assert np.array_equal(o1, o2, equal_nan=True) and np.all(np.isnan(o1[16:20]))
+
+
 def test_per_vehicle_references_identical():
     """Each of 10 vehicles gets its own position step: same numbers, and each reaches its own."""
     v = load_vehicle("thesis")
