@@ -12,14 +12,24 @@ memory once per tick; optional prange over vehicle blocks.
 """
 from __future__ import annotations
 
-import numpy as np
-from numba import njit, prange
+import os
 
-from cfindi.control import thesis as _T
-from cfindi.dynamics import _kernels as _K
-from cfindi.dynamics import sensors as _S
-from cfindi.dynamics.state import NDIST, NP, NX
-from cfindi.sim import _loop
+# numba's OpenMP layer (libgomp) reads this when the first prange kernel starts its threads.
+# Passive waiting: a thread that reaches a barrier sleeps instead of spinning, so on a shared
+# machine it does not burn the CPU the other thread needs (measured on this 2-core VM at load
+# 7-8, N = 10 000 closed loop: 2.2 -> 2.6e6 vehicle-steps/s wall, interleaved runs;
+# docs/core-plant-sim.md). The kernels' parallel regions last ~0.1-1 s, so the wake-up latency
+# does not matter. An explicit OMP_WAIT_POLICY in the environment wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
+
+from cfindi.control import thesis as _T  # noqa: E402
+from cfindi.dynamics import _kernels as _K  # noqa: E402
+from cfindi.dynamics import sensors as _S  # noqa: E402
+from cfindi.dynamics.state import NDIST, NP, NX  # noqa: E402
+from cfindi.sim import _loop  # noqa: E402
 
 LANES = _K.LANES
 #: batches of at least this many vehicles use the prange kernel (both cores); measured on this
