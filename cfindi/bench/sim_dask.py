@@ -7,9 +7,9 @@ Same spec (thesis INDI 500 Hz + RK4 1 kHz, Crazyflie sensor noise, +-20 % parame
 the run). Figures: wall time, vehicle-steps/s (1 kHz plant steps), raw and with the
 machine stalls seen by cfindi.bench.stalls left out, and the scaling efficiency
 dask / (workers x one-thread in-process). The three runs must give identical per-vehicle
-results (checked). Progress per execution goes to stderr; the peak memory of this process and of every
-worker and the estimated wall time of the full N = 10^6 x 10 s case at the measured rate are
-reported. Default N = 10^6 x 10 s takes about an hour per run on 2 cores (`bench all`
+results (checked). Progress per execution goes to stderr; the CPU seconds, the peak memory of
+this process and of every worker and the estimated wall time of the full N = 10^6 x 10 s case at
+the measured rate are reported. Default N = 10^6 x 10 s takes about an hour per run on 2 cores (`bench all`
 uses N = 20 000 unless ``--mc-n`` is given): use ``--mc-n`` for a shorter run
 (docs/core-plant-sim.md has a documented one).
 """
@@ -127,7 +127,8 @@ def run(args: argparse.Namespace) -> dict:
                  "what": "thesis INDI 500 Hz + RK4 1 kHz float64, Crazyflie sensor noise, "
                          "+-20 % mass/inertia/thrust; counted in 1 kHz plant steps"}
     full_steps = FULL_N * round(FULL_DURATION * spec.plant_rate_hz)
-    out["full_case"] = {"n": FULL_N, "duration_s": FULL_DURATION, "vehicle_steps": float(full_steps),
+    out["full_case"] = {"n": FULL_N, "duration_s": FULL_DURATION,
+                        "vehicle_steps": float(full_steps),
                         "estimate": "from each execution's measured rate (wall time scales with "
                                     "vehicle-steps: chunks are independent)"}
     out["memory"] = {"max_batch_per_simulate": mc.MAX_BATCH,
