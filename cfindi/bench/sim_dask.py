@@ -9,9 +9,9 @@ machine stalls seen by cfindi.bench.stalls left out, and the scaling efficiency
 dask / (workers x one-thread in-process). The three runs must give identical per-vehicle
 results (checked). Progress per execution goes to stderr; the CPU seconds, the peak memory of
 this process and of every worker and the estimated wall time of the full N = 10^6 x 10 s case at
-the measured rate are reported. Default N = 10^6 x 10 s takes about an hour per run on 2 cores (`bench all`
-uses N = 20 000 unless ``--mc-n`` is given): use ``--mc-n`` for a shorter run
-(docs/core-plant-sim.md has a documented one).
+the measured rate are reported. Default N = 10^6 x 10 s: about 40-80 min per execution on free
+cores of this VM, hours under load (`bench all` uses N = 20 000 unless ``--mc-n`` is given): use
+``--mc-n``/``--mc-duration`` for a shorter run (docs/core-plant-sim.md has measured ones).
 """
 from __future__ import annotations
 
