@@ -292,6 +292,7 @@ def run(args: argparse.Namespace) -> dict:
         import numba
 
         out["numba_threading_layer"] = numba.threading_layer()
+        out["omp_wait_policy"] = os.environ.get("OMP_WAIT_POLICY")  # cfindi.sim sets PASSIVE
         out["numba_threads"] = numba.get_num_threads()
     except ValueError:
         out["numba_threading_layer"] = None

@@ -199,3 +199,21 @@ def test_per_vehicle_references_identical():
     a, b = _both(run)
     _same(a, b)
     assert np.allclose(b.x_final[:, 0], np.linspace(-0.5, 0.5, n), atol=0.02)
+
+
+def test_prange_threads_wait_passively_unless_told_otherwise():
+    # spinning OpenMP threads burned the CPU the working thread needed on the shared VM
+    # (docs/core-plant-sim.md): the simulator asks libgomp for passive waiting by default, and
+    # an explicit setting wins
+    import os
+    import subprocess
+    import sys
+
+    code = "import os, cfindi.sim; print(os.environ['OMP_WAIT_POLICY'])"
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=120, check=True).stdout.split()
+    assert out[-1] == "PASSIVE"
+    out = subprocess.run([sys.executable, "-c", code], env={**env, "OMP_WAIT_POLICY": "ACTIVE"},
+                         capture_output=True, text=True, timeout=120, check=True).stdout.split()
+    assert out[-1] == "ACTIVE"
