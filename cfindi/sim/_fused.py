@@ -60,10 +60,23 @@ def _drop_stale_cache() -> None:
 _drop_stale_cache()
 
 
-@njit(cache=True, fastmath=False, nogil=True, error_model="numpy")
+def _scratch(groups: int) -> tuple[np.ndarray, ...]:
+    """Per-group work arrays of :func:`_run_blocks` (S, wk, g4, g3, xi, sfi, zc), leading axis
+    ``groups``: allocated here so the kernel needs no allocation and can run without numba's
+    reference counting (below)."""
+    return (np.zeros((groups, _K.N_ROWS * LANES)), np.zeros((groups, _T.N_WK)),
+            np.zeros((groups, 2, 4, 4)), np.zeros((groups, 2, 3, 3)), np.zeros((groups, NX)),
+            np.zeros((groups, 3)), np.zeros((groups, _S.N_NOISE)))
+
+
+# _nrt=False: no allocation inside, so numba's runtime is not needed; without it every array
+# view (CS[i], MEAS[i], the controller's slices of its state and scratch) is created without an
+# atomic incref/decref pair. perf showed NRT_incref/NRT_decref (lock incq/decq) taking ~58 % of
+# the controller's samples: thesis step 454 -> 236 ns, same bits (docs/core-plant-sim.md).
+@njit(cache=True, fastmath=False, nogil=True, error_model="numpy", _nrt=False)
 def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, p, d_all,
                 ref_rows, noise, m_row0, noisy, nseed, nids, cfg, vbat, pi, po, dec, dt, substeps,
-                lim, log_every, Lx, Lu, Lm, Lsf, Lc, stop_block):
+                lim, log_every, Lx, Lu, Lm, Lsf, Lc, S, wk, g4, g3, xi, sfi, zc, stop_block):
     """Advance vehicle blocks b0..b1-1 (LANES vehicles each) over ticks k0..k1-1 in place.
 
     ``noisy``: 0 none (noise row 0), 1 rows of ``noise`` (measurement m at row m - m_row0),
@@ -73,13 +86,10 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
     number of ticks done (k1, or earlier with stop_block).
     """
     n = X.shape[0]
-    S = np.zeros(_K.N_ROWS * LANES)
-    wk = np.empty(_T.N_WK)
-    g4 = np.empty((2, 4, 4))
-    g3 = np.empty((2, 3, 3))
-    xi = np.empty(NX)
-    sfi = np.empty(3)
-    zc = np.zeros(noise.shape[2])
+    for q in range(S.shape[0]):  # S and zc start at zero, as freshly allocated ones did
+        S[q] = 0.0
+    for q in range(zc.shape[0]):
+        zc[q] = 0.0
     nz = zc.shape[0] if cfg[12] != 0.0 else _S.Z_ROTOR  # no rotor sensor: its draws unused
     h = dt / substeps
     nr = 1 if ref_rows.shape[1] > 1 else 0
@@ -165,14 +175,15 @@ def _run_blocks(b0, b1, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, 
 @njit(cache=True, fastmath=False, nogil=True, parallel=True, error_model="numpy")
 def _run_blocks_par(ngroups, k0, k1, X, CS, MEAS, U, SF, PREV, STATUS, STIME, FTICK, p, d_all,
                     ref_rows, noise, m_row0, noisy, nseed, nids, cfg, vbat, pi, po, dec, dt,
-                    substeps, lim, log_every, Lx, Lu, Lm, Lsf, Lc):
-    """:func:`_run_blocks` over all blocks, split into ``ngroups`` contiguous groups (prange)."""
+                    substeps, lim, log_every, Lx, Lu, Lm, Lsf, Lc, S, wk, g4, g3, xi, sfi, zc):
+    """:func:`_run_blocks` over all blocks, split into ``ngroups`` contiguous groups (prange),
+    group g with scratch row g of :func:`_scratch`."""
     nblk = (X.shape[0] + LANES - 1) // LANES
     for g in prange(ngroups):
         _run_blocks(g * nblk // ngroups, (g + 1) * nblk // ngroups, k0, k1, X, CS, MEAS, U, SF,
                     PREV, STATUS, STIME, FTICK, p, d_all, ref_rows, noise, m_row0, noisy, nseed,
                     nids, cfg, vbat, pi, po, dec, dt, substeps, lim, log_every, Lx, Lu, Lm, Lsf,
-                    Lc, False)
+                    Lc, S[g], wk[g], g4[g], g3[g], xi[g], sfi[g], zc[g], False)
 
 
 def run(controller, *, n_ticks: int, dt: float, substeps: int, x, cs, meas, u, sf, prev, status,
@@ -199,6 +210,9 @@ def run(controller, *, n_ticks: int, dt: float, substeps: int, x, cs, meas, u, s
     args_tail = (packed, d_all, ref_rows)
     ctl = (controller.p_inner, controller.p_outer, int(controller.decimation))
     single = nblk == 1
+    ngroups = min(nblk, 64) if par and not single else 1
+    scr = _scratch(ngroups)
+    scr0 = tuple(a[0] for a in scr)
     chunk = n_ticks if single else max(16, CHUNK_VEHICLE_TICKS // n)
     k, m_row0 = 0, 0
     while k < n_ticks:
@@ -212,7 +226,7 @@ def run(controller, *, n_ticks: int, dt: float, substeps: int, x, cs, meas, u, s
                   Lx, Lu, Lm, Lsf, Lc)
         if single:
             done = _run_blocks(0, 1, k, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,
-                               *args_tail, *common, stop_on_failure)
+                               *args_tail, *common, *scr0, stop_on_failure)
             if done < k1 or (stop_on_failure and not np.any(status == 0)):
                 return done
             k = k1
@@ -220,25 +234,24 @@ def run(controller, *, n_ticks: int, dt: float, substeps: int, x, cs, meas, u, s
         snap = [a.copy() for a in (x, cs, meas, sf, prev, status, status_time, ftick)] \
             if stop_on_failure else None
         _chunk(par, nblk, k, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,
-               args_tail, common)
+               args_tail, common, scr)
         if stop_on_failure and not np.any(status == 0):
             k_end = int(ftick.max())  # the tick after which the last vehicle stopped
             for a, s in zip((x, cs, meas, sf, prev, status, status_time, ftick), snap):
                 a[...] = s
             if k_end > k:
                 _chunk(par, nblk, k, k_end, x, cs, meas, u, sf, prev, status, status_time,
-                       ftick, args_tail, common)
+                       ftick, args_tail, common, scr)
             return k_end
         k = k1
     return n_ticks
 
 
 def _chunk(par, nblk, k0, k1, x, cs, meas, u, sf, prev, status, status_time, ftick, args_tail,
-           common) -> None:
+           common, scr) -> None:
     if par:
-        ngroups = min(nblk, 64)
-        _run_blocks_par(ngroups, k0, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,
-                        *args_tail, *common)
+        _run_blocks_par(scr[0].shape[0], k0, k1, x, cs, meas, u, sf, prev, status, status_time,
+                        ftick, *args_tail, *common, *scr)
     else:
         _run_blocks(0, nblk, k0, k1, x, cs, meas, u, sf, prev, status, status_time, ftick,
-                    *args_tail, *common, False)
+                    *args_tail, *common, *(a[0] for a in scr), False)
