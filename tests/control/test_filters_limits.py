@@ -1,0 +1,38 @@
+"""The filter designers at their limits: the Nyquist boundary, and the DC gain the thesis's
+misprinted eq 3.8 gives (derived by hand, not from the code)."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cfindi.control import filters as F
+from cfindi.errors import ConfigError
+
+TS = 1.0 / 500.0
+NYQUIST = math.pi / TS  # 1570.8 rad/s at 500 Hz
+
+
+@pytest.mark.parametrize("factor", [1.0, 1.02, 1.3])
+def test_lowpass_at_or_above_nyquist_is_refused(factor: float) -> None:
+    with pytest.raises(ConfigError, match="Nyquist"):
+        F.lowpass2_coeffs(NYQUIST * factor, 0.7, TS)
+
+
+def test_lowpass_just_below_nyquist_is_a_unit_gain_filter() -> None:
+    c = F.lowpass2_coeffs(NYQUIST * 0.98, 0.7, TS)
+    assert np.all(np.isfinite(c))
+    b, a = F.lowpass2_tf(c)
+    assert np.sum(b) / np.sum(a) == pytest.approx(1.0, abs=1e-9)
+    assert np.all(np.abs(np.roots(a)) < 1.0)  # stable
+
+
+@pytest.mark.parametrize("wn,zeta", [(50.0, 0.55), (20.0, 0.9)])
+def test_printed_eq_3_8_dc_gain_is_2k_over_k_plus_2zeta(wn: float, zeta: float) -> None:
+    # with the printed d1 = -2/K^2 + 4 zeta/K: d0 + d1 + d2 = 2 + 4 zeta/K, numerator sum 4,
+    # so H(1) = 4 / (2 + 4 zeta/K) = 2K / (K + 2 zeta) (far below 1 for wn Ts << 1)
+    k = math.tan(wn * TS / 2.0)
+    c = F.lowpass2_coeffs_thesis_printed(wn, zeta, TS)
+    dc = np.sum(c[:3]) / (1.0 + c[3] + c[4])
+    assert dc == pytest.approx(2.0 * k / (k + 2.0 * zeta), rel=1e-9)
