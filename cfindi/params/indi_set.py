@@ -82,6 +82,11 @@ def load_param_set(path: str | Path) -> ParamSet:
     return param_set_from_dict(data, str(p))
 
 
+def _at_type(info: ParamInfo, bound: float) -> float | int:
+    """A float range bound rounded as the vehicle stores floats (integers compare exactly)."""
+    return coerce(info, bound) if info.is_float and math.isfinite(bound) else bound
+
+
 def validate(pset: ParamSet, toc: Mapping[str, ParamInfo] | None = None) -> dict[str, float | int]:
     """Check every entry; returns the values as they will be stored (TOC-typed).
 
@@ -120,7 +125,8 @@ def validate(pset: ParamSet, toc: Mapping[str, ParamInfo] | None = None) -> dict
             problems.append(str(exc))
             continue
         lo, hi = SAFE_RANGES.get(name, (-math.inf, math.inf))
-        if not lo <= stored <= hi:
+        # compare at the TOC type's precision: 0.05 stored as float32 is 0.0500000007 > 0.05
+        if not _at_type(info, lo) <= stored <= _at_type(info, hi):
             problems.append(f"{name} = {value!r}: unsafe, allowed [{lo:g}, {hi:g}]")
             continue
         out[name] = stored
