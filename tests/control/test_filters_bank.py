@@ -11,7 +11,7 @@ from scipy import signal
 from cfindi.control import filters as F
 
 TS = 1.0 / 500.0
-OFFSETS = (1, 5, 11)  # offsets with bits 0 and 1 set (j+1, j+2, j+3 differ from j|1, j|2, j|3)
+OFFSETS = (1, 5, 11)  # among them bits 0 and 1 are set, so j+1..j+3 differ from j|k and j^k
 SENTINEL = -777.0
 
 
