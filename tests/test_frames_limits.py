@@ -34,3 +34,10 @@ def test_state_z_link_helpers_known_values() -> None:
     assert F.state_z_acc_to_fw_g(10791, includes_gravity=True) == pytest.approx(0.1, rel=1e-12)
     assert F.state_z_acc_to_fw_g(0, includes_gravity=True) == pytest.approx(-1.0)  # free fall
 
+
+
+def test_invalid_compressed_word_decodes_with_a_zero_largest_component() -> None:
+    # 0xFFFFFFFF: index 3 (w largest), the three others at magnitude 511/511 * 1/sqrt(2) with
+    # their sign bits set; their squares sum to 1.5 > 1, so w = sqrt(1 - 1.5) has no value: 0
+    q = F.quat_decompress(np.uint32(0xFFFFFFFF))
+    np.testing.assert_allclose(q, [-1 / math.sqrt(2)] * 3 + [0.0], atol=1e-12)

@@ -36,3 +36,9 @@ def test_printed_eq_3_8_dc_gain_is_2k_over_k_plus_2zeta(wn: float, zeta: float) 
     c = F.lowpass2_coeffs_thesis_printed(wn, zeta, TS)
     dc = np.sum(c[:3]) / (1.0 + c[3] + c[4])
     assert dc == pytest.approx(2.0 * k / (k + 2.0 * zeta), rel=1e-9)
+
+
+@pytest.mark.parametrize("k", [None, 2.5])
+def test_actuator_tf_dc_gain_is_k_default_one(k: float | None) -> None:
+    num, den = F.actuator_tf(0.05, TS) if k is None else F.actuator_tf(0.05, TS, k)
+    assert np.sum(num) / np.sum(den) == pytest.approx(1.0 if k is None else k, rel=1e-12)
