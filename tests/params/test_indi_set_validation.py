@@ -25,36 +25,38 @@ def _problems(exc: pytest.ExceptionInfo) -> list[str]:
 
 
 def test_every_problem_of_a_refused_set_is_listed_offline() -> None:
-    bad = {"posCtlPid.xKp": 2.0,             # a PID gain is not part of an INDI set
-           "ctrlINDI.nope": 1.0,             # not in the firmware catalogue
+    bad = {"ctrlINDI.g1_p": -0.006,          # inverts the control
            "ctrlINDI.outerLoopActive": 0.5,  # not an integer for a uint8_t
-           "ctrlINDI.g1_p": -0.006,          # inverts the control
+           "ctrlINDI.nope": 1.0,             # not in the firmware catalogue
+           "posCtlPid.xKp": 2.0,             # a PID gain is not part of an INDI set
            "ctrlINDI.g1_q": 0.0055}          # fine, but nothing is sent
     with pytest.raises(ConfigError, match="nothing sent") as exc:
         validate(param_set_from_dict(bad, "bad.toml"))
     lines = _problems(exc)
     assert len(lines) == 4
-    assert "posCtlPid.xKp: not part of an INDI parameter set" in lines[0]
-    assert "ctrlINDI.nope: unknown firmware parameter" in lines[1]
-    assert "not an integer" in lines[2]
-    assert lines[3].strip() == "ctrlINDI.g1_p = -0.006: unsafe, allowed [0.0001, 0.05]"
+    assert lines[0].strip() == "ctrlINDI.g1_p = -0.006: unsafe, allowed [0.0001, 0.05]"
+    assert "not an integer" in lines[1]
+    assert "ctrlINDI.nope: unknown firmware parameter" in lines[2]
+    assert "posCtlPid.xKp: not part of an INDI parameter set" in lines[3]
 
 
 def test_every_problem_is_listed_against_a_toc() -> None:
     toc = _toc(ParamInfo("ctrlINDI.g2", "float", True, False))  # read-only on this vehicle
-    bad = {"ctrlINDI.filt_cutoff": 10.0,     # in the catalogue, but not in this vehicle's TOC
+    bad = {"posCtlPid.xKp": 2.0,             # not INDI, whatever the TOC says
            "ctrlINDI.g2": 0.01,              # read-only here
+           "ctrlINDI.filt_cutoff": 10.0,     # in the catalogue, but not in this vehicle's TOC
            "ctrlINDI.outerLoopActive": 300,  # overflows uint8_t
            "ctrlINDI.g1_p": 0.5,             # unsafe
            "ctrlINDI.g1_q": 0.0055}
     with pytest.raises(ConfigError) as exc:
         validate(param_set_from_dict(bad), toc)
     lines = _problems(exc)
-    assert len(lines) == 4
-    assert "ctrlINDI.filt_cutoff: not in the vehicle's parameter TOC" in lines[0]
+    assert len(lines) == 5
+    assert "posCtlPid.xKp: not part of an INDI parameter set" in lines[0]
     assert "ctrlINDI.g2: read-only" in lines[1]
-    assert "outside [0, 255]" in lines[2]
-    assert "ctrlINDI.g1_p = 0.5: unsafe" in lines[3]
+    assert "ctrlINDI.filt_cutoff: not in the vehicle's parameter TOC" in lines[2]
+    assert "outside [0, 255]" in lines[3]
+    assert "ctrlINDI.g1_p = 0.5: unsafe" in lines[4]
 
 
 def test_toc_types_decide_the_stored_values() -> None:
