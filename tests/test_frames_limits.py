@@ -41,3 +41,8 @@ def test_invalid_compressed_word_decodes_with_a_zero_largest_component() -> None
     # their sign bits set; their squares sum to 1.5 > 1, so w = sqrt(1 - 1.5) has no value: 0
     q = F.quat_decompress(np.uint32(0xFFFFFFFF))
     np.testing.assert_allclose(q, [-1 / math.sqrt(2)] * 3 + [0.0], atol=1e-12)
+
+
+def test_zero_or_negative_thrust_command_is_zero_thrust() -> None:
+    np.testing.assert_array_equal(F.cmd_to_collective_thrust([0, -500]), [0.0, 0.0])
+    assert F.cmd_to_collective_thrust(70000) == pytest.approx(0.48)  # saturates at 4 x 0.12 N
