@@ -46,3 +46,15 @@ def test_invalid_compressed_word_decodes_with_a_zero_largest_component() -> None
 def test_zero_or_negative_thrust_command_is_zero_thrust() -> None:
     np.testing.assert_array_equal(F.cmd_to_collective_thrust([0, -500]), [0.0, 0.0])
     assert F.cmd_to_collective_thrust(70000) == pytest.approx(0.48)  # saturates at 4 x 0.12 N
+
+
+def test_state_z_rates_known_values() -> None:
+    # FRD p, q, r [rad/s] -> rateRoll, ratePitch, rateYaw [mrad/s]: r is negated (FLU yaw)
+    assert F.frd_rates_to_state_z([1.0, -2.0, 0.5]).tolist() == [1000, -2000, -500]
+
+
+def test_fw_attitude_batches_along_the_last_axis() -> None:
+    roll = np.array([0.0, 10.0, -20.0, 30.0, 5.0])
+    e = F.fw_attitude_to_ned(roll, 2.0 * roll, -roll)  # deg; legacy pitch; ENU yaw
+    assert e.shape == (5, 3)
+    np.testing.assert_allclose(e[3], np.radians([30.0, 60.0, 30.0]))
