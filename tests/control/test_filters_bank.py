@@ -58,3 +58,10 @@ def test_reset_puts_one_channel_in_steady_state(j: int) -> None:
     # unit DC gain: a constant input equal to the reset value stays there (no start-up transient)
     out = [F.biquad_step(c, h, j, 0.25) for _ in range(50)]
     np.testing.assert_allclose(out, 0.25, rtol=1e-12)
+
+
+def test_layout_constants_match_the_designers() -> None:
+    # N_COEF / N_HIST are what callers allocate flat coefficient and state arrays with
+    for c in (F.lowpass2_coeffs(50.0, 0.55, TS), F.butterworth2_fw_coeffs(8.0, TS)):
+        assert c.shape == (F.N_COEF,)
+    assert F.N_HIST == 4  # [x[k-1], x[k-2], y[k-1], y[k-2]]: a second-order DF-I history
