@@ -42,3 +42,20 @@ def test_printed_eq_3_8_dc_gain_is_2k_over_k_plus_2zeta(wn: float, zeta: float) 
 def test_actuator_tf_dc_gain_is_k_default_one(k: float | None) -> None:
     num, den = F.actuator_tf(0.05, TS) if k is None else F.actuator_tf(0.05, TS, k)
     assert np.sum(num) / np.sum(den) == pytest.approx(1.0 if k is None else k, rel=1e-12)
+
+
+def test_fast_actuator_covers_most_of_a_step_in_one_sample() -> None:
+    # tau = Ts/2: alpha = 1 - exp(-2) = 0.8647 (above 1/2, where 1 - e and other forms part ways)
+    assert F.actuator_alpha(TS / 2.0, TS) == pytest.approx(1.0 - math.exp(-2.0), rel=1e-12)
+    y = F.actuator_filter(TS / 2.0, TS, np.ones(3))
+    np.testing.assert_allclose(y, [0.0, 1.0 - math.exp(-2.0), 1.0 - math.exp(-4.0)], rtol=1e-12)
+
+
+def test_actuator_filter_runs_along_axis_0_for_every_channel() -> None:
+    n = 40
+    u = np.stack([np.ones(n), np.linspace(0.0, 2.0, n), -np.ones(n)], axis=1)  # (40, 3) commands
+    y = F.actuator_filter(0.03, TS, u, y0=0.5)
+    assert y.shape == (n, 3)
+    for i in range(3):
+        np.testing.assert_allclose(y[:, i], F.actuator_filter(0.03, TS, u[:, i], y0=0.5), rtol=1e-15)
+    np.testing.assert_array_equal(y[0], [0.5, 0.5, 0.5])  # starts at y0
