@@ -58,3 +58,15 @@ def test_fw_attitude_batches_along_the_last_axis() -> None:
     e = F.fw_attitude_to_ned(roll, 2.0 * roll, -roll)  # deg; legacy pitch; ENU yaw
     assert e.shape == (5, 3)
     np.testing.assert_allclose(e[3], np.radians([30.0, 60.0, 30.0]))
+
+
+def test_compressed_quaternions_keep_any_batch_shape() -> None:
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(2, 3, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    words = F.quat_compress(q)
+    assert words.shape == (2, 3) and words.dtype == np.uint32
+    assert int(words[1, 2]) == int(F.quat_compress(q[1, 2]))
+    back = F.quat_decompress(words)
+    assert back.shape == (2, 3, 4)
+    assert np.all(np.abs(np.abs(np.sum(back * q, axis=-1)) - 1.0) < 1e-4)  # same rotations
