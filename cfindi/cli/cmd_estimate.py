@@ -101,8 +101,7 @@ def _run(args: argparse.Namespace) -> int:
         args.tau, tau_ci = r.tau, r.tau_ci95
         tau_note = (f"actuator model T = {r.tau * 1e3:.2f} ± {r.tau_ci95 * 1e3:.2f} ms from "
                     f"PWM -> RPM (RPM deck)" + (", redrawn in the bootstrap"
-                                                if verb == "effectiveness" and
-                                                args.method != "rpm" else ""))
+                                                if verb == "effectiveness" else ""))
     out_dir = Path(args.out) if args.out else Path(args.log).with_name(
         f"{Path(args.log).stem}-{verb}")
     if verb == "effectiveness":
@@ -112,9 +111,10 @@ def _run(args: argparse.Namespace) -> int:
         if args.method == "rpm":     # measured rotor speed (RPM deck), IV fit
             from cfindi.ident.rpm_effectiveness import estimate_effectiveness_rpm
 
-            res = estimate_effectiveness_rpm(log, tau=args.tau, cutoff_hz=args.cutoff,
-                                             rate_hz=args.rate, t_span=_span(args),
-                                             gyro_lpf_hz=args.gyro_lpf)
+            res = estimate_effectiveness_rpm(log, tau=args.tau, tau_ci95=tau_ci,
+                                             cutoff_hz=args.cutoff, rate_hz=args.rate,
+                                             t_span=_span(args), gyro_lpf_hz=args.gyro_lpf,
+                                             bootstrap=args.bootstrap)
         else:
             res = estimate_effectiveness(log, tau=args.tau, tau_ci95=tau_ci,
                                          cutoff_hz=args.cutoff, rate_hz=args.rate,

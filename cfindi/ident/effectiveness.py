@@ -135,11 +135,12 @@ class EffectivenessResult:
 
 def _features(prep: Prep, omega: np.ndarray, u: np.ndarray, taus: list[float],
               gyro_lpf_hz: float | None) -> tuple[np.ndarray, list[np.ndarray]]:
-    """ω̈_f (n, 3) and u̇_fa per axis for one segment."""
+    """ω̈_f (n, 3) and u̇_fa per axis for one segment; a τ of 0 means ``u`` already is the
+    actuator state (measured rotor speed): no actuator model, not even its one-sample step."""
     w_dd = prep.D(prep.D(prep.H(omega)))
     uds = []
     for i in range(3):
-        ua = prep.A(u[:, i], taus[i])
+        ua = prep.A(u[:, i], taus[i]) if taus[i] > 0 else np.asarray(u[:, i], dtype=float)
         if gyro_lpf_hz:
             ua = Prep(prep.rate_hz, gyro_lpf_hz).H(ua)
         uds.append(prep.D(prep.H(ua)))
@@ -172,6 +173,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
     the commands get the same filter so both sides stay synchronised. ``bootstrap``: number of
     block-bootstrap replicates (``block_s`` [s] blocks; 0 = Newey-West intervals only).
     """
+    _check_tau(tau, tau_ci95)
     log, inputs, warnings = ensure_commands(log)
     rate_cols = pick(log, GYRO, "body-rate")
     cmd_cols = pick(log, CMD_RPY, "roll/pitch/yaw command")
@@ -253,6 +255,14 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                                {"rates": list(rate_cols), "commands": list(cmd_cols),
                                 "thrust": [thr] if thr else []},
                                seg.report(), inputs, warnings, ci_method)
+
+
+def _check_tau(tau: float | None, tau_ci95: float | None) -> None:
+    """EstimationError unless a given τ [s] is finite and > 0 and its half-width finite, ≥ 0."""
+    if tau is not None and not (np.isfinite(tau) and tau > 0):
+        raise EstimationError(f"actuator time constant must be > 0 s, got {tau}")
+    if tau_ci95 is not None and not (np.isfinite(tau_ci95) and tau_ci95 >= 0):
+        raise EstimationError(f"actuator time constant interval must be >= 0 s, got {tau_ci95}")
 
 
 def _stack(ud: list[np.ndarray], i: int, coupled: bool) -> np.ndarray:

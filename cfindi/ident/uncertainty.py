@@ -10,7 +10,8 @@ intervals here therefore come from a bootstrap that
   N(τ̂, σ_τ²) and every bootstrap replicate picks one of them at random.
 
 Per block the normal-equation sums XᵀX and Xᵀy are precomputed, so a replicate costs one small
-solve. The 95 % half-width is t(0.975, n_blocks − 1) · the replicates' standard deviation.
+solve (least squares, or instrumental variables with the instruments' block sums ZᵀX, Zᵀy).
+The 95 % half-width is t(0.975, n_blocks − 1) · the replicates' standard deviation.
 """
 from __future__ import annotations
 
@@ -62,8 +63,14 @@ class BootstrapResult:
 
 
 def block_bootstrap(regs: list[np.ndarray], y: np.ndarray, blocks: np.ndarray, *,
-                    n_boot: int = 200, seed: int = 0) -> BootstrapResult:
-    """Bootstrap y ≈ R·θ over blocks; ``regs`` holds one (n, k) regressor matrix per τ value."""
+                    n_boot: int = 200, seed: int = 0,
+                    instruments: list[np.ndarray] | None = None,
+                    gains: np.ndarray | None = None) -> BootstrapResult:
+    """Bootstrap y ≈ R·θ over blocks; ``regs`` holds one (n, k) regressor matrix per τ value.
+
+    ``instruments`` (one (n, k) matrix per τ value, as ``regs``): an instrumental-variable fit,
+    θ = (ZᵀR)⁻¹Zᵀy per replicate, instead of least squares. ``gains`` (one per τ value): the
+    replicate drawn with τ value j is multiplied by gains[j] (a unit scale that depends on τ)."""
     y = np.asarray(y, dtype=float)
     ub, inv = np.unique(blocks, return_inverse=True)
     nb = ub.size
@@ -78,8 +85,10 @@ def block_bootstrap(regs: list[np.ndarray], y: np.ndarray, blocks: np.ndarray, *
     starts = np.flatnonzero(np.r_[True, np.diff(inv[order]) != 0])
     for j, R in enumerate(regs):
         Rs = (R / scale)[order]
-        A[j] = np.add.reduceat(Rs[:, :, None] * Rs[:, None, :], starts, axis=0)
-        b[j] = np.add.reduceat(Rs * y[order][:, None], starts, axis=0)
+        Zs = Rs if instruments is None else (instruments[j] / scale)[order]
+        A[j] = np.add.reduceat(Zs[:, :, None] * Rs[:, None, :], starts, axis=0)
+        b[j] = np.add.reduceat(Zs * y[order][:, None], starts, axis=0)
+    g = np.ones(len(regs)) if gains is None else np.asarray(gains, dtype=float)
     rng = np.random.default_rng(seed)
     draws = np.empty((n_boot, k))
     for i in range(n_boot):
@@ -88,7 +97,7 @@ def block_bootstrap(regs: list[np.ndarray], y: np.ndarray, blocks: np.ndarray, *
         AA = np.tensordot(pick, A[j], axes=1)
         bb = pick @ b[j]
         try:
-            draws[i] = np.linalg.solve(AA, bb) / scale
+            draws[i] = g[j] * np.linalg.solve(AA, bb) / scale
         except np.linalg.LinAlgError:
             draws[i] = np.nan
     draws = draws[np.all(np.isfinite(draws), axis=1)]

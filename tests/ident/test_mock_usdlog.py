@@ -100,5 +100,6 @@ def test_rotor_speed_identification_on_the_mock(mock_usd, capsys):
     e = json.loads(capsys.readouterr().out)
     for k in ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r"):
         assert e["firmware"][k]["value"] == pytest.approx(tr[k], rel=0.05)
-    assert e["firmware"]["ctrlINDI.g2"]["value"] == pytest.approx(tr["ctrlINDI.g2"], rel=0.2)
+    # was +9.7 % while the measured rotor state went through the actuator model's 2 ms step
+    assert e["firmware"]["ctrlINDI.g2"]["value"] == pytest.approx(tr["ctrlINDI.g2"], rel=0.08)
     assert not e["unidentifiable"]
