@@ -77,38 +77,48 @@ def run(args: argparse.Namespace) -> dict:
 BUDGET_S = 2.0
 
 
-def real_shaped_timing(duration: float = 60.0, seed: int = 0) -> dict:
+def real_shaped_timing(duration: float = 60.0, seed: int = 0, probe_s: float = 10.0) -> dict:
     """Wall time of each default estimator on a 60 s, 500 Hz real-shaped log (PWM only, drops,
     RPM deck; cfindi.ident.synthlog), raw and with hypervisor-paused intervals left out
-    (cfindi.bench.stalls)."""
+    (cfindi.bench.stalls), and the process CPU time (what the other engineers' load does not
+    inflate: on the shared 2-core VM the run queue, not the hypervisor, stretches wall time)."""
     from cfindi.bench import stalls
     from cfindi.ident.actuator import estimate_actuator  # noqa: F401  (import cost not timed)
     from cfindi.ident.effectiveness import estimate_effectiveness
     from cfindi.ident.pwm_map import estimate_pwm_maps
     from cfindi.ident.rpm import estimate_tau_rpm
-    from cfindi.ident.synthlog import real_shaped_log
+    from cfindi.ident.rpm_effectiveness import estimate_effectiveness_rpm
+    from cfindi.ident.synthlog import SENSOR_LPF_HZ, real_shaped_log
     from cfindi.ident.thrust_map import estimate_thrust_map
 
     log, _ = real_shaped_log(seed, duration=duration)
     r0 = estimate_tau_rpm(log)                       # warm-up (numba kernels, caches)
     estimate_effectiveness(log, tau=r0.tau, tau_ci95=r0.tau_ci95, bootstrap=20)
-    probes = stalls.start_probe(8.0)
+    estimate_effectiveness_rpm(log, tau=r0.tau, tau_ci95=r0.tau_ci95, bootstrap=20)
+    probes = stalls.start_probe(probe_s)   # covers the jobs below (≈ 2-6 s on the loaded VM)
     res = {}
     jobs = {"actuator (PWM -> RPM)": lambda: estimate_tau_rpm(log),
             "effectiveness (200 bootstrap, tau redrawn)":
                 lambda: estimate_effectiveness(log, tau=r0.tau, tau_ci95=r0.tau_ci95),
+            "effectiveness --method rpm (IV, 200 bootstrap, tau redrawn)":
+                lambda: estimate_effectiveness_rpm(log, tau=r0.tau, tau_ci95=r0.tau_ci95,
+                                                   gyro_lpf_hz=SENSOR_LPF_HZ[0]),
+            "effectiveness --method rpm, tau searched (no tau given)":
+                lambda: estimate_effectiveness_rpm(log, gyro_lpf_hz=SENSOR_LPF_HZ[0]),
             "thrust-map": lambda: estimate_thrust_map(log, tau=r0.tau),
             "thrust-map PWM-level maps": lambda: estimate_pwm_maps(log, tau=r0.tau,
                                                                    acc_lpf_hz=30.0)}
-    spans = {}
+    spans, cpu = {}, {}
     for name, fn in jobs.items():
-        t0 = time.monotonic()
+        t0, c0 = time.monotonic(), time.process_time()
         fn()
         spans[name] = (t0, time.monotonic())
-    rep = stalls.read_report(probes, timeout=20.0)
+        cpu[name] = time.process_time() - c0
+    rep = stalls.read_report(probes, timeout=probe_s + 20.0)
     for name, (a, b) in spans.items():
         paused = stalls.overlap_time(a, b, rep.stalls)
         res[name] = {"wall_s": b - a, "wall_s_without_pauses": b - a - paused,
+                     "cpu_s": cpu[name],
                      "within_budget": (b - a - paused) <= BUDGET_S}
     return {"duration_s": duration, "rate_hz": 500.0, "rows": len(log), "budget_s": BUDGET_S,
             "estimators": res, "stalls": rep.summary()}

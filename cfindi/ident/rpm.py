@@ -80,6 +80,27 @@ def _sse(tau: float, segs: list[tuple[np.ndarray, np.ndarray]], dt: float,
     return sse, float(a), float(b), 1.0 - sse / vyy if vyy > 0 else float("nan")
 
 
+def _sse_grid(taus: np.ndarray, segs: list[tuple[np.ndarray, np.ndarray]], dt: float,
+              trim: int) -> np.ndarray:
+    """(len(taus), 4) residual sums of squares of all four motors at once (as _sse; ``segs``
+    holds (n, 4) √command and rotor-speed arrays per segment)."""
+    out = np.empty((taus.size, segs[0][0].shape[1]))
+    sl = slice(trim, -trim or None)
+    for q, tau in enumerate(taus):
+        acc = np.zeros((6, out.shape[1]))
+        for s, w in segs:
+            f = (lag(float(tau), dt, s - s[:1]) + s[:1])[sl]
+            y = w[sl]
+            acc += [np.full(f.shape[1], f.shape[0]), f.sum(0), y.sum(0), (f * f).sum(0),
+                    (f * y).sum(0), (y * y).sum(0)]
+        n, sx, sy, sxx, sxy, syy = acc
+        vxx, vxy, vyy = sxx - sx * sx / n, sxy - sx * sy / n, syy - sy * sy / n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b = np.where(vxx > 0, vxy / vxx, 0.0)
+        out[q] = np.maximum(vyy - b * vxy, 0.0)
+    return out
+
+
 def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,
                      t_span: tuple[float, float] | None = None, trim_s: float = 0.5,
                      tau_bounds: tuple[float, float] = (0.005, 0.5),
@@ -109,16 +130,18 @@ def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,
     trim = int(round(trim_s * seg.rate_hz))
     faulty: dict[str, str] = {}
     fits: dict[str, tuple[float, float, float, float]] = {}
+    lo, hi = np.log(tau_bounds[0]), np.log(tau_bounds[1])
+    grid = np.linspace(lo, hi, 13)
+    # coarse profile of all four motors in one pass per τ, then a bounded search per motor
+    sse_grid = _sse_grid(np.exp(grid), [(np.sqrt(np.maximum(X[:, :4], 0.0)), X[:, 4:8])
+                                        for _, X in seg.segments], dt, trim)
     for i, n in enumerate(FN.RPM):
         w_all = np.concatenate([X[:, 4 + i] for _, X in seg.segments])
         if np.ptp(w_all) == 0.0:
             faulty[n] = f"stuck at {w_all[0]:g} for the whole log"
             continue
         segs = [(np.sqrt(np.maximum(X[:, i], 0.0)), X[:, 4 + i]) for _, X in seg.segments]
-        lo, hi = np.log(tau_bounds[0]), np.log(tau_bounds[1])
-        grid = np.linspace(lo, hi, 13)
-        sse = [_sse(float(np.exp(g)), segs, dt, trim)[0] for g in grid]
-        k = int(np.argmin(sse))
+        k = int(np.argmin(sse_grid[:, i]))
         a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
         opt = optimize.minimize_scalar(lambda g: _sse(float(np.exp(g)), segs, dt, trim)[0],
                                        bounds=(a, b), method="bounded",

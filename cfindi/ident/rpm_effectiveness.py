@@ -192,7 +192,7 @@ def estimate_effectiveness_rpm(log: FlightLog, *, tau: float | None = None,
                          f"{block_s:g} s blocks" + (", τ redrawn)" if tau_ci95 else ")"))
             ub = np.unique(blocks)
             first = np.isin(blocks, ub[: ub.size // 2])
-            halves = tuple(float(iv_hac(Xd[s], Zd[s], y[s], lags).theta[0])
+            halves = tuple(float(np.linalg.solve(Zd[s].T @ Xd[s], Zd[s].T @ y[s])[0])
                            for s in (first, ~first))
         axes.append(_axis_result(ax, i, fit, ci, TAU_MEASURED,
                                  f"measured rotor speed (instruments: PWM through A' τ = "

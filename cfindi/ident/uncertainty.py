@@ -82,24 +82,30 @@ def block_bootstrap(regs: list[np.ndarray], y: np.ndarray, blocks: np.ndarray, *
     A = np.zeros((len(regs), nb, k, k))
     b = np.zeros((len(regs), nb, k))
     order = np.argsort(inv, kind="stable")
-    starts = np.flatnonzero(np.r_[True, np.diff(inv[order]) != 0])
+    bounds = np.r_[np.flatnonzero(np.r_[True, np.diff(inv[order]) != 0]), order.size]
+    ys = y[order]
     for j, R in enumerate(regs):
         Rs = (R / scale)[order]
         Zs = Rs if instruments is None else (instruments[j] / scale)[order]
-        A[j] = np.add.reduceat(Zs[:, :, None] * Rs[:, None, :], starts, axis=0)
-        b[j] = np.add.reduceat(Zs * y[order][:, None], starts, axis=0)
+        for q_, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):   # per block: ZᵀR, Zᵀy
+            A[j, q_] = Zs[lo:hi].T @ Rs[lo:hi]
+            b[j, q_] = Zs[lo:hi].T @ ys[lo:hi]
     g = np.ones(len(regs)) if gains is None else np.asarray(gains, dtype=float)
     rng = np.random.default_rng(seed)
-    draws = np.empty((n_boot, k))
-    for i in range(n_boot):
-        j = int(rng.integers(len(regs)))
-        pick = np.bincount(rng.integers(nb, size=nb), minlength=nb).astype(float)
-        AA = np.tensordot(pick, A[j], axes=1)
-        bb = pick @ b[j]
-        try:
-            draws[i] = g[j] * np.linalg.solve(AA, bb) / scale
-        except np.linalg.LinAlgError:
-            draws[i] = np.nan
+    js = np.empty(n_boot, dtype=np.int64)
+    picks = np.empty((n_boot, nb))
+    for i in range(n_boot):        # the draws in the order they always had (reproducible)
+        js[i] = int(rng.integers(len(regs)))
+        picks[i] = np.bincount(rng.integers(nb, size=nb), minlength=nb)
+    draws = np.full((n_boot, k), np.nan)
+    for j in np.unique(js):        # all replicates of one τ value: one batched solve
+        sel = js == j
+        AA = np.tensordot(picks[sel], A[j], axes=1)
+        bb = picks[sel] @ b[j]
+        ok = np.linalg.cond(AA) < 1e12
+        if ok.any():
+            idx = np.flatnonzero(sel)[ok]
+            draws[idx] = g[j] * np.linalg.solve(AA[ok], bb[ok][..., None])[..., 0] / scale
     draws = draws[np.all(np.isfinite(draws), axis=1)]
     q = stats.t.ppf(0.975, nb - 1)
     return BootstrapResult(draws, q * np.std(draws, axis=0, ddof=1), nb)
