@@ -4,7 +4,10 @@
 Enabled by ``VehicleOptions.usdlog`` (a file path; ``usdlog_preset`` picks the variable list,
 default "brushed-cf21-rpm"). Mode 1: a record every ``1000/frequency`` stabilizer steps of the
 1 kHz loop, with the firmware timestamp [µs]; dropped-record runs per the preset's drop model;
-``config.txt`` written next to the log. The CRC trailer is written by :meth:`close` (also at
+``config.txt`` written next to the log. Event triggers of the preset: ``estPose`` (the
+firmware fires it on every external pose packet, 6:1 EXT_POSE) is recorded with the
+``locSrv.*`` values of that packet at its arrival time, as it arrives (asynchronously, at the
+motion-capture rate); lost like any record while a dropped-record run lasts. The CRC trailer is written by :meth:`close` (also at
 interpreter exit); a mock killed before leaves a truncated file, as a deck losing power does.
 """
 from __future__ import annotations
@@ -31,7 +34,9 @@ class MockUsdRecorder:
         self.path = Path(path)
         self.path.with_name("config.txt").write_text(self.cfg.config_txt())
         self.getters = [self._getter(n) for n in self.cfg.variables]
-        self.writer = UsdStreamWriter(self.path, {self.cfg.event: self.cfg.variables})
+        self.writer = UsdStreamWriter(self.path, self.cfg.events)
+        self.pose_vars = dict(self.cfg.triggers).get(FN.USD_POSE_EVENT)
+        self._last_pose, self._last_pose_us = None, -1
         self.drops = DropModel(self.cfg.drops_per_min, self.cfg.drop_run, self.cfg.frequency_hz,
                                self.cfg.seed)
         self.every = max(1, int(round(1000.0 / self.cfg.frequency_hz)))
@@ -47,9 +52,26 @@ class MockUsdRecorder:
             return lambda: float(frames.rad_s_to_rpm(v.x[0, 13 + i]))
         return v.getter(name)
 
+    def _pose_event(self) -> None:
+        """An ``estPose`` record for a new external pose packet (position + quaternion)."""
+        ext = self.v.extpos
+        if ext is self._last_pose or ext is None or ext[1] is None:
+            return
+        self._last_pose = ext
+        if self.drops.dropping:
+            return
+        vals = dict(zip(FN.LOC_SRV, tuple(ext[0]) + tuple(ext[1])))
+        t_us = max(int(round(ext[2] * 1000.0)), self._last_pose_us + 1)   # µs stamps increase
+        self._last_pose_us = t_us
+        self.writer.record(FN.USD_POSE_EVENT, t_us, [vals[n] for n in self.pose_vars])
+
     def tick(self) -> None:
         """Call once per 1 kHz step (after the controller ran)."""
-        if self.writer.closed or self.v.k % self.every:
+        if self.writer.closed:
+            return
+        if self.pose_vars:
+            self._pose_event()
+        if self.v.k % self.every:
             return
         if self.drops.drop():
             return

@@ -23,6 +23,10 @@ def _info(args: argparse.Namespace) -> int:
         if d.get("events"):
             print("  events: " + ", ".join(f"{k} ({n} records)" for k, n in d["events"].items())
                   + f"; analysed: {d['event']}")
+            for k, e in d.get("event_info", {}).items():
+                if k != d["event"] and e["records"]:      # the others, e.g. estPose (mocap)
+                    print(f"    {k}: {e['records']} records at {e['rate_hz']:.4g} Hz over "
+                          f"{e['duration_s']:.2f} s: {', '.join(e['variables'])}")
         print(f"  {len(d['variables'])} variables: {', '.join(d['variables'])}")
         print(f"  {d['rows']} rows, {d['duration_s']:.2f} s, {d['rate_hz']:.4g} Hz")
         g = d["gaps"]

@@ -29,12 +29,32 @@ ACC_FT_Z = "posCtrlIndi.accFT_z"                #: filtered acceleration, NED z 
 
 # motor-level inputs (issue 11: real logs hold no command columns)
 MOTOR = _L.MOTOR                                #: uint16 PWM ratio after mixer + battery comp
-PWM = ("pwm.m1_pwm", "pwm.m2_pwm", "pwm.m3_pwm", "pwm.m4_pwm")  #: uint32, motors.c ``pwm`` group
-RPM = ("rpm.m1", "rpm.m2", "rpm.m3", "rpm.m4")  #: uint16 rotor speed [rpm], RPM deck
+# (types checked against bitcraze/crazyflie-firmware; file paths in that repository)
+#: LOG_UINT32, src/drivers/src/motors.c ``LOG_GROUP_START(pwm)``: the PWM ratio written to the
+#: timer (``motor_ratios``, after the mixer and the brushed battery compensation), 0..UINT16_MAX
+PWM = ("pwm.m1_pwm", "pwm.m2_pwm", "pwm.m3_pwm", "pwm.m4_pwm")
+#: LOG_UINT16 rotor speed [rpm], src/deck/drivers/src/rpm.c ``LOG_GROUP_START(rpm)`` (RPM deck)
+RPM = ("rpm.m1", "rpm.m2", "rpm.m3", "rpm.m4")
 VBAT = _L.VBAT                                  #: float [V]
-VBAT_MV = "pm.vbatMV"                           #: uint16 [mV]
-#: µSD deck event of the synchronous fixed-frequency log (usddeck.c)
+#: LOG_UINT16 [mV], src/hal/src/pm_stm32f4.c ``LOG_GROUP_START(pm)`` (``batteryVoltageMV``)
+VBAT_MV = "pm.vbatMV"
+#: LOG_FLOAT, src/modules/src/crtp_localization_service.c ``LOG_GROUP_START(locSrv)``: the last
+#: external *pose* packet (motion capture) as received — position [m] and quaternion
+#: (qx, qy, qz, qw) in the firmware's world frame (ENU, body FLU); 6:0 position-only packets
+#: update ``ext_pos``, not these
+LOC_SRV = ("locSrv.x", "locSrv.y", "locSrv.z", "locSrv.qx", "locSrv.qy", "locSrv.qz",
+           "locSrv.qw")
+
+# ---- micro-SD deck (src/deck/drivers/src/usddeck.c) ------------------------------------------
+#: the synchronous fixed-frequency log: ``on:fixedFrequency`` in config.txt, event id 0xFFFF
 USD_FIXED_EVENT = "fixedFrequency"
+USD_FIXED_EVENT_ID = 0xFFFF                     #: FIXED_FREQUENCY_EVENT_ID
+#: event trigger of src/modules/src/estimator/estimator.c (``EVENTTRIGGER(estPose)``, no
+#: payload): fired by every external pose measurement enqueued (``MeasurementTypePose``), i.e.
+#: asynchronously at the rate the motion-capture feed arrives; log it with ``locSrv.*``
+USD_POSE_EVENT = "estPose"
+USD_MAX_VARS_PER_EVENT = 20                     #: MAX_USD_LOG_VARIABLES_PER_EVENT (extra skipped)
+USD_MAX_EVENTS = 20                             #: MAX_USD_LOG_EVENTS
 
 # ---- parameters ----------------------------------------------------------------------------
 G1 = ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r")  #: rad/s^2 per motor unit
@@ -54,6 +74,7 @@ DERIVED_THRUST = "derived.cmd_thrust"
 LOG_NAMES: tuple[str, ...] = (GYRO + ACC_BODY + RPY + STATE_Z_RATES + (STATE_AZ, THRUST)
                               + CMD_RPY_INDI + CMD_RPY_PID + (CMD_THRUST_INDI, CMD_THRUST_PID)
                               + NU + RATE_D + (ACC_REF_Z, ACC_FT_Z) + MOTOR + (VBAT, VBAT_MV))
-#: deck/driver log groups the mock's TOC does not list (motors.c ``pwm``, RPM deck ``rpm``)
-DECK_LOG_NAMES: tuple[str, ...] = PWM + RPM
+#: deck/driver log groups the mock's TOC does not list (motors.c ``pwm``, RPM deck ``rpm``,
+#: crtp_localization_service.c ``locSrv``)
+DECK_LOG_NAMES: tuple[str, ...] = PWM + RPM + LOC_SRV
 PARAM_NAMES: tuple[str, ...] = G1 + (G2,) + ACT_DYN + (FILT_CUTOFF,)

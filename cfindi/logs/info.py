@@ -91,6 +91,7 @@ def log_info(path: str | Path, *, event: str | None = None) -> dict:
          "estimators": usable_estimators(log)}
     if log.kind == "usdlog":
         d["events"] = log.meta.extra.get("usd_events", {})
+        d["event_info"] = log.meta.extra.get("usd_event_info", {})
         d["event"] = log.meta.extra.get("event")
         d["types"] = log.meta.extra.get("types", {})
     vb = vbat_series(log)

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from cfindi.errors import LogFormatError
+from cfindi.fw.ident_names import USD_FIXED_EVENT as FIXED_EVENT
 from cfindi.logs.flightlog import FlightLog, check_time
 from cfindi.logs.meta import LogBlock, LogMeta
 
@@ -121,6 +122,17 @@ def read_usdlog_events(path: str | Path, *, strict: bool = False) -> UsdEvents:
     return UsdEvents(version, data, types, crc_ok, truncated)
 
 
+def _event_info(d: dict[str, np.ndarray]) -> dict:
+    """Records, median rate [Hz] and variables of one decoded event (asynchronous events such
+    as ``estPose`` arrive at their source's rate)."""
+    t = d["timestamp"]
+    dt = np.diff(t)
+    rate = float(1.0 / np.median(dt)) if dt.size and np.median(dt) > 0 else float("nan")
+    return {"records": int(t.size), "rate_hz": rate,
+            "duration_s": float(t[-1] - t[0]) if t.size > 1 else 0.0,
+            "variables": [k for k in d if k != "timestamp"]}
+
+
 def read_usdlog(path: str | Path, event: str | None = None, *, strict: bool = False) -> FlightLog:
     """Read one event type of a micro-SD log as a FlightLog (default: the one with most records,
     usually ``fixedFrequency``). Time is the firmware timestamp in seconds."""
@@ -129,7 +141,9 @@ def read_usdlog(path: str | Path, event: str | None = None, *, strict: bool = Fa
     if not nonempty:
         raise LogFormatError(f"{path}: micro-SD log holds no records")
     chosen = "given"
-    if event is None:
+    if event is None and FIXED_EVENT in nonempty:
+        event, chosen = FIXED_EVENT, "the fixed-frequency event"
+    elif event is None:
         event = max(nonempty, key=lambda k: nonempty[k]["timestamp"].size)
         chosen = "most records"
     if event not in ev.data:
@@ -146,6 +160,7 @@ def read_usdlog(path: str | Path, event: str | None = None, *, strict: bool = Fa
                    units={"time": "s", **default_units(list(cols))},
                    extra={"usd_version": ev.version, "crc_ok": ev.crc_ok,
                           "usd_events": {k: int(v["timestamp"].size) for k, v in ev.data.items()},
+                          "usd_event_info": {k: _event_info(v) for k, v in ev.data.items()},
                           "types": ev.types[event], "event": event, "event_chosen": chosen,
                           "time_origin": "firmware boot (usdlog timestamp)"})
     return FlightLog(t, cols, meta, Path(path), "usdlog", ev.truncated)

@@ -7,20 +7,30 @@ header (magic 0xBC, version 2, event table with ``name(type)`` variable specs), 
 types, then a CRC-32 trailer written when logging stops. A writer that is never closed leaves a
 file without trailer, as a deck that lost power does.
 
-``config.txt`` (the deck's configuration file, read at boot)::
+``config.txt`` (the deck's configuration file, read when logging starts; layout as parsed by
+the firmware's src/deck/drivers/src/usddeck.c: ``#`` starts a comment, whitespace is
+stripped)::
 
     1          # version
     4096       # buffer size in bytes
-    log        # file name
+    log        # file name (the deck appends 00, 01, ...)
     0          # enable on startup (0/1)
     on:fixedFrequency
     500        # frequency
     1          # mode (0: disabled, 1: synchronous stabilizer, 2: asynchronous)
     gyro.x
     ...
+    on:estPose # an event trigger: no frequency/mode lines, only its variables
+    locSrv.x
+    ...
+
+At most 20 variables per event and 20 events (usddeck.c skips the rest; here a ConfigError).
+In the binary header the fixed-frequency event has id 0xFFFF; an event trigger has its
+firmware build's trigger id (here numbered from 0 in config order — decoders use the table).
 
 Dropped records: when the deck's buffer overflows it loses a run of consecutive records; the
-writer drops runs of ``drop_run`` records at ``drops_per_min`` runs per minute (seeded).
+writer drops runs of ``drop_run`` records at ``drops_per_min`` runs per minute (seeded); an
+event record that arrives during a run is lost too.
 """
 from __future__ import annotations
 
@@ -44,7 +54,10 @@ CTYPE_CODES = {"uint8_t": "B", "uint16_t": "H", "uint32_t": "I", "int8_t": "b",
 _RANGE = {"B": (0, 255), "H": (0, 65535), "I": (0, 2**32 - 1), "b": (-128, 127),
           "h": (-32768, 32767), "i": (-2**31, 2**31 - 1)}
 #: types of deck/driver variables the general TOC does not list
-_EXTRA_TYPES = {**{n: "uint32_t" for n in FN.PWM}, **{n: "uint16_t" for n in FN.RPM}}
+_EXTRA_TYPES = {**{n: "uint32_t" for n in FN.PWM}, **{n: "uint16_t" for n in FN.RPM},
+                **{n: "float" for n in FN.LOC_SRV}}
+#: event triggers this writer can record (their variables come from the config)
+TRIGGER_EVENTS = (FN.USD_POSE_EVENT,)
 
 
 def firmware_type(name: str) -> str:
@@ -59,7 +72,8 @@ def firmware_type(name: str) -> str:
 
 @dataclass(frozen=True)
 class UsdConfig:
-    """One event of the deck's configuration, plus the drop model and buffer size."""
+    """The deck's configuration: the fixed-frequency event, event triggers after it, plus the
+    drop model and buffer size."""
 
     variables: tuple[str, ...]
     event: str = FN.USD_FIXED_EVENT
@@ -71,6 +85,8 @@ class UsdConfig:
     drops_per_min: float = 4.0
     drop_run: tuple[int, int] = (5, 7)
     seed: int = 0
+    #: asynchronous event triggers after the fixed-frequency block: (event name, variables)
+    triggers: tuple[tuple[str, tuple[str, ...]], ...] = ()
 
     def validate(self) -> UsdConfig:
         if self.mode not in (0, 1, 2):
@@ -79,8 +95,23 @@ class UsdConfig:
             raise ConfigError(f"micro-SD frequency {self.frequency_hz} Hz: use (0, 1000]")
         if not self.variables:
             raise ConfigError("micro-SD config without variables")
-        for n in self.variables:
-            firmware_type(n)
+        if 1 + len(self.triggers) > FN.USD_MAX_EVENTS:
+            raise ConfigError(f"micro-SD config with {1 + len(self.triggers)} events: the deck "
+                              f"keeps at most {FN.USD_MAX_EVENTS}")
+        for ev, names in ((self.event, self.variables),) + self.triggers:
+            if ev != FN.USD_FIXED_EVENT and ev not in TRIGGER_EVENTS:
+                raise ConfigError(f"micro-SD event {ev!r}: known are {FN.USD_FIXED_EVENT} and "
+                                  f"the triggers {', '.join(TRIGGER_EVENTS)}")
+            if not names:
+                raise ConfigError(f"micro-SD event {ev} without variables")
+            if len(names) > FN.USD_MAX_VARS_PER_EVENT:
+                raise ConfigError(f"micro-SD event {ev} with {len(names)} variables: the deck "
+                                  f"logs at most {FN.USD_MAX_VARS_PER_EVENT} per event "
+                                  f"(usddeck.c skips the rest)")
+            for n in names:
+                firmware_type(n)
+        if self.event != FN.USD_FIXED_EVENT:
+            raise ConfigError(f"micro-SD config: the first event must be {FN.USD_FIXED_EVENT}")
         if self.drops_per_min < 0 or not (1 <= self.drop_run[0] <= self.drop_run[1]):
             raise ConfigError("micro-SD drops: drops_per_min >= 0 and 1 <= run lengths")
         return self
@@ -93,11 +124,20 @@ class UsdConfig:
                  f"on:{self.event}", f"{int(self.frequency_hz):<10d} # frequency",
                  f"{self.mode:<10d} # mode (0: disabled, 1: synchronous stabilizer, "
                  f"2: asynchronous)"]
-        return "\n".join(lines + list(self.variables)) + "\n"
+        lines += list(self.variables)
+        for ev, names in self.triggers:
+            lines += [f"on:{ev}"] + list(names)
+        return "\n".join(lines) + "\n"
+
+    @property
+    def events(self) -> dict[str, tuple[str, ...]]:
+        """Every event's variables, fixed-frequency first (the header's order)."""
+        return {self.event: self.variables, **dict(self.triggers)}
 
 
 def parse_config_txt(text: str) -> UsdConfig:
-    """Read a deck ``config.txt`` (first event only); LogFormatError for a malformed file."""
+    """Read a deck ``config.txt`` (the fixed-frequency event and any event triggers after
+    it); LogFormatError for a malformed file."""
     rows = [ln.split("#", 1)[0].strip() for ln in text.splitlines()]
     rows = [r for r in rows if r]
     try:
@@ -106,22 +146,36 @@ def parse_config_txt(text: str) -> UsdConfig:
         buf, name, enable = int(rows[1]), rows[2], int(rows[3])
         if not rows[4].startswith("on:"):
             raise LogFormatError(f"config.txt: expected 'on:EVENT', found {rows[4]!r}")
-        event, freq, mode = rows[4][3:], float(rows[5]), int(rows[6])
+        blocks: list[tuple[str, list[str]]] = []
+        freq, mode, k = None, None, 4
+        while k < len(rows):
+            if not rows[k].startswith("on:"):
+                raise LogFormatError(f"config.txt: expected 'on:EVENT', found {rows[k]!r}")
+            ev, k = rows[k][3:], k + 1
+            if ev == FN.USD_FIXED_EVENT:
+                freq, mode, k = float(rows[k]), int(rows[k + 1]), k + 2
+            names = []
+            while k < len(rows) and not rows[k].startswith("on:"):
+                names.append(rows[k])
+                k += 1
+            blocks.append((ev, names))
     except (IndexError, ValueError) as exc:
         raise LogFormatError(f"config.txt is malformed: {exc}") from exc
-    var = []
-    for r in rows[7:]:
-        if r.startswith("on:"):
-            break
-        var.append(r)
-    return UsdConfig(tuple(var), event, freq, mode, buf, name, enable)
+    fixed = [b for b in blocks if b[0] == FN.USD_FIXED_EVENT]
+    if len(fixed) != 1:
+        raise LogFormatError(f"config.txt: needs one on:{FN.USD_FIXED_EVENT} block, found "
+                             f"{len(fixed)}")
+    trig = tuple((ev, tuple(n)) for ev, n in blocks if ev != FN.USD_FIXED_EVENT)
+    return UsdConfig(tuple(fixed[0][1]), FN.USD_FIXED_EVENT, freq, mode, buf, name, enable,
+                     triggers=trig)
 
 
 #: "brushed CF2.1 with RPM deck, PWM only, 500 Hz" (what the real flights of issue 11 logged)
 PRESETS: dict[str, UsdConfig] = {
+    # 18 of the deck's 20 variables per event; the attitude comes from the mocap pose event
     "brushed-cf21-rpm": UsdConfig(
-        LN.POS + LN.QUAT + LN.VEL + FN.GYRO + FN.ACC_BODY + FN.RPM + FN.PWM
-        + (FN.VBAT_MV,)),
+        LN.POS + FN.GYRO + FN.ACC_BODY + FN.RPM + FN.PWM + (FN.VBAT_MV,),
+        triggers=((FN.USD_POSE_EVENT, FN.LOC_SRV),)),
 }
 
 
@@ -134,7 +188,9 @@ class UsdStreamWriter:
         self._crc = 0
         self._layout: dict[str, tuple[int, struct.Struct, list[bool]]] = {}
         head = bytearray([MAGIC]) + struct.pack("<HH", 2, len(events))
-        for eid, (name, variables) in enumerate(events.items(), start=1):
+        trig_ids = iter(range(len(events)))
+        for name, variables in events.items():
+            eid = FN.USD_FIXED_EVENT_ID if name == FN.USD_FIXED_EVENT else next(trig_ids)
             codes = "".join(CTYPE_CODES[firmware_type(v)] for v in variables)
             bad = sorted({v for v, c in zip(variables, codes) if c not in _VALID_TYPES})
             if bad:
@@ -190,6 +246,11 @@ class DropModel:
         self._rng = np.random.default_rng(self.seed)
         self.dropped_runs: list[tuple[int, int]] = []    #: (first record index, length)
         self._k = 0
+
+    @property
+    def dropping(self) -> bool:
+        """True while a run of dropped records lasts (the buffer is full)."""
+        return self._left > 0
 
     def drop(self) -> bool:
         """True if the next record is lost."""

@@ -8,11 +8,16 @@ import numpy as np
 import pytest
 
 from cfindi.cli.main import main
+from cfindi.fw import ident_names as FN
+from cfindi.fw import link_names as LN
 from cfindi.ident.flight import truth_values
 from cfindi.logs import read_log
 from cfindi.logs.usdwriter import PRESETS, parse_config_txt
 from cfindi.params import load_vehicle
 from tests.mock.conftest import close, connect
+
+
+SENT: list[list[float]] = []      #: external poses sent during the fixture's flight
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +33,10 @@ def mock_usd(tmp_path_factory):
         def stream(sp, seconds, every=0.05):
             for _ in range(int(round(seconds / every))):
                 cf.commander.send_position_setpoint(*sp)
+                # the motion-capture feed (20 Hz): the true pose as an external pose packet
+                pose = m.read(lambda v: [v.getter(n)() for n in LN.POS + LN.QUAT])
+                cf.extpos.send_extpose(*pose)
+                SENT.append(pose)
                 m.advance(every)
 
         stream((0.0, 0.0, 0.5, 0.0), 3.0)
@@ -43,8 +52,8 @@ def mock_usd(tmp_path_factory):
 
 def test_mock_writes_the_deck_format(mock_usd):
     cfg = parse_config_txt((mock_usd.parent / "config.txt").read_text())
-    assert cfg == PRESETS["brushed-cf21-rpm"].__class__(
-        PRESETS["brushed-cf21-rpm"].variables, "fixedFrequency", 500.0, 1, 4096, "log", 1)
+    assert cfg == PRESETS["brushed-cf21-rpm"]
+    assert cfg.triggers == (("estPose", FN.LOC_SRV),)
     log = read_log(mock_usd)
     assert log.kind == "usdlog" and log.meta.extra["crc_ok"] and not log.truncated
     types = log.meta.extra["types"]
@@ -54,6 +63,35 @@ def test_mock_writes_the_deck_format(mock_usd):
     assert np.median(dt) == pytest.approx(0.002)
     assert np.any((dt > 0.011) & (dt < 0.017))      # a dropped-record run of 5-7 records
     assert not any(n.startswith(("ctrlINDI.", "controller.")) for n in log.names)
+
+
+def test_mock_records_the_mocap_pose_event(mock_usd, capsys):
+    """Issue 11: estPose (asynchronous, locSrv.* of every external pose packet) is written,
+    decoded, shown by `log info`, and not what the estimators read by default."""
+    from cfindi.logs.usdlog import read_usdlog_events
+
+    ev = read_usdlog_events(mock_usd)
+    assert ev.crc_ok and set(ev.data) == {"fixedFrequency", "estPose"}
+    pose = ev.data["estPose"]
+    got = np.column_stack([pose[n] for n in FN.LOC_SRV])
+    sent = np.asarray(SENT, dtype=np.float32)
+    # every packet of the 20 Hz feed, except those lost in dropped-record runs (5-7 records
+    # of 2 ms: at most one pose per run)
+    assert len(sent) - 4 <= got.shape[0] <= len(sent)
+    assert np.median(np.diff(pose["timestamp"])) == pytest.approx(0.05, abs=0.002)
+    assert np.all(np.isin(got[:, 2], sent[:, 2]))               # values as sent (float32)
+    assert np.abs(got[:, 3:]).max() <= 1.0 and np.allclose(np.linalg.norm(got[:, 3:], axis=1), 1,
+                                                             atol=1e-3)
+    assert ev.types["estPose"] == {n: "f" for n in FN.LOC_SRV}
+    # the pose follows the flight: z between the setpoints' 0.35 and 0.7 m after take-off
+    assert 0.3 < float(np.median(got[:, 2])) < 0.75
+    assert main(["log", "info", str(mock_usd)]) == 0
+    out = capsys.readouterr().out
+    assert "estPose (" in out and "analysed: fixedFrequency" in out
+    assert "estPose: " in out and "at 20 Hz" in out and "locSrv.qw" in out
+    log = read_log(mock_usd)
+    assert log.meta.extra["event"] == "fixedFrequency"            # estimators read this one
+    assert not any(n.startswith("locSrv.") for n in log.names)
 
 
 def test_default_pipeline_identifies_the_mock(mock_usd, capsys):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from cfindi.errors import ConfigError, LogFormatError
+from cfindi.fw import ident_names as FN
 from cfindi.logs import FlightLog, LogMeta, merge_logs, read_log
 from cfindi.logs.segments import find_gaps, segment_log
 from cfindi.logs.usdwriter import (PRESETS, DropModel, UsdConfig, UsdStreamWriter,
@@ -86,6 +87,58 @@ def test_config_txt_round_trip_and_bad_configs():
         UsdConfig(("nope.x",)).validate()
     with pytest.raises(ConfigError, match="mode"):
         UsdConfig(("gyro.x",), mode=5).validate()
+
+
+def test_config_txt_layout_of_the_firmware_with_an_event_trigger():
+    """usddeck.c: version, buffer, file name, enable, then on:EVENT blocks; fixedFrequency has
+    frequency and mode lines, an event trigger (estPose) only its variables; '#' comments."""
+    cfg = PRESETS["brushed-cf21-rpm"]
+    rows = [r.split("#")[0].strip() for r in cfg.config_txt().splitlines()]
+    k = rows.index("on:estPose")
+    assert rows[:7] == ["1", "4096", "log", "1", "on:fixedFrequency", "500", "1"]
+    assert tuple(rows[7:k]) == cfg.variables and tuple(rows[k + 1:]) == FN.LOC_SRV
+    assert len(cfg.variables) <= 20
+    text = ("1 # version\n512\nlog\n0\n# a comment line\non:estPose\nlocSrv.x\nlocSrv.qw\n"
+            "on:fixedFrequency\n100\n2\ngyro.x\n")          # any order, as the deck reads it
+    c = parse_config_txt(text)
+    assert (c.event, c.frequency_hz, c.mode, c.variables) == ("fixedFrequency", 100.0, 2,
+                                                               ("gyro.x",))
+    assert c.triggers == (("estPose", ("locSrv.x", "locSrv.qw")),) and c.buffer_bytes == 512
+    with pytest.raises(LogFormatError, match="one on:fixedFrequency"):
+        parse_config_txt("1\n512\nlog\n0\non:estPose\nlocSrv.x\n")
+
+
+def test_config_limits_of_the_deck_are_refused():
+    many = FN.GYRO + FN.ACC_BODY + FN.RPM + FN.PWM + FN.LOC_SRV     # 21 > 20 per event
+    with pytest.raises(ConfigError, match="at most 20"):
+        UsdConfig(many).validate()
+    with pytest.raises(ConfigError, match="known are"):
+        UsdConfig(FN.GYRO, triggers=(("estNope", FN.LOC_SRV),)).validate()
+    with pytest.raises(ConfigError, match="without variables"):
+        UsdConfig(FN.GYRO, triggers=(("estPose", ()),)).validate()
+    assert UsdConfig(FN.GYRO, triggers=(("estPose", FN.LOC_SRV),)).validate()
+
+
+def test_event_ids_and_an_asynchronous_event(tmp_path):
+    """Header ids: fixedFrequency 0xFFFF (FIXED_FREQUENCY_EVENT_ID), a trigger its own; the
+    reader keeps both events, reports each one's rate and reads fixedFrequency by default."""
+    import struct
+
+    w = UsdStreamWriter(tmp_path / "p.bin", {"fixedFrequency": FN.GYRO, "estPose": FN.LOC_SRV})
+    for k in range(200):
+        w.record("fixedFrequency", 2000 * k, [1.0, 2.0, 3.0])
+        if k % 5 == 0:                                             # 100 Hz mocap
+            w.record("estPose", 2000 * k + 300, [0.1, 0.2, 0.3 + k, 0.0, 0.0, 0.0, 1.0])
+    w.close()
+    raw = (tmp_path / "p.bin").read_bytes()
+    assert struct.unpack_from("<H", raw, 5)[0] == 0xFFFF
+    lg = read_log(tmp_path / "p.bin")
+    info = lg.meta.extra["usd_event_info"]
+    assert lg.meta.extra["event"] == "fixedFrequency" and list(lg.columns) == list(FN.GYRO)
+    assert info["estPose"]["records"] == 40 and info["estPose"]["rate_hz"] == pytest.approx(100)
+    assert info["estPose"]["variables"] == list(FN.LOC_SRV)
+    pose = read_log(tmp_path / "p.bin", event="estPose")
+    assert pose["locSrv.z"][-1] == pytest.approx(195.3) and pose.time[0] == pytest.approx(3e-4)
 
 
 def test_drop_model_rate_and_run_lengths():
