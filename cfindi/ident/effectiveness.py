@@ -236,7 +236,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
         fit = ols_hac(R, y, lags)
         ci = fit.ci95.copy()
         halves = (float("nan"), float("nan"))
-        if bootstrap and np.unique(blocks).size >= 8:
+        if bootstrap and np.unique(blocks).size >= MIN_BLOCKS:
             regs = [_stack(cat(fj, 4), i, coupled) for fj in feats]
             bs = block_bootstrap(regs, y, blocks, n_boot=bootstrap, seed=seed + i)
             ci = np.maximum(bs.ci95, fit.ci95)
@@ -251,10 +251,25 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                                  halves, where))
     for a in axes:
         warnings += a.warnings
+    warnings += short_log_warning(bootstrap, blocks, block_s)
     return EffectivenessResult(axes, prep.rate_hz, cutoff_hz,
                                {"rates": list(rate_cols), "commands": list(cmd_cols),
                                 "thrust": [thr] if thr else []},
                                seg.report(), inputs, warnings, ci_method)
+
+
+#: fewest bootstrap blocks for a block bootstrap (else Newey-West intervals only)
+MIN_BLOCKS = 8
+
+
+def short_log_warning(bootstrap: int, blocks: np.ndarray, block_s: float) -> list[str]:
+    """The warning for a bootstrap asked for but not possible (too few blocks)."""
+    nb = int(np.unique(blocks).size)
+    if not bootstrap or nb >= MIN_BLOCKS:
+        return []
+    return [f"intervals are Newey-West only: {nb} blocks of {block_s:g} s in the gap-free "
+            f"segments, the block bootstrap needs {MIN_BLOCKS}; they cover noise only (no τ, no "
+            f"coloured-residual or model error) and can be narrower than the real error"]
 
 
 def _check_tau(tau: float | None, tau_ci95: float | None) -> None:

@@ -124,3 +124,16 @@ def test_faulty_rpm_channel_is_refused():
     log, _ = real_shaped_log(3, duration=20.0, faults=("rpm_fraction",))
     with pytest.raises(EstimationError, match="faulty"):
         estimate_effectiveness_rpm(log)
+
+
+def test_a_log_too_short_for_the_bootstrap_says_its_intervals_are_newey_west_only():
+    from cfindi.ident.effectiveness import estimate_effectiveness
+
+    log, _ = real_shaped_log(5, duration=7.0)                 # ≈ 6 one-second blocks
+    for fn in (estimate_effectiveness, estimate_effectiveness_rpm):
+        r = fn(log, tau=0.08, tau_ci95=0.001, gyro_lpf_hz=80.0)
+        assert "Newey-West" in r.ci_method and "bootstrap" not in r.ci_method
+        assert any("Newey-West only" in w and "needs 8" in w for w in r.warnings), r.warnings
+    long, _ = real_shaped_log(5, duration=20.0)
+    r = estimate_effectiveness_rpm(long, tau=0.08, tau_ci95=0.001, gyro_lpf_hz=80.0)
+    assert not any("Newey-West only" in w for w in r.warnings)
