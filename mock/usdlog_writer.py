@@ -7,8 +7,9 @@ default "brushed-cf21-rpm"). Mode 1: a record every ``1000/frequency`` stabilize
 ``config.txt`` written next to the log. Event triggers of the preset: ``estPose`` (the
 firmware fires it on every external pose packet, 6:1 EXT_POSE) is recorded with the
 ``locSrv.*`` values of that packet at its arrival time, as it arrives (asynchronously, at the
-motion-capture rate); lost like any record while a dropped-record run lasts. The CRC trailer is written by :meth:`close` (also at
-interpreter exit); a mock killed before leaves a truncated file, as a deck losing power does.
+motion-capture rate); lost like any record while a dropped-record run lasts. The CRC trailer
+is written by :meth:`close` (also at interpreter exit); a mock killed before leaves a
+truncated file, as a deck losing power does.
 """
 from __future__ import annotations
 
