@@ -26,9 +26,11 @@ def flights(args: argparse.Namespace, logs: list, files: list[Path]) -> int:
         if tau is None and _has_rpm(lg):
             r = estimate_tau_rpm(lg, rate_hz=args.rate, t_span=_span(args))
             tau, tau_ci = r.tau, r.tau_ci95
-        res = estimate_effectiveness(lg, tau=tau, tau_ci95=tau_ci, cutoff_hz=args.cutoff,
-                                     rate_hz=args.rate, t_span=_span(args), gyro_lpf_hz=g or None,
-                                     bootstrap=args.bootstrap)
+        est = estimate_effectiveness
+        if getattr(args, "method", "auto") == "rpm":      # measured rotor speed, per flight
+            from cfindi.ident.rpm_effectiveness import estimate_effectiveness_rpm as est
+        res = est(lg, tau=tau, tau_ci95=tau_ci, cutoff_hz=args.cutoff, rate_hz=args.rate,
+                  t_span=_span(args), gyro_lpf_hz=g or None, bootstrap=args.bootstrap)
         per.append(res.to_dict())
     names = [str(f) for f in files]
     comb = combine_flights(per, names)

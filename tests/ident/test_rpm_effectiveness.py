@@ -120,6 +120,20 @@ def test_a_non_positive_tau_is_refused(tau):
             fn(log, tau=tau)
 
 
+def test_cli_method_rpm_with_several_flights(tmp_path, capsys):
+    """Regression: with two files `--method rpm` was silently ignored (the PWM path ran)."""
+    made = [real_shaped_log(s, duration=20.0) for s in (7, 8)]
+    paths = [write_usd(lg, tmp_path / f"{i}.bin") for i, (lg, _) in enumerate(made)]
+    truth = made[0][1]
+    assert main(["estimate", "effectiveness", *map(str, paths), "--method", "rpm", "--json",
+                 "--no-plots"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert len(d["flights"]) == 2
+    for f in d["flights"].values():
+        assert "measured rotor speed" in f["inputs"]["method"] and "IV" in f["method"]
+    assert d["combined"][FN.G2]["value"] == pytest.approx(truth[FN.G2], rel=0.1)
+
+
 def test_faulty_rpm_channel_is_refused():
     log, _ = real_shaped_log(3, duration=20.0, faults=("rpm_fraction",))
     with pytest.raises(EstimationError, match="faulty"):
