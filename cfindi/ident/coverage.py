@@ -21,7 +21,8 @@ from cfindi.fw import ident_names as FN
 
 
 def coverage_study(n: int = 50, *, seed0: int = 1000, duration: float = 30.0,
-                   bootstrap: int = 200, method: str = "default") -> dict:
+                   bootstrap: int = 200, method: str = "default",
+                   block_s: float = 1.0) -> dict:
     """Run the study (``method`` "default" = PWM path, "rpm" = measured rotor speed); returns
     per-parameter hit counts, fractions, median |error|/half-width."""
     from cfindi.ident.effectiveness import estimate_effectiveness
@@ -41,7 +42,7 @@ def coverage_study(n: int = 50, *, seed0: int = 1000, duration: float = 30.0,
         r = estimate_tau_rpm(log)
         est_fn = estimate_effectiveness_rpm if method == "rpm" else estimate_effectiveness
         e = est_fn(log, tau=r.tau, tau_ci95=r.tau_ci95, bootstrap=bootstrap, seed=i,
-                   gyro_lpf_hz=SENSOR_LPF_HZ[0])
+                   gyro_lpf_hz=SENSOR_LPF_HZ[0], block_s=block_s)
         est = {"tau": (r.tau, r.tau_ci95), "G2_si": (e.axis("r").g2_si, e.axis("r").g2_si_ci95)}
         for j, a in enumerate(e.axes):
             est[FN.G1[j]] = (a.g1, a.g1_ci95)
@@ -51,6 +52,7 @@ def coverage_study(n: int = 50, *, seed0: int = 1000, duration: float = 30.0,
             errs[k].append(v / tr[k] - 1.0)
             ratio[k].append(abs(v - tr[k]) / ci)
     return {"n_logs": n, "duration_s": duration, "bootstrap": bootstrap, "method": method,
+            "block_s": block_s,
             "hits": hits, "coverage": {k: hits[k] / n for k in keys},
             "median_err_over_halfwidth": {k: float(np.median(v)) for k, v in ratio.items()},
             "mean_error": {k: float(np.mean(v)) for k, v in errs.items()},

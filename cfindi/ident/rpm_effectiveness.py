@@ -39,13 +39,14 @@ from cfindi import frames
 from cfindi.errors import EstimationError, LogFormatError
 from cfindi.fw import ident_names as FN
 from cfindi.ident.effectiveness import (AXES, MIN_BLOCKS, EffectivenessResult, _axis_result,
-                                        _check_tau, _features, _stack, short_log_warning)
+                                        _check_tau, _features, _stack, bootstrap_blocks,
+                                        short_log_warning)
 from cfindi.ident.ls import iv_hac
 from cfindi.ident.motors import invert_mixer, motor_commands
 from cfindi.ident.rpm import estimate_tau_rpm, has_rpm
 from cfindi.ident.signals import (GYRO, Prep, body_rates, ensure_commands, lag, pick,
                                   segment_rows)
-from cfindi.ident.uncertainty import block_bootstrap, block_ids, tau_grid
+from cfindi.ident.uncertainty import block_bootstrap, tau_grid
 from cfindi.logs import FlightLog
 from cfindi.logs.segments import segment_log
 
@@ -170,7 +171,7 @@ def estimate_effectiveness_rpm(log: FlightLog, *, tau: float | None = None,
     cat = lambda F: [np.concatenate([f[i] for f in F]) for i in range(4)]  # noqa: E731
     ux_all, uz_all = cat(XX), cat(ZZ)
     w_all, t_all = np.concatenate(Wd), np.concatenate(tt)
-    blocks = block_ids(t_all, np.concatenate(segi), block_s)
+    blocks, block_s, short = bootstrap_blocks(t_all, np.concatenate(segi), block_s)
     use_bs = bool(bootstrap) and np.unique(blocks).size >= MIN_BLOCKS
     if use_bs:   # ĉ = ω²/c(τ): a replicate drawn at τ_j has its θ scaled by c(τ_j)/c(τ̂)
         z_grid = [cat(z) for z in ZJ]
@@ -200,7 +201,7 @@ def estimate_effectiveness_rpm(log: FlightLog, *, tau: float | None = None,
                                  halves, where))
     for a in axes:
         warnings += a.warnings
-    warnings += short_log_warning(bootstrap, blocks, block_s)
+    warnings += short_log_warning(bootstrap, blocks, block_s, short)
     inputs = {"method": "measured rotor speed (RPM deck): ĉ_i = ω_i²/c, inverse legacy mixer, "
                         "no actuator lag; IV with the PWM-path features as instruments",
               "rpm_columns": list(FN.RPM), "scale_c_rad2_s2_per_unit": c,

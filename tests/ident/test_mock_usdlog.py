@@ -141,5 +141,5 @@ def test_rotor_speed_identification_on_the_mock(mock_usd, capsys):
     # was +9.7 % while the measured rotor state went through the actuator model's 2 ms step
     assert e["firmware"]["ctrlINDI.g2"]["value"] == pytest.approx(tr["ctrlINDI.g2"], rel=0.08)
     assert not e["unidentifiable"]
-    # 12.4 s in 6 segments: too few 1 s blocks for the bootstrap, and it says so
-    assert "Newey-West" in e["method"] and any("Newey-West only" in w for w in e["warnings"])
+    # 12.4 s in 6 segments: too few 1 s blocks; the bootstrap uses 0.5 s ones and says so
+    assert "0.5 s blocks" in e["method"] and any(w.startswith("short log") for w in e["warnings"])

@@ -140,14 +140,19 @@ def test_faulty_rpm_channel_is_refused():
         estimate_effectiveness_rpm(log)
 
 
-def test_a_log_too_short_for_the_bootstrap_says_its_intervals_are_newey_west_only():
+def test_a_short_log_falls_back_to_half_second_blocks_then_to_newey_west_and_says_so():
     from cfindi.ident.effectiveness import estimate_effectiveness
 
-    log, _ = real_shaped_log(5, duration=7.0)                 # ≈ 6 one-second blocks
+    short, _ = real_shaped_log(5, duration=7.0)               # ≈ 6 one-second blocks
+    tiny, _ = real_shaped_log(5, duration=4.5, n_drops=(0, 0))   # 3.5 s: 7 half-second blocks
     for fn in (estimate_effectiveness, estimate_effectiveness_rpm):
-        r = fn(log, tau=0.08, tau_ci95=0.001, gyro_lpf_hz=80.0)
+        r = fn(short, tau=0.08, tau_ci95=0.001, gyro_lpf_hz=80.0)
+        assert "0.5 s blocks" in r.ci_method, r.ci_method
+        assert any(w.startswith("short log") for w in r.warnings), r.warnings
+        r = fn(tiny, tau=0.08, tau_ci95=0.001, gyro_lpf_hz=80.0)
         assert "Newey-West" in r.ci_method and "bootstrap" not in r.ci_method
         assert any("Newey-West only" in w and "needs 8" in w for w in r.warnings), r.warnings
     long, _ = real_shaped_log(5, duration=20.0)
     r = estimate_effectiveness_rpm(long, tau=0.08, tau_ci95=0.001, gyro_lpf_hz=80.0)
-    assert not any("Newey-West only" in w for w in r.warnings)
+    assert "1 s blocks" in r.ci_method
+    assert not any("Newey-West only" in w or w.startswith("short log") for w in r.warnings)
