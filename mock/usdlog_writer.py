@@ -35,6 +35,12 @@ class MockUsdRecorder:
         self.path = Path(path)
         self.path.with_name("config.txt").write_text(self.cfg.config_txt())
         self.getters = [self._getter(n) for n in self.cfg.variables]
+        # tick outputs (PWM, controller) are read in the recording step; the plant and sensor
+        # state one step earlier, i.e. the state that step started from and the firmware's log
+        # would hold (tick() runs after the plant step: its rotor speeds have already seen the
+        # new PWM for 1 ms, which the PWM -> RPM fit read as a 1 ms shorter lag)
+        self.is_output = [n.split(".", 1)[0] in FN.TICK_OUTPUT_GROUPS for n in self.cfg.variables]
+        self._state: list[float] | None = None
         self.writer = UsdStreamWriter(self.path, self.cfg.events)
         self.pose_vars = dict(self.cfg.triggers).get(FN.USD_POSE_EVENT)
         self._last_pose, self._last_pose_us = None, -1
@@ -66,18 +72,27 @@ class MockUsdRecorder:
         self._last_pose_us = t_us
         self.writer.record(FN.USD_POSE_EVENT, t_us, [vals[n] for n in self.pose_vars])
 
+    def _sample_state(self) -> list[float]:
+        return [0.0 if o else g() for g, o in zip(self.getters, self.is_output)]
+
     def tick(self) -> None:
-        """Call once per 1 kHz step (after the controller ran)."""
+        """Call once per 1 kHz step, after the plant step (the state is then the next step's
+        start state: sampled here one step before a recording step)."""
         if self.writer.closed:
             return
         if self.pose_vars:
             self._pose_event()
+        if (self.v.k + 1) % self.every == 0:
+            self._state = self._sample_state()
         if self.v.k % self.every:
             return
+        state, self._state = self._state, None
         if self.drops.drop():
             return
-        self.writer.record(self.cfg.event, int(round(self.v.now_ms() * 1000.0)),
-                           [g() for g in self.getters])
+        if state is None:               # the first step (no earlier one): the current state
+            state = self._sample_state()
+        row = [g() if o else s for g, o, s in zip(self.getters, self.is_output, state)]
+        self.writer.record(self.cfg.event, int(round(self.v.now_ms() * 1000.0)), row)
 
     def close(self) -> None:
         self.writer.close()

@@ -55,6 +55,11 @@ USD_FIXED_EVENT_ID = 0xFFFF                     #: FIXED_FREQUENCY_EVENT_ID
 USD_POSE_EVENT = "estPose"
 USD_MAX_VARS_PER_EVENT = 20                     #: MAX_USD_LOG_VARIABLES_PER_EVENT (extra skipped)
 USD_MAX_EVENTS = 20                             #: MAX_USD_LOG_EVENTS
+#: log groups the stabilizer tick *computes* (controller, power distribution, motor outputs): a
+#: log record of a tick holds these as computed in that tick beside the sensor/state values the
+#: tick started from (the mock's µSD recorder samples every other group one 1 kHz step earlier)
+TICK_OUTPUT_GROUPS = ("pwm", "motor", "ctrlINDI", "controller", "stabilizer", "powerDist",
+                      "ctrltarget", "ctrltargetZ")
 
 # ---- parameters ----------------------------------------------------------------------------
 G1 = ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r")  #: rad/s^2 per motor unit

@@ -1,7 +1,8 @@
 """Actuator time constant from the RPM deck: PWM → rotor-speed response, no thrust steps needed.
 
-Per motor the command reconstructed from PWM (cfindi.ident.motors; thrust ∝ command after the
-firmware's battery compensation) gives a commanded rotor speed ω_c ∝ √command (thrust ∝ ω²).
+Per motor the command-equivalent of PWM x the measured battery voltage (cfindi.ident.motors:
+the firmware's thrust(V_motor) cubic; the drive the motor actually gets) gives a commanded rotor
+speed ω_c ∝ √command (thrust ∝ ω²).
 The measured rotor speed follows it through the first-order lag of the motor:
 
     ω_i(t) ≈ a_i + b_i · A'_τ(√c_i)(t)                          (A' the ZOH lag, as eq 3.11)
@@ -104,14 +105,17 @@ def _sse_grid(taus: np.ndarray, segs: list[tuple[np.ndarray, np.ndarray]], dt: f
 def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,
                      t_span: tuple[float, float] | None = None, trim_s: float = 0.5,
                      tau_bounds: tuple[float, float] = (0.005, 0.5),
-                     min_duration_s: float = 3.0) -> RpmTauResult:
+                     min_duration_s: float = 3.0, vbat_filtered: bool = False) -> RpmTauResult:
     """Estimate the motor time constant from PWM (+ battery) and the RPM deck's rotor speeds.
-    LogFormatError without motor or RPM columns; EstimationError if too little data or fewer
-    than two usable channels."""
+    ``vbat_filtered`` False (default): the commanded rotor speed from PWM x the *measured*
+    battery voltage, what the motors are driven with (motors.motor_commands); True: with the
+    firmware's ~100 ms filtered voltage, whose lag behind the sag on thrust changes the fit
+    reads as a longer τ (docs/identification.md). LogFormatError without motor or RPM columns;
+    EstimationError if too little data or fewer than two usable channels."""
     if not has_rpm(log):
         raise LogFormatError(f"{log.path or 'flight log'}: no RPM-deck columns "
                              f"({', '.join(FN.RPM)})")
-    t_m, M, info = motor_commands(log)
+    t_m, M, info = motor_commands(log, vbat_filtered=vbat_filtered)
     cols = {f"derived.motor_cmd{i + 1}": np.interp(log.time, t_m, M[:, i], left=np.nan,
                                                    right=np.nan) for i in range(4)}
     # rows where the motors were not sampled stay NaN (gaps), not interpolated
