@@ -39,6 +39,8 @@ class RpmTauResult:
     faulty: dict[str, str]
     gaps: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    #: battery voltage of the drive reconstruction ("measured" | "firmware-filtered" | "none")
+    vbat: str = "measured"
 
     @property
     def act_dyn(self) -> float:
@@ -52,7 +54,7 @@ class RpmTauResult:
                 "tau_fit_s": self.tau, "tau_fit_ci95_s": self.tau_ci95,
                 "act_dyn_500Hz": self.act_dyn, "per_motor_tau_s": self.per_motor,
                 "r2": self.r2, "faulty_channels": self.faulty, "gaps": self.gaps,
-                "warnings": self.warnings, "firmware": self.fw_params()}
+                "warnings": self.warnings, "vbat": self.vbat, "firmware": self.fw_params()}
 
 
 def has_rpm(log: FlightLog) -> bool:
@@ -172,4 +174,5 @@ def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,
         warn.append("poor PWM -> RPM fit (R² < 0.5) on " +
                     ", ".join(n for n, f in good.items() if f[3] < 0.5))
     return RpmTauResult(tau, ci, {n: f[0] for n, f in good.items()},
-                        {n: f[3] for n, f in good.items()}, faulty, seg.report(), warn)
+                        {n: f[3] for n, f in good.items()}, faulty, seg.report(), warn,
+                        info.vbat_use)

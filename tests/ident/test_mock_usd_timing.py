@@ -79,3 +79,5 @@ def test_tau_uses_the_measured_battery_voltage_by_default(thrust_transient_fligh
     assert r.tau == pytest.approx(tau, rel=0.045)
     assert f.tau / tau - 1.0 > 0.08                 # this log does tell the two apart
     assert min(r.r2.values()) > max(f.r2.values())
+    assert (r.vbat, f.vbat) == ("measured", "firmware-filtered")
+    assert r.to_dict()["vbat"] == "measured"
