@@ -133,11 +133,12 @@ class EffectivenessResult:
                              for k, v in fw.items()}}
 
 
-def _features(prep: Prep, omega: np.ndarray, u: np.ndarray, taus: list[float],
-              gyro_lpf_hz: float | None) -> tuple[np.ndarray, list[np.ndarray]]:
+def _features(prep: Prep, omega: np.ndarray | None, u: np.ndarray, taus: list[float],
+              gyro_lpf_hz: float | None) -> tuple[np.ndarray | None, list[np.ndarray]]:
     """ω̈_f (n, 3) and u̇_fa per axis for one segment; a τ of 0 means ``u`` already is the
-    actuator state (measured rotor speed): no actuator model, not even its one-sample step."""
-    w_dd = prep.D(prep.D(prep.H(omega)))
+    actuator state (measured rotor speed): no actuator model, not even its one-sample step.
+    ``omega`` None: the command side only (ω̈_f is None; the τ-grid replicates reuse it)."""
+    w_dd = None if omega is None else prep.D(prep.D(prep.H(omega)))
     uds = []
     for i in range(3):
         ua = prep.A(u[:, i], taus[i]) if taus[i] > 0 else np.asarray(u[:, i], dtype=float)
@@ -202,7 +203,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
         w_dd, uds = _features(prep, omega, u, [tp[0] for tp in taus], gyro_lpf_hz)
         main.append([d[m] for d in uds] + [prep.D(uds[2])[m]])
         for j in range(len(grids[0])):
-            _, udj = _features(prep, omega, u, [g[j] for g in grids], gyro_lpf_hz)
+            _, udj = _features(prep, None, u, [g[j] for g in grids], gyro_lpf_hz)
             feats[j].append([d[m] for d in udj] + [prep.D(udj[2])[m]])
         tt.append(t[m])
         Wd.append(w_dd[m])

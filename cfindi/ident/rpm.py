@@ -86,18 +86,22 @@ def _sse(tau: float, segs: list[tuple[np.ndarray, np.ndarray]], dt: float,
 def _sse_grid(taus: np.ndarray, segs: list[tuple[np.ndarray, np.ndarray]], dt: float,
               trim: int) -> np.ndarray:
     """(len(taus), 4) residual sums of squares of all four motors at once (as _sse; ``segs``
-    holds (n, 4) √command and rotor-speed arrays per segment)."""
-    out = np.empty((taus.size, segs[0][0].shape[1]))
+    holds (n, 4) √command and rotor-speed arrays per segment). Works on (4, n) copies (lag and
+    sums along contiguous rows); the rotor-speed sums are taken once, not per τ."""
     sl = slice(trim, -trim or None)
+    rows = [(np.ascontiguousarray(s.T), np.ascontiguousarray(w.T[:, sl])) for s, w in segs]
+    n = float(sum(y.shape[1] for _, y in rows))
+    sy = sum(y.sum(1) for _, y in rows)
+    vyy = sum(np.einsum("ij,ij->i", y, y) for _, y in rows) - sy * sy / n
+    out = np.empty((taus.size, rows[0][0].shape[0]))
     for q, tau in enumerate(taus):
-        acc = np.zeros((6, out.shape[1]))
-        for s, w in segs:
-            f = (lag(float(tau), dt, s - s[:1]) + s[:1])[sl]
-            y = w[sl]
-            acc += [np.full(f.shape[1], f.shape[0]), f.sum(0), y.sum(0), (f * f).sum(0),
-                    (f * y).sum(0), (y * y).sum(0)]
-        n, sx, sy, sxx, sxy, syy = acc
-        vxx, vxy, vyy = sxx - sx * sx / n, sxy - sx * sy / n, syy - sy * sy / n
+        sx = sxx = sxy = 0.0
+        for s, y in rows:
+            f = (lag(float(tau), dt, s - s[:, :1], axis=1) + s[:, :1])[:, sl]
+            sx = sx + f.sum(1)
+            sxx = sxx + np.einsum("ij,ij->i", f, f)
+            sxy = sxy + np.einsum("ij,ij->i", f, y)
+        vxx, vxy = sxx - sx * sx / n, sxy - sx * sy / n
         with np.errstate(divide="ignore", invalid="ignore"):
             b = np.where(vxx > 0, vxy / vxx, 0.0)
         out[q] = np.maximum(vyy - b * vxy, 0.0)

@@ -155,11 +155,11 @@ def estimate_effectiveness_rpm(log: FlightLog, *, tau: float | None = None,
             continue
         omega = body_rates(rate_cols, X[:, 0:3])
         w_dd, uz = _features(prep, omega, X[:, 3:6], [tau] * 3, gyro_lpf_hz)
-        _, ux = _features(prep, omega, X[:, 6:9], [TAU_MEASURED] * 3, gyro_lpf_hz)
+        _, ux = _features(prep, None, X[:, 6:9], [TAU_MEASURED] * 3, gyro_lpf_hz)
         XX.append([d[m] for d in ux] + [prep.D(ux[2])[m]])
         ZZ.append([d[m] for d in uz] + [prep.D(uz[2])[m]])
         for j, tj in enumerate(grid):
-            _, zj = _features(prep, omega, X[:, 3:6], [float(tj)] * 3, gyro_lpf_hz)
+            _, zj = _features(prep, None, X[:, 3:6], [float(tj)] * 3, gyro_lpf_hz)
             ZJ[j].append([d[m] for d in zj] + [prep.D(zj[2])[m]])
         Wd.append(w_dd[m])
         tt.append(ts[m])

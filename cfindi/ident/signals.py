@@ -133,12 +133,12 @@ def actuator_tau_for(log: FlightLog, tau: float | None, axis: int = 0) -> tuple[
     return tau_from_alpha(FW_ACT_DYN_DEFAULT), f"firmware default act_dyn = {FW_ACT_DYN_DEFAULT}"
 
 
-def lag(tau: float, ts: float, u: np.ndarray) -> np.ndarray:
+def lag(tau: float, ts: float, u: np.ndarray, axis: int = 0) -> np.ndarray:
     """cfindi.control.filters.actuator_filter (y[n+1] = y[n] + α(u[n] − y[n]), y[0] = 0) along
-    axis 0 as one scipy ``lfilter`` call (the loop there costs ~8 ms per 30 000 samples; the
-    bootstrap and the RPM τ search call it hundreds of times)."""
+    ``axis`` (time; default 0) as one scipy ``lfilter`` call (the loop there costs ~8 ms per
+    30 000 samples; the bootstrap and the RPM τ search call it hundreds of times)."""
     a = actuator_alpha(tau, ts)
-    return lfilter([0.0, a], [1.0, -(1.0 - a)], np.asarray(u, dtype=float), axis=0)
+    return lfilter([0.0, a], [1.0, -(1.0 - a)], np.asarray(u, dtype=float), axis=axis)
 
 
 @dataclass(frozen=True)
