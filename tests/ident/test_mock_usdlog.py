@@ -98,7 +98,9 @@ def test_default_pipeline_identifies_the_mock(mock_usd, capsys):
     tr = truth_values(load_vehicle("cf21"))
     assert main(["estimate", "actuator", str(mock_usd), "--json"]) == 0
     a = json.loads(capsys.readouterr().out)
-    assert a["tau_fit_s"] == pytest.approx(tr["tau"], rel=0.03)
+    # was −2.7 % while the recorder wrote rotor speeds 1 ms after the PWM acted (now +0.1 %)
+    assert a["tau_fit_s"] == pytest.approx(tr["tau"], rel=0.015)
+    assert a["vbat"] == "measured"
     assert main(["estimate", "effectiveness", str(mock_usd), "--json", "--no-plots"]) == 0
     e = json.loads(capsys.readouterr().out)
     assert e["gaps"]["n_gaps"] >= 1 and "80 Hz" in e["sensor_filter_note"]
