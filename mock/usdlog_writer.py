@@ -4,8 +4,12 @@
 Enabled by ``VehicleOptions.usdlog`` (a file path; ``usdlog_preset`` picks the variable list,
 default "brushed-cf21-rpm"). Mode 1: a record every ``1000/frequency`` stabilizer steps of the
 1 kHz loop, with the firmware timestamp [µs]; dropped-record runs per the preset's drop model;
-``config.txt`` written next to the log. The CRC trailer is written by :meth:`close` (also at
-interpreter exit); a mock killed before leaves a truncated file, as a deck losing power does.
+``config.txt`` written next to the log. Event triggers of the preset: ``estPose`` (the
+firmware fires it on every external pose packet, 6:1 EXT_POSE) is recorded with the
+``locSrv.*`` values of that packet at its arrival time, as it arrives (asynchronously, at the
+motion-capture rate); lost like any record while a dropped-record run lasts. The CRC trailer
+is written by :meth:`close` (also at interpreter exit); a mock killed before leaves a
+truncated file, as a deck losing power does.
 """
 from __future__ import annotations
 
@@ -31,7 +35,15 @@ class MockUsdRecorder:
         self.path = Path(path)
         self.path.with_name("config.txt").write_text(self.cfg.config_txt())
         self.getters = [self._getter(n) for n in self.cfg.variables]
-        self.writer = UsdStreamWriter(self.path, {self.cfg.event: self.cfg.variables})
+        # tick outputs (PWM, controller) are read in the recording step; the plant and sensor
+        # state one step earlier, i.e. the state that step started from and the firmware's log
+        # would hold (tick() runs after the plant step: its rotor speeds have already seen the
+        # new PWM for 1 ms, which the PWM -> RPM fit read as a 1 ms shorter lag)
+        self.is_output = [n.split(".", 1)[0] in FN.TICK_OUTPUT_GROUPS for n in self.cfg.variables]
+        self._state: list[float] | None = None
+        self.writer = UsdStreamWriter(self.path, self.cfg.events)
+        self.pose_vars = dict(self.cfg.triggers).get(FN.USD_POSE_EVENT)
+        self._last_pose, self._last_pose_us = None, -1
         self.drops = DropModel(self.cfg.drops_per_min, self.cfg.drop_run, self.cfg.frequency_hz,
                                self.cfg.seed)
         self.every = max(1, int(round(1000.0 / self.cfg.frequency_hz)))
@@ -47,14 +59,40 @@ class MockUsdRecorder:
             return lambda: float(frames.rad_s_to_rpm(v.x[0, 13 + i]))
         return v.getter(name)
 
-    def tick(self) -> None:
-        """Call once per 1 kHz step (after the controller ran)."""
-        if self.writer.closed or self.v.k % self.every:
+    def _pose_event(self) -> None:
+        """An ``estPose`` record for a new external pose packet (position + quaternion)."""
+        ext = self.v.extpos
+        if ext is self._last_pose or ext is None or ext[1] is None:
             return
+        self._last_pose = ext
+        if self.drops.dropping:
+            return
+        vals = dict(zip(FN.LOC_SRV, tuple(ext[0]) + tuple(ext[1])))
+        t_us = max(int(round(ext[2] * 1000.0)), self._last_pose_us + 1)   # µs stamps increase
+        self._last_pose_us = t_us
+        self.writer.record(FN.USD_POSE_EVENT, t_us, [vals[n] for n in self.pose_vars])
+
+    def _sample_state(self) -> list[float]:
+        return [0.0 if o else g() for g, o in zip(self.getters, self.is_output)]
+
+    def tick(self) -> None:
+        """Call once per 1 kHz step, after the plant step (the state is then the next step's
+        start state: sampled here one step before a recording step)."""
+        if self.writer.closed:
+            return
+        if self.pose_vars:
+            self._pose_event()
+        if (self.v.k + 1) % self.every == 0:
+            self._state = self._sample_state()
+        if self.v.k % self.every:
+            return
+        state, self._state = self._state, None
         if self.drops.drop():
             return
-        self.writer.record(self.cfg.event, int(round(self.v.now_ms() * 1000.0)),
-                           [g() for g in self.getters])
+        if state is None:               # the first step (no earlier one): the current state
+            state = self._sample_state()
+        row = [g() if o else s for g, o, s in zip(self.getters, self.is_output, state)]
+        self.writer.record(self.cfg.event, int(round(self.v.now_ms() * 1000.0)), row)
 
     def close(self) -> None:
         self.writer.close()

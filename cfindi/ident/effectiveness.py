@@ -133,13 +133,15 @@ class EffectivenessResult:
                              for k, v in fw.items()}}
 
 
-def _features(prep: Prep, omega: np.ndarray, u: np.ndarray, taus: list[float],
-              gyro_lpf_hz: float | None) -> tuple[np.ndarray, list[np.ndarray]]:
-    """ω̈_f (n, 3) and u̇_fa per axis for one segment."""
-    w_dd = prep.D(prep.D(prep.H(omega)))
+def _features(prep: Prep, omega: np.ndarray | None, u: np.ndarray, taus: list[float],
+              gyro_lpf_hz: float | None) -> tuple[np.ndarray | None, list[np.ndarray]]:
+    """ω̈_f (n, 3) and u̇_fa per axis for one segment; a τ of 0 means ``u`` already is the
+    actuator state (measured rotor speed): no actuator model, not even its one-sample step.
+    ``omega`` None: the command side only (ω̈_f is None; the τ-grid replicates reuse it)."""
+    w_dd = None if omega is None else prep.D(prep.D(prep.H(omega)))
     uds = []
     for i in range(3):
-        ua = prep.A(u[:, i], taus[i])
+        ua = prep.A(u[:, i], taus[i]) if taus[i] > 0 else np.asarray(u[:, i], dtype=float)
         if gyro_lpf_hz:
             ua = Prep(prep.rate_hz, gyro_lpf_hz).H(ua)
         uds.append(prep.D(prep.H(ua)))
@@ -172,6 +174,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
     the commands get the same filter so both sides stay synchronised. ``bootstrap``: number of
     block-bootstrap replicates (``block_s`` [s] blocks; 0 = Newey-West intervals only).
     """
+    _check_tau(tau, tau_ci95)
     log, inputs, warnings = ensure_commands(log)
     rate_cols = pick(log, GYRO, "body-rate")
     cmd_cols = pick(log, CMD_RPY, "roll/pitch/yaw command")
@@ -200,7 +203,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
         w_dd, uds = _features(prep, omega, u, [tp[0] for tp in taus], gyro_lpf_hz)
         main.append([d[m] for d in uds] + [prep.D(uds[2])[m]])
         for j in range(len(grids[0])):
-            _, udj = _features(prep, omega, u, [g[j] for g in grids], gyro_lpf_hz)
+            _, udj = _features(prep, None, u, [g[j] for g in grids], gyro_lpf_hz)
             feats[j].append([d[m] for d in udj] + [prep.D(udj[2])[m]])
         tt.append(t[m])
         Wd.append(w_dd[m])
@@ -224,7 +227,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
             raise EstimationError(f"{where}: no excitation on the {AXIS_NAMES[i]} axis "
                                   f"({cmd_cols[i]} std {sd:.1f} < {min_cmd_std} motor units); "
                                   f"fly doublets or chirps (cfindi.ident.manoeuvres)")
-    blocks = block_ids(t_all, seg_all, block_s)
+    blocks, block_s, short = bootstrap_blocks(t_all, seg_all, block_s)
     ci_method = "Newey-West"
     axes = []
     for i, ax in enumerate(AXES):
@@ -234,7 +237,7 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
         fit = ols_hac(R, y, lags)
         ci = fit.ci95.copy()
         halves = (float("nan"), float("nan"))
-        if bootstrap and np.unique(blocks).size >= 8:
+        if bootstrap and np.unique(blocks).size >= MIN_BLOCKS:
             regs = [_stack(cat(fj, 4), i, coupled) for fj in feats]
             bs = block_bootstrap(regs, y, blocks, n_boot=bootstrap, seed=seed + i)
             ci = np.maximum(bs.ci95, fit.ci95)
@@ -249,10 +252,53 @@ def estimate_effectiveness(log: FlightLog, *, tau: float | None = None, cutoff_h
                                  halves, where))
     for a in axes:
         warnings += a.warnings
+    warnings += short_log_warning(bootstrap, blocks, block_s, short)
     return EffectivenessResult(axes, prep.rate_hz, cutoff_hz,
                                {"rates": list(rate_cols), "commands": list(cmd_cols),
                                 "thrust": [thr] if thr else []},
                                seg.report(), inputs, warnings, ci_method)
+
+
+#: fewest bootstrap blocks for a block bootstrap (else Newey-West intervals only)
+MIN_BLOCKS = 8
+#: block length [s] a short log falls back to (≥ 2× the HAC lag window of 0.25 s at 8 Hz)
+SHORT_BLOCK_S = 0.5
+
+
+def bootstrap_blocks(t: np.ndarray, seg: np.ndarray, block_s: float
+                     ) -> tuple[np.ndarray, float, bool]:
+    """(block index per row, block length used [s], True if shortened): ``block_s`` blocks,
+    or SHORT_BLOCK_S ones when the log has fewer than MIN_BLOCKS of ``block_s``."""
+    blocks = block_ids(t, seg, block_s)
+    if np.unique(blocks).size >= MIN_BLOCKS or block_s <= SHORT_BLOCK_S:
+        return blocks, block_s, False
+    return block_ids(t, seg, SHORT_BLOCK_S), SHORT_BLOCK_S, True
+
+
+def short_log_warning(bootstrap: int, blocks: np.ndarray, block_s: float,
+                      shortened: bool = False) -> list[str]:
+    """The warning for a log too short for the bootstrap as asked (shorter blocks, or none)."""
+    nb = int(np.unique(blocks).size)
+    if not bootstrap:
+        return []
+    if nb < MIN_BLOCKS:
+        return [f"intervals are Newey-West only: {nb} blocks of {block_s:g} s in the gap-free "
+                f"segments, the block bootstrap needs {MIN_BLOCKS}; they cover noise only (no "
+                f"τ, no coloured-residual or model error) and can be narrower than the real "
+                f"error"]
+    if shortened:
+        return [f"short log: the block bootstrap used {nb} blocks of {block_s:g} s (fewer than "
+                f"{MIN_BLOCKS} of 1 s); on 7 s synthetic logs such intervals contained the truth "
+                f"in 86-98 % of cases, below the nominal 95 % for some parameters"]
+    return []
+
+
+def _check_tau(tau: float | None, tau_ci95: float | None) -> None:
+    """EstimationError unless a given τ [s] is finite and > 0 and its half-width finite, ≥ 0."""
+    if tau is not None and not (np.isfinite(tau) and tau > 0):
+        raise EstimationError(f"actuator time constant must be > 0 s, got {tau}")
+    if tau_ci95 is not None and not (np.isfinite(tau_ci95) and tau_ci95 >= 0):
+        raise EstimationError(f"actuator time constant interval must be >= 0 s, got {tau_ci95}")
 
 
 def _stack(ud: list[np.ndarray], i: int, coupled: bool) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Actuator time constant from the RPM deck: PWM → rotor-speed response, no thrust steps needed.
 
-Per motor the command reconstructed from PWM (cfindi.ident.motors; thrust ∝ command after the
-firmware's battery compensation) gives a commanded rotor speed ω_c ∝ √command (thrust ∝ ω²).
+Per motor the command-equivalent of PWM x the measured battery voltage (cfindi.ident.motors:
+the firmware's thrust(V_motor) cubic; the drive the motor actually gets) gives a commanded rotor
+speed ω_c ∝ √command (thrust ∝ ω²).
 The measured rotor speed follows it through the first-order lag of the motor:
 
     ω_i(t) ≈ a_i + b_i · A'_τ(√c_i)(t)                          (A' the ZOH lag, as eq 3.11)
@@ -38,6 +39,8 @@ class RpmTauResult:
     faulty: dict[str, str]
     gaps: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    #: battery voltage of the drive reconstruction ("measured" | "firmware-filtered" | "none")
+    vbat: str = "measured"
 
     @property
     def act_dyn(self) -> float:
@@ -51,7 +54,7 @@ class RpmTauResult:
                 "tau_fit_s": self.tau, "tau_fit_ci95_s": self.tau_ci95,
                 "act_dyn_500Hz": self.act_dyn, "per_motor_tau_s": self.per_motor,
                 "r2": self.r2, "faulty_channels": self.faulty, "gaps": self.gaps,
-                "warnings": self.warnings, "firmware": self.fw_params()}
+                "warnings": self.warnings, "vbat": self.vbat, "firmware": self.fw_params()}
 
 
 def has_rpm(log: FlightLog) -> bool:
@@ -80,17 +83,45 @@ def _sse(tau: float, segs: list[tuple[np.ndarray, np.ndarray]], dt: float,
     return sse, float(a), float(b), 1.0 - sse / vyy if vyy > 0 else float("nan")
 
 
+def _sse_grid(taus: np.ndarray, segs: list[tuple[np.ndarray, np.ndarray]], dt: float,
+              trim: int) -> np.ndarray:
+    """(len(taus), 4) residual sums of squares of all four motors at once (as _sse; ``segs``
+    holds (n, 4) √command and rotor-speed arrays per segment). Works on (4, n) copies (lag and
+    sums along contiguous rows); the rotor-speed sums are taken once, not per τ."""
+    sl = slice(trim, -trim or None)
+    rows = [(np.ascontiguousarray(s.T), np.ascontiguousarray(w.T[:, sl])) for s, w in segs]
+    n = float(sum(y.shape[1] for _, y in rows))
+    sy = sum(y.sum(1) for _, y in rows)
+    vyy = sum(np.einsum("ij,ij->i", y, y) for _, y in rows) - sy * sy / n
+    out = np.empty((taus.size, rows[0][0].shape[0]))
+    for q, tau in enumerate(taus):
+        sx = sxx = sxy = 0.0
+        for s, y in rows:
+            f = (lag(float(tau), dt, s - s[:, :1], axis=1) + s[:, :1])[:, sl]
+            sx = sx + f.sum(1)
+            sxx = sxx + np.einsum("ij,ij->i", f, f)
+            sxy = sxy + np.einsum("ij,ij->i", f, y)
+        vxx, vxy = sxx - sx * sx / n, sxy - sx * sy / n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            b = np.where(vxx > 0, vxy / vxx, 0.0)
+        out[q] = np.maximum(vyy - b * vxy, 0.0)
+    return out
+
+
 def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,
                      t_span: tuple[float, float] | None = None, trim_s: float = 0.5,
                      tau_bounds: tuple[float, float] = (0.005, 0.5),
-                     min_duration_s: float = 3.0) -> RpmTauResult:
+                     min_duration_s: float = 3.0, vbat_filtered: bool = False) -> RpmTauResult:
     """Estimate the motor time constant from PWM (+ battery) and the RPM deck's rotor speeds.
-    LogFormatError without motor or RPM columns; EstimationError if too little data or fewer
-    than two usable channels."""
+    ``vbat_filtered`` False (default): the commanded rotor speed from PWM x the *measured*
+    battery voltage, what the motors are driven with (motors.motor_commands); True: with the
+    firmware's ~100 ms filtered voltage, whose lag behind the sag on thrust changes the fit
+    reads as a longer τ (docs/identification.md). LogFormatError without motor or RPM columns;
+    EstimationError if too little data or fewer than two usable channels."""
     if not has_rpm(log):
         raise LogFormatError(f"{log.path or 'flight log'}: no RPM-deck columns "
                              f"({', '.join(FN.RPM)})")
-    t_m, M, info = motor_commands(log)
+    t_m, M, info = motor_commands(log, vbat_filtered=vbat_filtered)
     cols = {f"derived.motor_cmd{i + 1}": np.interp(log.time, t_m, M[:, i], left=np.nan,
                                                    right=np.nan) for i in range(4)}
     # rows where the motors were not sampled stay NaN (gaps), not interpolated
@@ -109,16 +140,18 @@ def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,
     trim = int(round(trim_s * seg.rate_hz))
     faulty: dict[str, str] = {}
     fits: dict[str, tuple[float, float, float, float]] = {}
+    lo, hi = np.log(tau_bounds[0]), np.log(tau_bounds[1])
+    grid = np.linspace(lo, hi, 13)
+    # coarse profile of all four motors in one pass per τ, then a bounded search per motor
+    sse_grid = _sse_grid(np.exp(grid), [(np.sqrt(np.maximum(X[:, :4], 0.0)), X[:, 4:8])
+                                        for _, X in seg.segments], dt, trim)
     for i, n in enumerate(FN.RPM):
         w_all = np.concatenate([X[:, 4 + i] for _, X in seg.segments])
         if np.ptp(w_all) == 0.0:
             faulty[n] = f"stuck at {w_all[0]:g} for the whole log"
             continue
         segs = [(np.sqrt(np.maximum(X[:, i], 0.0)), X[:, 4 + i]) for _, X in seg.segments]
-        lo, hi = np.log(tau_bounds[0]), np.log(tau_bounds[1])
-        grid = np.linspace(lo, hi, 13)
-        sse = [_sse(float(np.exp(g)), segs, dt, trim)[0] for g in grid]
-        k = int(np.argmin(sse))
+        k = int(np.argmin(sse_grid[:, i]))
         a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
         opt = optimize.minimize_scalar(lambda g: _sse(float(np.exp(g)), segs, dt, trim)[0],
                                        bounds=(a, b), method="bounded",
@@ -145,4 +178,5 @@ def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,
         warn.append("poor PWM -> RPM fit (R² < 0.5) on " +
                     ", ".join(n for n, f in good.items() if f[3] < 0.5))
     return RpmTauResult(tau, ci, {n: f[0] for n, f in good.items()},
-                        {n: f[3] for n, f in good.items()}, faulty, seg.report(), warn)
+                        {n: f[3] for n, f in good.items()}, faulty, seg.report(), warn,
+                        info.vbat_use)
