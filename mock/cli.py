@@ -50,6 +50,8 @@ def add_mock_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds")
     p.add_argument("--usdlog", help="record the flight as a firmware-format micro-SD log "
                    "(500 Hz brushed CF2.1 + RPM deck preset; config.txt next to it; instance i: FILE.i when --count > 1)")
+    p.add_argument("--usd-dir", help="fit a micro-SD deck whose card is this folder (deck.bcUSD = 1; "
+                   "usd.logging 1 starts a new file logNN there, 0 closes it; what `cfindi tune --usd DIR` reads)")
     g = p.add_argument_group(
         "link faults (changeable at run time through sim.* params)",
         "With the radio model (default when a loss is given) --loss-in/--loss-out are "
@@ -143,7 +145,7 @@ def run_mock(args: argparse.Namespace) -> int:
             speed=args.speed, faults=faults, vehicle=args.vehicle, seed=args.seed,
             controller=args.controller, noise=args.noise, require_arming=args.require_arming,
             flow_deck=not args.no_flow_deck, usdlog=args.usdlog, world=world,
-            world_first=args.world_first)
+            usd_dir=args.usd_dir, world_first=args.world_first)
         for m in mocks:
             print(m.uri, flush=True)
         stop = threading.Event()

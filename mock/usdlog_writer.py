@@ -58,3 +58,40 @@ class MockUsdRecorder:
 
     def close(self) -> None:
         self.writer.close()
+
+
+class MockUsdDeck:
+    """A µSD deck with its card as a folder (firmware ``usddeck.c`` behaviour as its params
+    document it): ``usd.logging`` 1 starts logging into a new file ``logNN`` (NN the next free
+    number, 00..99), 0 stops and closes it (CRC trailer written). ``config.txt`` is on the card."""
+
+    def __init__(self, vehicle, folder: str, preset: str = "brushed-cf21-rpm") -> None:
+        self.v = vehicle
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.preset = preset
+        self.rec: MockUsdRecorder | None = None
+        self.files: list[Path] = []
+
+    def _next_name(self) -> Path:
+        for n in range(100):
+            p = self.folder / f"log{n:02d}"
+            if not p.exists():
+                return p
+        from cfindi.errors import ConfigError
+
+        raise ConfigError(f"{self.folder}: the card holds 100 logs already (log00..log99)")
+
+    def enable(self, on: bool) -> None:
+        """Start (new file) or stop (close) logging; repeated values change nothing."""
+        if on and self.rec is None:
+            path = self._next_name()
+            self.rec = MockUsdRecorder(self.v, str(path), self.preset)
+            self.files.append(path)
+        elif not on and self.rec is not None:
+            self.rec.close()
+            self.rec = None
+
+    def tick(self) -> None:
+        if self.rec is not None:
+            self.rec.tick()

@@ -23,6 +23,7 @@ from cfindi.dynamics.plant import PlantStepper
 from cfindi.dynamics.rotations import quat_to_euler
 from cfindi.dynamics.sensors import SensorConfig
 from cfindi.dynamics.state import NDIST, NX
+from cfindi.fw import ident_names as FN
 from cfindi.fw.link_names import RPYT_THRUST_MAX, RPYT_THRUST_MIN
 from cfindi.fw.toc import CONTROLLER_PID, FLOW_DECK_PARAM
 from cfindi.params.vehicle import load_vehicle
@@ -57,6 +58,9 @@ class VehicleOptions:
     name: str = field(default="cf")
     usdlog: str | None = None  #: record the flight as a µSD-deck log here (mock/usdlog_writer.py)
     usdlog_preset: str = "brushed-cf21-rpm"  #: variable list (cfindi.logs.usdwriter.PRESETS)
+    #: a µSD deck whose card is this folder: deck.bcUSD = 1, ``usd.logging`` 1 starts a new
+    #: file ``logNN`` there, 0 closes it (mock/usdlog_writer.py MockUsdDeck)
+    usd_dir: str | None = None
 
 
 
@@ -97,6 +101,11 @@ class Vehicle:
             from cfindi.mock.usdlog_writer import MockUsdRecorder
 
             self.usd = MockUsdRecorder(self, options.usdlog, options.usdlog_preset)
+        self.usd_deck = None
+        if options.usd_dir:
+            from cfindi.mock.usdlog_writer import MockUsdDeck
+
+            self.usd_deck = MockUsdDeck(self, options.usd_dir, options.usdlog_preset)
 
     # -- TOC contributions ------------------------------------------------------------------
     def getter(self, name: str):
@@ -106,7 +115,9 @@ class Vehicle:
         return indi_log_vars(self) + self.io.extra_log_vars()
 
     def extra_params(self):
-        return indi_params() + self.io.extra_params()
+        usd = [] if not self.opt.usd_dir else [(FN.USD_CAN_LOG, "uint8_t", 1, True, False),
+                                               (FN.USD_LOGGING, "uint8_t", 0, False, False)]
+        return indi_params() + self.io.extra_params() + usd
 
     def pid_log(self, var: str) -> float:
         """``controller.<var>`` of controller_pid.c: the PID's static variables (0 until the
@@ -156,6 +167,11 @@ class Vehicle:
         self.indi_prm, self.pid_prm = live_params(store)
         if self.opt.flow_deck:  # deck flags are read-only: set at boot by the deck driver
             store.toc.by_name[FLOW_DECK_PARAM].value = 1
+        if self.opt.usd_dir:
+            store.toc.by_name[FN.USD_DECK].value = 1
+            # runs on the server loop thread (as the steps): the file is closed before the
+            # param write is acknowledged
+            store.on_change(FN.USD_LOGGING, lambda e: self.usd_deck.enable(bool(e.value)))
         if int(store.get("stabilizer.estimator")) == 0:  # fw: auto -> the Kalman filter (2)
             store.toc.by_name["stabilizer.estimator"].value = 2  # with a flow deck, silently
         if self._want_controller:
@@ -317,6 +333,8 @@ class Vehicle:
         self._sense(sf[0])
         if self.usd is not None:
             self.usd.tick()
+        if self.usd_deck is not None:
+            self.usd_deck.tick()
         if fault is not None:
             raise fault  # recorded by the server loop, which keeps stepping
 

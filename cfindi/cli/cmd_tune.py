@@ -17,6 +17,13 @@ def _confirm(rows: list[dict]) -> bool:
     return input("upload the proposed parameters? [y/N] ").strip().lower() in ("y", "yes")
 
 
+def _usd_ready(folder: Path) -> None:
+    if not sys.stdin.isatty():
+        print(f"no terminal: not waiting for the µSD card's files in {folder}", file=sys.stderr)
+        return
+    input(f"landed. Copy the µSD card's log files into {folder}, then press Enter ")
+
+
 def _run(args: argparse.Namespace) -> int:
     from cfindi.tune import TuneOptions, TuneRun
     from cfindi.warmup import ensure_kernels
@@ -25,7 +32,9 @@ def _run(args: argparse.Namespace) -> int:
     out = Path(args.resume or args.out)
     run = TuneRun(TuneOptions(uri=args.uri, out=out, mode=args.mode, yes=args.yes,
                               keep=args.keep, resume=bool(args.resume),
-                              reexcite=args.reexcite), confirm=_confirm)
+                              reexcite=args.reexcite,
+                              usd=None if args.usd is None else Path(args.usd)),
+                  confirm=_confirm, usd_ready=_usd_ready)
     run.progress.connect(lambda ev: print(ev.text, flush=True))
     old = signal.getsignal(signal.SIGINT)
     signal.signal(signal.SIGINT, lambda *_: (print("Ctrl-C: landing", flush=True), run.cancel()))
@@ -49,4 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="keep the new parameters even when the validation is not better")
     p.add_argument("--reexcite", type=int, default=1,
                    help="extra identification flights for wide intervals (0..3, default 1)")
+    p.add_argument("--usd", metavar="DIR",
+                   help="the µSD deck's card folder: estimate from its 500 Hz log when the "
+                        "vehicle has the deck (mock: its --usd-dir; real: copy the card's "
+                        "files there when asked); else the 100 Hz radio log is used")
     p.set_defaults(func=_run)

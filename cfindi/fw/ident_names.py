@@ -35,6 +35,9 @@ VBAT = _L.VBAT                                  #: float [V]
 VBAT_MV = "pm.vbatMV"                           #: uint16 [mV]
 #: µSD deck event of the synchronous fixed-frequency log (usddeck.c)
 USD_FIXED_EVENT = "fixedFrequency"
+USD_DECK = "deck.bcUSD"          #: u8 read-only, 1 when the µSD deck is attached (usddeck.c)
+USD_CAN_LOG = "usd.canLog"       #: u8 read-only, non-zero if logging is possible (usddeck.c)
+USD_LOGGING = "usd.logging"      #: u8, 1 starts logging to a new file, 0 stops (default 0)
 
 # ---- parameters ----------------------------------------------------------------------------
 G1 = ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r")  #: rad/s^2 per motor unit

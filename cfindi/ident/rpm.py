@@ -83,14 +83,16 @@ def _sse(tau: float, segs: list[tuple[np.ndarray, np.ndarray]], dt: float,
 def estimate_tau_rpm(log: FlightLog, *, rate_hz: float | None = None,
                      t_span: tuple[float, float] | None = None, trim_s: float = 0.5,
                      tau_bounds: tuple[float, float] = (0.005, 0.5),
-                     min_duration_s: float = 3.0) -> RpmTauResult:
+                     min_duration_s: float = 3.0, vbat_filtered: bool = True) -> RpmTauResult:
     """Estimate the motor time constant from PWM (+ battery) and the RPM deck's rotor speeds.
-    LogFormatError without motor or RPM columns; EstimationError if too little data or fewer
-    than two usable channels."""
+    ``vbat_filtered`` False: the commanded rotor speed from PWM x the *measured* battery
+    voltage (what the motors get; motors.motor_commands) instead of the firmware's filtered
+    one. LogFormatError without motor or RPM columns; EstimationError if too little data or
+    fewer than two usable channels."""
     if not has_rpm(log):
         raise LogFormatError(f"{log.path or 'flight log'}: no RPM-deck columns "
                              f"({', '.join(FN.RPM)})")
-    t_m, M, info = motor_commands(log)
+    t_m, M, info = motor_commands(log, vbat_filtered=vbat_filtered)
     cols = {f"derived.motor_cmd{i + 1}": np.interp(log.time, t_m, M[:, i], left=np.nan,
                                                    right=np.nan) for i in range(4)}
     # rows where the motors were not sampled stay NaN (gaps), not interpolated

@@ -26,6 +26,9 @@ GATE_REL_CI = {"tau": 0.15, FN.G1[0]: 0.10, FN.G1[1]: 0.10, FN.G1[2]: 0.15, FN.G
                "K_cmd": 0.20}
 #: accelerometer low-pass of the Crazyflie (30 Hz, 2nd order) the actuator fit accounts for
 ACC_LPF_HZ = 30.0
+#: gyro low-pass (80 Hz, 2nd order) modelled for firmware-written (µSD) logs, whose rates are
+#: the filtered ones at 500 Hz (the 100 Hz radio log samples too slowly for it to matter)
+GYRO_LPF_HZ = 80.0
 
 
 @dataclass
@@ -70,43 +73,90 @@ def _failed(name: str, current: float, exc: Exception) -> Estimate:
     return Estimate(name, math.nan, math.nan, "unidentifiable", float(current), str(exc))
 
 
-def estimate_all(log_paths: list[str | Path], current: dict[str, float]) -> dict[str, Estimate]:
-    """Run every estimator on the identification log(s) (the newest log wins per quantity if
-    several are given: re-excitation flights are appended). ``current``: vehicle values
-    (firmware names, ``tau`` [s], ``K_cmd``)."""
+def _radio(log, cur: dict[str, float]) -> tuple[Estimate, dict[str, Estimate], Estimate]:
+    """100 Hz radio log: τ from the thrust steps (eq 3.11), then G1/G2 and K_cmd with it."""
     from cfindi.ident.actuator import estimate_actuator
     from cfindi.ident.effectiveness import estimate_effectiveness
     from cfindi.ident.thrust_map import estimate_thrust_map
+
+    try:
+        a = estimate_actuator(log, allow_gaps=True, acc_lpf_hz=ACC_LPF_HZ)
+        tau = _gate("tau", a.tau_fit, a.tau_fit_ci95, cur["tau"],
+                    f"radio log: {len(a.steps)} steps, {a.rejected} rejected; 63 % rule "
+                    f"{a.tau_63 * 1e3:.1f} ms")
+    except CfindiError as exc:
+        tau = _failed("tau", cur["tau"], exc)
+    tau_model = tau.value if tau.status == "ok" else cur["tau"]
+    eff = _effectiveness(lambda: estimate_effectiveness(log, tau=tau_model, allow_gaps=True),
+                         cur, f"radio log, T = {tau_model * 1e3:.1f} ms")
+    try:
+        k = estimate_thrust_map(log, tau=tau_model, allow_gaps=True, acc_lpf_hz=ACC_LPF_HZ)
+        kc = _gate("K_cmd", k.k_cmd, k.k_cmd_ci95, cur["K_cmd"],
+                   f"R² {k.r2:.3f}, hover command {k.hover_command:.0f}")
+    except CfindiError as exc:
+        kc = _failed("K_cmd", cur["K_cmd"], exc)
+    return tau, eff, kc
+
+
+def _usd(log, cur: dict[str, float]) -> tuple[Estimate, dict[str, Estimate], Estimate]:
+    """500 Hz µSD log (PWM, battery, gyro, acc, RPM deck if fitted): τ from PWM -> rotor
+    speed with the measured battery voltage (what the motors get), else from the thrust steps
+    rebuilt from PWM; G1/G2 with the gyro's 80 Hz filter modelled and τ redrawn in the
+    bootstrap; K_cmd from the motor PWM (eq 3.17)."""
+    from cfindi.ident.actuator import estimate_actuator
+    from cfindi.ident.effectiveness import estimate_effectiveness
+    from cfindi.ident.rpm import estimate_tau_rpm, has_rpm
+    from cfindi.ident.thrust_map import estimate_thrust_map
+
+    tau_ci = None
+    try:
+        if has_rpm(log):
+            r = estimate_tau_rpm(log, vbat_filtered=False)
+            tau = _gate("tau", r.tau, r.tau_ci95, cur["tau"],
+                        f"µSD log: PWM x measured battery -> RPM over {len(r.per_motor)} motors")
+        else:
+            a = estimate_actuator(log, allow_gaps=True, acc_lpf_hz=ACC_LPF_HZ)
+            tau = _gate("tau", a.tau_fit, a.tau_fit_ci95, cur["tau"],
+                        f"µSD log: {len(a.steps)} thrust steps, {a.rejected} rejected")
+        tau_ci = tau.ci95 if tau.status == "ok" else None
+    except CfindiError as exc:
+        tau = _failed("tau", cur["tau"], exc)
+    tau_model = tau.value if tau.status == "ok" else cur["tau"]
+    eff = _effectiveness(lambda: estimate_effectiveness(
+        log, tau=tau_model, tau_ci95=tau_ci, gyro_lpf_hz=GYRO_LPF_HZ),
+        cur, f"µSD log, T = {tau_model * 1e3:.1f} ms")
+    try:
+        k = estimate_thrust_map(log, tau=tau_model, acc_lpf_hz=ACC_LPF_HZ)
+        kc = _gate("K_cmd", k.k_cmd, k.k_cmd_ci95, cur["K_cmd"],
+                   f"µSD log: R² {k.r2:.3f}, hover command {k.hover_command:.0f}")
+    except CfindiError as exc:
+        kc = _failed("K_cmd", cur["K_cmd"], exc)
+    return tau, eff, kc
+
+
+def _effectiveness(fit, cur: dict[str, float], what: str) -> dict[str, Estimate]:
+    try:
+        e = fit()
+    except CfindiError as exc:
+        return {n: _failed(n, cur[n], exc) for n in (*FN.G1, FN.G2)}
+    fw, si = e.to_dict()["firmware"], e.to_dict()["si"]
+    r2 = {FN.G1[0]: si["roll"]["r2"], FN.G1[1]: si["pitch"]["r2"],
+          FN.G1[2]: si["yaw"]["r2"], FN.G2: si["yaw"]["r2"]}
+    return {n: _gate(n, fw[n]["value"], fw[n]["ci95"], cur[n], f"R² {r2[n]:.3f}, {what}")
+            for n in (*FN.G1, FN.G2)}
+
+
+def estimate_all(log_paths: list[str | Path], current: dict[str, float]) -> dict[str, Estimate]:
+    """Run every estimator on the identification log(s) (the newest log wins per quantity if
+    several are given: re-excitation flights are appended). A µSD-deck log (recognised by its
+    content) takes the 500 Hz path, a radio/CSV log the 100 Hz one. ``current``: vehicle values
+    (firmware names, ``tau`` [s], ``K_cmd``)."""
     from cfindi.logs import read_log
 
     out: dict[str, Estimate] = {}
     for path in log_paths:
         log = read_log(path)
-        cur = dict(current)
-        try:
-            a = estimate_actuator(log, allow_gaps=True, acc_lpf_hz=ACC_LPF_HZ)
-            tau = _gate("tau", a.tau_fit, a.tau_fit_ci95, cur["tau"],
-                        f"{len(a.steps)} steps, {a.rejected} rejected; 63 % rule "
-                        f"{a.tau_63 * 1e3:.1f} ms")
-        except CfindiError as exc:
-            tau = _failed("tau", cur["tau"], exc)
-        tau_model = tau.value if tau.status == "ok" else cur["tau"]
-        try:
-            e = estimate_effectiveness(log, tau=tau_model, allow_gaps=True)
-            fw, si = e.to_dict()["firmware"], e.to_dict()["si"]
-            r2 = {FN.G1[0]: si["roll"]["r2"], FN.G1[1]: si["pitch"]["r2"],
-                  FN.G1[2]: si["yaw"]["r2"], FN.G2: si["yaw"]["r2"]}
-            eff = {n: _gate(n, fw[n]["value"], fw[n]["ci95"], cur[n],
-                            f"R² {r2[n]:.3f}, T = {tau_model * 1e3:.1f} ms")
-                   for n in (*FN.G1, FN.G2)}
-        except CfindiError as exc:
-            eff = {n: _failed(n, cur[n], exc) for n in (*FN.G1, FN.G2)}
-        try:
-            k = estimate_thrust_map(log, tau=tau_model, allow_gaps=True, acc_lpf_hz=ACC_LPF_HZ)
-            kc = _gate("K_cmd", k.k_cmd, k.k_cmd_ci95, cur["K_cmd"],
-                       f"R² {k.r2:.3f}, hover command {k.hover_command:.0f}")
-        except CfindiError as exc:
-            kc = _failed("K_cmd", cur["K_cmd"], exc)
+        tau, eff, kc = (_usd if log.kind == "usdlog" else _radio)(log, dict(current))
         for est in (tau, *eff.values(), kc):
             prev = out.get(est.name)
             if prev is None or est.status == "ok" or prev.status != "ok":

@@ -50,6 +50,9 @@ class TuneOptions:
     #: the ground station's clock (None: wall time; a cfindi.clock.LockstepClock flies a
     #: lockstep mock: docs/lockstep.md)
     clock: Any = None
+    #: folder holding the µSD card's files (mock: its --usd-dir; real: copied by the user
+    #: after the identification flight); used when the vehicle has the deck (tune/usd.py)
+    usd: Path | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ("onboard", "offboard"):
@@ -66,12 +69,17 @@ class TuneEvent:
 
 
 class TuneRun:
-    """One tune; ``confirm(rows) -> bool`` is asked before an upload unless ``opts.yes``."""
+    """One tune; ``confirm(rows) -> bool`` is asked before an upload unless ``opts.yes``;
+    ``usd_ready(folder)`` is called (real vehicle with the µSD deck) when the card's files are
+    to be copied into ``folder`` and returns when they are."""
 
     def __init__(self, opts: TuneOptions, *, vehicle: Any = None,
-                 confirm: Callable[[list[dict]], bool] | None = None) -> None:
-        self.opts = replace(opts, out=Path(opts.out))
+                 confirm: Callable[[list[dict]], bool] | None = None,
+                 usd_ready: Callable[[Path], None] | None = None) -> None:
+        self.opts = replace(opts, out=Path(opts.out),
+                            usd=None if opts.usd is None else Path(opts.usd))
         self.confirm = confirm
+        self.usd_ready = usd_ready
         self.progress: Signal[TuneEvent] = Signal("tune.progress")
         self._vehicle = vehicle
         self._owns_vehicle = vehicle is None

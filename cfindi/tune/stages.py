@@ -9,6 +9,7 @@ from cfindi.errors import ConfigError, LinkError, ParamError
 from cfindi.fw import ident_names as FN
 from cfindi.fw import link_names as N
 from cfindi.tune.report import clean
+from cfindi.tune.usd import deck_present, new_log, snapshot, start_logging, stop_logging
 
 
 class TuneRun(Protocol):
@@ -20,6 +21,7 @@ class TuneRun(Protocol):
     data: Any
     vehicle: Any
     confirm: Any
+    usd_ready: Any
     _runner: Any
 
     def say(self, text: str) -> None: ...
@@ -97,9 +99,11 @@ def stage_preflight(run: TuneRun) -> dict:
     current["tau"] = float(tau_from_alpha(current[FN.ACT_DYN[0]]))
     current["K_cmd"] = float(K_THR_FIRMWARE)
     is_mock = all(n in ptoc for n in (N.SIM_ADD_MASS, *N.SIM_WIND))
+    usd_deck = deck_present(ptoc, v.params.get)
     run.say("preflight", f"battery {vbat:.2f} V, controller {v.params.get(N.CONTROLLER)}, "
-                         f"{'mock (sim.* present)' if is_mock else 'real vehicle'}")
-    return {"vbat": vbat, "current": current, "mock": is_mock,
+                         f"{'mock (sim.* present)' if is_mock else 'real vehicle'}, "
+                         f"µSD deck {'yes' if usd_deck else 'no'}")
+    return {"vbat": vbat, "current": current, "mock": is_mock, "usd_deck": usd_deck,
             "controller": int(v.params.get(N.CONTROLLER))}
 
 
@@ -158,9 +162,48 @@ def stage_baseline(run: TuneRun) -> dict:
     return _fly(run, "baseline", _mission(run, run.opts.validation), run.opts.out / "baseline")
 
 
+def _identification_flight(run: TuneRun, stage: str, mission, out: Path) -> dict:
+    """One identification flight; with the µSD deck also logged on the card (tune/usd.py).
+    ``d["estimate_log"]`` is the log the estimators use, ``d["source"]`` usd | radio and
+    ``d["source_note"]`` why."""
+    v = run.vehicle
+    deck = run.data("preflight").get("usd_deck", False)
+    folder = run.opts.usd
+    before = snapshot(folder)
+    if deck:
+        start_logging(v)
+    try:
+        d = _fly(run, stage, mission, out)
+    finally:
+        if deck:
+            try:
+                stop_logging(v)
+            except Exception as exc:  # noqa: BLE001 - the radio log is the fallback
+                run.say(stage, f"could not stop the µSD logging: {exc}")
+    d.update(estimate_log=d["log"], source="radio")
+    if not deck:
+        d["source_note"] = "no µSD deck: the 100 Hz radio log"
+    elif folder is None:
+        d["source_note"] = ("µSD deck present but no --usd DIR given: the 100 Hz radio log "
+                            "(copy the card's files to a folder and pass --usd to use them)")
+    else:
+        found = new_log(folder, before)
+        if found is None and not run.data("preflight").get("mock") and run.usd_ready is not None:
+            run.usd_ready(Path(folder))   # a real card: the user copies its files, then returns
+            found = new_log(folder, before)
+        if found is None:
+            d["source_note"] = f"no new µSD log in {folder}: the 100 Hz radio log"
+        else:
+            d.update(estimate_log=str(found), source="usd",
+                     source_note=f"µSD deck log {found} (500 Hz)")
+    run.say(stage, "identification log: " + d["source_note"])
+    return d
+
+
 def stage_identify(run: TuneRun) -> dict:
     """The identification flight (excitation per axis, thrust steps)."""
-    d = _fly(run, "identify", _mission(run, run.opts.identification), run.opts.out / "identify")
+    d = _identification_flight(run, "identify", _mission(run, run.opts.identification),
+                               run.opts.out / "identify")
     return {"flights": [d]}
 
 
@@ -171,7 +214,7 @@ def stage_estimate(run: TuneRun) -> dict:
 
     current = run.data("preflight")["current"]
     flights = list(run.data("identify")["flights"])
-    logs = [f["log"] for f in flights]
+    logs = [f.get("estimate_log", f["log"]) for f in flights]
     est = estimate_all(logs, current)
     for k in range(run.opts.reexcite):
         wide = needs_reexcitation(est)
@@ -179,15 +222,17 @@ def stage_estimate(run: TuneRun) -> dict:
             break
         run.say("estimate", f"re-exciting ({k + 1}/{run.opts.reexcite}) for {wide}")
         m = _mission(run, run.opts.identification, scale=1.5)
-        d = _fly(run, "estimate", m, run.opts.out / f"identify_{k + 2}")
+        d = _identification_flight(run, "estimate", m, run.opts.out / f"identify_{k + 2}")
         flights.append(d)
-        logs.append(d["log"])
+        logs.append(d["estimate_log"])
         est = estimate_all(logs, current)
     for e in est.values():
         run.say("estimate", f"{e.name}: {e.value:.6g} ± {e.ci95:.2g} ({e.status}; current "
                             f"{e.current:.6g}){' SIGNIFICANT' if e.significant else ''}")
     bad = [n for n in FN.G1 if est[n].status == "unidentifiable"]
-    data = {"estimates": {n: e.to_dict() for n, e in est.items()}, "logs": logs}
+    data = {"estimates": {n: e.to_dict() for n, e in est.items()}, "logs": logs,
+            "sources": [f.get("source", "radio") for f in flights],
+            "source_notes": [f.get("source_note", "") for f in flights]}
     why = ""
     if bad:
         why = f"not identifiable: {bad} ({est[bad[0]].detail}); nothing uploaded"
