@@ -24,6 +24,9 @@ from cfindi.fw import ident_names as FN
 #: relative 95 % half-width above which an estimate is "wide" (re-excite / keep current)
 GATE_REL_CI = {"tau": 0.15, FN.G1[0]: 0.10, FN.G1[1]: 0.10, FN.G1[2]: 0.15, FN.G2: 0.35,
                "K_cmd": 0.20}
+#: relative 95 % half-width above which a µSD estimate asks for one more identification flight
+#: although it is usable (the flights are then combined by inverse variance): G1 is asked to 5 %
+REFINE_REL_CI = {FN.G1[0]: 0.05, FN.G1[1]: 0.05, FN.G1[2]: 0.05}
 #: accelerometer low-pass of the Crazyflie (30 Hz, 2nd order) the actuator fit accounts for
 ACC_LPF_HZ = 30.0
 #: gyro low-pass (80 Hz, 2nd order) modelled for firmware-written (µSD) logs, whose rates are
@@ -153,15 +156,27 @@ def estimate_all(log_paths: list[str | Path], current: dict[str, float]) -> dict
     (firmware names, ``tau`` [s], ``K_cmd``)."""
     from cfindi.logs import read_log
 
-    out: dict[str, Estimate] = {}
+    per: dict[str, list[Estimate]] = {}
     for path in log_paths:
         log = read_log(path)
         tau, eff, kc = (_usd if log.kind == "usdlog" else _radio)(log, dict(current))
         for est in (tau, *eff.values(), kc):
-            prev = out.get(est.name)
-            if prev is None or est.status == "ok" or prev.status != "ok":
-                out[est.name] = est
-    return out
+            per.setdefault(est.name, []).append(est)
+    return {n: _combine(v) for n, v in per.items()}
+
+
+def _combine(ests: list[Estimate]) -> Estimate:
+    """Several flights' estimates of one quantity: the inverse-variance mean of the usable
+    ones (95 % half-width 1.96/sqrt(sum of 1/sigma²)); none usable: the newest."""
+    ok = [e for e in ests if e.status == "ok"]
+    if len(ok) < 2:
+        return ok[-1] if ok else ests[-1]
+    w = [1.0 / (e.ci95 / 1.96) ** 2 for e in ok]
+    value = sum(wi * e.value for wi, e in zip(w, ok)) / sum(w)
+    ci = 1.96 / math.sqrt(sum(w))
+    detail = (f"{len(ok)} flights combined (inverse variance: "
+              + ", ".join(f"{e.value:.5g} ± {e.ci95:.2g}" for e in ok) + f"); {ok[-1].detail}")
+    return _gate(ok[-1].name, value, ci, ok[-1].current, detail)
 
 
 def fw_updates(est: dict[str, Estimate]) -> dict[str, float]:
@@ -180,5 +195,7 @@ def fw_updates(est: dict[str, Estimate]) -> dict[str, float]:
 
 
 def needs_reexcitation(est: dict[str, Estimate]) -> list[str]:
-    """Quantities whose interval is too wide or that failed (candidates for another flight)."""
-    return [n for n, e in est.items() if e.status != "ok"]
+    """Quantities whose interval is too wide or that failed (candidates for another flight),
+    and G1 estimates wider than :data:`REFINE_REL_CI` (one more flight narrows them)."""
+    return [n for n, e in est.items()
+            if e.status != "ok" or e.rel_ci > REFINE_REL_CI.get(n, math.inf)]

@@ -108,7 +108,8 @@ def stage_preflight(run: TuneRun) -> dict:
 
 
 # -- flights ----------------------------------------------------------------------------------
-def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0):
+def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0,
+             mode: str | None = None):
     """The mission of ``path`` in the tune's mode, safety overrides applied, disturbance steps
     dropped off the mock, excitation scaled by ``scale`` (re-excitation: within the limits)."""
     from cfindi import tomlio
@@ -116,7 +117,7 @@ def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale:
 
     data = tomlio.load_file(path, "tune mission")
     head = dict(data["mission"])
-    head["mode"] = run.opts.mode
+    head["mode"] = mode or run.opts.mode
     head["safety"] = {**head.get("safety", {}), **run.opts.safety}
     if thrust_map is not None:
         head["thrust_map"] = str(thrust_map)
@@ -200,10 +201,17 @@ def _identification_flight(run: TuneRun, stage: str, mission, out: Path) -> dict
     return d
 
 
+def _ident_mission(run: TuneRun, scale: float = 1.0):
+    """The identification mission, always flown by the onboard INDI: the estimators need the
+    plant excited (yaw heading steps included, which offboard attitude setpoints cannot fly),
+    not a particular outer loop; in offboard mode only the baseline and validation flights use
+    the offboard loop."""
+    return _mission(run, run.opts.identification, scale=scale, mode="onboard")
+
+
 def stage_identify(run: TuneRun) -> dict:
     """The identification flight (excitation per axis, thrust steps)."""
-    d = _identification_flight(run, "identify", _mission(run, run.opts.identification),
-                               run.opts.out / "identify")
+    d = _identification_flight(run, "identify", _ident_mission(run), run.opts.out / "identify")
     return {"flights": [d]}
 
 
@@ -221,7 +229,7 @@ def stage_estimate(run: TuneRun) -> dict:
         if not wide:
             break
         run.say("estimate", f"re-exciting ({k + 1}/{run.opts.reexcite}) for {wide}")
-        m = _mission(run, run.opts.identification, scale=1.5)
+        m = _ident_mission(run, scale=1.5)
         d = _identification_flight(run, "estimate", m, run.opts.out / f"identify_{k + 2}")
         flights.append(d)
         logs.append(d["estimate_log"])

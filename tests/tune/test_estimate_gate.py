@@ -40,3 +40,45 @@ def test_compare_needs_more_than_scatter():
     assert [r["change"] for r in rows] == ["better", "same"]
     rows = compare(_rep(0.010, 0.030), _rep(0.030, 0.030))
     assert rows[0]["change"] == "worse"
+
+
+def test_flights_combine_by_inverse_variance():
+    from cfindi.tune.estimate import _combine
+
+    a = _gate(FN.G1[0], 0.0070, 0.0004, current=0.0066)
+    b = _gate(FN.G1[0], 0.0068, 0.0002, current=0.0066)
+    c = _combine([a, b])
+    # weights 1/σ² = 1 : 4 -> 0.0068 + 0.2 * 0.0002; half-width 1/sqrt(1/0.0004² + 1/0.0002²)
+    assert math.isclose(c.value, 0.00684, rel_tol=1e-9)
+    assert math.isclose(c.ci95, 1 / math.sqrt(0.0004 ** -2 + 0.0002 ** -2), rel_tol=1e-9)
+    assert c.status == "ok" and "2 flights combined" in c.detail
+    un = Estimate(FN.G1[0], math.nan, math.nan, "unidentifiable", 0.0066, "no data")
+    assert _combine([a, un]) is a and _combine([un]) is un
+
+
+def test_refine_asks_one_more_flight_for_g1_wider_than_5_percent():
+    from cfindi.tune.estimate import needs_reexcitation
+
+    est = {FN.G1[0]: _gate(FN.G1[0], 0.0070, 0.0004, current=0.0066),    # ±5.7 %: ok, refine
+           FN.G1[1]: _gate(FN.G1[1], 0.0070, 0.0003, current=0.0066),    # ±4.3 %
+           FN.G2: _gate(FN.G2, 0.015, 0.003, current=4e-5)}              # ±20 % < 35 %
+    assert est[FN.G1[0]].status == "ok"
+    assert needs_reexcitation(est) == [FN.G1[0]]
+
+
+def test_new_usd_log_is_the_file_that_appeared(tmp_path):
+    from cfindi.logs.usdwriter import UsdStreamWriter
+    from cfindi.tune.usd import new_log, snapshot
+
+    (tmp_path / "config.txt").write_text("1\n")
+    old = UsdStreamWriter(tmp_path / "log00", {"fixedFrequency": ["gyro.x"]})
+    old.record("fixedFrequency", 0, [0.0])
+    old.close()
+    before = snapshot(tmp_path)
+    assert new_log(tmp_path, before) is None            # nothing new: the radio log is used
+    (tmp_path / "notes.txt").write_text("not a log")    # not µSD format: ignored
+    w = UsdStreamWriter(tmp_path / "log01", {"fixedFrequency": ["gyro.x"]})
+    w.record("fixedFrequency", 0, [0.0])
+    w.close()
+    assert new_log(tmp_path, before) == tmp_path / "log01"
+    assert new_log(None, {}) is None

@@ -44,3 +44,37 @@ def test_weak_motor_needs_more_pwm_on_m4(tmp_path):
     r_nom = nominal[3] / nominal[:3].mean()
     assert r_nom == pytest.approx(1.0, abs=0.03)
     assert r_weak > r_nom + 0.06
+
+
+def test_mock_usd_deck_logs_one_file_per_logging_session(tmp_path):
+    """The mock's µSD deck (tune's stage 3 path): deck.bcUSD = 1, usd.logging 1 opens logNN on
+    the card folder, 0 closes it with its CRC (a complete, strict-readable firmware file)."""
+    import time
+
+    from cfindi.fw import ident_names as FN
+    from cfindi.link.vehicle import Vehicle
+    from cfindi.logs.usdlog import read_usdlog
+    from cfindi.mock import MockCrazyflie
+
+    card = tmp_path / "card"
+    with MockCrazyflie(port=0, speed="realtime", seed=1, usd_dir=str(card)) as m:
+        v = Vehicle(m.uri)
+        v.connect(10.0)
+        try:
+            assert int(v.params.get(FN.USD_DECK)) == 1 and int(v.params.get(FN.USD_LOGGING)) == 0
+            assert not list(card.glob("log*"))          # nothing logged before it is enabled
+            for n in range(2):
+                v.params.set(FN.USD_LOGGING, 1)
+                deadline = time.monotonic() + 10.0
+                while m.read(lambda veh: veh.usd_deck.rec.writer.records) < 200:
+                    assert time.monotonic() < deadline, "µSD deck recorded nothing"
+                    time.sleep(0.05)
+                v.params.set(FN.USD_LOGGING, 0)
+        finally:
+            v.close()
+    files = sorted(p.name for p in card.glob("log*"))
+    assert files == ["log00", "log01"]
+    log = read_usdlog(card / "log01", strict=True)
+    assert log.kind == "usdlog" and len(log.time) >= 200
+    dt = float(np.median(np.diff(log.time)))
+    assert dt == pytest.approx(0.002, rel=0.01)         # 500 Hz records

@@ -21,16 +21,19 @@ logging.getLogger("cflib").setLevel(logging.CRITICAL)
 SAFETY = {"stale_s": 0.45}   # as tests/mission/conftest.py: in-process mock under CI load
 
 
-@pytest.fixture(scope="module")
-def heavy_onboard(tmp_path_factory):
-    out = tmp_path_factory.mktemp("tune_heavy")
+@pytest.fixture(scope="module", params=["onboard", "offboard"])
+def heavy_onboard(request, tmp_path_factory):
+    """One lockstep tune per mode on the heavy preset with the µSD deck fitted (the path the
+    tune takes when the deck's card folder is given: the mock writes it, the tune reads it)."""
+    out = tmp_path_factory.mktemp(f"tune_heavy_{request.param}")
+    card = out.parent / f"card_{request.param}"
     from cfindi.clock import LockstepClock
 
-    m = MockCrazyflie(port=0, speed="lockstep", vehicle="heavy", seed=3)
+    m = MockCrazyflie(port=0, speed="lockstep", vehicle="heavy", seed=3, usd_dir=str(card))
     clk = LockstepClock()  # lockstep (docs/lockstep.md): faster than real time, load-independent
     try:
-        run = TuneRun(TuneOptions(uri=m.uri, out=out, mode="onboard", yes=True, safety=SAFETY,
-                                  clock=clk))
+        run = TuneRun(TuneOptions(uri=m.uri, out=out, mode=request.param, yes=True,
+                                  safety=SAFETY, clock=clk, usd=card))
         events = []
         run.progress.connect(events.append)
         rep = run.run()
@@ -78,32 +81,33 @@ def test_heavy_estimates_near_truth(heavy_onboard):
     rep, _, _, _ = heavy_onboard
     tr = truth(load_vehicle("heavy"))
     est = rep.estimates
+    assert rep.stages["estimate"]["data"]["sources"][0] == "usd"
     assert est["tau"]["status"] == "ok", est["tau"]
-    t = est["tau"]["value"]
-    assert abs(t - tr["tau"]) < abs(est["tau"]["current"] - tr["tau"])
-    assert t == pytest.approx(tr["tau"], rel=0.35)
+    print({n: round(100 * (est[n]["value"] / tr[n] - 1), 2) for n in ("tau", *FN.G1, FN.G2)})
+    assert est["tau"]["value"] == pytest.approx(tr["tau"], rel=0.05)
     for n in FN.G1:
-        assert est[n]["value"] == pytest.approx(tr[n], rel=0.25), n
-    assert est[FN.G2]["value"] == pytest.approx(tr[FN.G2], rel=0.50)
+        assert est[n]["value"] == pytest.approx(tr[n], rel=0.05), n
+    assert est[FN.G2]["value"] == pytest.approx(tr[FN.G2], rel=0.25)
 
 
 @pytest.mark.slow  # one lockstep tune shared by the heavy_* tests
 def test_heavy_outputs_written_and_resume_skips_done(heavy_onboard, tmp_path):
     rep, out, _, _ = heavy_onboard
     for f in ("tune_report.md", "tune_report.html", "tune_report.json", "tune_state.json",
-              "tune_comparison.png", "baseline/tune_validation_onboard.csv",
-              "identify/tune_identification_onboard.csv", "validate/tune_validation_onboard.csv"):
+              "tune_comparison.png", f"baseline/tune_validation_{rep.mode}.csv",
+              "identify/tune_identification_onboard.csv", f"validate/tune_validation_{rep.mode}.csv"):
         assert (out / f).stat().st_size > 0, f
     state = json.loads((out / "tune_state.json").read_text())
     assert [s["status"] for s in state["stages"].values()] == ["done"] * 7
     assert state["stages"]["apply"]["data"]["uploaded"]
     # the 5 g drop: recovery measured vs predicted by the derived closed loop with the
     # identified T and K_cmd (measured NRMSE 4.5-5.8 %, recovery 1.27 s vs 1.26 s predicted)
-    for when in ("before", "after"):
+    # (onboard only: offboard logs carry the gain-set name, not the gains; docs/tune.md)
+    for when in ("before", "after") if rep.mode == "onboard" else ():
         ev = rep.stages["report"]["data"]["disturbance"][when]["events"]
         assert ev and ev[0]["kind"] == "attach" and ev[0]["nrmse"] < 0.3, ev
     # resuming a finished tune flies nothing: every stage is skipped (no vehicle needed)
-    run = TuneRun(TuneOptions(uri="udp://127.0.0.1:9", out=out, mode="onboard", resume=True))
+    run = TuneRun(TuneOptions(uri="udp://127.0.0.1:9", out=out, mode=rep.mode, resume=True))
     again = run.run()
     assert again.status == "completed" and again.verdict == rep.verdict
 
