@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 #: a criterion counts as changed only beyond this relative change AND this absolute one
 #: (flight-to-flight scatter on the mock, measured with the same vehicle and parameters: hover
 #: max error 0.040 and 0.051 m in two heavy-preset baselines; overshoot 1.2 % and 3.7 % of the
@@ -36,6 +38,45 @@ def compare(before: dict, after: dict) -> list[dict[str, Any]]:
         d = a[k] - b[k]
         change = "better" if d < -tol else ("worse" if d > tol else "same")
         rows.append({"criterion": k, "before": b[k], "after": a[k], "change": change})
+    return rows
+
+
+def compare_runs(before: list[dict], after: list[dict]) -> list[dict[str, Any]]:
+    """Rows over several validation flights before and after (mission reports): per criterion
+    the means, their sample standard deviations and counts. The rule: a criterion changed
+    (better / worse; smaller is better) when the difference of the means exceeds BOTH the
+    single-flight minimum of :func:`compare` (10 % and ``ABS_TOL``) AND the 95 % half-width of
+    the difference of means, t(0.975, Welch df)·sqrt(s_b²/n_b + s_a²/n_a) — the flights'
+    own scatter. With one flight on a side its spread is unknown: only the minimum applies
+    (the single-flight rule)."""
+    from scipy import stats
+
+    fb = [_figures(r) for r in before]
+    fa = [_figures(r) for r in after]
+    rows = []
+    for k in fb[0] if fb else ():
+        b = np.array([f[k] for f in fb if k in f])
+        a = np.array([f[k] for f in fa if k in f])
+        if a.size == 0:
+            continue
+        kind = k.rsplit(": ", 1)[-1].split()[0]
+        mb, ma = float(b.mean()), float(a.mean())
+        tol = max(REL_TOL * abs(mb), ABS_TOL.get(kind, 0.005))
+        sb = float(b.std(ddof=1)) if b.size > 1 else math.nan
+        sa = float(a.std(ddof=1)) if a.size > 1 else math.nan
+        half = 0.0
+        if b.size > 1 and a.size > 1:
+            vb, va = sb ** 2 / b.size, sa ** 2 / a.size
+            se = math.sqrt(vb + va)
+            if se > 0:
+                df = (vb + va) ** 2 / (vb ** 2 / (b.size - 1) + va ** 2 / (a.size - 1))
+                half = float(stats.t.ppf(0.975, df)) * se
+        d = ma - mb
+        thr = max(tol, half)
+        change = "better" if d < -thr else ("worse" if d > thr else "same")
+        rows.append({"criterion": k, "before": mb, "after": ma, "change": change,
+                     "before_sd": sb, "after_sd": sa, "n_before": int(b.size),
+                     "n_after": int(a.size), "threshold": thr, "ci95_diff": half})
     return rows
 
 

@@ -40,6 +40,9 @@ class TuneOptions:
     keep: bool = False              #: keep the new parameters even if the validation is worse
     resume: bool = False            #: continue from ``out``'s state file
     reexcite: int = 1               #: extra identification flights for wide intervals (bounded)
+    #: validation flights before (baseline) and after (validate); the verdict compares their
+    #: means against their spread (cfindi.tune.compare.compare_runs)
+    validate_runs: int = 3
     min_vbat: float = 3.5           #: [V] refuse below this battery voltage
     #: [kg] nominal take-off mass for the disturbance prediction (the firmware's CF_MASS;
     #: the tune identifies K_cmd, not the mass)
@@ -59,6 +62,8 @@ class TuneOptions:
             raise ConfigError(f"--mode must be onboard or offboard, got {self.mode!r}")
         if not 0 <= self.reexcite <= 3:
             raise ConfigError("re-excitation flights must be within 0..3")
+        if not 1 <= self.validate_runs <= 5:
+            raise ConfigError("validation flights per side must be within 1..5")
 
 
 @dataclass(frozen=True)
@@ -183,6 +188,8 @@ class TuneRun:
         except Exception as exc:  # noqa: BLE001
             _log.warning("report write failed: %s", exc)
         if self._vehicle is not None and self._owns_vehicle:
+            if self._vehicle.connected:   # closing the link while the supervisor still says
+                S._await_landed(self._vehicle)   # "flying" makes the firmware lock it
             self._vehicle.close()
 
 

@@ -87,10 +87,17 @@ class TuneReport:
             L += ["", "## Uploaded", ""] + [f"- `{k}` = {_f(v)}" for k, v in ap["updates"].items()]
         if self.comparison:
             L += ["", "## Before / after (validation mission)", "",
-                  "| criterion | before | after | change |", "|---|---|---|---|"]
+                  "Means ± sample standard deviation over the flights of each side (n). A "
+                  "criterion changed when the difference of the means exceeds both 10 % (and "
+                  "a minimum in metres) and the 95 % Welch half-width of the difference.", "",
+                  "| criterion | before | after | n | threshold | change |",
+                  "|---|---|---|---|---|---|"]
             for r in self.comparison:
-                L.append(f"| {r['criterion']} | {r['before']:.4g} | {r['after']:.4g} | "
-                         f"{r['change']} |")
+                sd = lambda x: "" if x is None or x != x else f" ± {x:.2g}"  # noqa: E731
+                L.append(f"| {r['criterion']} | {r['before']:.4g}{sd(r.get('before_sd'))} | "
+                         f"{r['after']:.4g}{sd(r.get('after_sd'))} | "
+                         f"{r.get('n_before', 1)}/{r.get('n_after', 1)} | "
+                         f"{_f(r.get('threshold', float('nan')))} | {r['change']} |")
         dist = self.stages.get("report", {}).get("data", {}).get("disturbance", {})
         for when, d in dist.items():
             for e in d.get("events", []):

@@ -3,59 +3,17 @@ from __future__ import annotations
 
 import threading
 from pathlib import Path
-from typing import Any, Protocol
 
 from cfindi.errors import ConfigError, LinkError, ParamError
 from cfindi.fw import ident_names as FN
 from cfindi.fw import link_names as N
+from cfindi.tune.flights import (StageFailed, TuneRun, _await_landed, _flying,  # noqa: F401
+                                 _ident_mission, _identification_flight, _mission, fly_runs)
 from cfindi.tune.report import clean
-from cfindi.tune.usd import deck_present, new_log, snapshot, start_logging, stop_logging
+from cfindi.tune.usd import deck_present
 
 
-class TuneRun(Protocol):
-    """What a stage uses of its run (implemented by :class:`cfindi.tune.pipeline.TuneRun`;
-    typed here so the stages do not import the pipeline that calls them)."""
-
-    opts: Any
-    state: dict[str, Any]
-    data: Any
-    vehicle: Any
-    confirm: Any
-    usd_ready: Any
-    _runner: Any
-
-    def say(self, text: str) -> None: ...
-
-
-#: parameters the tune reads as "current" and may change (firmware names)
 TUNED = (*FN.G1, FN.G2, *FN.ACT_DYN)
-
-
-class StageFailed(Exception):
-    """A stage could not finish (flight aborted by a failsafe, cancelled, link lost)."""
-
-    def __init__(self, text: str, data: dict | None = None) -> None:
-        super().__init__(text)
-        self.data = data or {}
-
-
-def _flying(v) -> bool:
-    try:
-        return bool(v.supervisor_state()["is_flying"])
-    except Exception:  # noqa: BLE001 - no supervisor port: the thrust check below decides
-        return False
-
-
-def _await_landed(v, timeout: float = 8.0) -> bool:
-    """After a landing the supervisor needs a moment to leave "flying": wait for it."""
-    import time
-
-    deadline = time.monotonic() + timeout
-    while _flying(v):
-        if time.monotonic() > deadline:
-            return False
-        threading.Event().wait(0.2)
-    return True
 
 
 def _read_vbat(v, timeout: float = 3.0) -> float:
@@ -84,7 +42,7 @@ def stage_preflight(run: TuneRun) -> dict:
         v = run.vehicle
     except LinkError as exc:   # nothing was sent: a refusal, not a failed flight
         raise ConfigError(f"cannot connect to {o.uri}: {exc}") from exc
-    if _flying(v):
+    if not _await_landed(v, timeout=4.0):   # just landed: the supervisor needs a moment
         raise ConfigError("the vehicle is flying: land it before tuning")
     ptoc, ltoc = v.params.toc(), v.telemetry.toc()
     missing = [n for n in (*TUNED, N.CONTROLLER) if n not in ptoc] + \
@@ -107,106 +65,10 @@ def stage_preflight(run: TuneRun) -> dict:
             "controller": int(v.params.get(N.CONTROLLER))}
 
 
-# -- flights ----------------------------------------------------------------------------------
-def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0,
-             mode: str | None = None):
-    """The mission of ``path`` in the tune's mode, safety overrides applied, disturbance steps
-    dropped off the mock, excitation scaled by ``scale`` (re-excitation: within the limits)."""
-    from cfindi import tomlio
-    from cfindi.mission.spec import mission_from_dict
-
-    data = tomlio.load_file(path, "tune mission")
-    head = dict(data["mission"])
-    head["mode"] = mode or run.opts.mode
-    head["safety"] = {**head.get("safety", {}), **run.opts.safety}
-    if thrust_map is not None:
-        head["thrust_map"] = str(thrust_map)
-    steps = []
-    for s in data["steps"]:
-        s = dict(s)
-        if s["type"] == "disturb" and not run.data("preflight").get("mock", False):
-            continue
-        if scale != 1.0 and s["type"] == "excite":
-            s["duration"] = float(s["duration"]) * scale
-        if scale != 1.0 and s["type"] == "thrust_steps":
-            s["repeat"] = float(min(4, int(s.get("repeat", 2)) + 1))
-            s["amplitude"] = min(0.2, float(s.get("amplitude", 0.1)) * scale)
-        steps.append(s)
-    return mission_from_dict({"mission": head, "steps": steps}, source=str(path),
-                             base=Path(path).parent)
-
-
-def _fly(run: TuneRun, stage: str, mission, out: Path) -> dict:
-    from cfindi.mission.runner import MissionRunner
-
-    v = run.vehicle
-    if not _await_landed(v):
-        raise ConfigError("the vehicle is flying: land it first")
-    r = MissionRunner(mission, vehicle=v, out_dir=out, clock=v.clock)
-    r.progress.connect(lambda p: run.say(stage, p.text) if p.kind != "start" else None)
-    run._runner = r
-    try:
-        rep = r.run()
-        if threading.current_thread() is threading.main_thread():
-            r.save_plots()
-    finally:
-        run._runner = None
-    d = {"status": rep.status, "reason": rep.reason, "log": rep.log, "plots": rep.plots,
-         "report": rep.to_dict()}
-    if rep.status != "completed":
-        raise StageFailed(f"{mission.name} flight {rep.status}: {rep.reason}", d)
-    return d
-
-
+# -- 2 baseline / 3 identify -----------------------------------------------------------------
 def stage_baseline(run: TuneRun) -> dict:
-    """The validation mission with the vehicle's current parameters."""
-    return _fly(run, "baseline", _mission(run, run.opts.validation), run.opts.out / "baseline")
-
-
-def _identification_flight(run: TuneRun, stage: str, mission, out: Path) -> dict:
-    """One identification flight; with the µSD deck also logged on the card (tune/usd.py).
-    ``d["estimate_log"]`` is the log the estimators use, ``d["source"]`` usd | radio and
-    ``d["source_note"]`` why."""
-    v = run.vehicle
-    deck = run.data("preflight").get("usd_deck", False)
-    folder = run.opts.usd
-    before = snapshot(folder)
-    if deck:
-        start_logging(v)
-    try:
-        d = _fly(run, stage, mission, out)
-    finally:
-        if deck:
-            try:
-                stop_logging(v)
-            except Exception as exc:  # noqa: BLE001 - the radio log is the fallback
-                run.say(stage, f"could not stop the µSD logging: {exc}")
-    d.update(estimate_log=d["log"], source="radio")
-    if not deck:
-        d["source_note"] = "no µSD deck: the 100 Hz radio log"
-    elif folder is None:
-        d["source_note"] = ("µSD deck present but no --usd DIR given: the 100 Hz radio log "
-                            "(copy the card's files to a folder and pass --usd to use them)")
-    else:
-        found = new_log(folder, before)
-        if found is None and not run.data("preflight").get("mock") and run.usd_ready is not None:
-            run.usd_ready(Path(folder))   # a real card: the user copies its files, then returns
-            found = new_log(folder, before)
-        if found is None:
-            d["source_note"] = f"no new µSD log in {folder}: the 100 Hz radio log"
-        else:
-            d.update(estimate_log=str(found), source="usd",
-                     source_note=f"µSD deck log {found} (500 Hz)")
-    run.say(stage, "identification log: " + d["source_note"])
-    return d
-
-
-def _ident_mission(run: TuneRun, scale: float = 1.0):
-    """The identification mission, always flown by the onboard INDI: the estimators need the
-    plant excited (yaw heading steps included, which offboard attitude setpoints cannot fly),
-    not a particular outer loop; in offboard mode only the baseline and validation flights use
-    the offboard loop."""
-    return _mission(run, run.opts.identification, scale=scale, mode="onboard")
+    """The validation mission with the vehicle's current parameters (``validate_runs`` times)."""
+    return fly_runs(run, "baseline", run.opts.validation, run.opts.validate_runs)
 
 
 def stage_identify(run: TuneRun) -> dict:
@@ -347,19 +209,20 @@ def stage_validate(run: TuneRun) -> dict:
         run.say("validate", "nothing changed: no validation flight needed")
         return {"skipped": True}
     tm = a.get("thrust_map")
-    m = _mission(run, run.opts.validation, thrust_map=None if tm is None else Path(tm))
-    return _fly(run, "validate", m, run.opts.out / "validate")
+    return fly_runs(run, "validate", run.opts.validation, run.opts.validate_runs,
+                    thrust_map=None if tm is None else Path(tm))
 
 
 def stage_report(run: TuneRun) -> dict:
     """Before/after comparison, disturbance recovery measured vs predicted, the verdict."""
-    from cfindi.tune.compare import compare, disturbance_figures
+    from cfindi.tune.compare import compare_runs, disturbance_figures
 
     v = run.data("validate")
     base = run.data("baseline")
     if v.get("skipped"):
         return {"verdict": "unchanged", "rows": []}
-    rows = compare(base["report"], v["report"])
+    rows = compare_runs([r["report"] for r in base.get("runs", [base])],
+                        [r["report"] for r in v.get("runs", [v])])
     est = run.data("estimate")["estimates"]
     mass = run.opts.vehicle_mass
     dist = {"before": disturbance_figures(base["log"], est, mass, tuned=False),

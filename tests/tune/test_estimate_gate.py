@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from cfindi.fw import ident_names as FN
 from cfindi.tune.compare import compare
 from cfindi.tune.estimate import Estimate, _gate, fw_updates
@@ -82,3 +84,24 @@ def test_new_usd_log_is_the_file_that_appeared(tmp_path):
     w.close()
     assert new_log(tmp_path, before) == tmp_path / "log01"
     assert new_log(None, {}) is None
+
+
+def test_runs_compare_means_against_their_spread():
+    """Three flights a side: a mean improvement inside the flights' scatter is "same", one
+    beyond the Welch 95 % half-width (and the 10 % / 5 mm minimum) is "better"."""
+    from cfindi.tune.compare import compare_runs
+
+    before = [_rep(s, 0.040) for s in (0.026, 0.030, 0.034)]    # sd 0.004
+    noisy = [_rep(s, 0.040) for s in (0.005, 0.030, 0.040)]     # mean -0.005, sd 0.018
+    clear = [_rep(s, 0.040) for s in (0.010, 0.011, 0.012)]     # mean -0.019
+    r_noisy = compare_runs(before, noisy)[0]
+    assert r_noisy["change"] == "same" and r_noisy["n_before"] == r_noisy["n_after"] == 3
+    r_clear = compare_runs(before, clear)[0]
+    assert r_clear["change"] == "better"
+    assert r_clear["before"] == pytest.approx(0.030) and r_clear["after"] == pytest.approx(0.011)
+    # the threshold is the Welch half-width here (larger than the 10 % / 5 mm minimum)
+    assert r_clear["threshold"] == pytest.approx(r_clear["ci95_diff"]) and \
+        r_clear["ci95_diff"] > 0.005
+    # one flight a side: only the single-flight minimum (same rows as compare())
+    one = compare_runs([_rep(0.024, 0.040)], [_rep(0.011, 0.0385)])
+    assert [r["change"] for r in one] == ["better", "same"]
