@@ -28,7 +28,8 @@ def test_tune_panel_end_to_end(qtbot, heavy_mock, window, tmp_path):
     connect(qtbot, win, heavy_mock.uri)
     tp = win.panels["TunePanel"]
     win.show_dock("Tune")
-    tp.start(out=tmp_path / "tune", safety={"stale_s": 0.45}, reexcite=0)
+    tp.start(out=tmp_path / "tune", safety={"stale_s": 0.45}, reexcite=0,
+             validate_runs=1)  # the panel, not the verdict rule (tests/tune)
     qtbot.waitUntil(lambda: tp.confirm_btn.isEnabled() or tp.report is not None, timeout=150000)
     assert tp.report is None, tp.verdict_lbl.text()
     assert tp.diff.rowCount() == 6

@@ -97,8 +97,9 @@ class TunePanel(QtWidgets.QWidget):
 
     # -- actions --------------------------------------------------------------------------------
     def start(self, out: str | Path | None = None, safety: dict | None = None,
-              reexcite: int = 1) -> None:
-        """Start the tune on the connected vehicle (output under the GUI's out folder)."""
+              reexcite: int = 1, validate_runs: int = 3) -> None:
+        """Start the tune on the connected vehicle (output under the GUI's out folder);
+        ``validate_runs`` validation flights before and after."""
         from cfindi.tune import TuneOptions, TuneRun
 
         try:
@@ -111,7 +112,8 @@ class TunePanel(QtWidgets.QWidget):
             return
         out = Path(out) if out else fresh_path(default_out_dir("tune"), "tune")
         opts = TuneOptions(uri=session.vehicle.uri, out=out, mode=self.mode.currentText(),
-                           safety=dict(safety or {}), reexcite=reexcite)
+                           safety=dict(safety or {}), reexcite=reexcite,
+                           validate_runs=validate_runs)
         self.run = TuneRun(opts, vehicle=session.vehicle, confirm=self._confirm)
         self.run.progress.connect(self.event.emit)
         self.log.clear()
