@@ -33,6 +33,7 @@ def _run(args: argparse.Namespace) -> int:
     run = TuneRun(TuneOptions(uri=args.uri, out=out, mode=args.mode, yes=args.yes,
                               keep=args.keep, resume=bool(args.resume),
                               reexcite=args.reexcite, validate_runs=args.validate_runs,
+                              ident_flights=args.ident_flights,
                               usd=None if args.usd is None else Path(args.usd)),
                   confirm=_confirm, usd_ready=_usd_ready)
     run.progress.connect(lambda ev: print(ev.text, flush=True))
@@ -62,6 +63,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the µSD deck's card folder: estimate from its 500 Hz log when the "
                         "vehicle has the deck (mock: its --usd-dir; real: copy the card's "
                         "files there when asked); else the 100 Hz radio log is used")
+    p.add_argument("--ident-flights", type=int, default=2,
+                   help="identification flights (1..3, default 2: their scatter enters the "
+                        "intervals)")
     p.add_argument("--validate-runs", type=int, default=3,
                    help="validation flights before and after, compared as means against "
                         "their spread (1..5, default 3)")

@@ -166,16 +166,27 @@ def estimate_all(log_paths: list[str | Path], current: dict[str, float]) -> dict
 
 
 def _combine(ests: list[Estimate]) -> Estimate:
-    """Several flights' estimates of one quantity: the inverse-variance mean of the usable
-    ones (95 % half-width 1.96/sqrt(sum of 1/sigma²)); none usable: the newest."""
+    """Several flights' estimates of one quantity: the random-effects (DerSimonian-Laird)
+    mean of the usable ones. The per-flight intervals cover the noise within a flight, not the
+    flight-to-flight scatter (measured: T ±0.1 % per flight, 3 % between flights); the
+    between-flight variance t² = max(0, (Q - (k-1)) / (S1 - S2/S1)) from Cochran's Q is added
+    to every flight's variance, so the combined 95 % half-width 1.96/sqrt(sum 1/(s_i² + t²))
+    covers both (t² = 0: the inverse-variance mean). None usable: the newest estimate."""
     ok = [e for e in ests if e.status == "ok"]
     if len(ok) < 2:
         return ok[-1] if ok else ests[-1]
-    w = [1.0 / (e.ci95 / 1.96) ** 2 for e in ok]
-    value = sum(wi * e.value for wi, e in zip(w, ok)) / sum(w)
-    ci = 1.96 / math.sqrt(sum(w))
-    detail = (f"{len(ok)} flights combined (inverse variance: "
-              + ", ".join(f"{e.value:.5g} ± {e.ci95:.2g}" for e in ok) + f"); {ok[-1].detail}")
+    var = [(e.ci95 / 1.96) ** 2 for e in ok]
+    w = [1.0 / v for v in var]
+    s1, s2 = sum(w), sum(x * x for x in w)
+    mean = sum(wi * e.value for wi, e in zip(w, ok)) / s1
+    q = sum(wi * (e.value - mean) ** 2 for wi, e in zip(w, ok))
+    t2 = max(0.0, (q - (len(ok) - 1)) / (s1 - s2 / s1))
+    ws = [1.0 / (v + t2) for v in var]
+    value = sum(wi * e.value for wi, e in zip(ws, ok)) / sum(ws)
+    ci = 1.96 / math.sqrt(sum(ws))
+    detail = (f"{len(ok)} flights combined (random effects, between-flight sd "
+              f"{math.sqrt(t2):.2g}: " + ", ".join(f"{e.value:.5g} ± {e.ci95:.2g}" for e in ok)
+              + f"); {ok[-1].detail}")
     return _gate(ok[-1].name, value, ci, ok[-1].current, detail)
 
 

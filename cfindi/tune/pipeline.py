@@ -40,6 +40,9 @@ class TuneOptions:
     keep: bool = False              #: keep the new parameters even if the validation is worse
     resume: bool = False            #: continue from ``out``'s state file
     reexcite: int = 1               #: extra identification flights for wide intervals (bounded)
+    #: identification flights always flown (>= 2: the flight-to-flight scatter, which the
+    #: per-flight intervals do not cover, enters the intervals)
+    ident_flights: int = 2
     #: validation flights before (baseline) and after (validate); the verdict compares their
     #: means against their spread (cfindi.tune.compare.compare_runs)
     validate_runs: int = 3
@@ -62,6 +65,8 @@ class TuneOptions:
             raise ConfigError(f"--mode must be onboard or offboard, got {self.mode!r}")
         if not 0 <= self.reexcite <= 3:
             raise ConfigError("re-excitation flights must be within 0..3")
+        if not 1 <= self.ident_flights <= 3:
+            raise ConfigError("identification flights must be within 1..3")
         if not 1 <= self.validate_runs <= 5:
             raise ConfigError("validation flights per side must be within 1..5")
 

@@ -72,9 +72,14 @@ def stage_baseline(run: TuneRun) -> dict:
 
 
 def stage_identify(run: TuneRun) -> dict:
-    """The identification flight (excitation per axis, thrust steps)."""
-    d = _identification_flight(run, "identify", _ident_mission(run), run.opts.out / "identify")
-    return {"flights": [d]}
+    """The identification flights (excitation per axis, thrust steps), ``ident_flights`` of
+    them: their scatter enters the intervals (estimate.py, random-effects combination)."""
+    flights = []
+    for k in range(run.opts.ident_flights):
+        sub = "identify" if k == 0 else f"identify_{k + 1}"
+        flights.append(_identification_flight(run, "identify", _ident_mission(run),
+                                              run.opts.out / sub))
+    return {"flights": flights}
 
 
 # -- 4 estimate -------------------------------------------------------------------------------
@@ -92,7 +97,8 @@ def stage_estimate(run: TuneRun) -> dict:
             break
         run.say("estimate", f"re-exciting ({k + 1}/{run.opts.reexcite}) for {wide}")
         m = _ident_mission(run, scale=1.5)
-        d = _identification_flight(run, "estimate", m, run.opts.out / f"identify_{k + 2}")
+        d = _identification_flight(run, "estimate", m,
+                                   run.opts.out / f"identify_{len(flights) + 1}")
         flights.append(d)
         logs.append(d["estimate_log"])
         est = estimate_all(logs, current)

@@ -44,7 +44,7 @@ def test_compare_needs_more_than_scatter():
     assert rows[0]["change"] == "worse"
 
 
-def test_flights_combine_by_inverse_variance():
+def test_flights_combine_by_inverse_variance_when_consistent():
     from cfindi.tune.estimate import _combine
 
     a = _gate(FN.G1[0], 0.0070, 0.0004, current=0.0066)
@@ -56,6 +56,19 @@ def test_flights_combine_by_inverse_variance():
     assert c.status == "ok" and "2 flights combined" in c.detail
     un = Estimate(FN.G1[0], math.nan, math.nan, "unidentifiable", 0.0066, "no data")
     assert _combine([a, un]) is a and _combine([un]) is un
+
+
+def test_flights_that_disagree_widen_the_interval_to_their_scatter():
+    """Two flights 3 % apart with ±0.1 % intervals each (the RPM-deck τ): the combined
+    interval covers both (random effects), not the ±0.07 % inverse variance would give."""
+    from cfindi.tune.estimate import _combine
+
+    a = _gate("tau", 0.0620, 0.00006, current=0.0625)
+    b = _gate("tau", 0.0602, 0.00006, current=0.0625)
+    c = _combine([a, b])
+    assert c.value == pytest.approx(0.0611, rel=1e-3)
+    assert c.ci95 > 0.0009 and c.value - c.ci95 < 0.0602 and c.value + c.ci95 > 0.0620
+    assert "between-flight sd" in c.detail
 
 
 def test_refine_asks_one_more_flight_for_g1_wider_than_5_percent():

@@ -54,6 +54,11 @@ def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
     rep, out, _, onboard = heavy_onboard
     assert rep.status == "completed", rep.reason
     rows = rep.comparison
+    for r in rows:
+        print(rep.mode, r["criterion"], f"{r['before']:.4f} ± {r['before_sd']:.4f} -> "
+              f"{r['after']:.4f} ± {r['after_sd']:.4f} (threshold {r['threshold']:.4f}) "
+              f"{r['change']}")
+    assert all(r["n_before"] == r["n_after"] == 3 for r in rows)   # 3 flights a side
     assert rows and {r["change"] for r in rows} <= {"better", "same", "worse"}
     worse = any(r["change"] == "worse" for r in rows)
     better = any(r["change"] == "better" for r in rows)

@@ -45,7 +45,8 @@ def short(tmp_path):
     (tmp_path / "v.toml").write_text(VALIDATION)
     (tmp_path / "i.toml").write_text(NO_LOG_IDENT)
     return dict(validation=tmp_path / "v.toml", identification=tmp_path / "i.toml",
-                safety=SAFETY, yes=True, reexcite=0, validate_runs=1)
+                safety=SAFETY, yes=True, reexcite=0, validate_runs=1,
+                ident_flights=1)
 
 
 @pytest.fixture

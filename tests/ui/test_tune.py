@@ -29,7 +29,7 @@ def test_tune_panel_end_to_end(qtbot, heavy_mock, window, tmp_path):
     tp = win.panels["TunePanel"]
     win.show_dock("Tune")
     tp.start(out=tmp_path / "tune", safety={"stale_s": 0.45}, reexcite=0,
-             validate_runs=1)  # the panel, not the verdict rule (tests/tune)
+             validate_runs=1, ident_flights=1)  # the panel, not the rules (tests/tune)
     qtbot.waitUntil(lambda: tp.confirm_btn.isEnabled() or tp.report is not None, timeout=150000)
     assert tp.report is None, tp.verdict_lbl.text()
     assert tp.diff.rowCount() == 6
