@@ -48,9 +48,8 @@ def heavy_onboard(request, tmp_path_factory):
 def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
     """The verdict follows the before/after rows, the exit code the verdict, and the vehicle
     is left with the uploaded set if better, else with the previous one (restored). Whether the
-    validation improves is not asserted: single validation flights scatter as much as the
-    improvement (docs/tune.md "measured": step settling better in 6 of 9 runs, the verdict
-    "better" in 3 of 9)."""
+    validation improves is not asserted: with 3 flights a side every criterion came out "same"
+    in both modes (the means differ by less than the flights' scatter; docs/tune.md)."""
     rep, out, _, onboard = heavy_onboard
     assert rep.status == "completed", rep.reason
     rows = rep.comparison
@@ -78,12 +77,10 @@ def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
 @pytest.mark.slow  # one lockstep tune shared by the heavy_* tests
 def test_heavy_estimates_near_truth(heavy_onboard):
     """The tune never reads the truth; the test does (tests/tune/truth.py, from the preset).
-    µSD path (the tune's choice when the deck's card folder is given), lockstep, seed 3,
-    measured: onboard T -2.1/-3.0 %, g1_p/q/r -3.3/-0.6/-4.9 % and -2.4/-0.6/-5.4 %, G2
-    +16.2/+15.8 % (two runs); offboard T -2.7/-2.0 %, g1 -2.2/-0.5/-5.1 % and
-    -4.0/-1.0/-4.1 %, G2 +16.3/+17.4 %
-    (docs/tune.md). Asserted: issue 12's 5 % for T and g1_p/q and 20 % for G2; g1_r 6 %: the
-    5 % is NOT met for g1_r (-4.1 .. -5.4 %)."""
+    µSD path (the tune's choice when the deck's card folder is given), lockstep, seed 3; over
+    eight tunes (docs/tune.md) T -0.3 .. -3.0 %, g1_p -1.8 .. -4.0 %, g1_q -1.0 .. +0.3 %,
+    g1_r -2.8 .. -5.4 %, G2 +15.8 .. +18.3 %. Asserted: issue 12's 5 % for T and g1_p/q and
+    20 % for G2; g1_r 6 %: the 5 % is NOT met for g1_r."""
     rep, _, _, _ = heavy_onboard
     tr = truth(load_vehicle("heavy"))
     est = rep.estimates
