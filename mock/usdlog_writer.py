@@ -73,6 +73,18 @@ class MockUsdDeck:
         self.rec: MockUsdRecorder | None = None
         self.files: list[Path] = []
 
+    @staticmethod
+    def params() -> list[tuple]:
+        """The deck's params (name, type, default, read-only, persistent) for the TOC."""
+        return [(FN.USD_CAN_LOG, "uint8_t", 1, True, False),
+                (FN.USD_LOGGING, "uint8_t", 0, False, False)]
+
+    def bind(self, store) -> None:
+        """deck.bcUSD = 1; ``usd.logging`` writes start/stop (on the server loop thread, as
+        the steps: the file is closed before the write is acknowledged)."""
+        store.toc.by_name[FN.USD_DECK].value = 1
+        store.on_change(FN.USD_LOGGING, lambda e: self.enable(bool(e.value)))
+
     def _next_name(self) -> Path:
         for n in range(100):
             p = self.folder / f"log{n:02d}"

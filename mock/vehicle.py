@@ -23,7 +23,6 @@ from cfindi.dynamics.plant import PlantStepper
 from cfindi.dynamics.rotations import quat_to_euler
 from cfindi.dynamics.sensors import SensorConfig
 from cfindi.dynamics.state import NDIST, NX
-from cfindi.fw import ident_names as FN
 from cfindi.fw.link_names import RPYT_THRUST_MAX, RPYT_THRUST_MIN
 from cfindi.fw.toc import CONTROLLER_PID, FLOW_DECK_PARAM
 from cfindi.params.vehicle import load_vehicle
@@ -115,8 +114,7 @@ class Vehicle:
         return indi_log_vars(self) + self.io.extra_log_vars()
 
     def extra_params(self):
-        usd = [] if not self.opt.usd_dir else [(FN.USD_CAN_LOG, "uint8_t", 1, True, False),
-                                               (FN.USD_LOGGING, "uint8_t", 0, False, False)]
+        usd = [] if self.usd_deck is None else self.usd_deck.params()
         return indi_params() + self.io.extra_params() + usd
 
     def pid_log(self, var: str) -> float:
@@ -167,11 +165,8 @@ class Vehicle:
         self.indi_prm, self.pid_prm = live_params(store)
         if self.opt.flow_deck:  # deck flags are read-only: set at boot by the deck driver
             store.toc.by_name[FLOW_DECK_PARAM].value = 1
-        if self.opt.usd_dir:
-            store.toc.by_name[FN.USD_DECK].value = 1
-            # runs on the server loop thread (as the steps): the file is closed before the
-            # param write is acknowledged
-            store.on_change(FN.USD_LOGGING, lambda e: self.usd_deck.enable(bool(e.value)))
+        if self.usd_deck is not None:
+            self.usd_deck.bind(store)
         if int(store.get("stabilizer.estimator")) == 0:  # fw: auto -> the Kalman filter (2)
             store.toc.by_name["stabilizer.estimator"].value = 2  # with a flow deck, silently
         if self._want_controller:
