@@ -6,6 +6,7 @@ import threading
 from pathlib import Path
 from typing import Any, Protocol
 
+from cfindi.clock import as_clock, is_lockstep
 from cfindi.errors import ConfigError
 from cfindi.tune.usd import new_log, snapshot, start_logging, stop_logging
 
@@ -41,15 +42,50 @@ def _flying(v) -> bool:
 
 
 def _await_landed(v, timeout: float = 8.0) -> bool:
-    """After a landing the supervisor needs a moment to leave "flying": wait for it."""
-    import time
-
-    deadline = time.monotonic() + timeout
+    """After a landing the supervisor needs a moment to leave "flying": wait for it, ``timeout``
+    [s] of the vehicle's clock (a lockstep mock's sim time advances only in such waits)."""
+    clk = as_clock(getattr(v, "clock", None))
+    deadline = clk.now() + timeout
     while _flying(v):
-        if time.monotonic() > deadline:
+        if clk.now() > deadline:
             return False
-        threading.Event().wait(0.2)
+        clk.sleep(0.2)
     return True
+
+
+class _FlightEndHold:
+    """Lockstep: keeps sim time from running between the mission runner's ``leave()`` at the
+    end of its flight and the tune's ``participate()`` again (else the mock advances a
+    load-dependent number of periods on the ground and the next flight's noise differs).
+
+    A helper thread participates and waits in the clock until ``thread`` (the runner's) has
+    left; released at the next tick, it holds time (busy, outside the clock) until
+    :meth:`release`, called once the tune participates again."""
+
+    def __init__(self, clock, thread: threading.Thread) -> None:
+        self.clock, self.thread = clock, thread
+        self._go = threading.Event()
+        self._in = threading.Event()
+        self._t = threading.Thread(target=self._run, name="tune-flight-end-hold", daemon=True)
+        self._t.start()
+        self._in.wait(5.0)
+
+    def _left(self) -> bool:
+        # the clock has no public "is participating" query; read-only look at its set
+        return self.thread not in getattr(self.clock, "_participants", ())
+
+    def _run(self) -> None:
+        self.clock.participate()
+        self._in.set()
+        try:
+            self.clock.wait_for(self._left, 1e6, wake=self._go)
+            self._go.wait(60.0)   # wall: holding sim time until the tune participates again
+        finally:
+            self.clock.leave()
+
+    def release(self) -> None:
+        self._go.set()
+        self._t.join(5.0)
 
 def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0,
              mode: str | None = None):
@@ -88,12 +124,22 @@ def _fly(run: TuneRun, stage: str, mission, out: Path) -> dict:
     r = MissionRunner(mission, vehicle=v, out_dir=out, clock=v.clock)
     r.progress.connect(lambda p: run.say(stage, p.text) if p.kind != "start" else None)
     run._runner = r
+    hold = None
+    me = threading.current_thread()
+    if is_lockstep(v.clock) and me in getattr(v.clock, "_participants", ()):
+        hold = _FlightEndHold(v.clock, me)
     try:
         rep = r.run()
+        if hold is not None:   # sim time waits for the tune again (TuneRun.run participates)
+            v.clock.participate()
+            hold.release()
+            hold = None
         if threading.current_thread() is threading.main_thread():
             r.save_plots()
     finally:
         run._runner = None
+        if hold is not None:
+            hold.release()
     d = {"status": rep.status, "reason": rep.reason, "log": rep.log, "plots": rep.plots,
          "report": rep.to_dict()}
     if rep.status != "completed":

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
+from cfindi.clock import is_lockstep
 from cfindi.errors import CfindiError, ConfigError, ParamError
 from cfindi.link.events import Signal
 from cfindi.tune import stages as S
@@ -147,6 +148,9 @@ class TuneRun:
         The caller loads the numba kernels first (``cfindi.warmup.ensure_kernels("tune")``, as
         ``cfindi tune`` and the GUI do), so that no flight pays a compile."""
         rep = self.report
+        clk = self.opts.clock
+        if is_lockstep(clk):  # sim time advances only while the tune waits in the clock (or a
+            clk.participate()  # flight runs): none passes while it computes (deterministic)
         try:
             for name in STAGES:
                 if self.opts.resume and self.state["stages"].get(name, {}).get("status") == "done":
@@ -195,6 +199,9 @@ class TuneRun:
         if self._vehicle is not None and self._owns_vehicle:
             if self._vehicle.connected:   # closing the link while the supervisor still says
                 S._await_landed(self._vehicle)   # "flying" makes the firmware lock it
+        if is_lockstep(self.opts.clock):   # closing the link must not hold sim time
+            self.opts.clock.leave()
+        if self._vehicle is not None and self._owns_vehicle:
             self._vehicle.close()
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
+from cfindi.clock import as_clock
 from cfindi.errors import ConfigError, LinkError, ParamError
 from cfindi.fw import ident_names as FN
 from cfindi.fw import link_names as N
@@ -21,7 +22,7 @@ def _read_vbat(v, timeout: float = 3.0) -> float:
     s = v.telemetry.subscribe([N.VBAT], 10.0, name="tune-vbat")
     try:
         s.on_sample.connect(lambda _s: got.set())
-        got.wait(timeout)
+        as_clock(getattr(v, "clock", None)).wait_for(got.is_set, timeout, wake=got)
         last = s.latest()
         return float("nan") if last is None else float(last.values[N.VBAT])
     finally:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -21,22 +22,37 @@ logging.getLogger("cflib").setLevel(logging.CRITICAL)
 SAFETY = {"stale_s": 0.45}   # as tests/mission/conftest.py: in-process mock under CI load
 
 
-@pytest.fixture(scope="module", params=["onboard", "offboard"])
-def heavy_onboard(request, tmp_path_factory):
-    """One lockstep tune per mode on the heavy preset with the µSD deck fitted (the path the
-    tune takes when the deck's card folder is given: the mock writes it, the tune reads it)."""
-    out = tmp_path_factory.mktemp(f"tune_heavy_{request.param}")
-    card = out.parent / f"card_{request.param}"
+SHORT_VALIDATION = Path(__file__).parent / "data" / "tune_validation_short.toml"
+RUNS = 2   # validation flights a side (the tune's default is 3; 2 keeps the Welch rule)
+
+
+def _lockstep_mock(card: Path, seed: int) -> tuple[MockCrazyflie, object]:
     from cfindi.clock import LockstepClock
 
-    m = MockCrazyflie(port=0, speed="lockstep", vehicle="heavy", seed=3, usd_dir=str(card))
-    clk = LockstepClock()  # lockstep (docs/lockstep.md): faster than real time, load-independent
+    m = MockCrazyflie(port=0, speed="lockstep", vehicle="heavy", seed=seed, usd_dir=str(card))
+    # settle_s: the tune participates in the clock for its whole run and computes (estimation,
+    # plots) between flights; the default 1 s would advance the mock "anyway" during that
+    return m, LockstepClock(settle_s=30.0)
+
+
+@pytest.fixture(scope="module")
+def heavy_onboard(tmp_path_factory):
+    """One lockstep onboard tune on the heavy preset with the µSD deck fitted (the path the
+    tune takes when the deck's card folder is given: the mock writes it, the tune reads it);
+    the shipped identification mission, a shorter validation mission flown twice a side."""
+    out = tmp_path_factory.mktemp("tune_heavy_onboard")
+    card = out.parent / "card_onboard"
+    m, clk = _lockstep_mock(card, seed=3)
     try:
-        run = TuneRun(TuneOptions(uri=m.uri, out=out, mode=request.param, yes=True,
-                                  safety=SAFETY, clock=clk, usd=card))
-        events = []
+        run = TuneRun(TuneOptions(uri=m.uri, out=out, mode="onboard", yes=True, safety=SAFETY,
+                                  clock=clk, usd=card, validate_runs=RUNS,
+                                  validation=SHORT_VALIDATION))
+        events, t0 = [], time.monotonic()
         run.progress.connect(events.append)
+        run.progress.connect(lambda ev: ev.kind in ("start", "done") and print(
+            f"{time.monotonic() - t0:6.1f} s wall  {ev.text}"))
         rep = run.run()
+        print("lockstep settle timeouts", clk.settle_timeouts, "stalls", clk.stalls)
         onboard = {n: m.read(lambda v, n=n: v.params.get(n)) for n in (*FN.G1, FN.G2)}
         yield rep, out, events, onboard
     finally:
@@ -57,7 +73,7 @@ def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
         print(rep.mode, r["criterion"], f"{r['before']:.4f} ± {r['before_sd']:.4f} -> "
               f"{r['after']:.4f} ± {r['after_sd']:.4f} (threshold {r['threshold']:.4f}) "
               f"{r['change']}")
-    assert all(r["n_before"] == r["n_after"] == 3 for r in rows)   # 3 flights a side
+    assert all(r["n_before"] == r["n_after"] == RUNS for r in rows)
     assert rows and {r["change"] for r in rows} <= {"better", "same", "worse"}
     worse = any(r["change"] == "worse" for r in rows)
     better = any(r["change"] == "better" for r in rows)
@@ -114,6 +130,46 @@ def test_heavy_outputs_written_and_resume_skips_done(heavy_onboard, tmp_path):
     run = TuneRun(TuneOptions(uri="udp://127.0.0.1:9", out=out, mode=rep.mode, resume=True))
     again = run.run()
     assert again.status == "completed" and again.verdict == rep.verdict
+
+
+@pytest.mark.slow  # two short offboard flights on a fresh lockstep mock
+def test_offboard_tune_flies_offboard_with_the_identified_thrust_map(heavy_onboard,
+                                                                      tmp_path):
+    """Offboard mode: the identification (always flown onboard) and the estimates are taken
+    from the onboard tune's state (--resume skips those stages); a fresh heavy mock flies the
+    baseline and the validation in offboard mode, the latter with the identified K_cmd in
+    OUT/thrust_map.toml handed to the offboard loop, and the verdict follows the rows."""
+    rep_on, out_on, _, _ = heavy_onboard
+    state = json.loads((out_on / "tune_state.json").read_text())
+    keep = ("preflight", "identify", "estimate")
+    state = {**state, "mode": "offboard",
+             "stages": {k: v for k, v in state["stages"].items() if k in keep}}
+    state.pop("previous", None)
+    state.pop("restored", None)
+    out = tmp_path / "off"
+    out.mkdir()
+    (out / "tune_state.json").write_text(json.dumps(state))
+    m, clk = _lockstep_mock(tmp_path / "card", seed=4)
+    try:
+        rep = TuneRun(TuneOptions(uri=m.uri, out=out, mode="offboard", yes=True, resume=True,
+                                  safety=SAFETY, clock=clk, usd=tmp_path / "card",
+                                  validate_runs=1, validation=SHORT_VALIDATION)).run()
+    finally:
+        clk.detach()
+        m.stop()
+    assert rep.status == "completed", rep.reason
+    apply = rep.stages["apply"]["data"]
+    assert rep_on.estimates["K_cmd"]["significant"]   # heavy: the thrust map differs
+    tm = Path(apply["thrust_map"])
+    assert tm.exists() and "K_cmd" in tm.read_text()
+    for sub in ("baseline", "validate"):
+        mrep = json.loads((out / sub / "tune_validation_offboard_report.json").read_text())
+        assert mrep["status"] == "completed" and mrep["mode"] == "offboard", sub
+    rows = rep.comparison
+    assert rows and all(r["n_before"] == r["n_after"] == 1 for r in rows)
+    worse = any(r["change"] == "worse" for r in rows)
+    better = any(r["change"] == "better" for r in rows)
+    assert rep.verdict == ("better" if better and not worse else ("worse" if worse else "no better"))
 
 
 def test_battery_low_refused_before_any_setpoint(tmp_path):
