@@ -22,8 +22,14 @@ def _hover_pwm(vehicle: str, out) -> np.ndarray:
                                        {"type": "takeoff", "height": 0.4, "duration": 1.2,
                                         "hold": 2.0},
                                        {"type": "land", "duration": 1.2}]})
-    with MockCrazyflie(port=0, speed="realtime", seed=7, vehicle=vehicle) as m:
-        rep = MissionRunner(mis, uri=m.uri, out_dir=out).run()
+    from cfindi.clock import LockstepClock
+
+    clk = LockstepClock()   # lockstep (docs/lockstep.md): faster than real time
+    with MockCrazyflie(port=0, speed="lockstep", seed=7, vehicle=vehicle) as m:
+        try:
+            rep = MissionRunner(mis, uri=m.uri, out_dir=out, clock=clk).run()
+        finally:
+            clk.detach()
     assert rep.status == "completed", rep.reason
     log = read_log(rep.log)
     ev = next(e for e in log.events() if e.get("kind") == "step" and "land" in e.get("title", ""))

@@ -58,11 +58,28 @@ def mock_cf():
         m.stop()
 
 
-def test_unidentifiable_refused_nothing_uploaded(mock_cf, tmp_path, short):
+@pytest.fixture
+def lockstep_cf():
+    """A lockstep mock (faster than real time, load-independent; docs/lockstep.md) and its
+    clock (settle_s: the tune computes between flights while it holds sim time)."""
+    from cfindi.clock import LockstepClock
+
+    m = MockCrazyflie(port=0, speed="lockstep", seed=5, controller=3)
+    clk = LockstepClock(settle_s=30.0)
+    try:
+        yield m, clk
+    finally:
+        clk.detach()
+        m.stop()
+    assert clk.settle_timeouts == 0, "a participant blocked outside the clock"
+
+
+def test_unidentifiable_refused_nothing_uploaded(lockstep_cf, tmp_path, short):
     """An identification log the estimators cannot use: G1 unidentifiable -> exit 2, and the
     vehicle keeps its parameters."""
+    mock_cf, clk = lockstep_cf
     before = {n: mock_cf.read(lambda v, n=n: v.params.get(n)) for n in FN.G1}
-    rep = TuneRun(TuneOptions(uri=mock_cf.uri, out=tmp_path / "o", **short)).run()
+    rep = TuneRun(TuneOptions(uri=mock_cf.uri, out=tmp_path / "o", clock=clk, **short)).run()
     assert rep.status == "refused" and rep.exit_code == 2, rep.reason
     assert "not identifiable" in rep.reason and rep.reason.startswith("estimate")
     state = json.loads((tmp_path / "o" / "tune_state.json").read_text())
