@@ -13,7 +13,42 @@ import numpy as np
 #: step in two tuned runs)
 REL_TOL = 0.10
 ABS_TOL = {"max_error": 0.012, "settle": 0.005, "settles": 0.005, "overshoot": 0.05,
-           "max_deviation": 0.005}
+           "max_deviation": 0.005, "ang.": 0.0}  # ang.: no floor, 10 % + the scatter
+#: the inner-loop criterion's name prefix (one per axis: roll p, pitch q, yaw r)
+TRACK = "inner: ang. accel. tracking rms"
+
+
+def tracking_figures(log_path: str) -> dict[str, float]:
+    """The inner loop's criterion, from a validation flight's log: per axis the rms [rad/s²]
+    of ν − Ω̇_f (the INDI's angular-acceleration reference minus its filtered measured angular
+    acceleration, ``ctrlINDI.ang_accel_ref_*`` / ``rate_d[*]``) from the first step after the
+    take-off to the landing. What G1, G2 and T set: with them right, Ω̇_f follows ν (within the
+    actuator and filter lag); the position criteria see it only through the outer loop. Empty
+    when the log lacks the variables (a log from an older mission file)."""
+    from cfindi.fw import ident_names as FN
+    from cfindi.logs import read_log
+
+    log = read_log(log_path)
+    ev = [e for e in log.events() if e.get("kind") == "step"]
+    t0 = next((e["t"] for e in ev if "takeoff" not in e["title"] and "arm" not in e["title"]),
+              None)
+    t1 = next((e["t"] for e in ev if "land" in e["title"]), None)
+    out: dict[str, float] = {}
+    if t0 is None or t1 is None:
+        return out
+    for axis, nu, wd in zip("pqr", FN.NU, FN.RATE_D):
+        try:
+            t, a = log.series(nu)
+            tb, b = log.series(wd)
+        except (KeyError, ValueError):
+            return {}
+        k = min(len(t), len(tb))
+        sel = (t[:k] >= t0) & (t[:k] < t1)
+        if sel.sum() < 20:
+            return {}
+        err = a[:k][sel] - b[:k][sel]
+        out[f"{TRACK} {axis}"] = float(np.sqrt(np.mean(err ** 2)))
+    return out
 
 
 def _figures(rep: dict) -> dict[str, float]:
@@ -41,18 +76,20 @@ def compare(before: dict, after: dict) -> list[dict[str, Any]]:
     return rows
 
 
-def compare_runs(before: list[dict], after: list[dict]) -> list[dict[str, Any]]:
+def compare_runs(before: list[dict], after: list[dict], extra_before: list[dict] | None = None,
+                 extra_after: list[dict] | None = None) -> list[dict[str, Any]]:
     """Rows over several validation flights before and after (mission reports): per criterion
     the means, their sample standard deviations and counts. The rule: a criterion changed
     (better / worse; smaller is better) when the difference of the means exceeds BOTH the
     single-flight minimum of :func:`compare` (10 % and ``ABS_TOL``) AND the 95 % half-width of
     the difference of means, t(0.975, Welch df)·sqrt(s_b²/n_b + s_a²/n_a) — the flights'
     own scatter. With one flight on a side its spread is unknown: only the minimum applies
-    (the single-flight rule)."""
+    (the single-flight rule). ``extra_*``: per flight more figures (name -> value, e.g.
+    :func:`tracking_figures`), judged by the same rule."""
     from scipy import stats
 
-    fb = [_figures(r) for r in before]
-    fa = [_figures(r) for r in after]
+    fb = [{**_figures(r), **x} for r, x in zip(before, extra_before or [{}] * len(before))]
+    fa = [{**_figures(r), **x} for r, x in zip(after, extra_after or [{}] * len(after))]
     rows = []
     for k in fb[0] if fb else ():
         b = np.array([f[k] for f in fb if k in f])

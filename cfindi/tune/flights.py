@@ -53,39 +53,26 @@ def _await_landed(v, timeout: float = 8.0) -> bool:
     return True
 
 
-class _FlightEndHold:
-    """Lockstep: keeps sim time from running between the mission runner's ``leave()`` at the
-    end of its flight and the tune's ``participate()`` again (else the mock advances a
-    load-dependent number of periods on the ground and the next flight's noise differs).
+class _HeldClock:
+    """The vehicle's lockstep clock as the tune's mission runners see it: everything is the
+    clock's, except that ``leave()`` of the tune's own thread is ignored. The tune's thread
+    participates for the whole tune (TuneRun.run), so sim time never runs between a runner's
+    end of flight and the tune's next step (a runner's leave() would otherwise let the mock
+    advance a load-dependent number of periods on the ground, and the next flight differ)."""
 
-    A helper thread participates and waits in the clock until ``thread`` (the runner's) has
-    left; released at the next tick, it holds time (busy, outside the clock) until
-    :meth:`release`, called once the tune participates again."""
+    def __init__(self, clock, keep: threading.Thread) -> None:
+        self._clock, self._keep = clock, keep
 
-    def __init__(self, clock, thread: threading.Thread) -> None:
-        self.clock, self.thread = clock, thread
-        self._go = threading.Event()
-        self._in = threading.Event()
-        self._t = threading.Thread(target=self._run, name="tune-flight-end-hold", daemon=True)
-        self._t.start()
-        self._in.wait(5.0)
+    def leave(self, thread: threading.Thread | None = None) -> None:
+        if (thread or threading.current_thread()) is not self._keep:
+            self._clock.leave(thread)
 
-    def _left(self) -> bool:
-        # the clock has no public "is participating" query; read-only look at its set
-        return self.thread not in getattr(self.clock, "_participants", ())
+    def __call__(self) -> float:
+        return self._clock()
 
-    def _run(self) -> None:
-        self.clock.participate()
-        self._in.set()
-        try:
-            self.clock.wait_for(self._left, 1e6, wake=self._go)
-            self._go.wait(60.0)   # wall: holding sim time until the tune participates again
-        finally:
-            self.clock.leave()
+    def __getattr__(self, name: str):
+        return getattr(self._clock, name)
 
-    def release(self) -> None:
-        self._go.set()
-        self._t.join(5.0)
 
 def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0,
              mode: str | None = None):
@@ -121,25 +108,16 @@ def _fly(run: TuneRun, stage: str, mission, out: Path) -> dict:
     v = run.vehicle
     if not _await_landed(v):
         raise ConfigError("the vehicle is flying: land it first")
-    r = MissionRunner(mission, vehicle=v, out_dir=out, clock=v.clock)
+    clock = _HeldClock(v.clock, threading.current_thread()) if is_lockstep(v.clock) else v.clock
+    r = MissionRunner(mission, vehicle=v, out_dir=out, clock=clock)
     r.progress.connect(lambda p: run.say(stage, p.text) if p.kind != "start" else None)
     run._runner = r
-    hold = None
-    me = threading.current_thread()
-    if is_lockstep(v.clock) and me in getattr(v.clock, "_participants", ()):
-        hold = _FlightEndHold(v.clock, me)
     try:
         rep = r.run()
-        if hold is not None:   # sim time waits for the tune again (TuneRun.run participates)
-            v.clock.participate()
-            hold.release()
-            hold = None
         if threading.current_thread() is threading.main_thread():
             r.save_plots()
     finally:
         run._runner = None
-        if hold is not None:
-            hold.release()
     d = {"status": rep.status, "reason": rep.reason, "log": rep.log, "plots": rep.plots,
          "report": rep.to_dict()}
     if rep.status != "completed":

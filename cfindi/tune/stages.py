@@ -220,16 +220,25 @@ def stage_validate(run: TuneRun) -> dict:
                     thrust_map=None if tm is None else Path(tm))
 
 
+def _tracking(flight: dict, figures) -> dict:
+    try:
+        return figures(flight["log"]) if flight.get("log") else {}
+    except Exception:  # noqa: BLE001 - an unreadable log leaves the position criteria
+        return {}
+
+
 def stage_report(run: TuneRun) -> dict:
     """Before/after comparison, disturbance recovery measured vs predicted, the verdict."""
-    from cfindi.tune.compare import compare_runs, disturbance_figures
+    from cfindi.tune.compare import compare_runs, disturbance_figures, tracking_figures
 
     v = run.data("validate")
     base = run.data("baseline")
     if v.get("skipped"):
         return {"verdict": "unchanged", "rows": []}
-    rows = compare_runs([r["report"] for r in base.get("runs", [base])],
-                        [r["report"] for r in v.get("runs", [v])])
+    rb, ra = base.get("runs", [base]), v.get("runs", [v])
+    rows = compare_runs([r["report"] for r in rb], [r["report"] for r in ra],
+                        [_tracking(r, tracking_figures) for r in rb],
+                        [_tracking(r, tracking_figures) for r in ra])
     est = run.data("estimate")["estimates"]
     mass = run.opts.vehicle_mass
     dist = {"before": disturbance_figures(base["log"], est, mass, tuned=False),

@@ -88,6 +88,42 @@ def test_unidentifiable_refused_nothing_uploaded(lockstep_cf, tmp_path, short):
     assert {n: mock_cf.read(lambda v, n=n: v.params.get(n)) for n in FN.G1} == before
 
 
+def _lockstep_tune_steps(tmp_path, short, pause_s: float) -> tuple[int, str]:
+    """A short lockstep tune (baseline, identification, refused estimate) that spends
+    ``pause_s`` of wall time computing after the baseline; the mock's sim steps when the
+    identification is done and the identification log's bytes."""
+    from cfindi.clock import LockstepClock
+
+    m = MockCrazyflie(port=0, speed="lockstep", seed=5, controller=3)
+    clk = LockstepClock(settle_s=30.0)
+    try:
+        run = TuneRun(TuneOptions(uri=m.uri, out=tmp_path, clock=clk, **short))
+        # a slow computation on the tune's thread (as an estimation under load would be)
+        run.progress.connect(lambda ev: time.sleep(pause_s)
+                             if ev.text == "baseline: done" else None)
+        at = []
+        run.progress.connect(lambda ev: at.append(m.server.clock.steps)
+                             if ev.text == "identify: done" else None)
+        rep = run.run()
+        steps = at[0]
+    finally:
+        clk.detach()
+        m.stop()
+    assert rep.reason.startswith("estimate") and clk.settle_timeouts == 0, rep.reason
+    return steps, (tmp_path / "identify" / "tune_identification_onboard.csv").read_text()
+
+
+def test_lockstep_sim_time_does_not_run_while_the_tune_computes(tmp_path, short):
+    """Regression: between flights sim time used to run on (the mock free-runs when no thread
+    participates in the clock) for as long as the tune computed, so the next flight started at
+    a load-dependent sim time, with other noise: runs of one seed differed. Now the tune holds
+    sim time while it computes: a 1.5 s pause changes nothing."""
+    s0, log0 = _lockstep_tune_steps(tmp_path / "a", short, 0.0)
+    s1, log1 = _lockstep_tune_steps(tmp_path / "b", short, 1.5)
+    assert s1 == s0
+    assert log1 == log0
+
+
 @pytest.mark.realtime  # link loss: the failsafe runs on wall time
 def test_link_lost_mid_tune_then_resume(mock_cf, tmp_path, short):
     """The link goes silent during the baseline flight: the failsafe lands, the stage fails
