@@ -160,24 +160,28 @@ def test_link_lost_mid_tune_then_resume(mock_cf, tmp_path, short):
     assert rep2.exit_code == 2 and "not identifiable" in rep2.reason  # the short ident
 
 
-def test_flying_vehicle_refused(mock_cf, tmp_path, short):
+def test_flying_vehicle_refused(lockstep_cf, tmp_path, short):
+    """A mission flies the vehicle (its runner thread) while the tune starts on the same
+    link: refused in the preflight, nothing sent (lockstep: both threads in one clock)."""
     from cfindi.link.vehicle import Vehicle
     from cfindi.mission.runner import MissionRunner
     from cfindi.mission.spec import load_mission
 
-    v = Vehicle(mock_cf.uri)
+    mock_cf, clk = lockstep_cf
+    v = Vehicle(mock_cf.uri, clock=clk)
     v.connect(10.0)
     try:
         long_hover = (short["validation"].read_text()
                       .replace("duration = 1.0", "duration = 20.0"))
         f = tmp_path / "long.toml"
         f.write_text(long_hover)
-        runner = MissionRunner(load_mission(f), vehicle=v, mode="onboard")
+        runner = MissionRunner(load_mission(f), vehicle=v, mode="onboard", clock=clk)
         flying = threading.Event()
         runner.progress.connect(lambda p: flying.set() if "takeoff: ok" in p.text else None)
         runner.start()
         assert flying.wait(15.0)
-        rep = TuneRun(TuneOptions(uri=mock_cf.uri, out=tmp_path / "o", **short), vehicle=v).run()
+        rep = TuneRun(TuneOptions(uri=mock_cf.uri, out=tmp_path / "o", clock=clk, **short),
+                      vehicle=v).run()
         runner.cancel()
         assert runner.join(15.0).status in ("cancelled", "completed")
     finally:
