@@ -19,6 +19,7 @@ from pathlib import Path
 
 from cfindi import frames
 from cfindi.fw import ident_names as FN
+from cfindi.fw.names import ParamSpec
 from cfindi.logs.usdwriter import PRESETS, DropModel, UsdStreamWriter
 
 
@@ -96,3 +97,53 @@ class MockUsdRecorder:
 
     def close(self) -> None:
         self.writer.close()
+
+
+class MockUsdDeck:
+    """A µSD deck with its card as a folder (firmware ``usddeck.c`` behaviour as its params
+    document it): ``usd.logging`` 1 starts logging into a new file ``logNN`` (NN the next free
+    number, 00..99), 0 stops and closes it (CRC trailer written). ``config.txt`` is on the card."""
+
+    def __init__(self, vehicle, folder: str, preset: str = "brushed-cf21-rpm") -> None:
+        self.v = vehicle
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.preset = preset
+        self.rec: MockUsdRecorder | None = None
+        self.files: list[Path] = []
+
+    @staticmethod
+    def params() -> tuple[ParamSpec, ...]:
+        """The deck's params for the TOC (usddeck.c ``PARAM_GROUP_START(usd)``)."""
+        src = "crazyflie-firmware src/deck/drivers/src/usddeck.c"
+        return (ParamSpec(FN.USD_CAN_LOG, "uint8_t", 1, readonly=True, source=src),
+                ParamSpec(FN.USD_LOGGING, "uint8_t", 0, source=src))
+
+    def bind(self, store) -> None:
+        """deck.bcUSD = 1; ``usd.logging`` writes start/stop (on the server loop thread, as
+        the steps: the file is closed before the write is acknowledged)."""
+        store.entry(FN.USD_DECK).value = 1
+        store.on_change(FN.USD_LOGGING, lambda e: self.enable(bool(e.value)))
+
+    def _next_name(self) -> Path:
+        for n in range(100):
+            p = self.folder / f"log{n:02d}"
+            if not p.exists():
+                return p
+        from cfindi.errors import ConfigError
+
+        raise ConfigError(f"{self.folder}: the card holds 100 logs already (log00..log99)")
+
+    def enable(self, on: bool) -> None:
+        """Start (new file) or stop (close) logging; repeated values change nothing."""
+        if on and self.rec is None:
+            path = self._next_name()
+            self.rec = MockUsdRecorder(self.v, str(path), self.preset)
+            self.files.append(path)
+        elif not on and self.rec is not None:
+            self.rec.close()
+            self.rec = None
+
+    def tick(self) -> None:
+        if self.rec is not None:
+            self.rec.tick()

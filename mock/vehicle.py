@@ -57,6 +57,9 @@ class VehicleOptions:
     name: str = field(default="cf")
     usdlog: str | None = None  #: record the flight as a µSD-deck log here (mock/usdlog_writer.py)
     usdlog_preset: str = "brushed-cf21-rpm"  #: variable list (cfindi.logs.usdwriter.PRESETS)
+    #: a µSD deck whose card is this folder: deck.bcUSD = 1, ``usd.logging`` 1 starts a new
+    #: file ``logNN`` there, 0 closes it (mock/usdlog_writer.py MockUsdDeck)
+    usd_dir: str | None = None
 
 
 
@@ -97,6 +100,11 @@ class Vehicle:
             from cfindi.mock.usdlog_writer import MockUsdRecorder
 
             self.usd = MockUsdRecorder(self, options.usdlog, options.usdlog_preset)
+        self.usd_deck = None
+        if options.usd_dir:
+            from cfindi.mock.usdlog_writer import MockUsdDeck
+
+            self.usd_deck = MockUsdDeck(self, options.usd_dir, options.usdlog_preset)
 
     # -- TOC contributions ------------------------------------------------------------------
     def getter(self, name: str):
@@ -106,7 +114,8 @@ class Vehicle:
         return indi_log_vars(self) + self.io.extra_log_vars()
 
     def extra_params(self):
-        return (*indi_params(), *self.io.extra_params())
+        usd = () if self.usd_deck is None else tuple(self.usd_deck.params())
+        return (*indi_params(), *self.io.extra_params(), *usd)
 
     def pid_log(self, var: str) -> float:
         """``controller.<var>`` of controller_pid.c: the PID's static variables (0 until the
@@ -155,6 +164,8 @@ class Vehicle:
         self.io.bind(store)
         if self.opt.flow_deck:  # deck flags are read-only: set at boot by the deck driver
             store.entry(FLOW_DECK_PARAM).value = 1
+        if self.usd_deck is not None:
+            self.usd_deck.bind(store)
         if int(store.get("stabilizer.estimator")) == 0:  # fw: auto -> the Kalman filter (2)
             store.entry("stabilizer.estimator").value = 2  # with a flow deck, silently
         if self._want_controller:
@@ -316,6 +327,8 @@ class Vehicle:
         self._sense(sf[0])
         if self.usd is not None:
             self.usd.tick()
+        if self.usd_deck is not None:
+            self.usd_deck.tick()
         if fault is not None:
             raise fault  # recorded by the server loop, which keeps stepping
 

@@ -60,6 +60,9 @@ USD_MAX_EVENTS = 20                             #: MAX_USD_LOG_EVENTS
 #: tick started from (the mock's µSD recorder samples every other group one 1 kHz step earlier)
 TICK_OUTPUT_GROUPS = ("pwm", "motor", "ctrlINDI", "controller", "stabilizer", "powerDist",
                       "ctrltarget", "ctrltargetZ")
+USD_DECK = "deck.bcUSD"          #: u8 read-only, 1 when the µSD deck is attached (usddeck.c)
+USD_CAN_LOG = "usd.canLog"       #: u8 read-only, non-zero if logging is possible (usddeck.c)
+USD_LOGGING = "usd.logging"      #: u8, 1 starts logging to a new file, 0 stops (default 0)
 
 # ---- parameters ----------------------------------------------------------------------------
 G1 = ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r")  #: rad/s^2 per motor unit

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
+from cfindi.clock import is_lockstep
 from cfindi.errors import CfindiError, ConfigError, ParamError
 from cfindi.link.events import Signal
 from cfindi.tune import stages as S
@@ -40,6 +41,12 @@ class TuneOptions:
     keep: bool = False              #: keep the new parameters even if the validation is worse
     resume: bool = False            #: continue from ``out``'s state file
     reexcite: int = 1               #: extra identification flights for wide intervals (bounded)
+    #: identification flights always flown (>= 2: the flight-to-flight scatter, which the
+    #: per-flight intervals do not cover, enters the intervals)
+    ident_flights: int = 2
+    #: validation flights before (baseline) and after (validate); the verdict compares their
+    #: means against their spread (cfindi.tune.compare.compare_runs)
+    validate_runs: int = 3
     min_vbat: float = 3.5           #: [V] refuse below this battery voltage
     #: [kg] nominal take-off mass for the disturbance prediction (the firmware's CF_MASS;
     #: the tune identifies K_cmd, not the mass)
@@ -50,12 +57,19 @@ class TuneOptions:
     #: the ground station's clock (None: wall time; a cfindi.clock.LockstepClock flies a
     #: lockstep mock: docs/lockstep.md)
     clock: Any = None
+    #: folder holding the µSD card's files (mock: its --usd-dir; real: copied by the user
+    #: after the identification flight); used when the vehicle has the deck (tune/usd.py)
+    usd: Path | None = None
 
     def __post_init__(self) -> None:
         if self.mode not in ("onboard", "offboard"):
             raise ConfigError(f"--mode must be onboard or offboard, got {self.mode!r}")
         if not 0 <= self.reexcite <= 3:
             raise ConfigError("re-excitation flights must be within 0..3")
+        if not 1 <= self.ident_flights <= 3:
+            raise ConfigError("identification flights must be within 1..3")
+        if not 1 <= self.validate_runs <= 5:
+            raise ConfigError("validation flights per side must be within 1..5")
 
 
 @dataclass(frozen=True)
@@ -66,12 +80,17 @@ class TuneEvent:
 
 
 class TuneRun:
-    """One tune; ``confirm(rows) -> bool`` is asked before an upload unless ``opts.yes``."""
+    """One tune; ``confirm(rows) -> bool`` is asked before an upload unless ``opts.yes``;
+    ``usd_ready(folder)`` is called (real vehicle with the µSD deck) when the card's files are
+    to be copied into ``folder`` and returns when they are."""
 
     def __init__(self, opts: TuneOptions, *, vehicle: Any = None,
-                 confirm: Callable[[list[dict]], bool] | None = None) -> None:
-        self.opts = replace(opts, out=Path(opts.out))
+                 confirm: Callable[[list[dict]], bool] | None = None,
+                 usd_ready: Callable[[Path], None] | None = None) -> None:
+        self.opts = replace(opts, out=Path(opts.out),
+                            usd=None if opts.usd is None else Path(opts.usd))
         self.confirm = confirm
+        self.usd_ready = usd_ready
         self.progress: Signal[TuneEvent] = Signal("tune.progress")
         self._vehicle = vehicle
         self._owns_vehicle = vehicle is None
@@ -129,6 +148,9 @@ class TuneRun:
         The caller loads the numba kernels first (``cfindi.warmup.ensure_kernels("tune")``, as
         ``cfindi tune`` and the GUI do), so that no flight pays a compile."""
         rep = self.report
+        clk = self.opts.clock
+        if is_lockstep(clk):  # sim time advances only while the tune waits in the clock (or a
+            clk.participate()  # flight runs): none passes while it computes (deterministic)
         try:
             for name in STAGES:
                 if self.opts.resume and self.state["stages"].get(name, {}).get("status") == "done":
@@ -174,6 +196,11 @@ class TuneRun:
             rep.write(self.opts.out)
         except Exception as exc:  # noqa: BLE001
             _log.warning("report write failed: %s", exc)
+        if self._vehicle is not None and self._owns_vehicle:
+            if self._vehicle.connected:   # closing the link while the supervisor still says
+                S._await_landed(self._vehicle)   # "flying" makes the firmware lock it
+        if is_lockstep(self.opts.clock):   # closing the link must not hold sim time
+            self.opts.clock.leave()
         if self._vehicle is not None and self._owns_vehicle:
             self._vehicle.close()
 

@@ -3,57 +3,18 @@ from __future__ import annotations
 
 import threading
 from pathlib import Path
-from typing import Any, Protocol
 
+from cfindi.clock import as_clock
 from cfindi.errors import ConfigError, LinkError, ParamError
 from cfindi.fw import ident_names as FN
 from cfindi.fw import link_names as N
+from cfindi.tune.flights import (StageFailed, TuneRun, _await_landed, _flying,  # noqa: F401
+                                 _ident_mission, _identification_flight, _mission, fly_runs)
 from cfindi.tune.report import clean
+from cfindi.tune.usd import deck_present
 
 
-class TuneRun(Protocol):
-    """What a stage uses of its run (implemented by :class:`cfindi.tune.pipeline.TuneRun`;
-    typed here so the stages do not import the pipeline that calls them)."""
-
-    opts: Any
-    state: dict[str, Any]
-    data: Any
-    vehicle: Any
-    confirm: Any
-    _runner: Any
-
-    def say(self, text: str) -> None: ...
-
-
-#: parameters the tune reads as "current" and may change (firmware names)
 TUNED = (*FN.G1, FN.G2, *FN.ACT_DYN)
-
-
-class StageFailed(Exception):
-    """A stage could not finish (flight aborted by a failsafe, cancelled, link lost)."""
-
-    def __init__(self, text: str, data: dict | None = None) -> None:
-        super().__init__(text)
-        self.data = data or {}
-
-
-def _flying(v) -> bool:
-    try:
-        return bool(v.supervisor_state()["is_flying"])
-    except Exception:  # noqa: BLE001 - no supervisor port: the thrust check below decides
-        return False
-
-
-def _await_landed(v, timeout: float = 8.0) -> bool:
-    """After a landing the supervisor needs a moment to leave "flying": wait for it."""
-    import time
-
-    deadline = time.monotonic() + timeout
-    while _flying(v):
-        if time.monotonic() > deadline:
-            return False
-        threading.Event().wait(0.2)
-    return True
 
 
 def _read_vbat(v, timeout: float = 3.0) -> float:
@@ -61,7 +22,7 @@ def _read_vbat(v, timeout: float = 3.0) -> float:
     s = v.telemetry.subscribe([N.VBAT], 10.0, name="tune-vbat")
     try:
         s.on_sample.connect(lambda _s: got.set())
-        got.wait(timeout)
+        as_clock(getattr(v, "clock", None)).wait_for(got.is_set, timeout, wake=got)
         last = s.latest()
         return float("nan") if last is None else float(last.values[N.VBAT])
     finally:
@@ -82,7 +43,7 @@ def stage_preflight(run: TuneRun) -> dict:
         v = run.vehicle
     except LinkError as exc:   # nothing was sent: a refusal, not a failed flight
         raise ConfigError(f"cannot connect to {o.uri}: {exc}") from exc
-    if _flying(v):
+    if not _await_landed(v, timeout=4.0):   # just landed: the supervisor needs a moment
         raise ConfigError("the vehicle is flying: land it before tuning")
     ptoc, ltoc = v.params.toc(), v.telemetry.toc()
     missing = [n for n in (*TUNED, N.CONTROLLER) if n not in ptoc] + \
@@ -97,71 +58,29 @@ def stage_preflight(run: TuneRun) -> dict:
     current["tau"] = float(tau_from_alpha(current[FN.ACT_DYN[0]]))
     current["K_cmd"] = float(K_THR_FIRMWARE)
     is_mock = all(n in ptoc for n in (N.SIM_ADD_MASS, *N.SIM_WIND))
+    usd_deck = deck_present(ptoc, v.params.get)
     run.say("preflight", f"battery {vbat:.2f} V, controller {v.params.get(N.CONTROLLER)}, "
-                         f"{'mock (sim.* present)' if is_mock else 'real vehicle'}")
-    return {"vbat": vbat, "current": current, "mock": is_mock,
+                         f"{'mock (sim.* present)' if is_mock else 'real vehicle'}, "
+                         f"µSD deck {'yes' if usd_deck else 'no'}")
+    return {"vbat": vbat, "current": current, "mock": is_mock, "usd_deck": usd_deck,
             "controller": int(v.params.get(N.CONTROLLER))}
 
 
-# -- flights ----------------------------------------------------------------------------------
-def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0):
-    """The mission of ``path`` in the tune's mode, safety overrides applied, disturbance steps
-    dropped off the mock, excitation scaled by ``scale`` (re-excitation: within the limits)."""
-    from cfindi import tomlio
-    from cfindi.mission.spec import mission_from_dict
-
-    data = tomlio.load_file(path, "tune mission")
-    head = dict(data["mission"])
-    head["mode"] = run.opts.mode
-    head["safety"] = {**head.get("safety", {}), **run.opts.safety}
-    if thrust_map is not None:
-        head["thrust_map"] = str(thrust_map)
-    steps = []
-    for s in data["steps"]:
-        s = dict(s)
-        if s["type"] == "disturb" and not run.data("preflight").get("mock", False):
-            continue
-        if scale != 1.0 and s["type"] == "excite":
-            s["duration"] = float(s["duration"]) * scale
-        if scale != 1.0 and s["type"] == "thrust_steps":
-            s["repeat"] = float(min(4, int(s.get("repeat", 2)) + 1))
-            s["amplitude"] = min(0.2, float(s.get("amplitude", 0.1)) * scale)
-        steps.append(s)
-    return mission_from_dict({"mission": head, "steps": steps}, source=str(path),
-                             base=Path(path).parent)
-
-
-def _fly(run: TuneRun, stage: str, mission, out: Path) -> dict:
-    from cfindi.mission.runner import MissionRunner
-
-    v = run.vehicle
-    if not _await_landed(v):
-        raise ConfigError("the vehicle is flying: land it first")
-    r = MissionRunner(mission, vehicle=v, out_dir=out, clock=v.clock)
-    r.progress.connect(lambda p: run.say(stage, p.text) if p.kind != "start" else None)
-    run._runner = r
-    try:
-        rep = r.run()
-        if threading.current_thread() is threading.main_thread():
-            r.save_plots()
-    finally:
-        run._runner = None
-    d = {"status": rep.status, "reason": rep.reason, "log": rep.log, "plots": rep.plots,
-         "report": rep.to_dict()}
-    if rep.status != "completed":
-        raise StageFailed(f"{mission.name} flight {rep.status}: {rep.reason}", d)
-    return d
-
-
+# -- 2 baseline / 3 identify -----------------------------------------------------------------
 def stage_baseline(run: TuneRun) -> dict:
-    """The validation mission with the vehicle's current parameters."""
-    return _fly(run, "baseline", _mission(run, run.opts.validation), run.opts.out / "baseline")
+    """The validation mission with the vehicle's current parameters (``validate_runs`` times)."""
+    return fly_runs(run, "baseline", run.opts.validation, run.opts.validate_runs)
 
 
 def stage_identify(run: TuneRun) -> dict:
-    """The identification flight (excitation per axis, thrust steps)."""
-    d = _fly(run, "identify", _mission(run, run.opts.identification), run.opts.out / "identify")
-    return {"flights": [d]}
+    """The identification flights (excitation per axis, thrust steps), ``ident_flights`` of
+    them: their scatter enters the intervals (estimate.py, random-effects combination)."""
+    flights = []
+    for k in range(run.opts.ident_flights):
+        sub = "identify" if k == 0 else f"identify_{k + 1}"
+        flights.append(_identification_flight(run, "identify", _ident_mission(run),
+                                              run.opts.out / sub))
+    return {"flights": flights}
 
 
 # -- 4 estimate -------------------------------------------------------------------------------
@@ -171,23 +90,26 @@ def stage_estimate(run: TuneRun) -> dict:
 
     current = run.data("preflight")["current"]
     flights = list(run.data("identify")["flights"])
-    logs = [f["log"] for f in flights]
+    logs = [f.get("estimate_log", f["log"]) for f in flights]
     est = estimate_all(logs, current)
     for k in range(run.opts.reexcite):
         wide = needs_reexcitation(est)
         if not wide:
             break
         run.say("estimate", f"re-exciting ({k + 1}/{run.opts.reexcite}) for {wide}")
-        m = _mission(run, run.opts.identification, scale=1.5)
-        d = _fly(run, "estimate", m, run.opts.out / f"identify_{k + 2}")
+        m = _ident_mission(run, scale=1.5)
+        d = _identification_flight(run, "estimate", m,
+                                   run.opts.out / f"identify_{len(flights) + 1}")
         flights.append(d)
-        logs.append(d["log"])
+        logs.append(d["estimate_log"])
         est = estimate_all(logs, current)
     for e in est.values():
         run.say("estimate", f"{e.name}: {e.value:.6g} ± {e.ci95:.2g} ({e.status}; current "
                             f"{e.current:.6g}){' SIGNIFICANT' if e.significant else ''}")
     bad = [n for n in FN.G1 if est[n].status == "unidentifiable"]
-    data = {"estimates": {n: e.to_dict() for n, e in est.items()}, "logs": logs}
+    data = {"estimates": {n: e.to_dict() for n, e in est.items()}, "logs": logs,
+            "sources": [f.get("source", "radio") for f in flights],
+            "source_notes": [f.get("source_note", "") for f in flights]}
     why = ""
     if bad:
         why = f"not identifiable: {bad} ({est[bad[0]].detail}); nothing uploaded"
@@ -294,19 +216,29 @@ def stage_validate(run: TuneRun) -> dict:
         run.say("validate", "nothing changed: no validation flight needed")
         return {"skipped": True}
     tm = a.get("thrust_map")
-    m = _mission(run, run.opts.validation, thrust_map=None if tm is None else Path(tm))
-    return _fly(run, "validate", m, run.opts.out / "validate")
+    return fly_runs(run, "validate", run.opts.validation, run.opts.validate_runs,
+                    thrust_map=None if tm is None else Path(tm))
+
+
+def _tracking(flight: dict, figures) -> dict:
+    try:
+        return figures(flight["log"]) if flight.get("log") else {}
+    except Exception:  # noqa: BLE001 - an unreadable log leaves the position criteria
+        return {}
 
 
 def stage_report(run: TuneRun) -> dict:
     """Before/after comparison, disturbance recovery measured vs predicted, the verdict."""
-    from cfindi.tune.compare import compare, disturbance_figures
+    from cfindi.tune.compare import compare_runs, disturbance_figures, tracking_figures
 
     v = run.data("validate")
     base = run.data("baseline")
     if v.get("skipped"):
         return {"verdict": "unchanged", "rows": []}
-    rows = compare(base["report"], v["report"])
+    rb, ra = base.get("runs", [base]), v.get("runs", [v])
+    rows = compare_runs([r["report"] for r in rb], [r["report"] for r in ra],
+                        [_tracking(r, tracking_figures) for r in rb],
+                        [_tracking(r, tracking_figures) for r in ra])
     est = run.data("estimate")["estimates"]
     mass = run.opts.vehicle_mass
     dist = {"before": disturbance_figures(base["log"], est, mass, tuned=False),

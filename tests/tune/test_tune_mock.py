@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import logging
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -21,19 +22,37 @@ logging.getLogger("cflib").setLevel(logging.CRITICAL)
 SAFETY = {"stale_s": 0.45}   # as tests/mission/conftest.py: in-process mock under CI load
 
 
-@pytest.fixture(scope="module")
-def heavy_onboard(tmp_path_factory):
-    out = tmp_path_factory.mktemp("tune_heavy")
+SHORT_VALIDATION = Path(__file__).parent / "data" / "tune_validation_short.toml"
+RUNS = 2   # validation flights a side (the tune's default is 3; 2 keeps the Welch rule)
+
+
+def _lockstep_mock(card: Path, seed: int) -> tuple[MockCrazyflie, object]:
     from cfindi.clock import LockstepClock
 
-    m = MockCrazyflie(port=0, speed="lockstep", vehicle="heavy", seed=3)
-    clk = LockstepClock()  # lockstep (docs/lockstep.md): faster than real time, load-independent
+    m = MockCrazyflie(port=0, speed="lockstep", vehicle="heavy", seed=seed, usd_dir=str(card))
+    # settle_s: the tune participates in the clock for its whole run and computes (estimation,
+    # plots) between flights; the default 1 s would advance the mock "anyway" during that
+    return m, LockstepClock(settle_s=30.0)
+
+
+@pytest.fixture(scope="module")
+def heavy_onboard(tmp_path_factory):
+    """One lockstep onboard tune on the heavy preset with the µSD deck fitted (the path the
+    tune takes when the deck's card folder is given: the mock writes it, the tune reads it);
+    the shipped identification mission, a shorter validation mission flown twice a side."""
+    out = tmp_path_factory.mktemp("tune_heavy_onboard")
+    card = out.parent / "card_onboard"
+    m, clk = _lockstep_mock(card, seed=3)
     try:
         run = TuneRun(TuneOptions(uri=m.uri, out=out, mode="onboard", yes=True, safety=SAFETY,
-                                  clock=clk))
-        events = []
+                                  clock=clk, usd=card, validate_runs=RUNS,
+                                  validation=SHORT_VALIDATION))
+        events, t0 = [], time.monotonic()
         run.progress.connect(events.append)
+        run.progress.connect(lambda ev: ev.kind in ("start", "done") and print(
+            f"{time.monotonic() - t0:6.1f} s wall  {ev.text}"))
         rep = run.run()
+        print("lockstep settle timeouts", clk.settle_timeouts, "stalls", clk.stalls)
         onboard = {n: m.read(lambda v, n=n: v.params.get(n)) for n in (*FN.G1, FN.G2)}
         yield rep, out, events, onboard
     finally:
@@ -45,12 +64,16 @@ def heavy_onboard(tmp_path_factory):
 def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
     """The verdict follows the before/after rows, the exit code the verdict, and the vehicle
     is left with the uploaded set if better, else with the previous one (restored). Whether the
-    validation improves is not asserted: single validation flights scatter as much as the
-    improvement (docs/tune.md "measured": step settling better in 6 of 9 runs, the verdict
-    "better" in 3 of 9)."""
+    validation improves is not asserted: with 3 flights a side every criterion came out "same"
+    in both modes (the means differ by less than the flights' scatter; docs/tune.md)."""
     rep, out, _, onboard = heavy_onboard
     assert rep.status == "completed", rep.reason
     rows = rep.comparison
+    for r in rows:
+        print(rep.mode, r["criterion"], f"{r['before']:.4f} ± {r['before_sd']:.4f} -> "
+              f"{r['after']:.4f} ± {r['after_sd']:.4f} (threshold {r['threshold']:.4f}) "
+              f"{r['change']}")
+    assert all(r["n_before"] == r["n_after"] == RUNS for r in rows)
     assert rows and {r["change"] for r in rows} <= {"better", "same", "worse"}
     worse = any(r["change"] == "worse" for r in rows)
     better = any(r["change"] == "better" for r in rows)
@@ -70,42 +93,83 @@ def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
 @pytest.mark.slow  # one lockstep tune shared by the heavy_* tests
 def test_heavy_estimates_near_truth(heavy_onboard):
     """The tune never reads the truth; the test does (tests/tune/truth.py, from the preset).
-    Issue 12 asks 5 % (G1, T) / 20 % (G2): NOT met yet (issue 12 stays open). This lockstep
-    tune (deterministic for its seed) gives T 31.3 ms for 45 ms (-30.5 %), g1_p/q/r -20.1 /
-    -18.0 / -18.1 %, G2 -8.2 %; nine real-time tunes gave T -32 .. -9 %, g1_p -19 .. -9 %.
-    G1 follows the identified T (docs/tune.md "accuracy"). Asserted: T moves from the firmware
-    default (62.5 ms) towards the truth and within 35 %, G1 within 25 %, G2 within 50 %."""
+    µSD path (the tune's choice when the deck's card folder is given), lockstep, seed 3; over
+    eight tunes (docs/tune.md) T -0.3 .. -3.0 %, g1_p -1.8 .. -4.0 %, g1_q -1.0 .. +0.3 %,
+    g1_r -2.8 .. -5.4 %, G2 +15.8 .. +18.3 %. Asserted: issue 12's 5 % for T and g1_p/q and
+    20 % for G2; g1_r 6 %: the 5 % is NOT met for g1_r."""
     rep, _, _, _ = heavy_onboard
     tr = truth(load_vehicle("heavy"))
     est = rep.estimates
+    assert rep.stages["estimate"]["data"]["sources"][0] == "usd"
     assert est["tau"]["status"] == "ok", est["tau"]
-    t = est["tau"]["value"]
-    assert abs(t - tr["tau"]) < abs(est["tau"]["current"] - tr["tau"])
-    assert t == pytest.approx(tr["tau"], rel=0.35)
-    for n in FN.G1:
-        assert est[n]["value"] == pytest.approx(tr[n], rel=0.25), n
-    assert est[FN.G2]["value"] == pytest.approx(tr[FN.G2], rel=0.50)
+    print({n: round(100 * (est[n]["value"] / tr[n] - 1), 2) for n in ("tau", *FN.G1, FN.G2)})
+    assert est["tau"]["value"] == pytest.approx(tr["tau"], rel=0.05)
+    for n in FN.G1[:2]:
+        assert est[n]["value"] == pytest.approx(tr[n], rel=0.05), n
+    assert est[FN.G1[2]]["value"] == pytest.approx(tr[FN.G1[2]], rel=0.06)
+    assert est[FN.G2]["value"] == pytest.approx(tr[FN.G2], rel=0.20)
 
 
 @pytest.mark.slow  # one lockstep tune shared by the heavy_* tests
 def test_heavy_outputs_written_and_resume_skips_done(heavy_onboard, tmp_path):
     rep, out, _, _ = heavy_onboard
     for f in ("tune_report.md", "tune_report.html", "tune_report.json", "tune_state.json",
-              "tune_comparison.png", "baseline/tune_validation_onboard.csv",
-              "identify/tune_identification_onboard.csv", "validate/tune_validation_onboard.csv"):
+              "tune_comparison.png", f"baseline/tune_validation_{rep.mode}.csv",
+              "identify/tune_identification_onboard.csv", f"validate/tune_validation_{rep.mode}.csv"):
         assert (out / f).stat().st_size > 0, f
     state = json.loads((out / "tune_state.json").read_text())
     assert [s["status"] for s in state["stages"].values()] == ["done"] * 7
     assert state["stages"]["apply"]["data"]["uploaded"]
     # the 5 g drop: recovery measured vs predicted by the derived closed loop with the
     # identified T and K_cmd (measured NRMSE 4.5-5.8 %, recovery 1.27 s vs 1.26 s predicted)
-    for when in ("before", "after"):
+    # (onboard only: offboard logs carry the gain-set name, not the gains; docs/tune.md)
+    for when in ("before", "after") if rep.mode == "onboard" else ():
         ev = rep.stages["report"]["data"]["disturbance"][when]["events"]
         assert ev and ev[0]["kind"] == "attach" and ev[0]["nrmse"] < 0.3, ev
     # resuming a finished tune flies nothing: every stage is skipped (no vehicle needed)
-    run = TuneRun(TuneOptions(uri="udp://127.0.0.1:9", out=out, mode="onboard", resume=True))
+    run = TuneRun(TuneOptions(uri="udp://127.0.0.1:9", out=out, mode=rep.mode, resume=True))
     again = run.run()
     assert again.status == "completed" and again.verdict == rep.verdict
+
+
+@pytest.mark.slow  # two short offboard flights on a fresh lockstep mock
+def test_offboard_tune_flies_offboard_with_the_identified_thrust_map(heavy_onboard,
+                                                                      tmp_path):
+    """Offboard mode: the identification (always flown onboard) and the estimates are taken
+    from the onboard tune's state (--resume skips those stages); a fresh heavy mock flies the
+    baseline and the validation in offboard mode, the latter with the identified K_cmd in
+    OUT/thrust_map.toml handed to the offboard loop, and the verdict follows the rows."""
+    rep_on, out_on, _, _ = heavy_onboard
+    state = json.loads((out_on / "tune_state.json").read_text())
+    keep = ("preflight", "identify", "estimate")
+    state = {**state, "mode": "offboard",
+             "stages": {k: v for k, v in state["stages"].items() if k in keep}}
+    state.pop("previous", None)
+    state.pop("restored", None)
+    out = tmp_path / "off"
+    out.mkdir()
+    (out / "tune_state.json").write_text(json.dumps(state))
+    m, clk = _lockstep_mock(tmp_path / "card", seed=4)
+    try:
+        rep = TuneRun(TuneOptions(uri=m.uri, out=out, mode="offboard", yes=True, resume=True,
+                                  safety=SAFETY, clock=clk, usd=tmp_path / "card",
+                                  validate_runs=1, validation=SHORT_VALIDATION)).run()
+    finally:
+        clk.detach()
+        m.stop()
+    assert rep.status == "completed", rep.reason
+    apply = rep.stages["apply"]["data"]
+    assert rep_on.estimates["K_cmd"]["significant"]   # heavy: the thrust map differs
+    tm = Path(apply["thrust_map"])
+    assert tm.exists() and "K_cmd" in tm.read_text()
+    for sub in ("baseline", "validate"):
+        mrep = json.loads((out / sub / "tune_validation_offboard_report.json").read_text())
+        assert mrep["status"] == "completed" and mrep["mode"] == "offboard", sub
+    rows = rep.comparison
+    assert rows and all(r["n_before"] == r["n_after"] == 1 for r in rows)
+    worse = any(r["change"] == "worse" for r in rows)
+    better = any(r["change"] == "better" for r in rows)
+    assert rep.verdict == ("better" if better and not worse else ("worse" if worse else "no better"))
 
 
 def test_battery_low_refused_before_any_setpoint(tmp_path):

@@ -45,7 +45,8 @@ def short(tmp_path):
     (tmp_path / "v.toml").write_text(VALIDATION)
     (tmp_path / "i.toml").write_text(NO_LOG_IDENT)
     return dict(validation=tmp_path / "v.toml", identification=tmp_path / "i.toml",
-                safety=SAFETY, yes=True, reexcite=0)
+                safety=SAFETY, yes=True, reexcite=0, validate_runs=1,
+                ident_flights=1)
 
 
 @pytest.fixture
@@ -57,17 +58,70 @@ def mock_cf():
         m.stop()
 
 
-def test_unidentifiable_refused_nothing_uploaded(mock_cf, tmp_path, short):
+@pytest.fixture
+def lockstep_cf():
+    """A lockstep mock (faster than real time, load-independent; docs/lockstep.md) and its
+    clock (settle_s: the tune computes between flights while it holds sim time)."""
+    from cfindi.clock import LockstepClock
+
+    m = MockCrazyflie(port=0, speed="lockstep", seed=5, controller=3)
+    clk = LockstepClock(settle_s=30.0)
+    try:
+        yield m, clk
+    finally:
+        clk.detach()
+        m.stop()
+    assert clk.settle_timeouts == 0, "a participant blocked outside the clock"
+
+
+def test_unidentifiable_refused_nothing_uploaded(lockstep_cf, tmp_path, short):
     """An identification log the estimators cannot use: G1 unidentifiable -> exit 2, and the
     vehicle keeps its parameters."""
+    mock_cf, clk = lockstep_cf
     before = {n: mock_cf.read(lambda v, n=n: v.params.get(n)) for n in FN.G1}
-    rep = TuneRun(TuneOptions(uri=mock_cf.uri, out=tmp_path / "o", **short)).run()
+    rep = TuneRun(TuneOptions(uri=mock_cf.uri, out=tmp_path / "o", clock=clk, **short)).run()
     assert rep.status == "refused" and rep.exit_code == 2, rep.reason
     assert "not identifiable" in rep.reason and rep.reason.startswith("estimate")
     state = json.loads((tmp_path / "o" / "tune_state.json").read_text())
     assert state["stages"]["estimate"]["status"] == "refused"
     assert "apply" not in state["stages"]
     assert {n: mock_cf.read(lambda v, n=n: v.params.get(n)) for n in FN.G1} == before
+
+
+def _lockstep_tune_steps(tmp_path, short, pause_s: float) -> tuple[int, str]:
+    """A short lockstep tune (baseline, identification, refused estimate) that spends
+    ``pause_s`` of wall time computing after the baseline; the mock's sim steps when the
+    identification is done and the identification log's bytes."""
+    from cfindi.clock import LockstepClock
+
+    m = MockCrazyflie(port=0, speed="lockstep", seed=5, controller=3)
+    clk = LockstepClock(settle_s=30.0)
+    try:
+        run = TuneRun(TuneOptions(uri=m.uri, out=tmp_path, clock=clk, **short))
+        # a slow computation on the tune's thread (as an estimation under load would be)
+        run.progress.connect(lambda ev: time.sleep(pause_s)
+                             if ev.text == "baseline: done" else None)
+        at = []
+        run.progress.connect(lambda ev: at.append(m.server.clock.steps)
+                             if ev.text == "identify: done" else None)
+        rep = run.run()
+        steps = at[0]
+    finally:
+        clk.detach()
+        m.stop()
+    assert rep.reason.startswith("estimate") and clk.settle_timeouts == 0, rep.reason
+    return steps, (tmp_path / "identify" / "tune_identification_onboard.csv").read_text()
+
+
+def test_lockstep_sim_time_does_not_run_while_the_tune_computes(tmp_path, short):
+    """Regression: between flights sim time used to run on (the mock free-runs when no thread
+    participates in the clock) for as long as the tune computed, so the next flight started at
+    a load-dependent sim time, with other noise: runs of one seed differed. Now the tune holds
+    sim time while it computes: a 1.5 s pause changes nothing."""
+    s0, log0 = _lockstep_tune_steps(tmp_path / "a", short, 0.0)
+    s1, log1 = _lockstep_tune_steps(tmp_path / "b", short, 1.5)
+    assert s1 == s0
+    assert log1 == log0
 
 
 @pytest.mark.realtime  # link loss: the failsafe runs on wall time
@@ -106,24 +160,28 @@ def test_link_lost_mid_tune_then_resume(mock_cf, tmp_path, short):
     assert rep2.exit_code == 2 and "not identifiable" in rep2.reason  # the short ident
 
 
-def test_flying_vehicle_refused(mock_cf, tmp_path, short):
+def test_flying_vehicle_refused(lockstep_cf, tmp_path, short):
+    """A mission flies the vehicle (its runner thread) while the tune starts on the same
+    link: refused in the preflight, nothing sent (lockstep: both threads in one clock)."""
     from cfindi.link.vehicle import Vehicle
     from cfindi.mission.runner import MissionRunner
     from cfindi.mission.spec import load_mission
 
-    v = Vehicle(mock_cf.uri)
+    mock_cf, clk = lockstep_cf
+    v = Vehicle(mock_cf.uri, clock=clk)
     v.connect(10.0)
     try:
         long_hover = (short["validation"].read_text()
                       .replace("duration = 1.0", "duration = 20.0"))
         f = tmp_path / "long.toml"
         f.write_text(long_hover)
-        runner = MissionRunner(load_mission(f), vehicle=v, mode="onboard")
+        runner = MissionRunner(load_mission(f), vehicle=v, mode="onboard", clock=clk)
         flying = threading.Event()
         runner.progress.connect(lambda p: flying.set() if "takeoff: ok" in p.text else None)
         runner.start()
         assert flying.wait(15.0)
-        rep = TuneRun(TuneOptions(uri=mock_cf.uri, out=tmp_path / "o", **short), vehicle=v).run()
+        rep = TuneRun(TuneOptions(uri=mock_cf.uri, out=tmp_path / "o", clock=clk, **short),
+                      vehicle=v).run()
         runner.cancel()
         assert runner.join(15.0).status in ("cancelled", "completed")
     finally:
