@@ -21,6 +21,12 @@ Patches (all verified against cflib 0.1.34):
   cflib's receive thread waited for the GIL (measured: 87.8 % of 1000 and 58.3 % of 5000
   back-to-back echoes came back; 100 % of 5000 with the large buffer). Over the radio nothing is
   lost (the Crazyradio's send queue blocks the sender), so the UDP link must not lose them either.
+* :func:`wake_udp_threads_for_close` stops ``Crazyflie.incoming`` (``_IncomingPacketHandler``)
+  and wakes it through the driver's ``in_queue``, and sets ``_UdpReceiveThread._sp`` and sends
+  a link echo whose reply wakes that thread, before ``close_link()``: cflib's close joins both threads, which block in
+  1 s receive timeouts (``in_queue.get(True, 1)``, ``socket.settimeout(1.0)``), so closing an
+  idle UDP link took 1-2 s (measured 1.0 s per close against the mock; ~2.1 s in the GUI tests'
+  teardown) of pure waiting.
 """
 from __future__ import annotations
 
@@ -43,7 +49,10 @@ PATCHES = (
     "release_param_fetchers: cflib.crazyflie.param._ExtendedTypeFetcher._close()",
     "silence_commander: Commander.send_setpoint on one instance",
     "enlarge_udp_receive_buffer: cflib.crtp.udpdriver.UdpDriver.connect (its .socket)",
+    "wake_udp_threads_for_close: Crazyflie.incoming, UdpDriver.in_queue, _UdpReceiveThread._sp",
 )
+#: CRTP header of a link echo (port 15, channel 0, cflib's link bits 3 << 2)
+_LINK_ECHO_HEADER = 0xF0 | 3 << 2
 UDP_RCVBUF_BYTES = 8 << 20  #: SO_RCVBUF requested for cflib's UDP sockets [bytes]
 
 
@@ -171,3 +180,29 @@ def receive_buffer_bytes(link: Any) -> int | None:
     if not isinstance(sock, socket.socket):
         return None
     return sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+
+
+def wake_udp_threads_for_close(cf: Any) -> None:
+    """Before ``cf.close_link()`` of a UDP link: end cflib's two receive waits now instead of at
+    their 1 s timeouts (see the module docstring). Packets still queued are handled first; the
+    link's send side stays open (cflib's closing zero setpoint still goes out). No-op for other
+    drivers."""
+    from cflib.crtp.crtpstack import CRTPPacket
+    from cflib.crtp.udpdriver import UdpDriver
+
+    link = getattr(cf, "link", None)
+    if not isinstance(link, UdpDriver):
+        return
+    incoming = getattr(cf, "incoming", None)
+    queue = getattr(link, "in_queue", None)
+    if incoming is not None and queue is not None and incoming.is_alive():
+        incoming.stop()  # its loop checks the stop event after every packet...
+        queue.put(None)  # ...and a None packet is skipped: it wakes, checks, ends
+    thread = getattr(link, "_thread", None)
+    if thread is not None and hasattr(thread, "_sp") and getattr(link, "socket", None) is not None:
+        # its loop checks the stop flag after every datagram; the reply to a link echo (port 15
+        # channel 0; the firmware's and the mock's link service answer it at once) is one.
+        # (shutdown(SHUT_RD) does not wake a blocked recv() on every kernel: not on this VM's.)
+        # No reply (a vanished peer): the 1 s timeout, as without this patch.
+        thread._sp = True  # noqa: SLF001
+        link.send_packet(CRTPPacket(header=_LINK_ECHO_HEADER, data=b"cfindi-close"))

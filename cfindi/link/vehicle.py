@@ -31,7 +31,12 @@ from cflib.crazyflie import Crazyflie
 
 from cfindi.errors import LinkError, LinkTimeout
 from cfindi.link.backend import init_drivers, scheme_of
-from cfindi.link.cflib_compat import defer_link_errors, release_param_fetchers, silence_commander
+from cfindi.link.cflib_compat import (
+    defer_link_errors,
+    release_param_fetchers,
+    silence_commander,
+    wake_udp_threads_for_close,
+)
 from cfindi.link.commands import VehicleCommands
 from cfindi.link.events import Signal
 from cfindi.link.params import ParamClient
@@ -55,6 +60,7 @@ def _close_in_background(cf: Crazyflie, *, silent: bool) -> threading.Event:
             cf.link_statistics.stop()
             if silent:
                 silence_commander(cf)
+            wake_udp_threads_for_close(cf)
             cf.close_link()
             if silent:
                 release_param_fetchers(cf)

@@ -173,3 +173,19 @@ def test_close_after_the_vehicle_vanished_is_quick(vehicle, mock_cf):
     vehicle.close()
     assert time.monotonic() - t0 < 3.5 and vehicle.state == LinkState.CLOSED
     assert not [t for t in threading.enumerate() if t.name == "cfindi-close-link"]
+
+
+def test_close_of_an_idle_link_ends_cflibs_receive_threads_at_once(vehicle):
+    """cflib's close joins its UDP receive thread and its packet handler, each blocked in a 1 s
+    receive timeout on an idle link: 1.0-2.1 s of waiting per close before the wake-up in
+    cflib_compat. The bound (0.5 s) is half of one such timeout; the close itself costs ~10 ms."""
+    cf = vehicle.cf
+    udp_thread, incoming = cf.link._thread, cf.incoming
+    for s in vehicle.telemetry.streams():
+        s.stop()  # idle: nothing arrives that would end the waits by itself
+    t0 = time.monotonic()
+    vehicle.close()
+    took = time.monotonic() - t0
+    assert not udp_thread.is_alive() and not incoming.is_alive()
+    assert took < 0.5, f"close took {took:.2f} s"
+    assert vehicle.state == LinkState.CLOSED
