@@ -3,13 +3,17 @@
 
 Usage:
     python3 dev.py demo [ARGS...]   # create .venv if needed, install, run `cfindi demo`
-    python3 dev.py test [ARGS...]   # create .venv if needed, install, run the test suite:
-                                    #   the deterministic part (-m "not realtime", 2 workers,
-                                    #   never rerun), then the -m realtime set (2 workers, one
-                                    #   rerun, reported); with -m EXPR only that selection
-    python3 dev.py installed [--full] # build a wheel, install it (non-editable) into a fresh
-                                    # venv next to PyPI's `mock`, run a test subset there
-                                    # (--full: the demo and the whole suite)
+    python3 dev.py test             # what CI runs (.ci/run): build a wheel, install it
+                                    #   (non-editable) into a fresh venv next to PyPI's `mock`,
+                                    #   check both import, warm the kernels there, then the
+                                    #   whole suite on the installed package: the deterministic
+                                    #   part (-m "not realtime", 2 workers, never rerun), the
+                                    #   -m realtime set (2 workers, one rerun, reported; it runs
+                                    #   the wheel's `cfindi demo`), and the source-tree tests
+                                    #   (TREE_TESTS) on the checkout
+    python3 dev.py test ARGS...     # quick iteration on the checkout: the pytest selection ARGS
+                                    #   (-m "not realtime", -m realtime, files, -k ...)
+    python3 dev.py installed ARGS.. # the pytest selection ARGS on the installed wheel instead
     python3 dev.py run CMD [ARGS]   # run any command inside the virtual environment
 
 The virtual environment lives in ``.venv`` next to this file. Dependencies are
@@ -21,6 +25,7 @@ import hashlib
 import os
 import subprocess
 import sys
+import time
 import venv
 from pathlib import Path
 
@@ -52,73 +57,108 @@ def ensure_env() -> None:
     STAMP.write_text(want)
 
 
-#: tests run against the installed wheel in CI (frames, CLI, the mock over real cflib and UDP);
-#: `dev.py installed --full` runs the demo and the whole suite there instead
-INSTALLED_TESTS = ["tests/test_frames.py", "tests/test_cli.py", "tests/mock/test_connect.py"]
+#: tests of the source tree itself (its layout, its import graph, this script): they run against
+#: the checkout; the rest of the suite runs against the installed wheel
+TREE_TESTS = ["tests/test_architecture.py", "tests/test_checkout_layout.py", "tests/test_dev.py"]
 
 
-def check_installed(rest: list[str]) -> int:
-    """Test the package as a user installs it: ``pip wheel`` of this checkout, installed without
-    ``-e`` into a fresh venv (its dependencies come from ``.venv`` through a .pth file, so nothing
-    is downloaded twice) together with PyPI's ``mock``; then, from a folder holding only a copy
-    of tests/ (the checkout is not on sys.path): both ``mock`` packages import, ``cfindi-mock``
-    runs, and :data:`INSTALLED_TESTS` (or the tests named in ``rest``) pass. ``rest`` =
-    ``["--full"]``: compile the kernels, run ``cfindi demo`` and the whole suite (2 workers)."""
+def _phase(name: str, cmd: list[str], *, cwd: Path, env: dict) -> int:
+    """Run one CI phase, print its wall time (the per-phase figures of the README)."""
+    print(f"[dev] {name}: " + " ".join(Path(cmd[0]).name if i == 0 else a
+                                       for i, a in enumerate(cmd)), flush=True)
+    t0 = time.monotonic()
+    rc = subprocess.call(cmd, cwd=cwd, env=env)
+    print(f"[dev] {name}: exit {rc} after {time.monotonic() - t0:.1f} s", flush=True)
+    return rc
+
+
+def install_wheel(work: Path) -> Path:
+    """``pip wheel`` of this checkout, installed without ``-e`` into a fresh venv in ``work``
+    together with PyPI's ``mock`` (the fresh venv has no pip of its own: ``.venv``'s pip installs
+    into it with ``--python``; the dependencies come from ``.venv`` through a .pth file placed
+    after the venv's own site-packages, so nothing is downloaded twice and the wheel and PyPI
+    ``mock`` come first). Returns the fresh venv's python."""
+    import shutil
+
+    fresh = work / "venv"
+    venv.EnvBuilder(with_pip=False).create(fresh)
+    fpy = fresh / BIN.name / PY.name
+    paths = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
+    deps = subprocess.check_output([str(PY), "-c", paths], text=True).strip()
+    purelib = subprocess.check_output([str(fpy), "-c", paths], text=True).strip()
+    (Path(purelib) / "zz-cfindi-dev-deps.pth").write_text(deps + "\n")
+    src = work / "src"  # built from a copy: setuptools leaves build/ and *.egg-info behind
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "dist", "out", "test-artifacts", "__pycache__", "*.egg-info"))
+    pip = [str(PY), "-m", "pip", "--disable-pip-version-check", "-q"]
+    subprocess.check_call(pip + ["wheel", "--no-deps", "-w", str(work / "dist"), str(src)])
+    wheel = next((work / "dist").glob("cfindi-*.whl"))
+    subprocess.check_call(pip + ["--python", str(fpy), "install", "--no-deps", str(wheel), "mock"])
+    shutil.rmtree(src)
+    return fpy
+
+
+#: both ``mock`` packages import side by side, cfindi from the wheel (not from the checkout)
+PROBE = ("import mock, cfindi, cfindi.mock, cfindi.ui; "
+         "assert hasattr(mock, 'Mock') and hasattr(mock, 'patch'), mock.__file__; "
+         "assert 'cfindi-installed-' in cfindi.__file__, cfindi.__file__; "
+         "assert hasattr(cfindi.mock, 'MockCrazyflie'); "
+         "print('[dev] installed:', cfindi.__file__, '| PyPI mock:', mock.__file__)")
+
+
+def warmup_commands(py: Path) -> list[list[str]]:
+    """Compile every numba kernel family into its on-disk cache, in two processes (2 cores;
+    each family's kernels live in their own modules, so the caches do not collide)."""
+    from_ = "from cfindi.warmup import warm_up; print('[warmup]', warm_up(%r), flush=True)"
+    return [[str(py), "-c", from_ % (fams,)] for fams in WARMUP_SPLIT]
+
+
+#: the kernel families of cfindi/warmup.py, split in two halves of similar compile time
+WARMUP_SPLIT = (("mock", "sim_batch"), ("offboard", "sim_thesis", "sim_firmware", "sim_fused"))
+
+
+def warm_up(py: Path, *, cwd: Path, env: dict) -> int:
+    t0 = time.monotonic()
+    procs = [subprocess.Popen(c, cwd=cwd, env=env) for c in warmup_commands(py)]
+    codes = [p.wait() for p in procs]
+    print(f"[dev] warm-up: exit {max(codes)} after {time.monotonic() - t0:.1f} s", flush=True)
+    return max(codes)
+
+
+def run_installed(args: list[str], env: dict) -> int:
+    """Test the package as a user installs it (:func:`install_wheel`), from a folder holding
+    only a copy of tests/ (the checkout is not on sys.path): the import probe, ``cfindi-mock``,
+    the kernel warm-up there, then ``args`` as pytest invocations (:func:`test_commands`; none:
+    the whole suite: deterministic part, then the realtime set, whose demo test runs the wheel's
+    ``cfindi demo``), plus :data:`TREE_TESTS` against the checkout. Exit code: the first failure."""
     import shutil
     import tempfile
 
-    full = rest == ["--full"]
     work = Path(tempfile.mkdtemp(prefix="cfindi-installed-"))
     try:
-        fresh = work / "venv"
-        venv.EnvBuilder(with_pip=True).create(fresh)
-        fbin = fresh / BIN.name
-        fpy = fbin / PY.name
-        deps = subprocess.check_output(
-            [str(PY), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True)
-        purelib = subprocess.check_output(
-            [str(fpy), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True)
-        # appended after the fresh venv's own site-packages: the wheel and PyPI mock come first
-        (Path(purelib.strip()) / "zz-cfindi-dev-deps.pth").write_text(deps.strip() + "\n")
-        pip = [str(fpy), "-m", "pip", "install", "--disable-pip-version-check", "-q"]
-        # built from a copy: setuptools leaves build/ and *.egg-info next to the sources
-        src = work / "src"
-        shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
-            ".git", ".venv", "build", "dist", "out", "test-artifacts", "__pycache__", "*.egg-info"))
-        subprocess.check_call([str(PY), "-m", "pip", "wheel", "--disable-pip-version-check",
-                               "-q", "--no-deps", "-w", str(work / "dist"), str(src)])
-        wheel = next((work / "dist").glob("cfindi-*.whl"))
-        subprocess.check_call(pip + ["--no-deps", str(wheel), "mock"])
-        shutil.copytree(ROOT / "tests", work / "tests",
-                        ignore=shutil.ignore_patterns("__pycache__"))
+        t0 = time.monotonic()
+        fpy = install_wheel(work)
+        print(f"[dev] wheel built and installed: {time.monotonic() - t0:.1f} s", flush=True)
+        shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns(
+            "__pycache__", *[Path(t).name for t in TREE_TESTS]))
         shutil.copy(ROOT / "pyproject.toml", work / "pyproject.toml")  # pytest settings only
-        env = dict(os.environ, QT_QPA_PLATFORM="offscreen")
-        env.pop("PYTHONPATH", None)
-        probe = ("import mock, cfindi, cfindi.mock, cfindi.ui, sys; "
-                 "assert hasattr(mock, 'Mock') and hasattr(mock, 'patch'), mock.__file__; "
-                 "assert 'cfindi-installed-' in cfindi.__file__, cfindi.__file__; "
-                 "assert hasattr(cfindi.mock, 'MockCrazyflie'); "
-                 "print('[dev] installed:', cfindi.__file__, '| PyPI mock:', mock.__file__)")
-        pytest = [str(fpy), "-m", "pytest", "-q", "-rR", "-p", "no:cacheprovider"]
-        # the two tests of the source tree itself (its layout and import graph) have no tree here
-        tree_only = ["--ignore", "tests/test_architecture.py",
-                     "--ignore", "tests/test_checkout_layout.py"]
-        steps = [[str(fpy), "-c", probe],
-                 [str(fbin / "cfindi-mock"), "--port", "0", "--duration", "0.5"]]
-        if full:  # the kernels compile on first use in a fresh install (see `dev.py test`)
-            # as `dev.py test`: the deterministic part never rerun, the realtime set once
-            steps += [[str(fpy), "-m", "cfindi.warmup"], [str(fbin / "cfindi"), "demo"],
-                      pytest + ["-n", "2", "-m", "not realtime", *tree_only, "tests"],
-                      pytest + ["-n", "2", "-m", "realtime", "--reruns", "1", "tests"]]
-        else:
-            steps += [pytest + (rest or INSTALLED_TESTS)]
-        for step in steps:
-            print("[dev] installed:", " ".join(Path(step[0]).name if i == 0 else a
-                                               for i, a in enumerate(step)), flush=True)
-            rc = subprocess.call(step, cwd=work, env=env)
-            if rc != 0:
-                return rc
-        return 0
+        fenv = dict(env)
+        fenv.pop("PYTHONPATH", None)
+        for name, cmd in (("probe", [str(fpy), "-c", PROBE]),
+                          ("cfindi-mock", [str(fpy.parent / "cfindi-mock"), "--port", "0",
+                                           "--duration", "0.5"])):
+            if name == "cfindi-mock" and warm_up(fpy, cwd=work, env=fenv) != 0:
+                return 1
+            if _phase(name, cmd, cwd=work, env=fenv) != 0:
+                return 1
+        codes = []
+        if not args:  # the source-tree tests, on the checkout's .venv
+            codes.append(_phase("source tree", [str(PY), "-m", "pytest", "-q", *TREE_TESTS],
+                                cwd=ROOT, env=env))
+        for i, cmd in enumerate(test_commands(args, fpy)):
+            codes.append(_phase(f"installed pytest {i + 1}", cmd + ["-p", "no:cacheprovider"],
+                                cwd=work, env=fenv))
+        return _first_failure(codes)
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -136,9 +176,10 @@ def _marker_expr(args: list[str]) -> str | None:
     return None
 
 
-def test_commands(args: list[str]) -> list[list[str]]:
-    """The pytest invocations of ``dev.py test ARGS`` (see the module docstring)."""
-    base = [str(PY), "-m", "pytest", "-q", "-rR"]
+def test_commands(args: list[str], py: Path = PY) -> list[list[str]]:
+    """The pytest invocations of ``dev.py test ARGS`` with interpreter ``py`` (see the module
+    docstring)."""
+    base = [str(py), "-m", "pytest", "-q", "-rR"]
     expr = _marker_expr(args)
     if expr is not None:  # the user's selection, as given; reruns only for the realtime set,
         # and the deterministic part on 2 workers as in the full run
@@ -152,9 +193,13 @@ def test_commands(args: list[str]) -> list[list[str]]:
 
 
 def run_tests(args: list[str], env: dict) -> int:
-    """Run every invocation (all of them, even after a failure); exit code: the first nonzero
-    one, where "no tests selected" (5) counts as success unless every invocation selected none."""
-    codes = [subprocess.call(cmd, cwd=ROOT, env=env) for cmd in test_commands(args)]
+    """Run every invocation on the checkout (all of them, even after a failure)."""
+    return _first_failure([subprocess.call(cmd, cwd=ROOT, env=env) for cmd in test_commands(args)])
+
+
+def _first_failure(codes: list[int]) -> int:
+    """The first nonzero exit code, where "no tests selected" (5) counts as success unless
+    every invocation selected none."""
     real = [c for c in codes if c not in (0, NO_TESTS)]
     if real:
         return real[0]
@@ -169,14 +214,14 @@ def main(argv: list[str]) -> int:
     env = dict(os.environ)
     env.setdefault("QT_QPA_PLATFORM", "offscreen")
     cmd, rest = argv[0], argv[1:]
-    if cmd == "installed":
-        return check_installed(rest)
+    if cmd == "installed" or (cmd == "test" and not rest):
+        return run_installed(rest, env)
     if cmd == "demo":
         args = [str(BIN / "cfindi"), "demo", *rest]
     elif cmd == "test":
         # compile every numba kernel into its on-disk cache first, so no test pays the compile
         # inside a timed link operation (see cfindi/warmup.py)
-        rc = subprocess.call([str(PY), "-m", "cfindi.warmup"], cwd=ROOT, env=env)
+        rc = warm_up(PY, cwd=ROOT, env=env)
         if rc != 0:
             return rc
         return run_tests(rest, env)

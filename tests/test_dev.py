@@ -42,3 +42,30 @@ def test_exit_codes_no_tests_is_success_unless_nothing_ran_at_all(monkeypatch):
     assert fake([0, 5]) == 0 and fake([5, 0]) == 0 and fake([0, 0]) == 0
     assert fake([5, 5]) == 5
     assert fake([1, 0]) == 1 and fake([0, 1]) == 1 and fake([5, 2]) == 2
+
+
+def test_no_arguments_tests_the_installed_wheel_a_selection_the_checkout(monkeypatch):
+    calls = []
+    monkeypatch.setattr(dev, "ensure_env", lambda: None)
+    monkeypatch.setattr(dev, "run_installed", lambda args, env: calls.append(("wheel", args)) or 0)
+    monkeypatch.setattr(dev, "warm_up", lambda py, cwd, env: 0)
+    monkeypatch.setattr(dev, "run_tests", lambda args, env: calls.append(("tree", args)) or 0)
+    assert dev.main(["test"]) == 0 and dev.main(["test", "-m", "not realtime"]) == 0
+    assert dev.main(["installed", "tests/test_cli.py"]) == 0
+    assert calls == [("wheel", []), ("tree", ["-m", "not realtime"]),
+                     ("wheel", ["tests/test_cli.py"])]
+
+
+def test_installed_run_uses_the_given_interpreter_and_the_tree_tests_exist():
+    fresh = dev.ROOT / "elsewhere" / "python"
+    assert all(cmd[0] == str(fresh) for cmd in dev.test_commands([], fresh))
+    for t in dev.TREE_TESTS:
+        assert (dev.ROOT / t).is_file(), t
+
+
+def test_the_warmup_split_covers_every_kernel_family_once():
+    from cfindi.warmup import FAMILIES
+
+    names = [f for half in dev.WARMUP_SPLIT for f in half]
+    assert sorted(names) == sorted(FAMILIES)
+    assert len(dev.warmup_commands(dev.PY)) == 2
