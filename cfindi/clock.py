@@ -113,9 +113,10 @@ class LockstepClock:
 
     Args:
         period_s: the lockstep period (one acknowledgement per period) [s]; the control period.
-        settle_s: wall time [s] the driver waits for a woken participant to block again before it
-            advances anyway (a participant blocked outside the clock, e.g. on a link reply;
-            counted in :attr:`settle_timeouts`: a run with any is not guaranteed deterministic).
+        settle_s: wall time [s] without progress (see :meth:`_settle`) the driver waits for a
+            woken participant to block again before it advances anyway (a participant blocked
+            outside the clock, e.g. on a link reply; counted in :attr:`settle_timeouts`: a run
+            with any is not guaranteed deterministic).
         stall_s: wall time [s] without an answer from the mock after which this clock runs on
             wall time (so link-loss failsafes still fire against a dead mock) until it answers.
     """
@@ -231,21 +232,36 @@ class LockstepClock:
             self._cond.notify_all()
 
     def _settle(self, stop: threading.Event) -> bool:
-        """(driver thread) Wait until every participant is blocked in the clock or gone."""
-        deadline = time.monotonic() + self.settle_s
+        """(driver thread) Wait until every participant is blocked in the clock or gone. The
+        timeout counts only time a busy participant made no progress (:func:`_position`), each
+        look counting at most :data:`SETTLE_LOOK_S`: slow computing on a loaded machine or a VM
+        pause is no timeout; blocked outside the clock is one after ``settle_s``, busy for ever
+        after :data:`SETTLE_BUSY_MAX` x ``settle_s``."""
+        idle = busy_total = 0.0
+        seen: dict[int, tuple] = {}
+        last = _wall()
         with self._cond:
             while not stop.is_set():
                 busy = [t for t in self._participants if t.is_alive() and t not in self._blocked]
                 self._participants = {t for t in self._participants if t.is_alive()}
                 if not busy:
                     return True
-                left = deadline - time.monotonic()
-                if left <= 0:
+                now = _wall()
+                look, last = min(now - last, SETTLE_LOOK_S), now
+                busy_total += look
+                progressed = False
+                for t in busy:
+                    where = _position(t)
+                    progressed |= where is not None and seen.get(t.ident) not in (None, where)
+                    seen[t.ident] = where
+                idle = 0.0 if progressed else idle + look
+                if idle >= self.settle_s or busy_total >= SETTLE_BUSY_MAX * self.settle_s:
                     self.settle_timeouts += 1
-                    _log.warning("lockstep: %s still busy after %.1f s; advancing anyway%s",
-                                 busy[0].name, self.settle_s, _where(busy[0]))
+                    _log.warning("lockstep: %s still busy (%.1f s without progress, %.1f s in "
+                                 "all); advancing anyway%s", busy[0].name, idle, busy_total,
+                                 _where(busy[0]))
                     return False
-                self._cond.wait(min(left, 0.05))
+                self._cond.wait(0.02)
             return False
 
     def _wait_blocked_for_test(self, thread: threading.Thread, stop: threading.Event,
@@ -262,6 +278,28 @@ class LockstepClock:
         self.ticks += 1
         self._release_due()
         self._settle(stop)
+
+
+_wall = time.monotonic  #: the settle wait's wall clock (one name: the tests replace it)
+#: wall time one look of the settle wait counts at most [s] (a longer gap: the driver itself was
+#: not scheduled, e.g. a VM pause, and saw nothing of the participant meanwhile)
+SETTLE_LOOK_S = 0.1
+#: a participant busy (with progress) this many ``settle_s`` in one settle wait is a timeout
+SETTLE_BUSY_MAX = 10
+
+
+def _position(thread: threading.Thread) -> float | tuple | None:
+    """How far ``thread`` got: its CPU time [s] where the OS tells (Linux, macOS), else its
+    innermost Python frame and instruction (coarser: a tight loop releases the GIL always at
+    the same instruction); None: unknown."""
+    try:
+        return time.clock_gettime(time.pthread_getcpuclockid(thread.ident))
+    except (AttributeError, OSError, TypeError):
+        pass
+    import sys
+
+    frame = sys._current_frames().get(thread.ident)  # noqa: SLF001
+    return None if frame is None else (id(frame), frame.f_code, frame.f_lasti)
 
 
 def _where(thread: threading.Thread) -> str:

@@ -101,3 +101,82 @@ def test_lockstep_wait_without_a_driver_runs_on_wall_time():
     t0 = time.monotonic()
     assert c.wait_for(lambda: False, 0.05) is False
     assert time.monotonic() - t0 >= 0.05 and c.now() == 0.0
+
+
+def _busy_participant(c: LockstepClock, seconds: float, started: threading.Event) -> None:
+    """Participate, then compute (Python bytecode: visible progress) for ``seconds`` of wall."""
+    c.participate()
+    started.set()
+    end = time.monotonic() + seconds
+    n = 0
+    while time.monotonic() < end:
+        n += 1
+    c.sleep(0.01)
+
+
+def test_lockstep_settle_waits_for_a_slow_participant_that_makes_progress():
+    """A participant computing 3x longer than settle_s (a loaded machine) is waited for, not a
+    settle timeout; the wait still ends as soon as it blocks in the clock."""
+    c = LockstepClock(settle_s=0.2)
+    c._driver = object()
+    stop, started = threading.Event(), threading.Event()
+    c._tick(0, stop)
+    t = threading.Thread(target=_busy_participant, args=(c, 0.6, started))
+    t.start()
+    assert started.wait(5.0)
+    t0 = time.monotonic()
+    c._tick(10, stop)
+    assert c.settle_timeouts == 0
+    assert time.monotonic() - t0 >= 0.5  # it did wait for the participant
+    c._tick(20, stop)
+    t.join(5.0)
+    assert not t.is_alive()
+
+
+def test_lockstep_settle_counts_a_participant_busy_forever_as_a_timeout():
+    c = LockstepClock(settle_s=0.05)
+    c._driver = object()
+    stop, started = threading.Event(), threading.Event()
+    c._tick(0, stop)
+    t = threading.Thread(target=_busy_participant, args=(c, 1.0, started))
+    t.start()
+    assert started.wait(5.0)
+    c._tick(10, stop)  # busy with progress, but for more than SETTLE_BUSY_MAX x settle_s
+    assert c.settle_timeouts == 1
+    c._driver = None  # undriven: its last sleep runs on wall time
+    t.join(5.0)
+    assert not t.is_alive()
+
+
+def test_lockstep_settle_does_not_count_a_pause_of_the_driver(monkeypatch):
+    """A gap between two looks (the VM paused, the driver not scheduled) counts at most
+    SETTLE_LOOK_S: simulated here by a monotonic clock that jumps 5 s once."""
+    import cfindi.clock as clock_mod
+
+    c = LockstepClock(settle_s=0.3)
+    c._driver = object()
+    stop, release = threading.Event(), threading.Event()
+    c._tick(0, stop)
+
+    def blocked():
+        c.participate()
+        release.wait(5.0)  # blocked outside the clock, no progress
+        c.sleep(0.01)
+
+    t = threading.Thread(target=blocked)
+    t.start()
+    jumped = []
+
+    def jumping() -> float:
+        if not jumped:
+            jumped.append(1)
+            return time.monotonic()
+        return time.monotonic() + 5.0
+
+    threading.Timer(0.15, release.set).start()  # the participant returns after 0.15 s
+    monkeypatch.setattr(clock_mod, "_wall", jumping)
+    c._tick(10, stop)
+    assert c.settle_timeouts == 0  # 5 s of wall "passed", but only ~0.15 s were looked at
+    c._driver = None
+    t.join(5.0)
+    assert not t.is_alive()

@@ -23,9 +23,9 @@ Patches (all verified against cflib 0.1.34):
   lost (the Crazyradio's send queue blocks the sender), so the UDP link must not lose them either.
 * :func:`wake_udp_threads_for_close` stops ``Crazyflie.incoming`` (``_IncomingPacketHandler``)
   and wakes it through the driver's ``in_queue``, and sets ``_UdpReceiveThread._sp`` and sends
-  a link echo whose reply wakes that thread, before ``close_link()``: cflib's close joins both threads, which block in
-  1 s receive timeouts (``in_queue.get(True, 1)``, ``socket.settimeout(1.0)``), so closing an
-  idle UDP link took 1-2 s (measured 1.0 s per close against the mock; ~2.1 s in the GUI tests'
+  a link echo whose reply wakes that thread, before ``close_link()``: cflib's close joins both
+  threads, which block in 1 s receive timeouts (``in_queue.get(True, 1)``,
+  ``socket.settimeout(1.0)``), so closing an idle UDP link took 1-2 s (measured 1.0 s per close against the mock; ~2.1 s in the GUI tests'
   teardown) of pure waiting.
 """
 from __future__ import annotations
