@@ -29,9 +29,16 @@ def mock_factory():
         assert not errors, errors[0]
 
 
+#: the longest tests (the demo flies ~80 s in real time) start first, so a worker is not left
+#: with them at the end while the other idles (xdist hands out tests in collection order)
+LONGEST_FIRST = ("tests/test_demo.py::",)
+
+
 def pytest_collection_modifyitems(config, items) -> None:
-    """``hardware`` tests run only when the ``-m`` expression names them (an explicit
-    ``-m "not realtime"`` replaces the ``-m 'not hardware'`` of the pytest config)."""
+    """The longest tests first (:data:`LONGEST_FIRST`); ``hardware`` tests run only when the
+    ``-m`` expression names them (an explicit ``-m "not realtime"`` replaces the
+    ``-m 'not hardware'`` of the pytest config)."""
+    items.sort(key=lambda it: not it.nodeid.startswith(LONGEST_FIRST))  # stable
     if "hardware" in (config.option.markexpr or ""):
         return
     skip = pytest.mark.skip(reason="needs a real Crazyflie: select with -m hardware")

@@ -34,51 +34,56 @@ def _mission(mode: str, yaws: list[float]) -> dict:
                         "safety": {"stale_s": TEST_STALE_S}}, "steps": steps}
 
 
-def test_onboard_heading_steps_settle_and_a_failsafe_keeps_the_heading(mocks, tmp_path):
-    m = mocks()
+def test_onboard_heading_steps_settle_and_a_failsafe_keeps_the_heading(lockstep_pair, tmp_path):
+    """In lockstep (sim time): the sampler is a clock participant, so it reads the true heading
+    every 20 ms of sim time and cuts the telemetry 0.5 s into the hover step at a defined
+    instant; the flight is a function of the seed."""
+    m, clk = lockstep_pair(seed=1)
     yaws = [math.pi / 2, 0.0, math.pi / 2]
     runner = MissionRunner(mission_from_dict(_mission("onboard", yaws)), uri=m.uri,
-                           out_dir=tmp_path)
+                           out_dir=tmp_path, clock=clk)
     starts: list[float] = []
-    hovering = threading.Event()
+    hover_start: list[float] = []
 
     def on_progress(p) -> None:
         if p.kind == "start" and "goto" in p.title:
-            starts.append(runner.clock())
+            starts.append(clk())
         if p.kind == "start" and "hover" in p.title:
-            hovering.set()
+            hover_start.append(clk())
 
     runner.progress.connect(on_progress)
     trace: list[tuple[float, float]] = []
     done = threading.Event()
+    t_fault: list[float] = []
 
-    def sample() -> None:  # the vehicle's true heading at ~50 Hz, host clock
-        while not done.wait(0.02):
-            trace.append((runner.clock(), m.read(lambda v: _yaw(v.x[0, 6:10]))))
+    def sample() -> None:  # the vehicle's true heading every 20 ms of sim time
+        clk.participate()
+        while not done.is_set():
+            trace.append((clk(), m.read(lambda v: _yaw(v.x[0, 6:10]))))
+            if hover_start and not t_fault and clk() >= hover_start[0] + 0.5:
+                t_fault.append(clk())
+                for conf in runner.flight.ctrl.stream._configs:  # the log stops: stale -> failsafe
+                    conf.stop()
+            clk.sleep(0.02)
 
     sampler = threading.Thread(target=sample, daemon=True)
     runner.start()
     sampler.start()
     try:
-        assert hovering.wait(40.0), "the mission did not reach its hover step"
-        t_fault = runner.clock() + 0.5
-        while runner.clock() < t_fault:
-            done.wait(0.02)
-        for conf in runner.flight.ctrl.stream._configs:  # the log stops: stale -> failsafe
-            conf.stop()
-        rep = runner.join(40.0)
+        rep = runner.join(120.0)
     finally:
         done.set()
-        sampler.join(2.0)
+        sampler.join(5.0)
+    assert t_fault, "the mission did not reach its hover step"
     t, yaw = np.array(trace).T
     assert len(starts) == 3
     for t0, target in zip(starts, yaws):  # each 90 deg step: within 5 deg from 3 s on
         sel = (t >= t0 + SETTLE_S) & (t < t0 + HOLD_S)
         err = np.abs(np.angle(np.exp(1j * (yaw[sel] - target))))
-        assert len(err) > 10 and err.max() < TOL, (math.degrees(target), np.degrees(err.max()))
+        assert len(err) >= 45 and err.max() < TOL, (math.degrees(target), np.degrees(err.max()))
     assert rep.status == "aborted" and "stale" in rep.reason, (rep.status, rep.reason)
     # HOVER and LAND hold the heading it had (the old failsafe turned it back to 0)
-    sel = t >= t_fault
+    sel = t >= t_fault[0]
     err = np.abs(np.angle(np.exp(1j * (yaw[sel] - math.pi / 2))))
     assert len(err) > 20 and err.max() < TOL, np.degrees(err.max())
 
