@@ -107,14 +107,20 @@ def test_link_loss_failsafe_hover_land_stop(mocks, tmp_path):
     assert m.read(lambda v: max(v.pwm)) == 0
 
 
-@pytest.mark.realtime
-def test_stale_telemetry_failsafe(mocks, tmp_path):
-    m = mocks()
-    runner = _fly_async(m, hover_only("offboard", 8.0), tmp_path)
+def test_stale_telemetry_failsafe(lockstep_pair, tmp_path):
+    """Lockstep: the stale-telemetry timer runs on sim time (the clock ticks on, the log stops)."""
+    m, clk = lockstep_pair()
+    runner = _fly_async(m, hover_only("offboard", 8.0), tmp_path, clk)
     for conf in runner.flight.ctrl.stream._configs:  # the log stops, the link (pings) stays up
         conf.stop()
-    rep = runner.join(30.0)
+    rep = runner.join(60.0)
     _check_failsafe(rep, "stale telemetry")
+    # it came down and stopped: on the ground, motors off (simulate 20 ms more by hand: the
+    # mission is over, nobody acknowledges periods)
+    m.advance(0.02)
+    z = m.read(lambda v: float(v.x[0, 2]))
+    assert z > -0.1, f"vehicle not on the ground after the failsafe (NED z {z:.2f} m)"
+    assert m.read(lambda v: max(v.pwm)) == 0
 
 
 def test_geofence_breach_failsafe(lockstep_pair, tmp_path):
