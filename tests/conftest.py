@@ -29,16 +29,32 @@ def mock_factory():
         assert not errors, errors[0]
 
 
-#: the longest tests (the demo flies ~80 s in real time) start first, so a worker is not left
-#: with them at the end while the other idles (xdist hands out tests in collection order)
-LONGEST_FIRST = ("tests/test_demo.py::",)
+#: the longest tests start first, longest first (wall times measured 2026-12-17, load ~2-9), so
+#: a worker is not left with one at the end while the other idles (xdist hands out tests in
+#: collection order). A scheduling hint only: a name not found changes nothing.
+LONGEST_FIRST = (
+    "tests/test_demo.py::",  # ~80 s, realtime
+    "tests/ui/test_tune.py::test_tune_panel_end_to_end",  # 37 s, realtime
+    "tests/bench/test_bench_sim.py::test_bench_sim_quick_smoke",  # 33 s
+    "tests/mission/test_cli_fly.py::test_ctrl_c_lands_and_exits_1",  # 34 s, realtime
+    "tests/mock/test_radio_link.py::test_connect_and_hover",  # 33 s, realtime
+    "tests/mission/test_fly_mock.py::test_link_loss_failsafe",  # 30 s, realtime
+    "tests/ui/test_app.py::test_cfindi_gui_with_embedded_mock",  # 29 s, realtime
+    "tests/tune/test_tune_mock.py::",  # 18 s setup + 12 s
+    "tests/tune/test_presets_mock.py::",  # 18 s
+)
+
+
+def _longest_first(nodeid: str) -> int:
+    return next((i for i, p in enumerate(LONGEST_FIRST) if nodeid.startswith(p)),
+                len(LONGEST_FIRST))
 
 
 def pytest_collection_modifyitems(config, items) -> None:
     """The longest tests first (:data:`LONGEST_FIRST`); ``hardware`` tests run only when the
     ``-m`` expression names them (an explicit ``-m "not realtime"`` replaces the
     ``-m 'not hardware'`` of the pytest config)."""
-    items.sort(key=lambda it: not it.nodeid.startswith(LONGEST_FIRST))  # stable
+    items.sort(key=lambda it: _longest_first(it.nodeid))  # stable: the rest keep their order
     if "hardware" in (config.option.markexpr or ""):
         return
     skip = pytest.mark.skip(reason="needs a real Crazyflie: select with -m hardware")
