@@ -141,6 +141,7 @@ def run_installed(args: list[str], env: dict) -> int:
         print(f"[dev] wheel built and installed: {time.monotonic() - t0:.1f} s", flush=True)
         shutil.copytree(ROOT / "tests", work / "tests", ignore=shutil.ignore_patterns(
             "__pycache__", *[Path(t).name for t in TREE_TESTS]))
+        shutil.copytree(ROOT / "missions", work / "missions")  # example files the tests load
         shutil.copy(ROOT / "pyproject.toml", work / "pyproject.toml")  # pytest settings only
         fenv = dict(env)
         fenv.pop("PYTHONPATH", None)

@@ -107,7 +107,9 @@ def test_missing_telemetry_fails_the_criterion():
 
 
 def test_packaged_demo_mission_is_the_shipped_file():
-    pkg = ROOT / "cfindi" / "mission" / "data" / "demo.toml"
+    from importlib import resources
+
+    pkg = resources.files("cfindi.mission").joinpath("data/demo.toml")  # checkout or installed
     assert pkg.read_text() == (ROOT / "missions" / "demo.toml").read_text()
     from cfindi.cli.cmd_demo import load_demo_mission
 
