@@ -26,7 +26,9 @@ from cfindi.tune.report import TuneReport, clean
 
 _log = logging.getLogger(__name__)
 STAGES = ("preflight", "baseline", "identify", "estimate", "apply", "validate", "report")
-MISSIONS = Path(__file__).resolve().parents[2] / "missions"
+#: the tune's missions, packaged (copies of missions/tune_*.toml, checked equal by the tests):
+#: an installed cfindi has no missions/ folder
+MISSIONS = Path(__file__).resolve().parent / "data"
 
 
 @dataclass(frozen=True)

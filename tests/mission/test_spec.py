@@ -117,6 +117,19 @@ def test_packaged_demo_mission_is_the_shipped_file():
     assert [s.type for s in m.steps][:3] == ["arm", "takeoff", "hover"] and m.needs_sim
 
 
+def test_packaged_tune_missions_are_the_shipped_files():
+    from importlib import resources
+
+    from cfindi.tune.pipeline import TuneOptions
+
+    for name in ("tune_identification.toml", "tune_validation.toml"):
+        pkg = resources.files("cfindi.tune").joinpath(f"data/{name}")
+        assert pkg.read_text() == (ROOT / "missions" / name).read_text(), name
+    opts = TuneOptions(uri="udp://127.0.0.1:19850")
+    assert opts.identification.is_file() and opts.validation.is_file()
+    load_mission(opts.identification)
+
+
 def test_log_preset_and_list():
     m = mission_from_dict(base(mission={"name": "t", "mode": "onboard", "log": "identification"}))
     assert "gyro.x" in m.log and "ctrlINDI.cmd_thrust" in m.log
