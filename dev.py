@@ -157,7 +157,9 @@ def run_installed(args: list[str], env: dict) -> int:
             codes.append(_phase("source tree", [str(PY), "-m", "pytest", "-q", *TREE_TESTS],
                                 cwd=ROOT, env=env))
         for i, cmd in enumerate(test_commands(args, fpy)):
-            codes.append(_phase(f"installed pytest {i + 1}", cmd + ["-p", "no:cacheprovider"],
+            # the slowest 20 of each phase in the CI log: where the time goes, run by run
+            codes.append(_phase(f"installed pytest {i + 1}",
+                                cmd + ["-p", "no:cacheprovider", "--durations=20"],
                                 cwd=work, env=fenv))
         return _first_failure(codes)
     finally:
