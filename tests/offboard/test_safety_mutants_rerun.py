@@ -13,7 +13,8 @@ import pytest
 
 from cfindi.errors import ConfigError
 from cfindi.offboard.safety import (Mode, SafetyConfig, SafetyInputs, SafetyState, hold_point,
-                                    inside_fence, land_target, safety_step, stopping_point)
+                                    inside_fence, land_target, offboard_heading_error,
+                                    safety_step, stopping_point)
 
 POS = np.array([0.0, 0.0, -1.0])
 
@@ -44,6 +45,14 @@ def test_default_fence_is_the_documented_4_m_box(axis):
         assert s.hold_pos[axis] == pytest.approx(sign * (2.0 - cfg.fence_margin))
 
 
+def test_default_fence_ceiling_is_2_m_up_and_its_floor_0_5_m_below_the_ground():
+    cfg = SafetyConfig()
+    for z, mode in ((-1.9, Mode.NOMINAL), (-2.1, Mode.HOVER), (0.45, Mode.NOMINAL),
+                    (0.55, Mode.HOVER)):
+        pos = np.array([0.0, 0.0, z])
+        assert safety_step(SafetyState(), _inp(0.0, pos=pos), cfg).mode == mode, z
+
+
 def test_default_braking_stops_0_59_m_after_the_decision_at_1_m_per_s():
     """brake_tilt defaults to the firmware's posCtrlIndi.pq_clamping (10 deg): a = g tan(10 deg)
     = 1.73 m/s^2; with 0.3 s latency the stop at 1 m/s is 0.3 + 1 / (2 a) = 0.59 m ahead."""
@@ -64,7 +73,8 @@ def test_default_hover_lasts_one_second_before_the_landing():
     {"tilt_max": -0.1}, {"thrust_min": 0.3, "thrust_max": 0.2},
     {"brake_tilt": 0.0}, {"brake_tilt": -0.1}, {"brake_tilt": math.radians(45)},
     {"brake_tilt": math.radians(45.5)}, {"brake_latency": -0.1}, {"brake_latency": 2.5},
-    {"speed_max": 0.0}, {"speed_max": -1.0}, {"speed_max": 5.5}, {"fence_margin": -0.01}])
+    {"speed_max": 0.0}, {"speed_max": -0.5}, {"speed_max": 5.5}, {"fence_margin": -0.01},
+    {"fence_min": (0.0, 0.0, 0.0), "fence_max": (1.0, 0.0, 1.0)}])
 def test_braking_and_speed_limits_outside_their_range_are_refused(bad):
     with pytest.raises(ConfigError):
         SafetyConfig(**bad)
@@ -89,6 +99,38 @@ def test_telemetry_exactly_stale_s_old_is_still_fresh():
     cfg = SafetyConfig(stale_s=0.25)  # exact in binary
     assert safety_step(SafetyState(), _inp(0.0, telemetry_age=0.25), cfg).mode == Mode.NOMINAL
     assert safety_step(SafetyState(), _inp(0.0, telemetry_age=0.2500001), cfg).mode == Mode.HOVER
+
+
+def test_a_tilt_exactly_at_the_abort_limit_is_not_a_tumble():
+    cfg = SafetyConfig(tilt_abort=1.0)
+    assert safety_step(SafetyState(), _inp(0.0, tilt=1.0), cfg).mode == Mode.NOMINAL
+    assert safety_step(SafetyState(), _inp(0.0, tilt=1.0 + 1e-9), cfg).mode == Mode.ESTOP
+
+
+def test_during_the_landing_data_exactly_stale_s_old_is_fresh_enough_to_stop():
+    cfg = SafetyConfig(hover_s=0.0, stale_s=0.25)
+    s = safety_step(SafetyState(), _inp(0.0, link_ok=False), cfg)
+    s = safety_step(s, _inp(0.1, link_ok=False), cfg)
+    low = np.array([0.0, 0.0, -0.01])
+    assert safety_step(s, _inp(0.2, pos=low, telemetry_age=0.25), cfg).mode == Mode.STOPPED
+    assert safety_step(s, _inp(0.2, pos=low, telemetry_age=0.2500001), cfg).mode == Mode.LAND
+
+
+def test_a_hold_point_below_the_ground_still_lands_for_one_second_without_fresh_data():
+    """An estimate below the ground (fence floor +0.5 m) gives a hold point under the ground:
+    without fresh data the landing time-out is still the 1 s minimum, not an instant stop."""
+    cfg = SafetyConfig(hover_s=0.0)
+    s = safety_step(SafetyState(), _inp(0.0, link_ok=False, pos=np.array([0.0, 0.0, 0.2])), cfg)
+    s = safety_step(s, _inp(0.0, link_ok=False), cfg)
+    assert s.mode == Mode.LAND and s.hold_pos[2] == pytest.approx(0.2)
+    assert safety_step(s, _inp(0.9, link_ok=False), cfg).mode == Mode.LAND
+    assert safety_step(s, _inp(1.0, link_ok=False), cfg).mode == Mode.STOPPED
+
+
+def test_an_offboard_heading_of_half_a_radian_is_refused():
+    assert "onboard" in offboard_heading_error(0.5)
+    assert "onboard" in offboard_heading_error(-0.01)
+    assert offboard_heading_error(1e-7) == ""
 
 
 def test_landing_goes_on_at_exactly_stop_height_and_stops_below_it():
