@@ -7,8 +7,8 @@ Usage:
                                     #   (non-editable) into a fresh venv next to PyPI's `mock`,
                                     #   check both import, warm the kernels there, then the
                                     #   whole suite on the installed package: the deterministic
-                                    #   part (-m "not realtime", 2 workers, never rerun), the
-                                    #   -m realtime set (2 workers, one rerun, reported; it runs
+                                    #   part (-m "not realtime", 4 workers, never rerun), the
+                                    #   -m realtime set (3 workers, one rerun, reported; it runs
                                     #   the wheel's `cfindi demo`), and the source-tree tests
                                     #   (TREE_TESTS) on the checkout
     python3 dev.py test ARGS...     # quick iteration on the checkout: the pytest selection ARGS
@@ -179,20 +179,26 @@ def _marker_expr(args: list[str]) -> str | None:
     return None
 
 
+#: xdist workers on this 2-core machine. Both parts mostly wait (lockstep handshakes over UDP,
+#: real-time flights): on 2 workers the whole run used 39 % of the two cores (7:56 user +
+#: 0:53 sys in 11:11). 4 workers run the deterministic part at 179 % CPU (173 s instead of
+#: 326 s, 949 passed); the realtime set stays at 3 so each flight keeps CPU headroom (its
+#: limits allow for busy neighbours; 33 passed in 179 s at 120 % CPU).
+DET_WORKERS, RT_WORKERS = "4", "3"
+
+
 def test_commands(args: list[str], py: Path = PY) -> list[list[str]]:
     """The pytest invocations of ``dev.py test ARGS`` with interpreter ``py`` (see the module
     docstring)."""
     base = [str(py), "-m", "pytest", "-q", "-rR"]
     expr = _marker_expr(args)
     if expr is not None:  # the user's selection, as given; reruns only for the realtime set,
-        # and the deterministic part on 2 workers as in the full run
-        extra = {"realtime": ["-n", "2", "--reruns", "1"],
-                 "not realtime": ["-n", "2"]}.get(expr.strip(), [])
+        # and the deterministic part on as many workers as in the full run
+        extra = {"realtime": ["-n", RT_WORKERS, "--reruns", "1"],
+                 "not realtime": ["-n", DET_WORKERS]}.get(expr.strip(), [])
         return [base + extra + args]
-    # both on 2 workers (the whole run must stay under 8 min on 2 cores; the realtime flights
-    # mostly wait on wall time, and their limits allow for a neighbour worker)
-    return [base + ["-n", "2", "-m", "not realtime", *args],
-            base + ["-n", "2", "-m", "realtime", "--reruns", "1", *args]]
+    return [base + ["-n", DET_WORKERS, "-m", "not realtime", *args],
+            base + ["-n", RT_WORKERS, "-m", "realtime", "--reruns", "1", *args]]
 
 
 def run_tests(args: list[str], env: dict) -> int:

@@ -15,16 +15,16 @@ def _marker(cmd: list[str]) -> str:
 def test_without_arguments_two_invocations_reruns_only_for_realtime():
     det, rt = dev.test_commands([])
     assert _marker(det) == "not realtime" and "--reruns" not in det
-    assert "-n" in det  # the deterministic part on 2 workers
+    assert "-n" in det  # the deterministic part on DET_WORKERS workers
     assert _marker(rt) == "realtime" and rt[rt.index("--reruns") + 1] == "1"
-    assert rt[rt.index("-n") + 1] == "2"
+    assert rt[rt.index("-n") + 1] == dev.RT_WORKERS and det[det.index("-n") + 1] == dev.DET_WORKERS
     assert "-rR" in det and "-rR" in rt  # reruns named in the summary
 
 
 def test_explicit_marker_expression_is_one_invocation_as_given():
     (cmd,) = dev.test_commands(["-m", "not realtime", "tests/test_frames.py"])
     assert cmd[-3:] == ["-m", "not realtime", "tests/test_frames.py"] and "--reruns" not in cmd
-    assert cmd[cmd.index("-n") + 1] == "2"
+    assert cmd[cmd.index("-n") + 1] == dev.DET_WORKERS
     (cmd,) = dev.test_commands(["-m", "slow"])
     assert "--reruns" not in cmd and "-n" not in cmd
     (cmd,) = dev.test_commands(["-mrealtime"])

@@ -2,12 +2,16 @@
 shown and confirmed with the button, the before/after table and the verdict appear."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from PySide6 import QtCore
 
 from tests.ui.conftest import connect
 
 LEFT = QtCore.Qt.MouseButton.LeftButton
+#: the ~9 s validation mission of the tune tests (the panel's stages, not the criteria)
+SHORT_VALIDATION = Path(__file__).parents[1] / "tune" / "data" / "tune_validation_short.toml"
 
 
 @pytest.fixture
@@ -29,7 +33,8 @@ def test_tune_panel_end_to_end(qtbot, heavy_mock, window, tmp_path):
     tp = win.panels["TunePanel"]
     win.show_dock("Tune")
     tp.start(out=tmp_path / "tune", safety={"stale_s": 0.45}, reexcite=0,
-             validate_runs=1, ident_flights=1)  # the panel, not the rules (tests/tune)
+             validate_runs=1, ident_flights=1,  # the panel, not the rules (tests/tune)
+             validation=SHORT_VALIDATION)
     qtbot.waitUntil(lambda: tp.confirm_btn.isEnabled() or tp.report is not None, timeout=150000)
     assert tp.report is None, tp.verdict_lbl.text()
     assert tp.diff.rowCount() == 6

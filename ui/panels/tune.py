@@ -97,9 +97,11 @@ class TunePanel(QtWidgets.QWidget):
 
     # -- actions --------------------------------------------------------------------------------
     def start(self, out: str | Path | None = None, safety: dict | None = None,
-              reexcite: int = 1, validate_runs: int = 3, ident_flights: int = 2) -> None:
+              reexcite: int = 1, validate_runs: int = 3, ident_flights: int = 2,
+              validation: str | Path | None = None) -> None:
         """Start the tune on the connected vehicle (output under the GUI's out folder);
-        ``validate_runs`` validation flights before and after."""
+        ``validate_runs`` validation flights before and after, of ``validation`` (a mission
+        file; default the shipped tune_validation.toml)."""
         from cfindi.tune import TuneOptions, TuneRun
 
         try:
@@ -113,7 +115,8 @@ class TunePanel(QtWidgets.QWidget):
         out = Path(out) if out else fresh_path(default_out_dir("tune"), "tune")
         opts = TuneOptions(uri=session.vehicle.uri, out=out, mode=self.mode.currentText(),
                            safety=dict(safety or {}), reexcite=reexcite,
-                           validate_runs=validate_runs, ident_flights=ident_flights)
+                           validate_runs=validate_runs, ident_flights=ident_flights,
+                           **({} if validation is None else {"validation": Path(validation)}))
         self.run = TuneRun(opts, vehicle=session.vehicle, confirm=self._confirm)
         self.run.progress.connect(self.event.emit)
         self.log.clear()
