@@ -20,6 +20,8 @@
   does, whatever else runs).
 * ``accuracy``: max position error over a 1 m x step (controller at 500 Hz, identical command
   sequence) of the 1 kHz RK4 plant vs a reference plant at 64 kHz (RK4, 64 substeps per ms).
+``--sim-smoke`` (tests, CI) runs every part with the shortest runs and windows and marks the
+report ``"smoke"``: structure only; the figures of a run without it are unchanged.
 All timings are wall-clock (time.perf_counter) on this machine; other processes share the 2 cores,
 so the figures are noisy (the machine load average is reported).
 """
@@ -54,6 +56,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="comma-separated batch sizes for vehicle-steps/s")
     p.add_argument("--sim-big", type=int, default=10000,
                    help="batch size of the fused-vs-loop closed-loop figure")
+    p.add_argument("--sim-smoke", action="store_true",
+                   help="smoke use (tests, CI): every figure from the shortest runs and timing "
+                        "windows (0.5 s runs, 50 ms plant windows, minimum run counts, short "
+                        "stall probes); checks the report's structure, its figures mean nothing")
 
 
 class _Replay:
@@ -140,15 +146,16 @@ def _stall_in(t0: float, t1: float, rep) -> float:
     return min(min(per_cpu), 0.9 * (t1 - t0))
 
 
-def _windowed(fn, window_s: float, min_runs: int) -> dict:
+def _windowed(fn, window_s: float, min_runs: int, probe_slack_s: float = 1.0) -> dict:
     """Repeat ``fn() -> amount`` for ``window_s`` (at least ``min_runs`` times) under stall
-    probes; rates amount / wall, raw and with the probe gaps inside each run left out."""
+    probes (running ``probe_slack_s`` [s] past the expected end); rates amount / wall, raw and
+    with the probe gaps inside each run left out."""
     from cfindi.bench import stalls
 
     t0 = time.monotonic()
     fn()  # warm-up (kernel loading) and run-length estimate, not counted
     one = time.monotonic() - t0
-    probes = stalls.start_probe(window_s + (min_runs + 1) * one + 1.0)
+    probes = stalls.start_probe(window_s + (min_runs + 1) * one + probe_slack_s)
     runs = []
     t_end = time.monotonic() + window_s
     cpu = []
@@ -166,7 +173,8 @@ def _windowed(fn, window_s: float, min_runs: int) -> dict:
             "per_cpu_second_best": float(max(cpu)), "runs": len(runs), "stalls": rep.summary()}
 
 
-def _fused_vs_loop(vehicle, duration: float, big: int, window_s: float) -> dict:
+def _fused_vs_loop(vehicle, duration: float, big: int, window_s: float,
+                   probe_slack_s: float = 1.0, batch_s: float = 1.0) -> dict:
     ref = step_reference(((1.0, 1.0),))
     x0 = hover_state(vehicle, (0, 0, -1.0))
 
@@ -187,14 +195,14 @@ def _fused_vs_loop(vehicle, duration: float, big: int, window_s: float) -> dict:
         return fn
 
     out: dict = {"timing": "whole simulate() call (setup, loop, result), wall clock"}
-    s = {e: _windowed(single(e), window_s, 3) for e in ("fused", "loop")}
+    s = {e: _windowed(single(e), window_s, 3, probe_slack_s) for e in ("fused", "loop")}
     out["single_logged_realtime_factor"] = {
         **s, "target": TARGET_RTF_FUSED, "meets_best": s["fused"]["best"] >= TARGET_RTF_FUSED,
         "speedup_median": s["fused"]["median"] / s["loop"]["median"], "duration_s": duration,
         "what": "1 vehicle, thesis INDI 500 Hz, RK4 1 kHz, float64, ideal sensors, every "
                 "tick logged (state, measurement, command, controller state)"}
-    b = {"fused": _windowed(batch("fused", 1.0), window_s, 2),
-         "loop": _windowed(batch("loop", 0.4), window_s, 2)}
+    b = {"fused": _windowed(batch("fused", batch_s), window_s, 2, probe_slack_s),
+         "loop": _windowed(batch("loop", 0.4 * batch_s), window_s, 2, probe_slack_s)}
     out[f"closed_loop_vehicle_steps_per_s_{big}"] = {
         **b, "target": TARGET_VSPS_FUSED, "meets_best": b["fused"]["best"] >= TARGET_VSPS_FUSED,
         "speedup_median": b["fused"]["median"] / b["loop"]["median"],
@@ -256,25 +264,30 @@ def _accuracy(vehicle, duration: float) -> dict:
 def run(args: argparse.Namespace) -> dict:
     """Run the simulator benchmark and return JSON-ready figures."""
     quick = bool(getattr(args, "quick", False))
+    smoke = bool(getattr(args, "sim_smoke", False))
     duration = 5.0 if quick else float(getattr(args, "sim_duration", 20.0))
     repeats = 1 if quick else int(getattr(args, "sim_repeats", 3))
+    if smoke:  # structure only (tests/CI): the shortest runs and windows
+        duration, repeats = 0.5, 1
     vehicle = load_vehicle(getattr(args, "sim_vehicle", "cf21"))
     _rtf(vehicle, 0.2, 1)  # compile everything once
     out: dict = {"vehicle": vehicle.name, "controller": "thesis-indi 500 Hz",
                  "plant": "RK4 1 kHz", "load_average_before": os.getloadavg()[0]}
+    if smoke:
+        out["smoke"] = "--sim-smoke: shortest runs and windows, the figures are not meaningful"
     rtf = _rtf(vehicle, duration, repeats, log_every=0, record_ctrl=False)
     out["realtime_factor_single"] = {"value": rtf, "target": TARGET_RTF, "meets": rtf >= TARGET_RTF,
                                      "duration_s": duration}
     out["realtime_factor_single_logged"] = _rtf(vehicle, duration, repeats)
     out["realtime_factor_single_noisy_logged"] = _rtf(vehicle, duration, repeats,
                                                       sensors=SensorConfig.crazyflie())
-    plant_s = 0.5 if quick else 2.0
+    plant_s = 0.05 if smoke else 0.5 if quick else 2.0
+    closed_s = 0.05 if smoke else 0.5 if quick else 2.0
     vs = {}
     sizes = [int(v) for v in str(getattr(args, "sim_sizes", "100,1000,10000")).split(",") if v]
     for n in sizes:
         v = _plant_vsps(vehicle, n, plant_s)
-        vs[str(n)] = {"plant_only": v,
-                      "closed_loop": _closed_loop_vsps(vehicle, n, 0.5 if quick else 2.0)}
+        vs[str(n)] = {"plant_only": v, "closed_loop": _closed_loop_vsps(vehicle, n, closed_s)}
     big = str(max(sizes))
     vs[big]["plant_only_parallel_kernel"] = _plant_vsps(vehicle, max(sizes), plant_s, parallel=True)
     if big == "10000":
@@ -282,10 +295,13 @@ def run(args: argparse.Namespace) -> dict:
         vs[big]["meets_best"] = vs[big]["plant_only"]["best"] >= TARGET_VSPS
         vs[big]["meets_median"] = vs[big]["plant_only"]["median"] >= TARGET_VSPS
     out["vehicle_steps_per_s"] = vs
-    out["fused_vs_loop"] = _fused_vs_loop(vehicle, 2.0 if quick else duration,
-                                          int(getattr(args, "sim_big", 10000)),
-                                          0.5 if quick else 8.0)
-    out["profile_single"] = _profile_single(vehicle, 2.0 if quick else 10.0, 2 if quick else 5)
+    if smoke:
+        fl = dict(duration=0.5, window_s=0.0, probe_slack_s=0.1, batch_s=0.25)
+    else:
+        fl = dict(duration=2.0 if quick else duration, window_s=0.5 if quick else 8.0)
+    out["fused_vs_loop"] = _fused_vs_loop(vehicle, big=int(getattr(args, "sim_big", 10000)), **fl)
+    out["profile_single"] = _profile_single(vehicle, 0.5 if smoke else 2.0 if quick else 10.0,
+                                            2 if quick or smoke else 5)
     out["accuracy"] = _accuracy(vehicle, 3.0 if quick else 10.0)
     out["load_average_after"] = os.getloadavg()[0]
     try:

@@ -9,10 +9,11 @@ from cfindi.cli.main import main
 
 def test_bench_sim_quick_smoke(tmp_path, capsys):
     out = tmp_path / "b.json"
-    rc = main(["bench", "sim", "--quick", "--sim-sizes", "8,40", "--sim-big", "24", "--json",
+    rc = main(["bench", "sim", "--sim-smoke", "--sim-sizes", "8,40", "--sim-big", "24", "--json",
                "--out", str(out)])
     assert rc == 0
     rep = json.loads(out.read_text())
+    assert "not meaningful" in rep["smoke"]  # a smoke report says its figures mean nothing
     assert rep["realtime_factor_single"]["target"] == 100.0
     assert rep["realtime_factor_single"]["value"] > 0
     vs = rep["vehicle_steps_per_s"]
