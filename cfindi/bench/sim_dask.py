@@ -11,7 +11,8 @@ results (checked). Progress per execution goes to stderr; the CPU seconds, the p
 this process and of every worker and the estimated wall time of the full N = 10^6 x 10 s case at
 the measured rate are reported. Default N = 10^6 x 10 s: about 40-80 min per execution on free
 cores of this VM, hours under load (`bench all` uses N = 20 000 unless ``--mc-n`` is given): use
-``--mc-n``/``--mc-duration`` for a shorter run (docs/core-plant-sim.md has measured ones).
+``--mc-n``/``--mc-duration`` for a shorter run (docs/core-plant-sim.md has measured ones);
+``--mc-smoke`` (tests, CI) also shortens the stall probes' wait and marks the report ``"smoke"``.
 """
 from __future__ import annotations
 
@@ -31,6 +32,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mc-chunk", type=int, default=5000, help="vehicles per chunk")
     p.add_argument("--mc-workers", type=int, default=2, help="LocalCluster worker processes")
     p.add_argument("--mc-address", default=None, help="existing Dask scheduler instead")
+    p.add_argument("--mc-smoke", action="store_true",
+                   help="smoke use (tests, CI) of a tiny case: each run's stall probes end 0.5 s "
+                        "instead of 10 s after its expected end (waiting for them dominates a "
+                        "tiny case); checks the report's structure, its figures mean nothing")
 
 
 FULL_N, FULL_DURATION = 1_000_000, 10.0  #: the issue-16 case (1e10 plant steps)
@@ -78,6 +83,8 @@ def run(args: argparse.Namespace) -> dict:
     chunk = 500 if quick else int(getattr(args, "mc_chunk", 5000))
     workers = int(getattr(args, "mc_workers", 2))
     address = getattr(args, "mc_address", None)
+    smoke = bool(getattr(args, "mc_smoke", False))
+    slack = 0.5 if smoke else 10.0  # stall probes outlast a run's estimate by this [s]
     spec = mc.MonteCarloSpec(load_vehicle("thesis"), n=n, duration=dur)
     load_before = os.getloadavg()[0]
     mc.warm_up()
@@ -106,7 +113,7 @@ def run(args: argparse.Namespace) -> dict:
             client.wait_for_workers(1 if address else workers, timeout=120)
             client.run(mc.warm_up)  # every worker loads the numba cache before the clock starts
             start_s = time.monotonic() - c0
-        probes = stalls.start_probe(est * 1.3 + 10.0)
+        probes = stalls.start_probe(est * 1.3 + slack)
         cpu0 = _cpu_s(client)
         t0 = time.monotonic()
         res, info = mc.run(spec, chunk=chunk, client=client, progress=_progress(name, t0), **kw)
@@ -124,6 +131,8 @@ def run(args: argparse.Namespace) -> dict:
     numba.set_num_threads(threads)
     out: dict = {"n": n, "duration_s": dur, "chunk": chunk, "vehicle_steps": float(steps),
                  "load_average_before": load_before, "numba_threads": threads,
+                 **({"smoke": "--mc-smoke: short stall probes, the figures are not meaningful"}
+                    if smoke else {}),
                  "what": "thesis INDI 500 Hz + RK4 1 kHz float64, Crazyflie sensor noise, "
                          "+-20 % mass/inertia/thrust; counted in 1 kHz plant steps"}
     full_steps = FULL_N * round(FULL_DURATION * spec.plant_rate_hz)

@@ -10,9 +10,10 @@ from cfindi.cli.main import main
 def test_bench_montecarlo_small_case(tmp_path, capsys):
     out = tmp_path / "mc.json"
     rc = main(["bench", "montecarlo", "--mc-n", "48", "--mc-duration", "0.4", "--mc-chunk", "16",
-               "--mc-workers", "2", "--out", str(out)])
+               "--mc-workers", "2", "--mc-smoke", "--out", str(out)])
     assert rc == 0
     rep = json.loads(out.read_text())
+    assert "not meaningful" in rep["smoke"]  # a smoke report says its figures mean nothing
     assert rep["n"] == 48 and rep["vehicle_steps"] == 48 * 400
     for name in ("in_process_1_thread", "in_process_all_threads", "dask"):
         r = rep[name]
