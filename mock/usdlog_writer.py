@@ -1,4 +1,4 @@
-"""µSD-deck recording of a mock flight (issue 11): the hook between the mock and
+"""µSD-deck recording of a mock flight: the hook between the mock and
 :mod:`cfindi.logs.usdwriter`.
 
 Enabled by ``VehicleOptions.usdlog`` (a file path; ``usdlog_preset`` picks the variable list,

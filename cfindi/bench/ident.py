@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> dict:
     return out
 
 
-#: wall-time budget per estimator on a 60 s 500 Hz real-shaped log [s] (issue 11)
+#: wall-time budget per estimator on a 60 s 500 Hz real-shaped log [s]
 BUDGET_S = 2.0
 
 

@@ -9,7 +9,7 @@
   per CPU-second of this process, which does not depend on what else runs), the parallel kernel at
   N = 10000, and closed loop (controller + plant, counted in 1 kHz plant steps). Target >= 3e6 at
   N = 10000.
-* ``fused_vs_loop`` (issue 16): the fused compiled loop (``simulate(engine="fused")``) against
+* ``fused_vs_loop``: the fused compiled loop (``simulate(engine="fused")``) against
   the per-tick loop of the previous implementation (``engine="loop"``) in the same run, both
   timed end to end (whole ``simulate()`` call): one vehicle with logging at 500 Hz (target
   >= 1000x real time) and N = ``--sim-big`` (default 10 000) closed loop without logging
@@ -43,8 +43,8 @@ from cfindi.sim.scenarios import make_controller, step_reference
 
 TARGET_RTF = 100.0
 TARGET_VSPS = 3e6
-TARGET_RTF_FUSED = 1000.0   #: issue 16, one vehicle with logging at 500 Hz
-TARGET_VSPS_FUSED = 5e6     #: issue 16, N = 10 000 closed loop
+TARGET_RTF_FUSED = 1000.0   #: one vehicle with logging at 500 Hz
+TARGET_VSPS_FUSED = 5e6     #: N = 10 000 closed loop
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -1,4 +1,4 @@
-"""`cfindi bench montecarlo`: the chunked Monte Carlo in process vs a Dask LocalCluster (issue 16).
+"""`cfindi bench montecarlo`: the chunked Monte Carlo in process vs a Dask LocalCluster.
 
 Same spec (thesis INDI 500 Hz + RK4 1 kHz, Crazyflie sensor noise, +-20 % parameters) run
 (1) in this process with one numba thread, (2) in this process with every core (prange),

@@ -10,7 +10,7 @@ near level flight. Both sides get the same filter H and one derivative (bias rem
 
 K_cmd is in (m/s²) per motor unit, the unit of the firmware's compile-time ``K_thr`` = 2.473e-4.
 
-From motor PWM (no logged command; issue 11) two things follow the vehicle's physics rather than
+From motor PWM (no logged command, as on real µSD logs) two things follow the vehicle's physics rather than
 the firmware's bookkeeping: (1) each motor's command-equivalent is the thrust of PWM x the
 *measured* battery voltage (the cell sags with load within ms, the firmware's compensation
 follows with a ~100 ms filter: on the mock flight K_cmd came out −15 % with the firmware-filtered

@@ -170,7 +170,7 @@ def parse_config_txt(text: str) -> UsdConfig:
                      triggers=trig)
 
 
-#: "brushed CF2.1 with RPM deck, PWM only, 500 Hz" (what the real flights of issue 11 logged)
+#: "brushed CF2.1 with RPM deck, PWM only, 500 Hz" (what real brushed CF2.1 flights log)
 PRESETS: dict[str, UsdConfig] = {
     # 18 of the deck's 20 variables per event; the attitude comes from the mocap pose event
     "brushed-cf21-rpm": UsdConfig(

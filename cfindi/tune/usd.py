@@ -1,4 +1,4 @@
-"""The µSD-deck path of the identification stage (issue 12: "or reading a µSD log when the
+"""The µSD-deck path of the identification stage ("or reading a µSD log when the
 vehicle has the deck").
 
 With the deck (``deck.bcUSD`` = 1 and ``usd.logging`` in the TOC) the identification flight is
