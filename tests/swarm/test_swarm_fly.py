@@ -26,6 +26,7 @@ def _pair(steps: list[dict], **head) -> dict:
         {"name": "b", "uri": "udp://x:2", "start_ned": [0.0, 0.4, 0.0]}]}
 
 
+@pytest.mark.realtime  # two real-time mocks flown by wall-time offboard/onboard loops
 def test_pair_flies_the_example_mission(world_mocks, tmp_path):
     """The example (shortened): one onboard and one offboard vehicle take off together, fly the
     formation 0.5 m forward ("all reach before next"), b steps aside alone, both land; every
@@ -59,6 +60,7 @@ def test_pair_flies_the_example_mission(world_mocks, tmp_path):
     assert rep.closest_estimated_m == pytest.approx(true_min.distance, abs=0.06)
 
 
+@pytest.mark.realtime  # the separation monitor judges wall-time telemetry of two real-time mocks
 def test_separation_breach_puts_every_vehicle_into_failsafe(world_mocks, tmp_path):
     """Both fly to the same point: when the estimates come within 0.3 m, every vehicle hovers
     where it is and lands; the true separation never got much below the limit."""
