@@ -90,8 +90,14 @@ def test_offboard_takeoff_and_land_through_the_buttons(qtbot, window, mock_cf):
     steps_hover = fs.controller.metrics().steps
     assert steps_hover > 200  # the host outer loop ran at every telemetry sample
     grab(fp, "flight_panel_offboard_hover")
+    # every session event the panel shows (its status line keeps only the newest: a later event
+    # may replace the hold's before a poll sees it)
+    shown = []
+    fp.session_event.connect(lambda ev: shown.append((ev.kind, f"{ev.state}: {ev.text}")))
     qtbot.mouseClick(fp.hold_btn, LEFT)  # hold where the reference is
-    qtbot.waitUntil(lambda: fp.status.text().startswith("flying: hold: holding"), timeout=3000)
+    qtbot.waitUntil(lambda: any(t.startswith("flying: hold: holding") for _, t in shown),
+                    timeout=3000)
+    assert fs.state == "flying" and not [k for k, _ in shown if k in ("failsafe", "error")]
     with qtbot.waitSignal(fp.flight_finished, timeout=15000) as blocker:
         qtbot.mouseClick(fp.land_btn, LEFT)
     assert blocker.args[0] is fs and fs.state == "closed" and fp.flight is None
