@@ -7,7 +7,7 @@ Usage:
                                     #   (non-editable) into a fresh venv next to PyPI's `mock`,
                                     #   check both import, warm the kernels there, then the
                                     #   whole suite on the installed package: the deterministic
-                                    #   part (-m "not realtime", 4 workers, never rerun), the
+                                    #   part (-m "not realtime", 3 workers, never rerun), the
                                     #   -m realtime set (3 workers, one rerun, reported; it runs
                                     #   the wheel's `cfindi demo`), and the source-tree tests
                                     #   (TREE_TESTS) on the checkout
@@ -181,10 +181,11 @@ def _marker_expr(args: list[str]) -> str | None:
 
 #: xdist workers on this 2-core machine. Both parts mostly wait (lockstep handshakes over UDP,
 #: real-time flights): on 2 workers the whole run used 39 % of the two cores (7:56 user +
-#: 0:53 sys in 11:11). 4 workers run the deterministic part at 179 % CPU (173 s instead of
-#: 326 s, 949 passed); the realtime set stays at 3 so each flight keeps CPU headroom (its
-#: limits allow for busy neighbours; 33 passed in 179 s at 120 % CPU).
-DET_WORKERS, RT_WORKERS = "4", "3"
+#: 0:53 sys in 11:11). 4 workers ran the deterministic part at 179 % CPU (173 s instead of
+#: 326 s), but with the cores saturated two of three fresh-clone runs failed a wall-clock
+#: deadline in it; 3 keeps headroom. The realtime set runs on 3 as well (33 passed in 179 s at
+#: 120 % CPU); its limits allow for busy neighbours.
+DET_WORKERS, RT_WORKERS = "3", "3"
 
 
 def test_commands(args: list[str], py: Path = PY) -> list[list[str]]:

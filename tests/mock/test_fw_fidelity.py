@@ -25,8 +25,10 @@ def _hover(mock_factory, cflib_connect, seed: int = 5):
 
 def _set(m, cf, name: str, value: float) -> None:
     cf.param.set_value(name, value)
+    # a deadline, not a pace: the write lands in well under a second alone; 30 s allows for
+    # a loaded CI host (two fresh-clone runs with 4 workers timed out at the old 5 s)
     assert wait_until(lambda: m.read(lambda v: float(v.params.get(name))) == value
-                      or m.advance(0.001))
+                      or m.advance(0.001), timeout=30.0)
 
 
 def test_g1_p_zero_in_flight_upsets_without_skipping_physics(mock_factory, cflib_connect):

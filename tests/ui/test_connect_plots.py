@@ -33,6 +33,13 @@ def test_connect_stream_plot_and_status(qtbot, window, mock_cf):
                     timeout=4000)
     gyro_plot = win.plots_panel.plots[2]
     qtbot.waitUntil(lambda: gyro_plot.redraws > 3, timeout=2000)
+
+    def gyro_span() -> float:  # seconds of gyro.x the plot shows
+        t = gyro_plot.shown_data("gyro.x")[0]
+        return float(t[-1] - t[0]) if len(t) > 1 else 0.0
+
+    # a curve across 40 % of the plot's width at least (the pixel count below grows with it)
+    qtbot.waitUntil(lambda: gyro_span() >= 0.4 * gyro_plot.window_s, timeout=10000)
     x0, y0, x1, y1 = widget_rect_in(win, gyro_plot.plot)
     img = grab(win, "main_window_connected")[y0:y1, x0:x1].copy()
     img[:110, :200] = 255  # legend swatches

@@ -32,7 +32,10 @@ def test_tune_panel_end_to_end(qtbot, heavy_mock, window, tmp_path):
     connect(qtbot, win, heavy_mock.uri)
     tp = win.panels["TunePanel"]
     win.show_dock("Tune")
-    tp.start(out=tmp_path / "tune", safety={"stale_s": 0.45}, reexcite=0,
+    # stale_s 1.0: the panel's stages are tested here, not the stale-telemetry failsafe (tested
+    # at 0.45 s elsewhere); a whole tune in real time beside other realtime workers saw
+    # 476 ms telemetry gaps in a fresh-clone CI run
+    tp.start(out=tmp_path / "tune", safety={"stale_s": 1.0}, reexcite=0,
              validate_runs=1, ident_flights=1,  # the panel, not the rules (tests/tune)
              validation=SHORT_VALIDATION)
     qtbot.waitUntil(lambda: tp.confirm_btn.isEnabled() or tp.report is not None, timeout=150000)
