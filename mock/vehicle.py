@@ -186,8 +186,15 @@ class Vehicle:
             self.params.entry("stabilizer.controller").value = kind  # fw: no notification
 
     def request_controller(self, value: int) -> None:
+        # fw: the stabilizer loop compares the param with the active controller at its next
+        # iteration, so the last write before it wins
+        if self._apply_controller_param not in self.pending:
+            self.pending.append(self._apply_controller_param)
+
+    def _apply_controller_param(self) -> None:
+        value = int(self.params.get("stabilizer.controller"))
         if value != self.controller_kind:
-            self.pending.append(lambda: self._select_controller(value))
+            self._select_controller(value)
 
     # -- commands from the services ---------------------------------------------------------
     def crtp_setpoint(self, sp: Setpoint) -> None:

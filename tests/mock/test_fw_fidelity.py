@@ -25,10 +25,11 @@ def _hover(mock_factory, cflib_connect, seed: int = 5):
 
 def _set(m, cf, name: str, value: float) -> None:
     cf.param.set_value(name, value)
-    # a deadline, not a pace: the write lands in well under a second alone; 30 s allows for
-    # a loaded CI host (two fresh-clone runs with 4 workers timed out at the old 5 s)
+    # a deadline, not a pace (the write lands in well under a second)
     assert wait_until(lambda: m.read(lambda v: float(v.params.get(name))) == value
-                      or m.advance(0.001), timeout=30.0)
+                      or m.advance(0.001), timeout=10.0)
+    if name == "stabilizer.controller":  # the switch itself runs at the next stabilizer tick
+        assert wait_until(lambda: m.read(lambda v: v.controller_kind) == value or m.advance(0.001))
 
 
 def test_g1_p_zero_in_flight_upsets_without_skipping_physics(mock_factory, cflib_connect):
@@ -65,6 +66,21 @@ def test_filt_cutoff_zero_then_switch_does_not_break_the_loop(mock_factory, cfli
     m.advance(0.2)
     assert m.errors == []
     assert m.read(lambda v: v.k) - k0 == 200
+
+
+def test_two_controller_writes_before_a_tick_the_last_wins(mock_factory, cflib_connect):
+    """1 then 3 written before the stabilizer's next iteration: the firmware compares the param
+    with the active controller there, so INDI stays (was: the queued switch to PID ran and
+    reset the param to 1, and the write of 3 was lost; seen as a hang in loaded CI runs)."""
+    m = mock_factory(speed="stepped", seed=8, controller=3)
+    cf = cflib_connect(m)
+    for v in (1, 3):  # no sim step between them: cflib sends the second after the first's reply
+        cf.param.set_value("stabilizer.controller", v)
+        assert wait_until(lambda: m.read(lambda veh: int(veh.params.get(
+            "stabilizer.controller"))) == v)
+    m.advance(0.002)
+    assert m.read(lambda v: (int(v.params.get("stabilizer.controller")), v.controller_kind)) \
+        == (3, 3)
 
 
 def test_controller_switch_keeps_indi_static_state_and_tick(mock_factory, cflib_connect):
