@@ -68,6 +68,7 @@ def test_bad_budget_is_refused():
             SharedRadio(bad)
 
 
+@pytest.mark.realtime  # two real-time mocks: wall-clock sample rates over a wall-clock budget
 def test_telemetry_over_cflib_is_capped_by_the_shared_radio():
     """Two mocks on one radio, real cflib over UDP: at 1000 exchanges/s each gets its 100 Hz
     state stream; at 120/s shared by both each gets at most ~60 samples/s."""
