@@ -182,9 +182,9 @@ def _marker_expr(args: list[str]) -> str | None:
 #: xdist workers on this 2-core machine. Both parts mostly wait (lockstep handshakes over UDP,
 #: real-time flights): on 2 workers the whole run used 39 % of the two cores (7:56 user +
 #: 0:53 sys in 11:11). 4 workers ran the deterministic part at 179 % CPU (173 s instead of
-#: 326 s), but with the cores saturated two of three fresh-clone runs failed a wall-clock
-#: deadline in it; 3 keeps headroom. The realtime set runs on 3 as well (33 passed in 179 s at
-#: 120 % CPU); its limits allow for busy neighbours.
+#: 326 s) with the cores saturated; 3 keeps headroom for the flights that still pace on wall
+#: time (whole fresh-clone runs 7:06-7:26 on 3, 6:41-6:48 on 4; README). The realtime set runs
+#: on 3 as well (33 passed in 179 s at 120 % CPU); its limits allow for busy neighbours.
 DET_WORKERS, RT_WORKERS = "3", "3"
 
 

@@ -106,8 +106,8 @@ def test_offboard_takeoff_and_land_through_the_buttons(qtbot, window, mock_cf):
     # the host loop kept running, above its late-scheduling failsafe (30 Hz for 1 s) with
     # margin. Its 100 Hz figure is the bench's job (cfindi bench gui/offboard): here the GUI,
     # the in-process mock and the loop share one interpreter beside two other realtime
-    # workers, where fresh-clone CI runs measured 65-67 Hz over the whole flight (about 95 Hz
-    # alone) while the hover error above stayed within 5 cm
+    # workers, where fresh-clone CI runs measured 65-67 Hz over the whole flight while the
+    # hover error above stayed within 5 cm
     assert met.steps > steps_hover and met.rate_hz > 45
     assert mock_cf.read(lambda v: float(v.x[0, 2])) > z0 - 0.05  # on the ground
     t_land = win.ctx.store.t_last
