@@ -26,6 +26,7 @@ from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 from cfindi import lockstep_wire as W
+from cfindi.thread_progress import position as _position, where as _where
 
 _log = logging.getLogger(__name__)
 
@@ -286,31 +287,6 @@ _wall = time.monotonic  #: the settle wait's wall clock (one name: the tests rep
 SETTLE_LOOK_S = 0.1
 #: a participant busy (with progress) this many ``settle_s`` in one settle wait is a timeout
 SETTLE_BUSY_MAX = 10
-
-
-def _position(thread: threading.Thread) -> float | tuple | None:
-    """How far ``thread`` got: its CPU time [s] where the OS tells (Linux, macOS), else its
-    innermost Python frame and instruction (coarser: a tight loop releases the GIL always at
-    the same instruction); None: unknown."""
-    try:
-        return time.clock_gettime(time.pthread_getcpuclockid(thread.ident))
-    except (AttributeError, OSError, TypeError):
-        pass
-    import sys
-
-    frame = sys._current_frames().get(thread.ident)  # noqa: SLF001
-    return None if frame is None else (id(frame), frame.f_code, frame.f_lasti)
-
-
-def _where(thread: threading.Thread) -> str:
-    """Innermost frames of ``thread`` (for the settle-timeout warning)."""
-    import sys
-    import traceback
-
-    frame = sys._current_frames().get(thread.ident)  # noqa: SLF001 - diagnostics only
-    if frame is None:
-        return ""
-    return "\n" + "".join(traceback.format_stack(frame, limit=4))
 
 
 class _Driver:

@@ -107,3 +107,13 @@ class Sensed:
         self.pos, self.vel, self.quat = self.pos2[0], self.vel2[0], self.quat2[0]
         self.gyro, self.acc = self.gyro2[0], self.acc2[0]
         self.vbat = 4.2
+
+
+def small_rotation(quat: np.ndarray, err: np.ndarray) -> np.ndarray:
+    """``quat`` (qx, qy, qz, qw) times the small rotation ``err`` [rad] (q * [err/2, 1]),
+    normalised: the attitude estimate's error."""
+    qx, qy, qz, qw = quat
+    hx, hy, hz = 0.5 * err[0], 0.5 * err[1], 0.5 * err[2]
+    q = np.array([qw * hx + qx + qy * hz - qz * hy, qw * hy - qx * hz + qy + qz * hx,
+                  qw * hz + qx * hy - qy * hx + qz, qw - qx * hx - qy * hy - qz * hz])
+    return q / math.sqrt(float(q @ q))

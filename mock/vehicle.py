@@ -31,7 +31,7 @@ from cfindi.mock.clock import SIM_DT
 from cfindi.mock.faults import Faults
 from cfindi.mock.ctrl_adapters import indi_log_vars, indi_params, make_controller
 from cfindi.mock.hlcommander import HighLevelCommander
-from cfindi.mock.imu import EstimateNoise, Lpf2p, Sensed, WhiteNoise
+from cfindi.mock.imu import EstimateNoise, Lpf2p, Sensed, WhiteNoise, small_rotation
 from cfindi.mock.setpoint import (
     ABS, PRIORITY_CRTP, PRIORITY_DISABLE, PRIORITY_HIGHLEVEL, VELOCITY, Commander,
     Setpoint,
@@ -186,8 +186,7 @@ class Vehicle:
             self.params.entry("stabilizer.controller").value = kind  # fw: no notification
 
     def request_controller(self, value: int) -> None:
-        # fw: the stabilizer loop compares the param with the active controller at its next
-        # iteration, so the last write before it wins
+        # fw: the next stabilizer iteration compares the param with the active controller
         if self._apply_controller_param not in self.pending:
             self.pending.append(self._apply_controller_param)
 
@@ -394,11 +393,7 @@ class Vehicle:
         e = self.est_noise.step()
         s.pos[:] = x[0:3] + e[0:3]
         s.vel[:] = x[3:6] + e[3:6]
-        qx, qy, qz, qw = x[6:10]
-        hx, hy, hz = 0.5 * e[6], 0.5 * e[7], 0.5 * e[8]  # q * [h, 1] (small rotation)
-        q = np.array([qw * hx + qx + qy * hz - qz * hy, qw * hy - qx * hz + qy + qz * hx,
-                      qw * hz + qx * hy - qy * hx + qz, qw - qx * hx - qy * hy - qz * hz])
-        s.quat[:] = q / math.sqrt(float(q @ q))
+        s.quat[:] = small_rotation(x[6:10], e[6:9])
         s.vbat = self.battery.v_sensed
         self.sf = sf
 
