@@ -102,6 +102,9 @@ def test_wind_and_gust_push_the_vehicle(mock_factory, cflib_connect):
     cf.param.set_value("sim.gustY", 4.0)
     cf.param.set_value("sim.gustDur", 1.0)
     cf.param.set_value("sim.gustGo", 1)
+    # cflib queues the writes on its param thread: the stepped clock must not run before the
+    # gust has started on board (the three writes arrive in order, gustGo last)
+    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("sim.gustGo")) == 1)
     t = _stream(m, send, 0.5)
     assert t["vy"] > 0.05  # pushed toward +y (firmware world) by the gust
     t = _stream(m, send, 4.0)
@@ -116,6 +119,7 @@ def test_console_text_is_ascii(mock_factory, cflib_connect):
     text: list[str] = []
     cf.console.receivedChar.add_callback(text.append)
     cf.param.set_value("stabilizer.stop", 1)
+    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("stabilizer.stop")) == 1)
     m.advance(0.2)
     assert wait_until(lambda: "LOCKED" in "".join(text))
 
