@@ -41,6 +41,14 @@ def _tup(p: np.ndarray) -> tuple[float, float, float]:
     return (float(p[0]), float(p[1]), float(p[2]))
 
 
+def _say_if_slowed(f: Flight, step: Step, actual: float, asked: float) -> None:
+    """Tell the operator when the reference ramp was stretched to the safety ``speed_max``."""
+    if actual > asked + 1e-9:
+        f.say(f"step {step.index + 1} ({step.type}): ramp slowed to {actual:.2f} s "
+              f"(asked {asked:g} s): the reference moves at most speed_max = "
+              f"{f.reference.speed_max:g} m/s")
+
+
 def step_arm(f: Flight, step: Step) -> list[Window]:
     f.vehicle.arm()
     f.say("armed (supervisor)")
@@ -54,9 +62,10 @@ def step_takeoff(f: Flight, step: Step) -> list[Window]:
     now = f.clock()
     f.reference.hold(_tup(p0), now=now)
     f.ctrl.ground_idle = False
-    f.reference.ramp_to(target, step.duration, now)
+    dur = f.reference.ramp_to(target, step.duration, now)
+    _say_if_slowed(f, step, dur, step.duration)
     f.airborne = True
-    f.wait(step.duration + step.hold)
+    f.wait(max(step.duration, dur) + step.hold)
     return [Window(now, f.clock(), target, f"takeoff to {step.height:g} m")]
 
 
@@ -70,8 +79,9 @@ def step_hover(f: Flight, step: Step) -> list[Window]:
 
 def step_goto(f: Flight, step: Step) -> list[Window]:
     now = f.clock()
-    f.reference.ramp_to(step.pos_ned, step.ramp, now, yaw=step.yaw)
-    f.wait(step.duration)
+    dur = f.reference.ramp_to(step.pos_ned, step.ramp, now, yaw=step.yaw)
+    _say_if_slowed(f, step, dur, step.ramp)
+    f.wait(max(step.duration, dur))
     return [Window(now, f.clock(), step.pos_ned, f"go to {list(step.pos_ned)}")]
 
 

@@ -92,6 +92,8 @@ class ControlLoop:
                                      outer=None if setup is None else setup.outer,
                                      thrust_map=None if setup is None else setup.thrust_map,
                                      safety=safety, rate_hz=rate_hz, clock=self.clock)
+        # ramps never move the reference faster than the fence's design speed
+        self.reference.speed_max = self.ctrl.safety_cfg.speed_max
         self.ctrl.ground_idle = True
 
     def start(self, timeout: float = 2.0) -> None:

@@ -58,5 +58,5 @@ def begin_landing(reference: ReferenceTrack, ground_z: float, duration: float, n
     ``duration`` [s] from ``now`` [s]; the returned :class:`Landing` tells when it is done."""
     p = reference.target()
     ground = (float(p[0]), float(p[1]), float(ground_z))
-    reference.ramp_to(ground, duration, now)
+    duration = reference.ramp_to(ground, duration, now)  # at most the reference's speed_max
     return Landing(pos, ground_z, now + duration, ctrl, ground)

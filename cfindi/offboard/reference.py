@@ -28,12 +28,22 @@ class _Segment:
 
 
 class ReferenceTrack:
-    """Piecewise reference: a held point, a linear ramp, or a step, plus an optional excitation."""
+    """Piecewise reference: a held point, a linear ramp, or a step, plus an optional excitation.
 
-    def __init__(self, pos: Vec3 = (0.0, 0.0, 0.0), yaw: float = 0.0) -> None:
+    ``speed_max`` [m/s]: no ramp moves the reference faster (a shorter ramp is stretched to
+    ``distance / speed_max``, see :meth:`ramp_to`); the flight loop sets it to the safety
+    config's ``speed_max``, the approach speed its predictive geofence is designed for. Steps
+    (duration 0) are jumps: their speed is the controller's (the fence predicts their stop).
+    """
+
+    def __init__(self, pos: Vec3 = (0.0, 0.0, 0.0), yaw: float = 0.0,
+                 speed_max: float = math.inf) -> None:
+        if not speed_max > 0:
+            raise ValueError(f"speed_max must be > 0 m/s, got {speed_max!r}")
         p = np.asarray(pos, float)
         self._lock = threading.Lock()
         self._seg = _Segment(0.0, p, p, 0.0, float(yaw))
+        self.speed_max = float(speed_max)
 
     def at(self, now: float) -> tuple[NDArray[np.float64], float]:
         """Reference position (3,) [m NED] and yaw [rad] at ``now`` [s]."""
@@ -58,12 +68,19 @@ class ReferenceTrack:
     def step_to(self, pos: Vec3, now: float, yaw: float | None = None) -> None:
         self.ramp_to(pos, 0.0, now, yaw)
 
-    def ramp_to(self, pos: Vec3, duration: float, now: float, yaw: float | None = None) -> None:
-        """Move linearly from the current reference to ``pos`` in ``duration`` [s] (0 = step)."""
+    def ramp_to(self, pos: Vec3, duration: float, now: float, yaw: float | None = None) -> float:
+        """Move linearly from the current reference to ``pos`` in ``duration`` [s] (0 = step).
+
+        Returns the ramp's actual duration [s]: ``duration``, or ``distance / speed_max`` when
+        the asked ramp would be faster than :attr:`speed_max` (a step stays a step)."""
+        target = np.asarray(pos, float)
         with self._lock:
             cur, cyaw = self.at(now)
-            self._seg = _Segment(now, cur, np.asarray(pos, float), max(0.0, float(duration)),
-                                 cyaw if yaw is None else float(yaw))
+            dur = max(0.0, float(duration))
+            if dur > 0.0:
+                dur = max(dur, float(np.linalg.norm(target - cur)) / self.speed_max)
+            self._seg = _Segment(now, cur, target, dur, cyaw if yaw is None else float(yaw))
+        return dur
 
     def excite(self, axis: int, kind: str, amplitude: float, duration: float, now: float,
                f0: float = 0.2, f1: float = 2.0) -> None:

@@ -53,7 +53,7 @@ class MotionCommands:
             ctrl.reset_metrics()
         target = np.array([p0[0], p0[1], self.ground_z - height])
         ctrl.ground_idle = False
-        ref.ramp_to(tuple(target), duration, now)
+        duration = ref.ramp_to(tuple(target), duration, now)  # at most speed_max
         self.airborne = True
         self._set_state("takeoff", f"take-off to {height:g} m in {duration:g} s")
         self._pending = (cmd, self._arrival(target, now + duration), self._hovering)
@@ -66,7 +66,7 @@ class MotionCommands:
                  duration: float) -> None:
         self._need_airborne()
         now = self.clock()
-        self.loop.reference.ramp_to(tuple(target), duration, now, yaw=yaw)
+        duration = self.loop.reference.ramp_to(tuple(target), duration, now, yaw=yaw)
         self._set_state("moving", f"go to {target.round(3).tolist()} m NED in {duration:g} s")
         self._pending = (cmd, self._arrival(target, now + duration), self._hovering)
 

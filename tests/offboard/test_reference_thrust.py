@@ -51,3 +51,21 @@ def test_identification_k_cmd_file(tmp_path):
         load_thrust_map(bad, mass=0.03)
     with pytest.raises(ConfigError):
         ThrustMap(float("nan"), "x")
+
+
+def test_a_ramp_faster_than_speed_max_is_stretched_and_a_step_stays_a_step():
+    r = ReferenceTrack((0.0, 0.0, -0.5), speed_max=1.0)
+    # 1.2 m in 0.4 s asked (3 m/s): the reference takes 1.2 s instead
+    assert r.ramp_to((1.2, 0.0, -0.5), 0.4, now=0.0) == pytest.approx(1.2)
+    ts = np.arange(0.0, 1.5, 0.01)
+    x = np.array([r.at(t)[0][0] for t in ts])
+    assert np.max(np.diff(x) / 0.01) == pytest.approx(1.0, rel=1e-9)
+    assert r.at(1.2)[0][0] == pytest.approx(1.2) and r.at(0.6)[0][0] == pytest.approx(0.6)
+    # a ramp already slower than speed_max is unchanged; a step is still a jump
+    assert r.ramp_to((1.2, 0.5, -0.5), 2.0, now=2.0) == 2.0
+    assert r.at(3.0)[0][1] == pytest.approx(0.25)
+    assert r.ramp_to((0.0, 0.0, -0.5), 0.0, now=5.0) == 0.0 and r.at(5.0)[0][0] == 0.0
+    with pytest.raises(ValueError, match="speed_max"):
+        ReferenceTrack(speed_max=0.0)
+    with pytest.raises(ValueError, match="speed_max"):
+        ReferenceTrack(speed_max=float("nan"))
