@@ -69,6 +69,7 @@ G1 = ("ctrlINDI.g1_p", "ctrlINDI.g1_q", "ctrlINDI.g1_r")  #: rad/s^2 per motor u
 G2 = "ctrlINDI.g2"                              #: rad/s^2 per unit change per 2 ms step
 ACT_DYN = ("ctrlINDI.act_dyn_p", "ctrlINDI.act_dyn_q", "ctrlINDI.act_dyn_r")  #: α at 500 Hz
 FILT_CUTOFF = "ctrlINDI.filt_cutoff"            #: Hz (p, q)
+FILT_CUTOFF_R = "ctrlINDI.filt_cutoff_r"        #: Hz (r)
 K_THR_KEY = "K_thr"   #: compile-time constant (not a parameter): key in [not_uploadable]
 
 # ---- simulator-only columns (cfindi.sim.export) --------------------------------------------

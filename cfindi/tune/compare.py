@@ -16,6 +16,9 @@ ABS_TOL = {"max_error": 0.012, "settle": 0.005, "settles": 0.005, "overshoot": 0
            "max_deviation": 0.005, "ang.": 0.0}  # ang.: no floor, 10 % + the scatter
 #: the inner-loop criterion's name prefix (one per axis: roll p, pitch q, yaw r)
 TRACK = "inner: ang. accel. tracking rms"
+#: the inner-loop criterion judged by the verdict (:func:`model_following_figures`)
+FOLLOW = "inner: model-following rms"
+TS_INDI = 0.002   #: [s] the firmware INDI's period (500 Hz)
 
 
 def tracking_figures(log_path: str) -> dict[str, float]:
@@ -48,6 +51,65 @@ def tracking_figures(log_path: str) -> dict[str, float]:
             return {}
         err = a[:k][sel] - b[:k][sel]
         out[f"{TRACK} {axis}"] = float(np.sqrt(np.mean(err ** 2)))
+    return out
+
+
+def _window(log):
+    ev = [e for e in log.events() if e.get("kind") == "step"]
+    t0 = next((e["t"] for e in ev if "takeoff" not in e["title"] and "arm" not in e["title"]),
+              None)
+    return t0, next((e["t"] for e in ev if "land" in e["title"]), None)
+
+
+def model_reference(t: np.ndarray, nu: np.ndarray, alpha: float, cutoff_hz: float) -> np.ndarray:
+    """What the INDI's own model says Ω̇_f should be for the logged ν [rad/s²] at the log's
+    instants ``t`` [s]: H(z)·A(z)·ν at 500 Hz (A = α/(z + α − 1) the actuator model of
+    ``act_dyn``, H the firmware's 2nd-order Butterworth of ``filt_cutoff`` [Hz]); ν linearly
+    interpolated onto the 500 Hz grid. With G1, G2 and T right the firmware's inversion cancels
+    (firmware-indi.md 1.2: (g1 + g2(1 − z⁻¹))(u_c − u_f) = ν − Ω̇_f with Ω̇_f = (G1 + G2'(1 − z⁻¹))u_f
+    gives Ω̇ = A·ν), so Ω̇_f − H·A·ν is what the parameters' errors leave (docs/tune.md)."""
+    from scipy.signal import lfilter
+
+    from cfindi.control.filters import butterworth2_fw_coeffs
+
+    tf = np.arange(t[0], t[-1] + 1e-9, TS_INDI)
+    x = np.interp(tf, t, nu)
+    c = butterworth2_fw_coeffs(cutoff_hz, TS_INDI)
+    ref = lfilter(c[:3], [1.0, c[3], c[4]], lfilter([0.0, alpha], [1.0, alpha - 1.0], x))
+    return np.interp(t, tf, ref)
+
+
+def model_following_figures(log_path: str, alpha: dict[str, float],
+                            cutoff_hz: dict[str, float]) -> dict[str, float]:
+    """The inner loop's judged criterion: per axis the rms [rad/s²] of Ω̇_f − H·A·ν
+    (:func:`model_reference`, with the flight's own onboard ``alpha`` and ``cutoff_hz`` per
+    axis "p", "q", "r") from the first step after the take-off to the landing. Smallest at the
+    plant's true G1, G2 and T; ν − Ω̇_f is not (it drops with a too small g2, g1 or α: the
+    loop gets faster than its model; docs/tune.md "What the firmware's g2 is"). Empty when the
+    log lacks the variables."""
+    from cfindi.fw import ident_names as FN
+    from cfindi.logs import read_log
+
+    log = read_log(log_path)
+    t0, t1 = _window(log)
+    out: dict[str, float] = {}
+    if t0 is None or t1 is None:
+        return out
+    for axis, nu, wd in zip("pqr", FN.NU, FN.RATE_D):
+        try:
+            t, a = log.series(nu)
+            tb, b = log.series(wd)
+        except (KeyError, ValueError):
+            return {}
+        k = min(len(t), len(tb))
+        t, a, b = t[:k], a[:k], b[:k]
+        ok = np.isfinite(a) & np.isfinite(b)
+        t, a, b = t[ok], a[ok], b[ok]
+        sel = (t >= t0) & (t < t1)
+        if sel.sum() < 20:
+            return {}
+        ref = model_reference(t, a, alpha[axis], cutoff_hz[axis])
+        out[f"{FOLLOW} {axis}"] = float(np.sqrt(np.mean((b[sel] - ref[sel]) ** 2)))
     return out
 
 

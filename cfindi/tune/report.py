@@ -97,7 +97,8 @@ class TuneReport:
                 L.append(f"| {r['criterion']} | {r['before']:.4g}{sd(r.get('before_sd'))} | "
                          f"{r['after']:.4g}{sd(r.get('after_sd'))} | "
                          f"{r.get('n_before', 1)}/{r.get('n_after', 1)} | "
-                         f"{_f(r.get('threshold', float('nan')))} | {r['change']} |")
+                         f"{_f(r.get('threshold', float('nan')))} | {r['change']}"
+                         f"{'' if r.get('judged', True) else ' (not judged)'} |")
         dist = self.stages.get("report", {}).get("data", {}).get("disturbance", {})
         for when, d in dist.items():
             for e in d.get("events", []):

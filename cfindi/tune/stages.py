@@ -15,6 +15,7 @@ from cfindi.tune.usd import deck_present
 
 
 TUNED = (*FN.G1, FN.G2, *FN.ACT_DYN)
+FW_CUTOFF_HZ = 8.0   #: firmware default of both cut-offs (firmware-indi.md 1.4), if unreadable
 
 
 def _read_vbat(v, timeout: float = 3.0) -> float:
@@ -62,8 +63,9 @@ def stage_preflight(run: TuneRun) -> dict:
     run.say("preflight", f"battery {vbat:.2f} V, controller {v.params.get(N.CONTROLLER)}, "
                          f"{'mock (sim.* present)' if is_mock else 'real vehicle'}, "
                          f"µSD deck {'yes' if usd_deck else 'no'}")
+    filters = {n: float(v.params.get(n)) for n in (FN.FILT_CUTOFF, FN.FILT_CUTOFF_R) if n in ptoc}
     return {"vbat": vbat, "current": current, "mock": is_mock, "usd_deck": usd_deck,
-            "controller": int(v.params.get(N.CONTROLLER))}
+            "controller": int(v.params.get(N.CONTROLLER)), "filters": filters}
 
 
 # -- 2 baseline / 3 identify -----------------------------------------------------------------
@@ -220,31 +222,51 @@ def stage_validate(run: TuneRun) -> dict:
                     thrust_map=None if tm is None else Path(tm))
 
 
-def _tracking(flight: dict, figures) -> dict:
+def _tracking(flight: dict, figures, *args) -> dict:
     try:
-        return figures(flight["log"]) if flight.get("log") else {}
+        return figures(flight["log"], *args) if flight.get("log") else {}
     except Exception:  # noqa: BLE001 - an unreadable log leaves the position criteria
         return {}
 
 
+def _inner_model(run: TuneRun, tuned: bool) -> tuple[dict[str, float], dict[str, float]]:
+    """Per axis the onboard α (act_dyn) and the filter cut-off [Hz] of one side's flights."""
+    pre = run.data("preflight")
+    cur = dict(pre["current"])
+    if tuned:
+        cur.update(run.data("apply").get("updates", {}))
+    cut = pre.get("filters", {})
+    return ({a: float(cur[n]) for a, n in zip("pqr", FN.ACT_DYN)},
+            {a: float(cut.get(n, FW_CUTOFF_HZ)) for a, n in zip("pqr", (FN.FILT_CUTOFF,) * 2
+                                                                 + (FN.FILT_CUTOFF_R,))})
+
+
 def stage_report(run: TuneRun) -> dict:
-    """Before/after comparison, disturbance recovery measured vs predicted, the verdict."""
-    from cfindi.tune.compare import compare_runs, disturbance_figures, tracking_figures
+    """Before/after comparison, disturbance recovery measured vs predicted, the verdict. The
+    judged criteria: the mission's, and per axis the inner loop's model-following error; the
+    ν − Ω̇_f tracking rms is reported, not judged (it drops when G1, G2 or T are too small)."""
+    from cfindi.tune.compare import (compare_runs, disturbance_figures,
+                                     model_following_figures, tracking_figures)
 
     v = run.data("validate")
     base = run.data("baseline")
     if v.get("skipped"):
         return {"verdict": "unchanged", "rows": []}
     rb, ra = base.get("runs", [base]), v.get("runs", [v])
+    mb, ma = _inner_model(run, False), _inner_model(run, True)
     rows = compare_runs([r["report"] for r in rb], [r["report"] for r in ra],
+                        [_tracking(r, model_following_figures, *mb) for r in rb],
+                        [_tracking(r, model_following_figures, *ma) for r in ra])
+    info = compare_runs([{}] * len(rb), [{}] * len(ra),
                         [_tracking(r, tracking_figures) for r in rb],
                         [_tracking(r, tracking_figures) for r in ra])
+    rows = [{**r, "judged": True} for r in rows] + [{**r, "judged": False} for r in info]
     est = run.data("estimate")["estimates"]
     mass = run.opts.vehicle_mass
     dist = {"before": disturbance_figures(base["log"], est, mass, tuned=False),
             "after": disturbance_figures(v["log"], est, mass, tuned=True)}
-    worse = [r for r in rows if r["change"] == "worse"]
-    better = [r for r in rows if r["change"] == "better"]
+    worse = [r for r in rows if r["judged"] and r["change"] == "worse"]
+    better = [r for r in rows if r["judged"] and r["change"] == "better"]
     verdict = "better" if better and not worse else ("worse" if worse else "no better")
     if verdict != "better" and not run.opts.keep:
         restore_previous(run)

@@ -13,6 +13,7 @@ import pytest
 from cfindi.fw import ident_names as FN
 from cfindi.params import load_vehicle
 from cfindi.tune import TuneOptions, TuneRun
+from cfindi.tune.compare import FOLLOW, TRACK
 from cfindi.mock import MockCrazyflie
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -75,8 +76,11 @@ def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
               f"{r['change']}")
     assert all(r["n_before"] == r["n_after"] == RUNS for r in rows)
     assert rows and {r["change"] for r in rows} <= {"better", "same", "worse"}
-    worse = any(r["change"] == "worse" for r in rows)
-    better = any(r["change"] == "better" for r in rows)
+    judged = [r for r in rows if r["judged"]]
+    assert {r["criterion"] for r in judged} >= {f"{FOLLOW} {a}" for a in "pqr"}
+    assert not {r["criterion"] for r in judged} & {f"{TRACK} {a}" for a in "pqr"}
+    worse = any(r["change"] == "worse" for r in judged)
+    better = any(r["change"] == "better" for r in judged)
     assert rep.verdict == ("better" if better and not worse else ("worse" if worse else "no better"))
     assert rep.exit_code == (0 if rep.verdict == "better" else 1)
     apply = rep.stages["apply"]["data"]
@@ -167,8 +171,11 @@ def test_offboard_tune_flies_offboard_with_the_identified_thrust_map(heavy_onboa
         assert mrep["status"] == "completed" and mrep["mode"] == "offboard", sub
     rows = rep.comparison
     assert rows and all(r["n_before"] == r["n_after"] == 1 for r in rows)
-    worse = any(r["change"] == "worse" for r in rows)
-    better = any(r["change"] == "better" for r in rows)
+    judged = [r for r in rows if r["judged"]]
+    assert {r["criterion"] for r in judged} >= {f"{FOLLOW} {a}" for a in "pqr"}
+    assert not {r["criterion"] for r in judged} & {f"{TRACK} {a}" for a in "pqr"}
+    worse = any(r["change"] == "worse" for r in judged)
+    better = any(r["change"] == "better" for r in judged)
     assert rep.verdict == ("better" if better and not worse else ("worse" if worse else "no better"))
 
 
