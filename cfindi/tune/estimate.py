@@ -32,6 +32,13 @@ ACC_LPF_HZ = 30.0
 #: gyro low-pass (80 Hz, 2nd order) modelled for firmware-written (µSD) logs, whose rates are
 #: the filtered ones at 500 Hz (the 100 Hz radio log samples too slowly for it to matter)
 GYRO_LPF_HZ = 80.0
+#: low-frequency group delay [s] of that filter (2ζ/ω_c, ζ = 1/√2): 2.81 ms
+GYRO_LPF_DELAY_S = math.sqrt(2.0) / (2.0 * math.pi * GYRO_LPF_HZ)
+#: the actuator model in the firmware's form (what act_dyn_* get): the rotors' τ plus the gyro
+#: filter's delay. The firmware's u_f = H·A·u has no delay term while its Ω̇_f passes the 80 Hz
+#: filter; the first-order lag with the same mean delay as rotor lag + filter is τ + 2ζ/ω_c
+#: (docs/tune.md "act_dyn in the firmware's form")
+ACT_TAU = "act_dyn_tau"
 
 
 @dataclass
@@ -162,7 +169,18 @@ def estimate_all(log_paths: list[str | Path], current: dict[str, float]) -> dict
         tau, eff, kc = (_usd if log.kind == "usdlog" else _radio)(log, dict(current))
         for est in (tau, *eff.values(), kc):
             per.setdefault(est.name, []).append(est)
-    return {n: _combine(v) for n, v in per.items()}
+    out = {n: _combine(v) for n, v in per.items()}
+    if "tau" in out:
+        out[ACT_TAU] = act_dyn_estimate(out["tau"])
+    return out
+
+
+def act_dyn_estimate(tau: Estimate) -> Estimate:
+    """The actuator model in the firmware's form (:data:`ACT_TAU`, [s]) from the rotors' τ:
+    τ + :data:`GYRO_LPF_DELAY_S`, same interval and status, against the same current value."""
+    return Estimate(ACT_TAU, tau.value + GYRO_LPF_DELAY_S, tau.ci95, tau.status, tau.current,
+                    f"rotor τ + {GYRO_LPF_DELAY_S * 1e3:.2f} ms gyro-filter delay (the "
+                    f"firmware form's actuator model, uploaded as act_dyn)")
 
 
 def _combine(ests: list[Estimate]) -> Estimate:
@@ -191,14 +209,15 @@ def _combine(ests: list[Estimate]) -> Estimate:
 
 
 def fw_updates(est: dict[str, Estimate]) -> dict[str, float]:
-    """Firmware parameter values to upload (only significant, identifiable estimates)."""
+    """Firmware parameter values to upload (only significant, identifiable estimates); act_dyn
+    from the rotors' τ in the firmware's form (:func:`act_dyn_estimate`)."""
     from cfindi.ident.signals import alpha_from_tau
 
     up: dict[str, float] = {}
     for n in (*FN.G1, FN.G2):
         if n in est and est[n].significant:
             up[n] = est[n].value
-    t = est.get("tau")
+    t = act_dyn_estimate(est["tau"]) if "tau" in est else None
     if t is not None and t.significant:
         for n in FN.ACT_DYN:
             up[n] = float(alpha_from_tau(t.value))

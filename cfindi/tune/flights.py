@@ -77,7 +77,8 @@ class _HeldClock:
 def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale: float = 1.0,
              mode: str | None = None):
     """The mission of ``path`` in the tune's mode, safety overrides applied, disturbance steps
-    dropped off the mock, excitation scaled by ``scale`` (re-excitation: within the limits)."""
+    dropped off the mock, heading steps (``goto`` with ``yaw``) dropped in offboard mode,
+    excitation scaled by ``scale`` (re-excitation: within the limits)."""
     from cfindi import tomlio
     from cfindi.mission.spec import mission_from_dict
 
@@ -92,6 +93,8 @@ def _mission(run: TuneRun, path: Path, *, thrust_map: Path | None = None, scale:
         s = dict(s)
         if s["type"] == "disturb" and not run.data("preflight").get("mock", False):
             continue
+        if s["type"] == "goto" and "yaw" in s and head["mode"] == "offboard":
+            continue   # heading steps: the firmware INDI ignores the yaw of attitude setpoints
         if scale != 1.0 and s["type"] == "excite":
             s["duration"] = float(s["duration"]) * scale
         if scale != 1.0 and s["type"] == "thrust_steps":

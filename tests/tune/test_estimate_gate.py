@@ -7,7 +7,7 @@ import pytest
 
 from cfindi.fw import ident_names as FN
 from cfindi.tune.compare import compare
-from cfindi.tune.estimate import Estimate, _gate, fw_updates
+from cfindi.tune.estimate import Estimate, _gate, act_dyn_estimate, fw_updates
 
 
 def test_interval_containing_current_is_not_significant():
@@ -25,10 +25,17 @@ def test_wide_and_unidentifiable_keep_current():
     assert fw_updates({"tau": un, FN.G1[0]: wide}) == {}
 
 
-def test_tau_becomes_act_dyn_alpha():
+def test_tau_becomes_act_dyn_alpha_in_the_firmware_form():
+    """act_dyn = α of the rotors' τ plus the 80 Hz gyro filter's group delay √2/(2π·80 Hz)
+    = 2.81 ms (the firmware's actuator model has no delay term; docs/tune.md)."""
     up = fw_updates({"tau": _gate("tau", 0.045, 0.002, current=0.0625)})
     assert set(up) == set(FN.ACT_DYN)
-    assert math.isclose(up[FN.ACT_DYN[0]], 1 - math.exp(-0.002 / 0.045), rel_tol=1e-3)
+    assert math.isclose(up[FN.ACT_DYN[0]], 1 - math.exp(-0.002 / 0.04781), rel_tol=1e-3)
+    # significance is judged in that form: 45 ms ± 0.5 ms against a current 47.5 ms is
+    # significant for the rotors, not for act_dyn (47.81 ms ± 0.5 ms contains 47.5 ms)
+    t = _gate("tau", 0.045, 0.0005, current=0.0475)
+    assert t.significant and not act_dyn_estimate(t).significant
+    assert fw_updates({"tau": t}) == {}
 
 
 def _rep(settle, dev):
