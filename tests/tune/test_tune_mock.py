@@ -64,9 +64,10 @@ def heavy_onboard(tmp_path_factory):
 @pytest.mark.slow  # one lockstep tune shared by the heavy_* tests
 def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
     """The verdict follows the before/after rows, the exit code the verdict, and the vehicle
-    is left with the uploaded set if better, else with the previous one (restored). Whether the
-    validation improves is not asserted: with 3 flights a side every criterion came out "same"
-    in both modes (the means differ by less than the flights' scatter; docs/tune.md)."""
+    is left with the uploaded set if better, else with the previous one (restored). The heavy
+    preset's most mistuned axis is yaw (firmware g2 4.35e-5 against the plant's 0.0128): its
+    model-following error must improve significantly (docs/tune.md: 1.289 -> 0.472 rad/s² with
+    3 flights a side), nothing may get worse, so the verdict is "better" and the exit code 0."""
     rep, out, _, onboard = heavy_onboard
     assert rep.status == "completed", rep.reason
     rows = rep.comparison
@@ -83,6 +84,10 @@ def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
     better = any(r["change"] == "better" for r in judged)
     assert rep.verdict == ("better" if better and not worse else ("worse" if worse else "no better"))
     assert rep.exit_code == (0 if rep.verdict == "better" else 1)
+    yaw = next(r for r in judged if r["criterion"] == f"{FOLLOW} r")
+    assert yaw["change"] == "better" and yaw["after"] < 0.6 * yaw["before"], yaw
+    assert not worse, [r for r in judged if r["change"] == "worse"]
+    assert rep.verdict == "better" and rep.exit_code == 0
     apply = rep.stages["apply"]["data"]
     assert apply["uploaded"]
     state = json.loads((out / "tune_state.json").read_text())
