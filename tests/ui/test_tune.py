@@ -40,9 +40,9 @@ def test_tune_panel_end_to_end(qtbot, heavy_mock, window, tmp_path):
              validation=SHORT_VALIDATION)
     qtbot.waitUntil(lambda: tp.confirm_btn.isEnabled() or tp.report is not None, timeout=150000)
     assert tp.report is None, tp.verdict_lbl.text()
-    assert tp.diff.rowCount() == 6
-    names = [tp.diff.item(i, 0).text() for i in range(6)]
-    assert "ctrlINDI.g1_p" in names and "tau" in names
+    assert tp.diff.rowCount() == 7          # tau, act_dyn_tau, g1_p/q/r, g2, K_cmd
+    names = [tp.diff.item(i, 0).text() for i in range(7)]
+    assert "ctrlINDI.g1_p" in names and "tau" in names and "act_dyn_tau" in names
     assert tp.progress.value() == 4          # preflight .. estimate done
     qtbot.mouseClick(tp.confirm_btn, LEFT)
     qtbot.waitUntil(lambda: tp.report is not None, timeout=120000)

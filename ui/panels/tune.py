@@ -189,8 +189,9 @@ class TunePanel(QtWidgets.QWidget):
         rows = rep.comparison
         self.table.setRowCount(len(rows))
         for i, r in enumerate(rows):
+            change = r["change"] + ("" if r.get("judged", True) else " (not judged)")
             for j, text in enumerate((r["criterion"], f"{r['before']:.4g}", f"{r['after']:.4g}",
-                                      r["change"])):
+                                      change)):
                 self.table.setItem(i, j, QtWidgets.QTableWidgetItem(text))
         self.verdict_lbl.setText(f"tune {rep.status}: {rep.verdict} (exit {rep.exit_code})"
                                  + (f" - {rep.reason}" if rep.reason else ""))
