@@ -24,6 +24,7 @@ from cfindi.fw import ident_names as FN  # noqa: E402
 from cfindi.mission import MissionRunner, mission_from_dict  # noqa: E402
 from cfindi.mock import MockCrazyflie  # noqa: E402
 from cfindi.params import load_vehicle  # noqa: E402
+from cfindi.tune.compare import FOLLOW, model_following_figures  # noqa: E402
 
 logging.getLogger("cflib").setLevel(logging.CRITICAL)
 TS = 0.002
@@ -40,7 +41,7 @@ def mission(params: Path, yaw_steps: int) -> dict:
     steps += [{"type": "land", "duration": 1.2}]
     return {"mission": {"name": "g2_sweep", "mode": "onboard", "params": str(params),
                         "safety": {"stale_s": 0.45},
-                        "log": ["stateEstimate.yaw", *FN.NU, *FN.RATE_D]},
+                        "log": [FN.RPY[2], *FN.NU, *FN.RATE_D]},
             "steps": steps}
 
 
@@ -58,6 +59,7 @@ def step_metrics(t, yaw, t0, y0, y1) -> dict:
 
 
 def fly(g2: float, seed: int, out: Path, base: dict, yaw_steps: int) -> dict:
+    """One flight with ``g2`` and the other parameters ``base``: its yaw figures."""
     out.mkdir(parents=True, exist_ok=True)
     pf = out / "params.toml"
     pf.write_text("".join(f'"{k}" = {v!r}\n' for k, v in {**base, FN.G2: g2}.items()))
@@ -69,29 +71,27 @@ def fly(g2: float, seed: int, out: Path, base: dict, yaw_steps: int) -> dict:
     finally:
         clk.detach()
         m.stop()
-    assert rep.status == "completed", rep.reason
+    if rep.status != "completed":
+        raise SystemExit(f"{out}: flight {rep.status}: {rep.reason}")
     with open(rep.log) as f:
         rows = list(csv.DictReader(f))
     col = lambda n: np.array([float(r[n]) if r.get(n) not in (None, "") else math.nan
                               for r in rows])
-    t, nu, wd = col("time"), col("ctrlINDI.ang_accel_ref_r"), col("ctrlINDI.rate_d[2]")
-    yaw = -np.radians(col("stateEstimate.yaw"))          # firmware ENU degrees -> NED rad
+    t, nu, wd = col("time"), col(FN.NU[2]), col(FN.RATE_D[2])
+    yaw = -np.radians(col(FN.RPY[2]))          # firmware ENU degrees -> NED rad
     gotos = [s for s in rep.to_dict()["steps"] if s["type"] == "goto"]
     targets = [YAW_STEP, 0.0, -YAW_STEP, 0.0][:yaw_steps]
     sel = (t >= gotos[0]["t_start"] - 1.0) & (t <= gotos[-1]["t_end"]) & np.isfinite(nu + wd)
     res = {"g2": g2, "seed": seed, "rms_r": float(np.sqrt(np.mean((nu[sel] - wd[sel]) ** 2))),
            "steps": []}
-    from cfindi.tune.compare import model_following_figures
     alpha = base[FN.ACT_DYN[2]]
     mf = model_following_figures(rep.log, {a: alpha for a in "pqr"}, {a: 8.0 for a in "pqr"})
-    res["follow_r"] = mf.get("inner: model-following rms r", math.nan)
+    res["follow_r"] = mf.get(f"{FOLLOW} r", math.nan)
     hov = (t >= gotos[0]["t_start"] - 1.0) & (t < gotos[0]["t_start"]) & np.isfinite(nu + wd)
     res["rms_r_hover"] = float(np.sqrt(np.mean((nu[hov] - wd[hov]) ** 2)))
-    prev = 0.0
     for s, y1 in zip(gotos, targets):
         y0 = float(np.median(yaw[(t > s["t_start"] - 0.3) & (t <= s["t_start"])]))
         res["steps"].append(step_metrics(t, yaw, s["t_start"], y0, y1))
-        prev = y1
     for k in ("rise", "overshoot", "settle"):
         res[k] = float(np.mean([x[k] for x in res["steps"]]))
     return res
