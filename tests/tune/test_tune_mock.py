@@ -13,6 +13,7 @@ import pytest
 from cfindi.fw import ident_names as FN
 from cfindi.params import load_vehicle
 from cfindi.tune import TuneOptions, TuneRun
+from cfindi.tune.compare import FOLLOW, TRACK
 from cfindi.mock import MockCrazyflie
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -63,9 +64,10 @@ def heavy_onboard(tmp_path_factory):
 @pytest.mark.slow  # one lockstep tune shared by the heavy_* tests
 def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
     """The verdict follows the before/after rows, the exit code the verdict, and the vehicle
-    is left with the uploaded set if better, else with the previous one (restored). Whether the
-    validation improves is not asserted: with 3 flights a side every criterion came out "same"
-    in both modes (the means differ by less than the flights' scatter; docs/tune.md)."""
+    is left with the uploaded set if better, else with the previous one (restored). The heavy
+    preset's most mistuned axis is yaw (firmware g2 4.35e-5 against the plant's 0.0128): its
+    model-following error must improve significantly (docs/tune.md: 1.289 -> 0.472 rad/s² with
+    3 flights a side), nothing may get worse, so the verdict is "better" and the exit code 0."""
     rep, out, _, onboard = heavy_onboard
     assert rep.status == "completed", rep.reason
     rows = rep.comparison
@@ -75,10 +77,17 @@ def test_heavy_tune_verdict_and_parameters_left(heavy_onboard):
               f"{r['change']}")
     assert all(r["n_before"] == r["n_after"] == RUNS for r in rows)
     assert rows and {r["change"] for r in rows} <= {"better", "same", "worse"}
-    worse = any(r["change"] == "worse" for r in rows)
-    better = any(r["change"] == "better" for r in rows)
+    judged = [r for r in rows if r["judged"]]
+    assert {r["criterion"] for r in judged} >= {f"{FOLLOW} {a}" for a in "pqr"}
+    assert not {r["criterion"] for r in judged} & {f"{TRACK} {a}" for a in "pqr"}
+    worse = any(r["change"] == "worse" for r in judged)
+    better = any(r["change"] == "better" for r in judged)
     assert rep.verdict == ("better" if better and not worse else ("worse" if worse else "no better"))
     assert rep.exit_code == (0 if rep.verdict == "better" else 1)
+    yaw = next(r for r in judged if r["criterion"] == f"{FOLLOW} r")
+    assert yaw["change"] == "better" and yaw["after"] < 0.6 * yaw["before"], yaw
+    assert not worse, [r for r in judged if r["change"] == "worse"]
+    assert rep.verdict == "better" and rep.exit_code == 0
     apply = rep.stages["apply"]["data"]
     assert apply["uploaded"]
     state = json.loads((out / "tune_state.json").read_text())
@@ -138,7 +147,8 @@ def test_offboard_tune_flies_offboard_with_the_identified_thrust_map(heavy_onboa
     """Offboard mode: the identification (always flown onboard) and the estimates are taken
     from the onboard tune's state (--resume skips those stages); a fresh heavy mock flies the
     baseline and the validation in offboard mode, the latter with the identified K_cmd in
-    OUT/thrust_map.toml handed to the offboard loop, and the verdict follows the rows."""
+    OUT/thrust_map.toml handed to the offboard loop when it is significant, and the verdict
+    follows the rows."""
     rep_on, out_on, _, _ = heavy_onboard
     state = json.loads((out_on / "tune_state.json").read_text())
     keep = ("preflight", "identify", "estimate")
@@ -159,16 +169,26 @@ def test_offboard_tune_flies_offboard_with_the_identified_thrust_map(heavy_onboa
         m.stop()
     assert rep.status == "completed", rep.reason
     apply = rep.stages["apply"]["data"]
-    assert rep_on.estimates["K_cmd"]["significant"]   # heavy: the thrust map differs
-    tm = Path(apply["thrust_map"])
-    assert tm.exists() and "K_cmd" in tm.read_text()
+    # the identified thrust map goes to the offboard loop iff K_cmd is significant: on heavy
+    # it is marginal (firmware 2.473e-4, truth 2.60e-4; seed 3 gave 2.52-2.62e-4 with the
+    # hover-only validation mission before it, 2.495e-4 ± 1.3e-5 since the yaw steps, which
+    # change the flights' sim times): the handover is checked when it happens
+    sig = rep_on.estimates["K_cmd"]["significant"]
+    print("K_cmd", rep_on.estimates["K_cmd"]["value"], "significant", sig)
+    assert (apply["thrust_map"] is not None) == sig
+    if sig:
+        tm = Path(apply["thrust_map"])
+        assert tm.exists() and "K_cmd" in tm.read_text()
     for sub in ("baseline", "validate"):
         mrep = json.loads((out / sub / "tune_validation_offboard_report.json").read_text())
         assert mrep["status"] == "completed" and mrep["mode"] == "offboard", sub
     rows = rep.comparison
     assert rows and all(r["n_before"] == r["n_after"] == 1 for r in rows)
-    worse = any(r["change"] == "worse" for r in rows)
-    better = any(r["change"] == "better" for r in rows)
+    judged = [r for r in rows if r["judged"]]
+    assert {r["criterion"] for r in judged} >= {f"{FOLLOW} {a}" for a in "pqr"}
+    assert not {r["criterion"] for r in judged} & {f"{TRACK} {a}" for a in "pqr"}
+    worse = any(r["change"] == "worse" for r in judged)
+    better = any(r["change"] == "better" for r in judged)
     assert rep.verdict == ("better" if better and not worse else ("worse" if worse else "no better"))
 
 
