@@ -8,6 +8,7 @@ Usage from any test package (copy or import ``tests.mock.conftest`` helpers)::
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections.abc import Callable
@@ -21,8 +22,12 @@ from cfindi.mock import MockCrazyflie
 
 cflib.crtp.init_drivers()
 
+#: deadline [s] of a waited condition that should hold: generous (it costs nothing when the
+#: condition holds; 2-5 s deadlines tripped on this 2-core VM under load and hypervisor pauses)
+DEADLINE_S = 30.0
 
-def wait_until(pred: Callable[[], bool], timeout: float = 5.0, poll: float = 0.005) -> bool:
+
+def wait_until(pred: Callable[[], bool], timeout: float = DEADLINE_S, poll: float = 0.005) -> bool:
     """Condition wait with a deadline (polls ``pred``; not a fixed sleep)."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -43,7 +48,40 @@ def recv_reply(sock) -> bytes:
 
 
 
-def connect(uri: str, cache: str | None = None, timeout: float = 5.0) -> Crazyflie:
+def on_board(m: MockCrazyflie, name: str):
+    """The value of parameter ``name`` in the mock's store (read on its loop thread)."""
+    return m.server.call(lambda: m.core.params.get(name))
+
+
+def set_and_wait(cf: Crazyflie, m: MockCrazyflie, name: str, value, expect=None,
+                 timeout: float = DEADLINE_S) -> None:
+    """``cf.param.set_value(name, value)``, then wait for its echo *without stepping the mock's
+    clock*, and check that the mock's store holds ``expect`` (default ``value``, float32
+    rounding allowed).
+
+    cflib only queues the write on its param thread, so a stepped/lockstep test that advances
+    the clock right after ``set_value`` lets the write land at a sim time that depends on thread
+    scheduling (the gust test: vy 0.041 < 0.05 in CI). The mock applies a write and then echoes
+    it, without simulating, so once the echo is here the write acts from the current sim instant
+    on. The echo (not the store) is what is waited for: a parameter the firmware clears itself
+    (``kalman.resetEstimation``, ``expect=0``) reads the same before and after the write."""
+    group, short = name.split(".", 1)
+    echoed = threading.Event()
+
+    def on_echo(_name, _value) -> None:
+        echoed.set()
+
+    cf.param.add_update_callback(group=group, name=short, cb=on_echo)
+    try:
+        cf.param.set_value(name, value)
+        assert echoed.wait(timeout), f"no echo of the write {name} = {value} in {timeout} s"
+    finally:
+        cf.param.remove_update_callback(group=group, name=short, cb=on_echo)
+    want, got = float(value if expect is None else expect), float(on_board(m, name))
+    assert math.isclose(got, want, rel_tol=1e-6, abs_tol=1e-12), f"{name}: {got} on board"
+
+
+def connect(uri: str, cache: str | None = None, timeout: float = DEADLINE_S) -> Crazyflie:
     """Open an unmodified cflib Crazyflie and wait for fully_connected."""
     cf = Crazyflie(rw_cache=cache)
     ev = threading.Event()

@@ -9,7 +9,7 @@ import pytest
 from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.mem import MemoryElement, Poly4D
 
-from tests.mock.conftest import wait_until
+from tests.mock.conftest import DEADLINE_S, set_and_wait, wait_until
 from tests.mock.test_setpoints import _stream, _truth
 
 
@@ -22,7 +22,7 @@ def _first_sample(cf, conf: LogConfig, m=None) -> dict:
     if m is not None:
         assert wait_until(lambda: conf.started)
         m.advance(0.2)
-    assert ev.wait(3)
+    assert ev.wait(DEADLINE_S)
     conf.stop()
     return got[0]
 
@@ -52,7 +52,7 @@ def test_cfclient_blocks_and_params(mock_factory, cflib_connect):
                  "deck.bcLoco", "deck.bcDWM1000", "firmware.modified", "commander.enHighLevel"):
         assert cf.param.get_value(name) in ("0", "1")
     assert cf.param.get_value("deck.bcFlow2") == "1"  # a positioning deck: take-off enabled
-    cf.param.set_value("commander.enHighLevel", 1)  # what cfclient's take-off button writes
+    set_and_wait(cf, m, "commander.enHighLevel", 1)  # what cfclient's take-off button writes
 
 
 def test_kalman_reset_and_variances(mock_factory, cflib_connect):
@@ -60,9 +60,7 @@ def test_kalman_reset_and_variances(mock_factory, cflib_connect):
     reset, as the firmware clears it) and small, stable kalman.varPX/PY/PZ."""
     m = mock_factory()
     cf = cflib_connect(m)
-    cf.param.set_value("kalman.resetEstimation", "1")
-    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("kalman.resetEstimation"))
-                      == 0)
+    set_and_wait(cf, m, "kalman.resetEstimation", "1", expect=0)  # the reset clears it
     conf = LogConfig("var", 10)
     for n in ("kalman.varPX", "kalman.varPY", "kalman.varPZ"):
         conf.add_variable(n, "float")
@@ -99,14 +97,12 @@ def test_wind_and_gust_push_the_vehicle(mock_factory, cflib_connect):
     cf = cflib_connect(m)
     send = lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0)  # noqa: E731
     _stream(m, send, 3.0)
-    cf.param.set_value("sim.gustY", 4.0)
-    cf.param.set_value("sim.gustDur", 1.0)
-    cf.param.set_value("sim.gustGo", 1)
     # cflib queues the writes on its param thread: the stepped clock must not run before the
-    # gust has started on board (the three writes arrive in order, gustGo last)
-    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("sim.gustGo")) == 1)
+    # gust has started on board (CI once stepped first: vy 0.041 < 0.05)
+    for name, value in (("sim.gustY", 4.0), ("sim.gustDur", 1.0), ("sim.gustGo", 1)):
+        set_and_wait(cf, m, name, value)
     t = _stream(m, send, 0.5)
-    assert t["vy"] > 0.05  # pushed toward +y (firmware world) by the gust
+    assert t["vy"] > 0.05  # pushed toward +y (firmware world) by the gust (seed 42: 0.107)
     t = _stream(m, send, 4.0)
     assert abs(t["y"]) < 0.05  # and back
     assert m.server.call(lambda: m.core.params.get("sim.gustGo")) == 0
@@ -118,8 +114,7 @@ def test_console_text_is_ascii(mock_factory, cflib_connect):
     cf = cflib_connect(m)
     text: list[str] = []
     cf.console.receivedChar.add_callback(text.append)
-    cf.param.set_value("stabilizer.stop", 1)
-    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("stabilizer.stop")) == 1)
+    set_and_wait(cf, m, "stabilizer.stop", 1)
     m.advance(0.2)
     assert wait_until(lambda: "LOCKED" in "".join(text))
 
@@ -162,7 +157,7 @@ def test_position_hl_commander_like_cfclient_takeoff(mock_factory, cflib_connect
 
     m = mock_factory(speed=2.0, seed=44)  # 2x real time: cflib's wall-clock sleeps are shorter
     cf = cflib_connect(m)
-    cf.param.set_value("kalman.resetEstimation", "1")
+    set_and_wait(cf, m, "kalman.resetEstimation", "1", expect=0)  # before the take-off
     pc = PositionHlCommander(cf, default_velocity=1.0, default_height=0.5,
                              controller=PositionHlCommander.CONTROLLER_PID)
     pc.take_off()

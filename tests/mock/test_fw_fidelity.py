@@ -10,7 +10,7 @@ from __future__ import annotations
 import pytest
 
 from cfindi.fw import indi_layout as L
-from tests.mock.conftest import wait_until
+from tests.mock.conftest import set_and_wait
 
 
 def _hover(mock_factory, cflib_connect, seed: int = 5):
@@ -24,12 +24,10 @@ def _hover(mock_factory, cflib_connect, seed: int = 5):
 
 
 def _set(m, cf, name: str, value: float) -> None:
-    cf.param.set_value(name, value)
-    # a deadline, not a pace (the write lands in well under a second)
-    assert wait_until(lambda: m.read(lambda v: float(v.params.get(name))) == value
-                      or m.advance(0.001), timeout=10.0)
+    set_and_wait(cf, m, name, value)  # on board before the clock moves on (not stepped meanwhile)
     if name == "stabilizer.controller":  # the switch itself runs at the next stabilizer tick
-        assert wait_until(lambda: m.read(lambda v: v.controller_kind) == value or m.advance(0.001))
+        m.advance(0.002)
+        assert m.read(lambda v: v.controller_kind) == value
 
 
 def test_g1_p_zero_in_flight_upsets_without_skipping_physics(mock_factory, cflib_connect):
@@ -75,9 +73,7 @@ def test_two_controller_writes_before_a_tick_the_last_wins(mock_factory, cflib_c
     m = mock_factory(speed="stepped", seed=8, controller=3)
     cf = cflib_connect(m)
     for v in (1, 3):  # no sim step between them: cflib sends the second after the first's reply
-        cf.param.set_value("stabilizer.controller", v)
-        assert wait_until(lambda: m.read(lambda veh: int(veh.params.get(
-            "stabilizer.controller"))) == v)
+        set_and_wait(cf, m, "stabilizer.controller", v)
     m.advance(0.002)
     assert m.read(lambda v: (int(v.params.get("stabilizer.controller")), v.controller_kind)) \
         == (3, 3)

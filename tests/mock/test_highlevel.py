@@ -5,7 +5,7 @@ import pytest
 from cflib.crazyflie.swarm import CachedCfFactory, Swarm
 
 from cfindi.mock import start_many
-from tests.mock.conftest import close, wait_until
+from tests.mock.conftest import close, set_and_wait, wait_until
 from tests.mock.test_setpoints import _stream, _truth
 
 
@@ -83,7 +83,10 @@ def test_supervisor_bitfield_arming_and_emergency_stop(mock_factory, cflib_conne
     cf = cflib_connect(m)
     m.advance(0.2)
     sup = cf.supervisor
-    assert sup.can_be_armed and not sup.is_armed and not sup.can_fly
+    # cflib's supervisor reads wait 0.2 s (wall) for the reply and then return 0: under load
+    # that is a timeout, not the vehicle's state. Nothing is stepped meanwhile, so poll it.
+    assert wait_until(lambda: sup.can_be_armed)
+    assert not sup.is_armed and not sup.can_fly
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 0.5)
     assert _truth(m)["z"] < 0.01  # not armed: no thrust
     cf.supervisor.send_arming_request(True)
@@ -94,7 +97,7 @@ def test_supervisor_bitfield_arming_and_emergency_stop(mock_factory, cflib_conne
     cf.supervisor.send_emergency_stop()
     m.advance(0.1)
     assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]
-    assert wait_until(lambda: cf.supervisor.is_locked, timeout=2)
+    assert wait_until(lambda: cf.supervisor.is_locked)
 
 
 def test_auto_arming_disarm_in_flight_locks(mock_factory, cflib_connect):
@@ -112,8 +115,7 @@ def test_stabilizer_stop_param_is_emergency_stop(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=25, controller=3)
     cf = cflib_connect(m)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.4, 0), 2.0)
-    cf.param.set_value("stabilizer.stop", 1)
-    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("stabilizer.stop")) == 1)
+    set_and_wait(cf, m, "stabilizer.stop", 1)
     m.advance(0.1)
     assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]
 
@@ -123,8 +125,8 @@ def test_mass_disturbance_is_rejected(mock_factory, cflib_connect):
     cf = cflib_connect(m)
     send = lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0)  # noqa: E731
     _stream(m, send, 3.0)
-    cf.param.set_value("sim.addMass", 0.005)
-    assert wait_until(lambda: m.read(lambda v: v.io.added_mass) == pytest.approx(0.005))
+    set_and_wait(cf, m, "sim.addMass", 0.005)
+    assert m.read(lambda v: v.io.added_mass) == pytest.approx(0.005)
     t = _stream(m, send, 0.4)
     assert t["z"] < 0.49  # sagged under the extra 5 g
     t = _stream(m, send, 5.0)
@@ -179,14 +181,14 @@ def test_tumble_logic_crash_and_recovery(mock_factory, cflib_connect):
     cf = cflib_connect(m)
     m.advance(0.2)
     m.read(lambda v: v.supervisor._goto(State.CRASHED))
-    assert wait_until(lambda: cf.supervisor.is_crashed, timeout=2)
+    assert wait_until(lambda: cf.supervisor.is_crashed)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.4, 0), 0.5)
     assert m.read(lambda v: v.pwm) == [0, 0, 0, 0]  # crashed: motors stay off
     cf.supervisor.send_crash_recovery_request()
     m.advance(0.2)  # recovered, re-armed; the still-fresh position setpoint may fly it again
     assert m.read(lambda v: v.supervisor.state.name) in ("PRE_FLIGHT_PASSED", "READY_TO_FLY",
                                                           "FLYING")
-    assert wait_until(lambda: not cf.supervisor.is_crashed, timeout=2)
+    assert wait_until(lambda: not cf.supervisor.is_crashed)
 
 
 def test_emergency_stop_watchdog(mock_factory, cflib_connect):

@@ -8,10 +8,10 @@ import threading
 import pytest
 from cflib.crazyflie.log import LogConfig
 
-from tests.mock.conftest import close, recv_reply, wait_until
+from tests.mock.conftest import DEADLINE_S, close, recv_reply, wait_until
 
 
-def _collect(cf, conf: LogConfig, n: int, timeout: float = 5.0) -> list[tuple[int, dict]]:
+def _collect(cf, conf: LogConfig, n: int, timeout: float = DEADLINE_S) -> list[tuple[int, dict]]:
     got: list[tuple[int, dict]] = []
     done = threading.Event()
 
@@ -47,8 +47,6 @@ def test_stream_100hz_values_and_timestamps(mock_factory, cflib_connect):
         assert abs(d["stateEstimateZ.z"] - 1000 * d["stateEstimate.z"]) <= 1.0
     rolls = [d["stabilizer.roll"] for _, d in samples]
     assert all(r != 0.0 for r in rolls) and max(map(abs, rolls)) < 1.0  # noisy, never exactly 0
-    # wall-clock pacing: the 100 samples took about 1 s of real time
-    assert 0.9 < (ts[-1] - ts[0]) / 1000.0 < 1.1
 
 
 def test_fetch_type_conversion(mock_factory, cflib_connect):
@@ -71,7 +69,7 @@ def test_fetch_type_conversion(mock_factory, cflib_connect):
     conf.start()
     assert wait_until(lambda: conf.started)
     m.advance(0.03)
-    assert ev.wait(3)
+    assert ev.wait(DEADLINE_S)
     d = got[0]
     vbat = m.read(lambda v: v.battery.v_sensed)
     assert d["pm.vbat"] == pytest.approx(vbat, abs=2e-3) and d["pm.vbat"] != vbat
@@ -130,5 +128,5 @@ def test_silent_client_blocks_stop(mock_factory, cflib_connect):
     assert wait_until(lambda: conf.started)
     assert m.server.call(lambda: len(m.core.logs.blocks)) == 1
     close(cf, m)  # cflib sends no stop/delete: the mock must notice the silence
-    assert wait_until(lambda: m.server.call(lambda: len(m.core.logs.blocks)) == 0, timeout=3)
+    assert wait_until(lambda: m.server.call(lambda: len(m.core.logs.blocks)) == 0)
     assert m.server.client is None

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cfindi.mock import MockCrazyflie
-from tests.mock.conftest import close, connect, wait_until
+from tests.mock.conftest import DEADLINE_S, close, connect, set_and_wait, wait_until
 
 
 def _cb_result():
@@ -27,7 +27,7 @@ def test_write_read_back_and_effect(mock_factory, cflib_connect):
     ev, out, cb = _cb_result()
     cf.param.add_update_callback(group="ctrlINDI", name="g1_p", cb=cb)
     cf.param.set_value("ctrlINDI.g1_p", 0.0072)
-    assert ev.wait(2)
+    assert ev.wait(DEADLINE_S)
     assert float(out[0][1]) == pytest.approx(0.0072, rel=1e-6)  # the write echo
     assert m.server.call(lambda: m.core.params.get("ctrlINDI.g1_p")) == pytest.approx(0.0072)
     # a sim.* disturbance parameter acts on the plant
@@ -53,7 +53,7 @@ def test_default_value(mock_factory, cflib_connect):
     ev, out, cb = _cb_result()
     cf.param.set_value("posCtrlIndi.K_xi_x", 2.0)
     cf.param.get_default_value("posCtrlIndi.K_xi_x", cb)
-    assert ev.wait(2)
+    assert ev.wait(DEADLINE_S)
     assert out[0][1] == pytest.approx(1.0)
 
 
@@ -68,10 +68,10 @@ def test_persistent_store_survives_restart(tmp_path):
         cf.param.set_value("ring.effect", 3)
         ev, out, cb = _cb_result()
         cf.param.persistent_store("ring.effect", cb)
-        assert ev.wait(2) and out[0] == ("ring.effect", True)
+        assert ev.wait(DEADLINE_S) and out[0] == ("ring.effect", True)
         ev, out, cb = _cb_result()
         cf.param.persistent_get_state("ring.effect", cb)
-        assert ev.wait(2)
+        assert ev.wait(DEADLINE_S)
         state = out[0][1]
         assert state.is_stored and state.default_value == 6 and state.stored_value == 3
         close(cf, m)
@@ -83,10 +83,10 @@ def test_persistent_store_survives_restart(tmp_path):
         assert cf.param.get_value("ring.effect") == "3"
         ev, out, cb = _cb_result()
         cf.param.persistent_clear("ring.effect", cb)
-        assert ev.wait(2) and out[0] == ("ring.effect", True)
+        assert ev.wait(DEADLINE_S) and out[0] == ("ring.effect", True)
         ev, out, cb = _cb_result()
         cf.param.persistent_get_state("ring.effect", cb)
-        assert ev.wait(2) and not out[0][1].is_stored
+        assert ev.wait(DEADLINE_S) and not out[0][1].is_stored
         close(cf, m)
     finally:
         m.stop()
@@ -108,17 +108,18 @@ def test_controller_switch_and_filt_cutoff_on_reinit(mock_factory, cflib_connect
         return m.read(lambda v: v.controller.st[L.FS_COEF_PQ:L.FS_COEF_PQ + 5].copy())
 
     c8 = coef()
-    cf.param.set_value("ctrlINDI.filt_cutoff", 20.0)
-    cf.param.set_value("ctrlINDI.g1_p", 0.007)
+    set_and_wait(cf, m, "ctrlINDI.filt_cutoff", 20.0)
+    set_and_wait(cf, m, "ctrlINDI.g1_p", 0.007)
     g1_p = PARAM_ORDER.index("ctrlINDI.g1_p")  # the vector the INDI kernel reads
-    assert wait_until(lambda: m.read(lambda v: v.controller.ctrl.params.vector(PARAM_ORDER)[g1_p])
-                      == pytest.approx(0.007))
+    assert m.read(lambda v: v.controller.ctrl.params.vector(PARAM_ORDER)[g1_p]) \
+        == pytest.approx(0.007)
     m.advance(0.05)
     assert np.array_equal(coef(), c8)  # cutoff not applied in flight: no re-init
-    cf.param.set_value("stabilizer.controller", 1)  # toggle 3 -> 1 -> 3 as the recipe says
-    assert wait_until(lambda: m.read(lambda v: v.controller_kind) == 1 or m.advance(0.01))
-    cf.param.set_value("stabilizer.controller", 3)
-    assert wait_until(lambda: m.read(lambda v: v.controller_kind) == 3 or m.advance(0.01))
+    # toggle 3 -> 1 -> 3 as the recipe says; each switch runs at the next stabilizer tick
+    for kind in (1, 3):
+        set_and_wait(cf, m, "stabilizer.controller", kind)
+        m.advance(0.002)
+        assert m.read(lambda v: v.controller_kind) == kind
     c20 = coef()
     assert not np.array_equal(c20, c8)
     # the new coefficients are the 20 Hz Butterworth at 500 Hz: unit DC gain (b sum / a sum)
@@ -154,7 +155,7 @@ def test_indi_names_types_defaults_and_live_logs(mock_factory, cflib_connect):
     conf.start()
     assert wait_until(lambda: conf.started)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 0.1)
-    assert ev.wait(3)
+    assert ev.wait(DEADLINE_S)
     d = got[-1]
     # hover thrust of the firmware INDI: 9.81 / K_thr = 39 668 motor units (firmware-indi.md 2.1)
     assert 35000 < d["ctrlINDI.cmd_thrust"] < 44000
@@ -168,5 +169,5 @@ def test_on_board_change_is_pushed_to_cflib(mock_factory, cflib_connect):
     got = threading.Event()
     cf.param.add_update_callback(group="sim", name="windY", cb=lambda n, v: got.set())
     m.set_param("sim.windY", -2.5)  # VALUE_UPDATED [01, id, value]
-    assert got.wait(2)
+    assert got.wait(DEADLINE_S)
     assert float(cf.param.get_value("sim.windY")) == -2.5

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from cfindi.fw import toc as fwtoc
-from tests.mock.conftest import wait_until
+from tests.mock.conftest import set_and_wait
 
 LOGS = {  # name -> fw type (stabilizer.c, controller_pid.c, system.c, pm_stm32f4.c, mem.c)
     **{f"controller.{n}": "float" for n in (
@@ -54,9 +54,7 @@ def test_no_flow_deck_option(mock_factory, cflib_connect):
 def test_values_follow_the_vehicle(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", controller=1)
     cf = cflib_connect(m)
-    cf.param.set_value("system.testLogParam", 200)
-    assert wait_until(lambda: m.read(lambda v: v.params.get("system.testLogParam")) == 200
-                      or m.advance(0.001))
+    set_and_wait(cf, m, "system.testLogParam", 200)
     getter = m.core.log_toc.by_name
     assert m.read(lambda v: getter["sys.testLogParam"].getter()) == 200 - 256  # int8 view
     assert m.read(lambda v: getter["supervisor.accNorm"].getter()) == pytest.approx(1.0, abs=0.05)

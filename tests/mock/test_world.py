@@ -13,7 +13,7 @@ from cfindi.errors import ConfigError
 from cfindi.fw import link_names as N
 from cfindi.mock import start_many
 from cfindi.mock.world import World
-from tests.mock.conftest import close, connect
+from tests.mock.conftest import DEADLINE_S, close, connect, wait_until
 
 
 def test_world_records_the_true_minimum_and_its_pair():
@@ -58,11 +58,9 @@ def test_two_mocks_share_a_world_seen_over_cflib():
             lc.data_received_cb.add_callback(lambda t, d, c: (got.append(d), ev.set()))
             cf.log.add_config(lc)
             lc.start()
-            for _ in range(50):  # stepped: the sample is sent when sim time advances
-                mocks[1].advance(0.02)
-                if ev.wait(0.05):
-                    break
-            assert got, "no log sample of the world variables"
+            assert wait_until(lambda: lc.started)  # cflib's create + start replies are in
+            mocks[1].advance(0.02)  # stepped: the sample is sent when sim time advances
+            assert ev.wait(DEADLINE_S), "no log sample of the world variables"
             assert got[-1][N.SIM_NEAREST] == pytest.approx(1.0, abs=1e-5)
             assert got[-1][N.SIM_MIN_SEP] == pytest.approx(1.0, abs=1e-5)
         finally:
