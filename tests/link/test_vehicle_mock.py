@@ -17,7 +17,7 @@ def test_connect_reports_connected_and_statistics(vehicle):
     assert vehicle.state == LinkState.CONNECTED
     st = vehicle.stats()
     assert st.rx_packets > 10 and st.tx_packets > 10
-    assert st.connect_time_s < 5.0
+    assert 0.0 < st.connect_time_s < 10.0  # measured, and within the connect's own deadline
     assert "stateEstimateZ.quat" in vehicle.telemetry.toc()
     assert vehicle.params.info(N.CONTROLLER).ctype == "uint8_t"
 
@@ -30,6 +30,7 @@ def test_silent_port_times_out_with_a_clear_error(tmp_path):
         t0 = time.monotonic()
         with pytest.raises(LinkTimeout, match="no complete answer within 0.5"):
             v.connect(timeout=0.5)
+        # measured 2026-12-17 (10 runs beside a -n 3 shake run, load ~7.5): 0.501-0.518 s
         assert time.monotonic() - t0 < 2.0
         assert v.state == LinkState.DISCONNECTED
         v.close()
@@ -56,7 +57,7 @@ def test_telemetry_one_compact_block_at_100hz_aligned_samples(vehicle):
             ev.set()
 
     stream.on_sample.connect(on)
-    assert ev.wait(5.0)
+    assert ev.wait(30.0)  # 50 samples: 0.5 s; a deadline, not a pace
     t = np.array([s.t_cf for s in got[:50]])
     assert np.allclose(np.diff(t), 0.010, atol=0.0015)  # firmware timestamps, 10 ms period
     s = got[-1]
@@ -72,8 +73,8 @@ def test_multi_block_float_subscription_aligns_on_cf_timestamp(vehicle):
     names = list(N.POS + N.VEL + N.ACC + N.QUAT) + list(N.GYRO)
     stream = vehicle.telemetry.subscribe(names, rate_hz=50, prefer_compact=False)
     assert len(stream.plan.blocks) == 3
-    s0 = stream.wait_next(0, 3.0)
-    s = stream.wait_next(stream.sequence + 20, 3.0) or stream.latest()
+    s0 = stream.wait_next(0, 30.0)
+    s = stream.wait_next(stream.sequence + 20, 30.0) or stream.latest()
     assert s0 is not None and set(s.values) == set(names)
     assert stream.dropped_frames <= 1
     stream.stop()
@@ -137,12 +138,12 @@ def test_reconnect_after_loss_restarts_telemetry(vehicle, mock_cf):
 def test_toc_cache_is_written_and_reused(mock_cf, tmp_path):
     cache = tmp_path / "cache"
     v = Vehicle(mock_cf.uri, cache_dir=cache)
-    v.connect(5.0)
+    v.connect(30.0)
     v.close()
     files = list(cache.glob("*.json"))
     assert len(files) == 2  # log TOC and param TOC, keyed by CRC
     v2 = Vehicle(mock_cf.uri, cache_dir=cache)
-    v2.connect(5.0)
+    v2.connect(30.0)
     assert v2.connect_time_s if hasattr(v2, "connect_time_s") else True
     v2.close()
 
@@ -155,6 +156,7 @@ def test_close_returns_on_time_when_cflib_close_link_hangs(vehicle, caplog):
     vehicle.cf.close_link = lambda: (release.wait(10.0), real_close())
     t0 = time.monotonic()
     vehicle.close(timeout=0.5)
+    # measured 2026-12-17 (10 runs, load ~7.5): 0.500-0.510 s; a hang would be the 10 s hold
     assert time.monotonic() - t0 < 1.5 and vehicle.state == LinkState.CLOSED
     assert "close_link did not return" in caplog.text
     release.set()  # the abandoned close then completes on its daemon thread
@@ -175,10 +177,13 @@ def test_close_after_the_vehicle_vanished_is_quick(vehicle, mock_cf):
     assert not [t for t in threading.enumerate() if t.name == "cfindi-close-link"]
 
 
+@pytest.mark.realtime  # a wall-clock latency bound (was in the deterministic part)
 def test_close_of_an_idle_link_ends_cflibs_receive_threads_at_once(vehicle):
     """cflib's close joins its UDP receive thread and its packet handler, each blocked in a 1 s
     receive timeout on an idle link: 1.0-2.1 s of waiting per close before the wake-up in
-    cflib_compat. The bound (0.5 s) is half of one such timeout; the close itself costs ~10 ms."""
+    cflib_compat. The bound (0.5 s) is half of one such timeout. Measured 2026-12-17, 25
+    connect + idle close on one realtime mock beside a -n 3 test run (load ~8.7): median 57 ms,
+    p90 95 ms, max 104 ms; the VM's CPU pauses are 1-130 ms (README)."""
     cf = vehicle.cf
     udp_thread, incoming = cf.link._thread, cf.incoming
     for s in vehicle.telemetry.streams():

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 
-from tests.mock.conftest import wait_until
+from tests.mock.conftest import set_and_wait, wait_until
 
 
 def _truth(m) -> dict:
@@ -146,8 +146,7 @@ def test_rpyt_althold_flight_mode(mock_factory, cflib_connect):
     m = mock_factory(speed="stepped", seed=16, controller=3)
     cf = cflib_connect(m)
     _stream(m, lambda: cf.commander.send_position_setpoint(0, 0, 0.5, 0), 2.5)
-    cf.param.set_value("flightmode.althold", 1)
-    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("flightmode.althold")))
+    set_and_wait(cf, m, "flightmode.althold", 1)
     # thrust above mid-stick = climb: vz = (thrust - 32767)/32767 m/s
     t = _stream(m, lambda: cf.commander.send_setpoint(0, 0, 0, 32767 + 9830), 1.5)
     assert t["vz"] == pytest.approx(0.3, abs=0.08)
