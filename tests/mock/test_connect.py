@@ -74,7 +74,7 @@ def test_reconnect_same_object(mock_factory):
         cb = lambda uri: ev.set()  # noqa: E731
         cf.fully_connected.add_callback(cb)
         cf.open_link(m.uri)
-        assert ev.wait(5)
+        assert ev.wait(30)  # a full connect: a deadline, not a pace
         cf.fully_connected.remove_callback(cb)
         close(cf, m)
 

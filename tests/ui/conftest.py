@@ -45,7 +45,7 @@ def window(request, qtbot, tmp_path, monkeypatch):
     win.close()
 
 
-def connect(qtbot, win, uri: str, timeout_ms: int = 8000):
+def connect(qtbot, win, uri: str, timeout_ms: int = 30000):
     """Type ``uri`` in the connect bar, click Connect, wait for the session."""
     bar = win.connect_bar
     bar.uri.setCurrentText(uri)

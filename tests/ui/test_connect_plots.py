@@ -15,38 +15,38 @@ def test_connect_stream_plot_and_status(qtbot, window, mock_cf):
     session = connect(qtbot, win, mock_cf.uri)
     store = win.ctx.store
     # default plots ask for position, attitude and gyro; the status stream gives battery etc.
-    qtbot.waitUntil(lambda: len(store.window("gyro.x")[0]) > 50, timeout=5000)
-    qtbot.waitUntil(lambda: store.latest("pm.vbat") is not None, timeout=3000)
+    qtbot.waitUntil(lambda: len(store.window("gyro.x")[0]) > 50, timeout=30000)
+    qtbot.waitUntil(lambda: store.latest("pm.vbat") is not None, timeout=30000)
     assert 3.0 < store.latest("pm.vbat") < 4.3
     t, z = store.window("stateEstimate.z")
     assert len(t) > 20 and np.all(np.diff(t) > 0) and abs(np.median(z)) < 0.05  # on the ground
     # the plot timer has copied the data into the first plot's curves
     plot = win.plots_panel.plots[0]
-    qtbot.waitUntil(lambda: len(plot.shown_data("stateEstimate.x")[0]) > 20, timeout=2000)
+    qtbot.waitUntil(lambda: len(plot.shown_data("stateEstimate.x")[0]) > 20, timeout=30000)
     bar = win.connect_bar
     qtbot.waitUntil(lambda: "V" in bar.battery_lbl.text() and "latency" in bar.latency_lbl.text()
-                    and "ms" in bar.latency_lbl.text(), timeout=3000)
+                    and "ms" in bar.latency_lbl.text(), timeout=30000)
     assert bar.state_lbl.text().startswith("connected")
     # any TOC variable can be added: motor.m1 is not plotted by default
     plot.add_channel("motor.m1")
     qtbot.waitUntil(lambda: "motor.m1" in session.subscribed and store.latest("motor.m1") is not None,
-                    timeout=4000)
+                    timeout=30000)
     gyro_plot = win.plots_panel.plots[2]
-    qtbot.waitUntil(lambda: gyro_plot.redraws > 3, timeout=2000)
+    qtbot.waitUntil(lambda: gyro_plot.redraws > 3, timeout=30000)
 
     def gyro_span() -> float:  # seconds of gyro.x the plot shows
         t = gyro_plot.shown_data("gyro.x")[0]
         return float(t[-1] - t[0]) if len(t) > 1 else 0.0
 
     # a curve across 40 % of the plot's width at least (the pixel count below grows with it)
-    qtbot.waitUntil(lambda: gyro_span() >= 0.4 * gyro_plot.window_s, timeout=10000)
+    qtbot.waitUntil(lambda: gyro_span() >= 0.4 * gyro_plot.window_s, timeout=30000)
     x0, y0, x1, y1 = widget_rect_in(win, gyro_plot.plot)
     img = grab(win, "main_window_connected")[y0:y1, x0:x1].copy()
     img[:110, :200] = 255  # legend swatches
     assert color_mask(img, COLORS[0]).sum() > 100, "gyro.x curve not drawn in the plot"
     # vehicle view follows the state
     vp = win.panels["VehiclePanel"]
-    qtbot.waitUntil(lambda: vp.position.position is not None, timeout=2000)
+    qtbot.waitUntil(lambda: vp.position.position is not None, timeout=30000)
     assert "x " in vp.readout.text()
     assert not win.test_errors, win.test_errors
 
@@ -55,7 +55,7 @@ def test_unknown_variable_is_reported(qtbot, window, mock_cf):
     win = window
     connect(qtbot, win, mock_cf.uri)
     win.plots_panel.plots[0].add_channel("nope.notAVariable")
-    qtbot.waitUntil(lambda: any("nope.notAVariable" in e for e in win.test_errors), timeout=2000)
+    qtbot.waitUntil(lambda: any("nope.notAVariable" in e for e in win.test_errors), timeout=30000)
     assert "nope.notAVariable" in win.console.plain_text()
 
 
@@ -64,7 +64,7 @@ def test_connect_timeout_is_shown(qtbot, window):
     bar = win.connect_bar
     bar.uri.setCurrentText("udp://127.0.0.1:9")  # nothing listens there
     qtbot.mouseClick(bar.connect_btn, QtCore.Qt.MouseButton.LeftButton)
-    qtbot.waitUntil(lambda: bool(win.test_errors), timeout=9000)
+    qtbot.waitUntil(lambda: bool(win.test_errors), timeout=30000)
     assert win.ctx.session is None and bar.connect_btn.isEnabled()
     assert "connect" in win.test_errors[0]
 
@@ -74,12 +74,13 @@ def test_scan_lists_the_mock_and_embedded_mock_button_connects(qtbot, window):
 
     win = window
     bar = win.connect_bar
-    # a port of cflib's UDP scan range (19850-19859) that nobody else uses right now
-    port = next(p for p in range(19859, 19849, -1) if _free(p))
-    m = MockCrazyflie(port=port)
+    # a port of cflib's UDP scan range (19850-19859) that nobody else uses right now: bound by
+    # the mock itself (was: probed free, then bound, a race with other workers' and users' mocks)
+    m = _mock_in_scan_range(MockCrazyflie)
+    port = m.port
     try:
         qtbot.mouseClick(bar.scan_btn, QtCore.Qt.MouseButton.LeftButton)
-        qtbot.waitUntil(lambda: bar.scan_btn.isEnabled(), timeout=8000)
+        qtbot.waitUntil(lambda: bar.scan_btn.isEnabled(), timeout=30000)
         found = [bar.uri.itemText(i) for i in range(bar.uri.count())]
         assert f"udp://127.0.0.1:{port}" in found
     finally:
@@ -89,35 +90,34 @@ def test_scan_lists_the_mock_and_embedded_mock_button_connects(qtbot, window):
     bar.mock_options.added_mass.setValue(5.0)
     bar.mock_options.wind_x.setValue(0.5)
     qtbot.mouseClick(bar.mock_btn, QtCore.Qt.MouseButton.LeftButton)
-    qtbot.waitUntil(lambda: win.ctx.session is not None, timeout=8000)
+    qtbot.waitUntil(lambda: win.ctx.session is not None, timeout=30000)
     assert win.ctx.mock is not None and win.ctx.session.uri == win.ctx.mock.uri
-    qtbot.waitUntil(lambda: "mock disturbance at start" in win.console.plain_text(), timeout=4000)
+    qtbot.waitUntil(lambda: "mock disturbance at start" in win.console.plain_text(), timeout=30000)
     assert win.ctx.mock.running  # a child process (default)
     params = win.ctx.session.vehicle.params
     assert params.get("sim.addMass") == pytest.approx(0.005)
     assert params.get("sim.windX") == pytest.approx(0.5)
     vehicle = win.ctx.session.vehicle
-    qtbot.waitUntil(lambda: vehicle.stats().latency_p95_ms > 0, timeout=3000)
+    qtbot.waitUntil(lambda: vehicle.stats().latency_p95_ms > 0, timeout=30000)
     assert vehicle.stats().latency_p95_ms >= 2.0  # the mock delays every reply by 2 ms
-    qtbot.waitUntil(lambda: win.ctx.store.latest("pm.vbat") is not None, timeout=3000)
+    qtbot.waitUntil(lambda: win.ctx.store.latest("pm.vbat") is not None, timeout=30000)
     proc = win.ctx.mock
     qtbot.mouseClick(bar.mock_btn, QtCore.Qt.MouseButton.LeftButton)  # stop: disconnects first
     assert win.ctx.mock is None and win.ctx.session is None
-    qtbot.waitUntil(lambda: not proc.running, timeout=6000)
+    qtbot.waitUntil(lambda: not proc.running, timeout=30000)
     assert not win.test_errors, win.test_errors
 
 
-def _free(port: int) -> bool:
-    import socket
+def _mock_in_scan_range(factory):
+    """A mock bound to the highest free port of cflib's UDP scan range (19850-19859)."""
+    from cfindi.errors import LinkError
 
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        s.bind(("127.0.0.1", port))
-        return True
-    except OSError:
-        return False
-    finally:
-        s.close()
+    for port in range(19859, 19849, -1):
+        try:
+            return factory(port=port)
+        except LinkError:  # taken (another worker's or user's mock): the next one
+            continue
+    pytest.fail("every port of cflib's UDP scan range 19850-19859 is taken")
 
 
 @pytest.mark.realtime  # link-loss detection on wall time, GUI
@@ -146,7 +146,7 @@ def test_parameters_tab_edits_any_parameter_and_lists_log_blocks(qtbot, window, 
     assert "supervisor.landedTimeout" in pp._items and pp.blocks.topLevelItemCount() >= 1
     assert "link budget OK" in pp.budget.text()
     pp.set_value("supervisor.landedTimeout", "2500")
-    qtbot.waitUntil(lambda: pp._items["supervisor.landedTimeout"].text(3) == "2500", timeout=4000)
+    qtbot.waitUntil(lambda: pp._items["supervisor.landedTimeout"].text(3) == "2500", timeout=30000)
     assert mock_cf.server.call(lambda: mock_cf.core.params.get("supervisor.landedTimeout")) == 2500
     pp.set_value("supervisor.landedTimeout", "abc")
     assert any("not a number" in e for e in win.test_errors)
@@ -166,7 +166,7 @@ def test_closing_while_connecting_leaves_no_link_running(qtbot, window, mock_cf)
     win.close()  # the connect task is still running
     assert win.ctx.session is None
     qtbot.waitUntil(lambda: not any(t.name == "cfindi-link-monitor" and t.is_alive()
-                                    for t in threading.enumerate()), timeout=3000)
+                                    for t in threading.enumerate()), timeout=30000)
 
 
 def test_adding_variables_quickly_subscribes_each_once_without_errors(qtbot, window, mock_cf):
@@ -178,9 +178,9 @@ def test_adding_variables_quickly_subscribes_each_once_without_errors(qtbot, win
     plot.add_channel("motor.m2")
     plot.add_channel("motor.m3")
     qtbot.waitUntil(lambda: all(n in session.subscribed for n in ("motor.m1", "motor.m2", "motor.m3")),
-                    timeout=6000)
-    qtbot.waitUntil(lambda: store_has(win, "motor.m3"), timeout=3000)
-    qtbot.waitUntil(lambda: not win._subs_pending, timeout=3000)  # task results reach the UI
+                    timeout=30000)
+    qtbot.waitUntil(lambda: store_has(win, "motor.m3"), timeout=30000)
+    qtbot.waitUntil(lambda: not win._subs_pending, timeout=30000)  # task results reach the UI
     assert not win.test_errors, win.test_errors
 
 

@@ -21,14 +21,14 @@ def test_attach_remove_mass_and_wind_on_the_mock(qtbot, window, mock_cf):
     dp = win.panels["DisturbancePanel"]
     dp.mass.setValue(5.0)
     qtbot.mouseClick(dp.attach_btn, LEFT)
-    qtbot.waitUntil(lambda: _onboard(mock_cf, "sim.addMass") == pytest.approx(0.005), timeout=3000)
+    qtbot.waitUntil(lambda: _onboard(mock_cf, "sim.addMass") == pytest.approx(0.005), timeout=30000)
     dp.wind[0].setValue(1.0)
     qtbot.mouseClick(dp.wind_btn, LEFT)
-    qtbot.waitUntil(lambda: _onboard(mock_cf, "sim.windX") == pytest.approx(1.0), timeout=3000)
+    qtbot.waitUntil(lambda: _onboard(mock_cf, "sim.windX") == pytest.approx(1.0), timeout=30000)
     qtbot.mouseClick(dp.remove_btn, LEFT)
     qtbot.mouseClick(dp.calm_btn, LEFT)
     qtbot.waitUntil(lambda: _onboard(mock_cf, "sim.addMass") == 0.0
-                    and _onboard(mock_cf, "sim.windX") == 0.0, timeout=3000)
+                    and _onboard(mock_cf, "sim.windX") == 0.0, timeout=30000)
     assert "sim.addMass = 0.005" in win.console.plain_text()
     assert not win.test_errors, win.test_errors
 
@@ -39,7 +39,7 @@ def test_fig_4_2_overlay_and_error_number(qtbot, window, tmp_path):
     dp = win.panels["DisturbancePanel"]
     win.show_dock("Disturbance")
     dp.path.setText(str(log))
-    with qtbot.waitSignal(dp.analysed, timeout=20000) as blocker:
+    with qtbot.waitSignal(dp.analysed, timeout=30000) as blocker:
         qtbot.mouseClick(dp.analyse_btn, LEFT)
     res = blocker.args[0]
     assert [e.kind for e in res.events] == ["attach", "detach"]

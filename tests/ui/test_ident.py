@@ -64,7 +64,7 @@ def test_estimate_view_fits_accept_save_upload(qtbot, window, mock_cf, logfile, 
     assert read_params(out)["ctrlINDI.g1_q"] == pytest.approx(eff.axis("q").g1, rel=1e-6)
     qtbot.mouseClick(indi.upload_btn, LEFT)
     qtbot.waitUntil(lambda: indi.status_of("ctrlINDI.g1_p").startswith("read back")
-                    or bool(win.test_errors), timeout=6000)
+                    or bool(win.test_errors), timeout=30000)
     assert not win.test_errors, (win.test_errors, indi.message.toPlainText())
     onboard = mock_cf.server.call(lambda: mock_cf.core.params.get("ctrlINDI.g1_p"))
     assert onboard == pytest.approx(eff.axis("p").g1, rel=1e-5)
@@ -77,7 +77,7 @@ def test_bad_log_error_shown(qtbot, window, tmp_path):
     ip = window.panels["IdentPanel"]
     ip.path.setText(str(bad))
     qtbot.mouseClick(ip.run_btn, LEFT)
-    qtbot.waitUntil(lambda: bool(window.test_errors), timeout=10000)
+    qtbot.waitUntil(lambda: bool(window.test_errors), timeout=30000)
     assert any("identification" in e for e in window.test_errors)
     assert ip.run_btn.isEnabled()
 

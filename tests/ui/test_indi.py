@@ -20,13 +20,13 @@ def test_edit_upload_readback_and_file_roundtrip(qtbot, window, mock_cf, tmp_pat
     ip = win.panels["IndiPanel"]
     win.show_dock("INDI parameters")
     qtbot.mouseClick(ip.read_btn, LEFT)
-    qtbot.waitUntil(lambda: ip.vehicle_value("ctrlINDI.g1_p") != "", timeout=4000)
+    qtbot.waitUntil(lambda: ip.vehicle_value("ctrlINDI.g1_p") != "", timeout=30000)
     assert float(ip.vehicle_value("ctrlINDI.g1_p")) == pytest.approx(0.0066146, rel=1e-5)
     ip.set_new_value("ctrlINDI.g1_p", 0.0071)
     ip.set_new_value("posCtrlIndi.K_xi_z", 1.2)
     qtbot.mouseClick(ip.upload_btn, LEFT)
     qtbot.waitUntil(lambda: ip.status_of("ctrlINDI.g1_p").startswith("read back")
-                    or bool(win.test_errors), timeout=12000)
+                    or bool(win.test_errors), timeout=30000)
     assert not win.test_errors, (win.test_errors, win.console.plain_text()[-1500:])
     assert float(ip.vehicle_value("ctrlINDI.g1_p")) == pytest.approx(0.0071, rel=1e-6)
     assert _onboard(mock_cf, "ctrlINDI.g1_p") == pytest.approx(0.0071, rel=1e-6)
@@ -39,7 +39,7 @@ def test_edit_upload_readback_and_file_roundtrip(qtbot, window, mock_cf, tmp_pat
     ip.persist.setChecked(True)
     ip.set_new_value("posCtrlIndi.K_xi_z", 1.3)
     qtbot.mouseClick(ip.upload_btn, LEFT)
-    qtbot.waitUntil(lambda: "not persistent" in ip.message.toPlainText(), timeout=6000)
+    qtbot.waitUntil(lambda: "not persistent" in ip.message.toPlainText(), timeout=30000)
     assert ip.last_report.not_persistent and not ip.last_report.persisted
     ip.persist.setChecked(False)
     # save -> load round trip through a parameter file

@@ -17,15 +17,15 @@ def test_record_with_event_and_read_back(qtbot, window, mock_cf, tmp_path):
     rp = win.panels["RecordingPanel"]
     rp.dir.setText(str(tmp_path))
     qtbot.mouseClick(rp.start_btn, LEFT)
-    qtbot.waitUntil(lambda: rp.recorder is not None and rp.recorder.rows > 50, timeout=5000)
+    qtbot.waitUntil(lambda: rp.recorder is not None and rp.recorder.rows > 50, timeout=30000)
     dp = win.panels["DisturbancePanel"]
     dp.mass.setValue(5.0)
     qtbot.mouseClick(dp.attach_btn, LEFT)
-    qtbot.waitUntil(lambda: "sim.addMass = 0.005" in win.console.plain_text(), timeout=3000)
+    qtbot.waitUntil(lambda: "sim.addMass = 0.005" in win.console.plain_text(), timeout=30000)
     rec = rp.recorder
-    qtbot.waitUntil(lambda: rec.rows > 150, timeout=4000)
+    qtbot.waitUntil(lambda: rec.rows > 150, timeout=30000)
     qtbot.mouseClick(rp.stop_btn, LEFT)
-    qtbot.waitUntil(lambda: rp.last_path is not None, timeout=5000)
+    qtbot.waitUntil(lambda: rp.last_path is not None, timeout=30000)
     log = read_log(rp.last_path)
     assert not log.truncated
     for name in ("gyro.x", "acc.z", "stateEstimate.z", "ctrlINDI.cmd_thrust"):

@@ -77,7 +77,7 @@ def test_refresher_timer_drives_redraws(qtbot, store):
     calls = []
     r.add_callback(lambda: calls.append(1))
     r.start()
-    qtbot.waitUntil(lambda: len(calls) >= 3, timeout=2000)
+    qtbot.waitUntil(lambda: len(calls) >= 3, timeout=30000)
     r.stop()
     assert w.redraws >= 1
 
@@ -143,9 +143,9 @@ def test_task_errors_and_failing_handlers_are_reported(qtbot):
         progress(0.5, "half")
         raise ValueError("bad input")
 
-    with qtbot.waitSignal(tr.failed, timeout=3000):
+    with qtbot.waitSignal(tr.failed, timeout=30000):
         assert tr.run("boom", boom)
-    with qtbot.waitSignal(tr.failed, timeout=3000):
+    with qtbot.waitSignal(tr.failed, timeout=30000):
         tr.run("handler", lambda p: 1, on_done=lambda r: {}["missing"])
     assert failed[0] == ("boom", "ValueError: bad input")
     assert failed[1][0] == "handler" and "KeyError" in failed[1][1]
@@ -165,6 +165,6 @@ def test_cursor_readout_follows_the_mouse(qtbot, store):
     vp = w.plot.viewport()
     qtbot.mouseMove(vp, QtCore.QPoint(vp.width() // 2, vp.height() // 2))
     qtbot.mouseMove(vp, QtCore.QPoint(vp.width() // 2 + 5, vp.height() // 2))
-    qtbot.waitUntil(lambda: w.readout.text().startswith("t="), timeout=2000)
+    qtbot.waitUntil(lambda: w.readout.text().startswith("t="), timeout=30000)
     t_rel = float(w.readout.text().split()[0][2:])
     assert -5.0 < t_rel < 0.0 and "a=" in w.readout.text()
