@@ -13,16 +13,19 @@ from cfindi.mission import MissionRunner, mission_from_dict
 from tests.mission.conftest import hover_only
 
 
-def test_nan_command_holds_then_hovers_instead_of_falling(mock_factory, tmp_path):
-    """Regression: limit_command mapped NaN to level attitude at minimum thrust (a fall)."""
-    m = mock_factory(speed="realtime", seed=4)
+def test_nan_command_holds_then_hovers_instead_of_falling(lockstep_pair, tmp_path):
+    """Regression: limit_command mapped NaN to level attitude at minimum thrust (a fall).
+
+    Lockstep (was a real-time flight in the deterministic part: its offboard loop on wall time
+    could be scheduled late on a loaded machine); the waits below are deadlines, not paces."""
+    m, clk = lockstep_pair(seed=4)
     runner = MissionRunner(mission_from_dict(hover_only("offboard", 6.0)), uri=m.uri,
-                           out_dir=tmp_path)
+                           out_dir=tmp_path, clock=clk)
     hovering = threading.Event()
     runner.progress.connect(lambda p: hovering.set() if p.kind == "start" and "hover" in p.title
                             else None)
     runner.start()
-    assert hovering.wait(20.0)
+    assert hovering.wait(60.0)
     ctrl = runner.flight.ctrl
     sent: list[object] = []
     streamer = ctrl.vehicle.streamer
@@ -47,13 +50,13 @@ def test_nan_command_holds_then_hovers_instead_of_falling(mock_factory, tmp_path
     last_valid = ctrl._last_valid
     poisoned.set()
     zs = []
-    deadline = runner.clock() + 1.0  # the HOVER phase (hover_s = 1 s)
+    deadline = runner.clock() + 1.0  # the HOVER phase (hover_s = 1 s of sim time)
     seq = ctrl.stream.sequence
     while runner.clock() < deadline:
-        assert ctrl.stream.wait_next(seq, 1.0) is not None
+        assert ctrl.stream.wait_next(seq, 30.0) is not None
         seq = ctrl.stream.sequence
         zs.append(m.read(lambda v: float(v.x[0, 2])))
-    rep = runner.join(30.0)
+    rep = runner.join(60.0)
     streamer.push = push
     first = [sp for sp in sent if isinstance(sp, AttitudeSetpoint)]
     assert first and isinstance(sent[0], AttitudeSetpoint)

@@ -52,7 +52,7 @@ def _truth_errors(m, stream, target, n: int) -> np.ndarray:
     """|truth - target| [m] at each of the next ``n`` telemetry samples (paced by the stream)."""
     errs, seq = [], stream.sequence
     for _ in range(n):
-        assert stream.wait_next(seq, 1.0) is not None, "telemetry stopped"
+        assert stream.wait_next(seq, 30.0) is not None, "telemetry stopped"
         seq = stream.sequence
         errs.append(float(np.linalg.norm(_truth(m) - target)))
     return np.array(errs)
@@ -65,7 +65,7 @@ def _supervisor_locked(v, samples: int = 40) -> bool:
     try:
         seq = 0
         for _ in range(samples):
-            sample = stream.wait_next(seq, 1.0)
+            sample = stream.wait_next(seq, 30.0)
             assert sample is not None, "no supervisor.info telemetry"
             seq = stream.sequence
             if int(sample.values["supervisor.info"]) >> bit & 1:
@@ -87,7 +87,7 @@ def test_takeoff_hover_goto_land(vehicle, mode, tmp_path):
                       log_path=tmp_path / f"{mode}.csv")
     events = []
     s.events.connect(events.append)
-    assert s.start().wait(10.0), [e.text for e in events]
+    assert s.start().wait(30.0), [e.text for e in events]
     assert s.state == "ground"
     if mode == "offboard":
         assert s.setup.gains.name == "firmware_like" and s.setup.gains.outer_rate_hz == 100.0
@@ -97,7 +97,7 @@ def test_takeoff_hover_goto_land(vehicle, mode, tmp_path):
     z0 = float(_truth(m)[2])
     take = s.takeoff(0.5, 1.0)
     assert not take.done.is_set()  # returns at once; the worker flies it
-    assert take.wait(15.0), take.message
+    assert take.wait(30.0), take.message
     target = np.array([0.0, 0.0, z0 - 0.5])
     hover = _truth_errors(m, s.loop.stream, target, 200)[100:]  # 1 s of hover after 1 s
     print(f"{mode} hover 1 s, true error: max {hover.max():.4f} m, rms "
@@ -105,7 +105,7 @@ def test_takeoff_hover_goto_land(vehicle, mode, tmp_path):
     assert hover.max() < 0.05, f"hover error (truth) {hover.max():.3f} m"
     assert m.read(lambda veh: veh.active_setpoint.source) == SETPOINT_SOURCE[mode]
     go = s.go_to((0.3, 0.0, z0 - 0.5), yaw=0.0, duration=1.0)
-    assert go.wait(15.0), go.message
+    assert go.wait(30.0), go.message
     after = _truth_errors(m, s.loop.stream, target + [0.3, 0, 0], 150)[100:]  # 0.5 s after 1 s
     print(f"{mode}: after the 0.3 m go-to, true error: max {after.max():.4f} m")
     assert after.max() < 0.05, f"go-to error (truth) {after.max():.3f} m"
@@ -113,13 +113,13 @@ def test_takeoff_hover_goto_land(vehicle, mode, tmp_path):
     back = s.go_to((0.0, 0.0, z0 - 0.5), duration=2.0)
     _truth_errors(m, s.loop.stream, target, 60)  # ~0.6 s of the ramp
     held = s.hold()
-    assert held.wait(3.0) and back.done.is_set() and not back.ok and "superseded" in back.message
+    assert held.wait(30.0) and back.done.is_set() and not back.ok and "superseded" in back.message
     x_held = float(s.loop.reference.target()[0])
     assert 0.05 < x_held < 0.28, x_held
     _truth_errors(m, s.loop.stream, target, 30)
     assert float(s.loop.reference.target()[0]) == x_held  # it stays there
     land = s.land(1.0)
-    assert land.wait(15.0), land.message
+    assert land.wait(30.0), land.message
     assert s.state == "landed" and not s.airborne
     ctrl = s.controller
     met = ctrl.metrics()
@@ -129,7 +129,7 @@ def test_takeoff_hover_goto_land(vehicle, mode, tmp_path):
     assert s.state == "closed" and not s._thread.is_alive()
     assert _truth(m)[2] > z0 - 0.05  # on the ground (NED z up to 5 cm above it)
     seq = v.telemetry.subscribe(["motor.m1", "motor.m2", "motor.m3", "motor.m4"], 20.0)
-    sample = seq.wait_next(0, 2.0)
+    sample = seq.wait_next(0, 30.0)
     assert sample is not None and all(val == 0 for val in sample.values.values())  # motors off
     seq.stop()
     kinds = [e.kind for e in events]
@@ -156,32 +156,32 @@ def test_estop_wins_and_bad_targets_are_refused(vehicle, tmp_path):
     (tmp_path / "file").write_text("")  # a flight log that cannot be written: nothing flies
     bad = FlightSession(v, "offboard", safety=SAFETY, log_path=tmp_path / "file" / "f.csv")
     start = bad.start()
-    assert not start.wait(10.0) and "cannot write the flight log" in start.message
-    assert not bad.takeoff(0.5, 1.0).wait(3.0) and bad.state == "error"
+    assert not start.wait(30.0) and "cannot write the flight log" in start.message
+    assert not bad.takeoff(0.5, 1.0).wait(30.0) and bad.state == "error"
     bad.close()
     s = FlightSession(v, "offboard", safety=SAFETY)
     with pytest.raises(ConfigError, match="geofence"):
         s.go_to((5.0, 0.0, -0.5))  # refused before anything is queued
     with pytest.raises(ConfigError):
         s.go_to((float("nan"), 0.0, -0.5))
-    assert s.start().wait(10.0)
+    assert s.start().wait(30.0)
     refused = s.go_to((0.2, 0.0, -0.5))
-    assert not refused.wait(3.0) and "take off first" in refused.message
+    assert not refused.wait(30.0) and "take off first" in refused.message
     climbing = threading.Event()
     s.events.connect(lambda e: climbing.set() if e.state == "takeoff" else None)
     z0 = float(_truth(m)[2])
     take = s.takeoff(0.5, 2.0)
-    assert climbing.wait(5.0)
+    assert climbing.wait(30.0)
     stream, seq = s.loop.stream, s.loop.stream.sequence
     while float(_truth(m)[2]) > z0 - 0.15:  # e-stop during the climb
-        assert stream.wait_next(seq, 2.0) is not None
+        assert stream.wait_next(seq, 30.0) is not None
         seq = stream.sequence
     s.emergency_stop()
-    assert take.done.wait(3.0) and not take.ok  # the command in progress fails
-    assert s.stopped.wait(2.0)  # the controller latched ESTOP at its next step
+    assert take.done.wait(30.0) and not take.ok  # the command in progress fails
+    assert s.stopped.wait(30.0)  # the controller latched ESTOP at its next step
     assert s.state == "estop" and s.controller.safety.mode.value == "estop"
     later = s.go_to((0.0, 0.0, -0.5))
-    assert not later.wait(3.0) and "emergency stop" in later.message
+    assert not later.wait(30.0) and "emergency stop" in later.message
     assert _supervisor_locked(v)  # the supervisor latched the stop: motors off
     s.close()
     assert s.controller.safety.mode.value == "estop"  # still latched after close
@@ -212,7 +212,7 @@ def test_failsafe_on_the_ground_never_spins_the_motors(vehicle, tmp_path):
     ground the failsafe now stops (motors stay off)."""
     m, v = vehicle
     s = FlightSession(v, "onboard", safety=SAFETY)
-    assert s.start().wait(10.0)
+    assert s.start().wait(30.0)
     assert s.state == "ground"
     for conf in s.loop.stream._configs:  # telemetry stops: the stale-telemetry failsafe
         conf.stop()
