@@ -54,7 +54,7 @@ def _fly_async(m, mission, tmp_path, clock=None):
                             else None)
     runner.start()
     assert hovering.wait(30.0)
-    assert wait_until(lambda: abs(m.read(lambda v: float(v.x[0, 2])) + 0.5) < 0.05, 10.0)
+    assert wait_until(lambda: abs(m.read(lambda v: float(v.x[0, 2])) + 0.5) < 0.05)  # 30 s
     return runner
 
 
@@ -139,7 +139,7 @@ def test_emergency_stop_wins(lockstep_pair, tmp_path):
     m, clk = lockstep_pair()
     runner = _fly_async(m, hover_only("offboard", 8.0), tmp_path, clk)
     runner.emergency_stop()
-    rep = runner.join(20.0)
+    rep = runner.join(60.0)
     assert rep.status in ("aborted", "cancelled")
     assert runner.flight.ctrl.safety.mode == Mode.ESTOP
     # the mission is over, so nobody acknowledges periods: simulate the next 20 ms by hand

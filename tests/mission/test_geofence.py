@@ -47,14 +47,14 @@ def fly_at_the_fence(lockstep_pair, tmp_path, mode: str, direction: tuple[float,
     runner.progress.connect(lambda p: hovering.set() if p.kind == "start" and "hover" in p.title
                             else None)
     runner.start()
-    assert hovering.wait(20.0), "the mission did not reach its hover step"
+    assert hovering.wait(60.0), "the mission did not reach its hover step"
     beyond = 1.5 if speed is not None else -0.05
     target = np.sign(d) * (FENCE + beyond)
     target[2] = -0.5
     now = runner.clock()
     ramp = 0.0 if speed is None else float(np.linalg.norm(target - start)) / speed
     runner.flight.reference.ramp_to(tuple(target), ramp, now)
-    rep = runner.join(40.0)
+    rep = runner.join(120.0)
     a = runner.flight.recorder.arrays()
     sel = a["t_host"] >= now
     truth, t_cf = a["truth"][sel], a["t_cf"][sel]

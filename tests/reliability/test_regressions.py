@@ -5,6 +5,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 # Run in a fresh interpreter with the mock in a third process: numba is not loaded yet in the
 # ground station, as in `cfindi fly`.
 _COLD_START = r"""
@@ -38,10 +40,14 @@ print(json.dumps({"max_gap_after_start_s": max(gaps[n0:]), "state": state.value,
 """
 
 
+@pytest.mark.realtime  # a wall-clock gap of a real-time mock's telemetry (was deterministic part)
 def test_first_sample_after_controller_start_does_not_stall_the_cflib_thread():
     """D1: the first decode_state() on cflib's receive thread loaded numba (0.3-1 s), the link
     monitor saw no packet for > 0.35 s and declared the link lost: 1 in 4-6 missions aborted
-    and the vehicle fell when the firmware cut the motors. Fixed by a warm-up in start()."""
+    and the vehicle fell when the firmware cut the motors. Fixed by a warm-up in start().
+
+    Limit 0.2 s. Measured 2026-12-17, 6 runs of this script beside a -n 3 test run and two CPU
+    hogs (load average 12-19): largest gap 14-36 ms per run; the defect gave 0.3-1 s."""
     out = subprocess.run([sys.executable, "-c", _COLD_START], capture_output=True, text=True,
                          timeout=120, check=True).stdout
     r = json.loads(out.strip().splitlines()[-1])
