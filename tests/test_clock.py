@@ -77,16 +77,20 @@ def test_lockstep_settle_waits_for_the_participant_and_times_out_when_it_never_r
     c = LockstepClock(settle_s=0.2)
     c._driver = object()
     stop = threading.Event()
-    release = threading.Event()
+    release, joined = threading.Event(), threading.Event()
     c._tick(0, stop)
 
     def busy():
         c.participate()
+        joined.set()
         release.wait(5.0)  # blocked outside the clock
 
     t = threading.Thread(target=busy)
     t.start()
-    threading.Event().wait(0.05)  # a timeout is under test: let the thread block outside the clock
+    # a participant before the tick (was: a fixed 50 ms sleep, which a loaded machine can
+    # outlast before the thread has even started); whether it is still between set() and its
+    # wait or already in it, it makes no progress for settle_s: a timeout either way
+    assert joined.wait(30.0)
     t0 = time.monotonic()
     c._tick(10, stop)
     assert time.monotonic() - t0 >= 0.2 and c.settle_timeouts == 1
@@ -103,11 +107,15 @@ def test_lockstep_wait_without_a_driver_runs_on_wall_time():
     assert time.monotonic() - t0 >= 0.05 and c.now() == 0.0
 
 
-def _busy_participant(c: LockstepClock, seconds: float, started: threading.Event) -> None:
-    """Participate, then compute (Python bytecode: visible progress) for ``seconds`` of wall."""
+def _busy_participant(c: LockstepClock, seconds: float, started: threading.Event,
+                      done: list[float] | None = None) -> None:
+    """Participate, then compute (Python bytecode: visible progress) for ``seconds`` of wall;
+    ``done`` gets the wall time [s] the computing ended."""
     c.participate()
     started.set()
     end = time.monotonic() + seconds
+    if done is not None:
+        done.append(end)
     n = 0
     while time.monotonic() < end:
         n += 1
@@ -121,13 +129,15 @@ def test_lockstep_settle_waits_for_a_slow_participant_that_makes_progress():
     c._driver = object()
     stop, started = threading.Event(), threading.Event()
     c._tick(0, stop)
-    t = threading.Thread(target=_busy_participant, args=(c, 0.6, started))
+    end: list[float] = []
+    t = threading.Thread(target=_busy_participant, args=(c, 0.6, started, end))
     t.start()
-    assert started.wait(5.0)
-    t0 = time.monotonic()
+    assert started.wait(30.0)
     c._tick(10, stop)
     assert c.settle_timeouts == 0
-    assert time.monotonic() - t0 >= 0.5  # it did wait for the participant
+    # it did wait for the participant: the tick ended after its computing (was: >= 0.5 s from
+    # a t0 taken when this thread woke, which a loaded machine can delay past the start)
+    assert time.monotonic() >= end[0]
     c._tick(20, stop)
     t.join(5.0)
     assert not t.is_alive()
