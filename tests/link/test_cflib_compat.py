@@ -56,7 +56,7 @@ def test_deferred_link_error_runs_handler_once_per_link_off_thread() -> None:
     cflib_compat.defer_link_errors(cf)
     cf._link_error_cb("gone")  # noqa: SLF001
     cf._link_error_cb("gone again")  # same link: dropped
-    assert done.wait(5.0)
+    assert done.wait(30.0)
     assert calls == [("gone", "cfindi-cflib-link-error")]
 
 

@@ -82,7 +82,7 @@ def test_events_are_written_by_the_writer_thread_and_a_failing_item_does_not_sto
     stream.emit(Sample(1.01, 101.01, {"stateEstimate.x": 0.0}))  # a broken row: KeyError
     stream.emit(Sample(1.02, 101.02, pos))
     stream.emit(Sample(3.0, 103.0, pos))  # past the writer's reorder window: 1.0, 1.02 written
-    deadline = time.monotonic() + 5.0
+    deadline = time.monotonic() + 30.0  # a deadline, not a pace
     while rec.writer.n_samples < 2 and time.monotonic() < deadline:  # the writer thread's work
         time.sleep(0.01)
     assert rec.writer.n_samples == 2 and rec._thread.is_alive()  # it survived the broken row

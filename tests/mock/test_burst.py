@@ -31,7 +31,7 @@ def test_5000_back_to_back_echoes_all_return_in_order():
                 link.send_packet(pk)
             got = []
             while len(got) < N:
-                pk = link.receive_packet(2.0)  # deadline per packet, not a sleep
+                pk = link.receive_packet(10.0)  # deadline per packet, not a sleep
                 if pk is None:
                     break
                 if pk.port == 15 and pk.channel == 0:

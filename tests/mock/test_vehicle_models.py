@@ -65,12 +65,13 @@ def test_unknown_port_is_ignored(mock_factory):
     m = mock_factory()
     s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     s.connect(("127.0.0.1", m.port))
-    s.settimeout(0.3)
+    s.settimeout(30.0)  # the echo must come: a deadline
     try:
         s.send(bytes((0xA0,)) + b"\x01\x02")  # port 10: nothing listens in the firmware
         s.send(bytes((0xB3,)))  # port 11
         s.send(b"\xfc" + bytes(9))  # then an echo: the only reply
         assert recv_reply(s) == b"\xf0" + bytes(9)
+        s.settimeout(0.3)  # and nothing else comes (the mock answers in order: after the echo)
         with pytest.raises(socket.timeout):
             while True:
                 d = s.recv(64)

@@ -35,6 +35,11 @@ class Recorder:
         m.core.dispatch = dispatch
 
     def clear(self) -> None:
+        """Forget what arrived so far, after the mock has served every datagram already sent
+        (two calls on its loop: each poll runs the queued calls, then reads the socket), so a
+        previous test's last packets are not recorded as this test's."""
+        for _ in range(2):
+            self.m.server.call(lambda: None)
         with self.lock:
             self.packets.clear()
 
@@ -46,21 +51,33 @@ class Recorder:
         return self.m.server.call(lambda: {e.full_name: e.value for e in self.m.core.param_toc.entries})
 
 
-@pytest.fixture(scope="module")
-def rec():
+def _recorded_mock():
     m = MockCrazyflie(port=0, speed="realtime", seed=3)
-    r = Recorder(m)
-    yield r
+    yield Recorder(m)
     errors = m.errors
     m.stop()
     assert not errors, errors[0]
 
 
 @pytest.fixture(scope="module")
-def vehicle(rec, tmp_path_factory):
+def rec():
+    """The mock of the zero-packet cases: no client stays connected to it."""
+    yield from _recorded_mock()
+
+
+@pytest.fixture(scope="module")
+def rec_connected():
+    """A second mock, for the cases on a connected link (:func:`vehicle`): its latency pings
+    must not reach the zero-packet cases' mock whatever the test order (they did under
+    pytest-randomly: 'assert [(15, 0, ...)] == []')."""
+    yield from _recorded_mock()
+
+
+@pytest.fixture(scope="module")
+def vehicle(rec_connected, tmp_path_factory):
     from cfindi.link import Vehicle
 
-    v = Vehicle(rec.m.uri, cache_dir=tmp_path_factory.mktemp("toc"))
+    v = Vehicle(rec_connected.m.uri, cache_dir=tmp_path_factory.mktemp("toc"))
     v.connect(timeout=10.0)
     yield v
     v.close()
@@ -185,10 +202,11 @@ def test_offline_validation_refuses_every_bad_value_at_once():
     assert "g1_p" in msg and "nope" in msg and "g1_q" not in msg and "nothing sent" in msg
 
 
-# -- on a connected link (module-scoped vehicle: these run last, after the zero-packet cases) --
+# -- on a connected link (module-scoped vehicle on its own mock: any test order) --
 @pytest.mark.parametrize("name,value,expect", [c[1:] for c in C.PARAM_VALUES],
                          ids=[c[0] for c in C.PARAM_VALUES])
-def test_bad_parameter_value(name, value, expect, rec, vehicle):
+def test_bad_parameter_value(name, value, expect, rec_connected, vehicle):
+    rec = rec_connected
     before = rec.params()
     rec.clear()
     with pytest.raises(ParamError, match=expect) as info:
