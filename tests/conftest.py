@@ -83,17 +83,27 @@ def pytest_terminal_summary(terminalreporter) -> None:
             terminalreporter.write_line("    " + line)
 
 
+#: the lockstep clocks' settle wait in tests [s of wall time without progress of a blocked
+#: participant] (the library default is 1 s). A participant legitimately waits on other
+#: threads' work: the mission runner joins / syncs its flight recorder's writer thread at the
+#: end of a step; on a loaded machine (shake run, load average 12-19) that took > 1 s twice
+#: (test_heading, test_short_demo: settle_timeouts 1). A longer wait keeps such runs
+#: deterministic (time does not advance meanwhile) and costs nothing when nobody is blocked.
+SETTLE_S = 5.0
+
+
 @pytest.fixture
 def lockstep_pair(mock_factory):
     """``lockstep_pair(seed=1, **kw) -> (mock, clock)``: a lockstep mock and a fresh
-    :class:`~cfindi.clock.LockstepClock` to fly it with (docs/lockstep.md); the clock is checked
-    at teardown: no settle timeout (a test that had one was not guaranteed deterministic)."""
+    :class:`~cfindi.clock.LockstepClock` (settle wait :data:`SETTLE_S`) to fly it with
+    (docs/lockstep.md); the clock is checked at teardown: no settle timeout (a test that had one
+    was not guaranteed deterministic)."""
     from cfindi.clock import LockstepClock
 
     clocks: list[LockstepClock] = []
 
     def make(seed: int = 1, **kw):
-        clk = LockstepClock()
+        clk = LockstepClock(settle_s=SETTLE_S)
         clocks.append(clk)
         return mock_factory(speed="lockstep", seed=seed, **kw), clk
 
