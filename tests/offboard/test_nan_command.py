@@ -29,13 +29,17 @@ def test_nan_command_holds_then_hovers_instead_of_falling(lockstep_pair, tmp_pat
     ctrl = runner.flight.ctrl
     sent: list[object] = []
     streamer = ctrl.vehicle.streamer
-    push = streamer.push
+    transmit = streamer._transmit
     poisoned = threading.Event()
 
-    def record(sp):  # every setpoint the controller hands to the streamer
+    # every setpoint that goes out to cflib: the telemetry thread's push() and the streamer
+    # thread's own sends (it runs the controller when no push came for 1.5 periods, e.g. after
+    # a late sample was skipped, and re-sends the held setpoint). Recording push() alone missed
+    # the held command once under load when the streamer thread produced it (shake run 2).
+    def record(sp, unlock):
         if poisoned.is_set():
             sent.append(sp)
-        return push(sp)
+        return transmit(sp, unlock)
 
     step = ctrl.outer.step_inplace
 
@@ -44,7 +48,7 @@ def test_nan_command_holds_then_hovers_instead_of_falling(lockstep_pair, tmp_pat
         if poisoned.is_set():
             out[:] = np.nan
 
-    streamer.push = record
+    streamer._transmit = record
     ctrl.outer.step_inplace = nan_after_poison
     z_hover = m.read(lambda v: float(v.x[0, 2]))
     last_valid = ctrl._last_valid
@@ -57,14 +61,16 @@ def test_nan_command_holds_then_hovers_instead_of_falling(lockstep_pair, tmp_pat
         seq = ctrl.stream.sequence
         zs.append(m.read(lambda v: float(v.x[0, 2])))
     rep = runner.join(60.0)
-    streamer.push = push
+    streamer._transmit = transmit
     first = [sp for sp in sent if isinstance(sp, AttitudeSetpoint)]
     assert first and isinstance(sent[0], AttitudeSetpoint)
     n_att = sent.index(next(sp for sp in sent if isinstance(sp, PositionSetpoint)))
     assert sent[:n_att] == first  # attitude commands only before the failsafe, none after
     # the held command is a copy of a valid one (the one before the NaN, or a later valid one)
     assert all(np.isfinite([sp.roll, sp.pitch, sp.yaw_rate]).all() for sp in first)
-    assert len(first) <= 2, first  # one held period (+ at most one valid step before the NaN)
+    # one held command (+ at most one valid step before the NaN); a re-send of the held one is
+    # the same object
+    assert len({id(sp) for sp in first}) <= 2, first
     assert last_valid is not None
     assert any(isinstance(sp, PositionSetpoint) for sp in sent)
     assert rep.status == "aborted" and "not finite" in rep.reason, rep.reason
