@@ -161,10 +161,9 @@ def test_position_hl_commander_like_cfclient_takeoff(mock_factory, cflib_connect
     pc = PositionHlCommander(cf, default_velocity=1.0, default_height=0.5,
                              controller=PositionHlCommander.CONTROLLER_PID)
     pc.take_off()
-    assert wait_until(lambda: _truth(m)["z"] > 0.4, timeout=5)
+    assert wait_until(lambda: _truth(m)["z"] > 0.4)
     pc.go_to(0.5, 0.0)
-    assert wait_until(lambda: abs(_truth(m)["x"] - 0.5) < 0.05, timeout=5)
+    assert wait_until(lambda: abs(_truth(m)["x"] - 0.5) < 0.05)
     pc.land()
-    assert wait_until(lambda: _truth(m)["z"] < 0.03 and m.read(lambda v: v.pwm) == [0] * 4,
-                      timeout=6)
+    assert wait_until(lambda: _truth(m)["z"] < 0.03 and m.read(lambda v: v.pwm) == [0] * 4)
     assert cf.param.get_value("stabilizer.controller") == "1"

@@ -141,7 +141,7 @@ def test_swarm_of_three():
         swarm.open_links()
         try:
             swarm.parallel_safe(lambda scf: scf.cf.high_level_commander.takeoff(0.4, 1.5))
-            assert all(wait_until(lambda m=m: m.read(lambda v: -v.x[0, 2]) > 0.35, timeout=6)
+            assert all(wait_until(lambda m=m: m.read(lambda v: -v.x[0, 2]) > 0.35)
                        for m in mocks)
             xs = [m.read(lambda v: v.x[0, 0]) for m in mocks]
             assert xs == pytest.approx([0.0, 0.5, 1.0], abs=0.05)  # own start positions
