@@ -74,10 +74,18 @@ def rec_connected():
 
 
 @pytest.fixture(scope="module")
-def vehicle(rec_connected, tmp_path_factory):
+def toc_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("toc")
+
+
+@pytest.fixture
+def vehicle(rec_connected, toc_cache):
+    """Connected per test (TOC cached: fast). Module-scoped, it sat idle while other tests ran
+    and its wall-clock link monitor declared it lost on a loaded machine (shake run 3, load
+    average ~19: 'not connected (state lost)' in four cases)."""
     from cfindi.link import Vehicle
 
-    v = Vehicle(rec_connected.m.uri, cache_dir=tmp_path_factory.mktemp("toc"))
+    v = Vehicle(rec_connected.m.uri, cache_dir=toc_cache)
     v.connect(timeout=10.0)
     yield v
     v.close()
@@ -202,7 +210,7 @@ def test_offline_validation_refuses_every_bad_value_at_once():
     assert "g1_p" in msg and "nope" in msg and "g1_q" not in msg and "nothing sent" in msg
 
 
-# -- on a connected link (module-scoped vehicle on its own mock: any test order) --
+# -- on a connected link (a vehicle per test, on its own mock: any test order) --
 @pytest.mark.parametrize("name,value,expect", [c[1:] for c in C.PARAM_VALUES],
                          ids=[c[0] for c in C.PARAM_VALUES])
 def test_bad_parameter_value(name, value, expect, rec_connected, vehicle):

@@ -69,6 +69,9 @@ def test_connect_timeout_is_shown(qtbot, window):
     assert "connect" in win.test_errors[0]
 
 
+@pytest.mark.realtime  # the embedded mock: a child process started and connected under the GUI's
+# wall-clock limits (MockProcess start 10 s, Session.open 5 s); at load average ~19 the session
+# was not there after 30 s (shake run 3, 2026-12-17), so it is judged with the realtime set
 def test_scan_lists_the_mock_and_embedded_mock_button_connects(qtbot, window):
     from cfindi.mock.instance import MockCrazyflie
 
@@ -90,7 +93,8 @@ def test_scan_lists_the_mock_and_embedded_mock_button_connects(qtbot, window):
     bar.mock_options.added_mass.setValue(5.0)
     bar.mock_options.wind_x.setValue(0.5)
     qtbot.mouseClick(bar.mock_btn, QtCore.Qt.MouseButton.LeftButton)
-    qtbot.waitUntil(lambda: win.ctx.session is not None, timeout=30000)
+    qtbot.waitUntil(lambda: win.ctx.session is not None or bool(win.test_errors), timeout=30000)
+    assert win.ctx.session is not None, win.test_errors  # says why (start or connect error)
     assert win.ctx.mock is not None and win.ctx.session.uri == win.ctx.mock.uri
     qtbot.waitUntil(lambda: "mock disturbance at start" in win.console.plain_text(), timeout=30000)
     assert win.ctx.mock.running  # a child process (default)
