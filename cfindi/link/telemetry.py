@@ -175,6 +175,9 @@ class Telemetry:
                 cf.log.add_config(conf)
             except (KeyError, AttributeError) as exc:
                 raise ConfigError(f"cannot create log block {conf.name}: {exc}") from exc
+            if conf.cf is None:  # cflib returns silently when the link is already gone
+                raise LinkError(f"{self._vehicle.name}: link lost while creating log block "
+                                f"{conf.name}")
             conf.data_received_cb.add_callback(
                 lambda ts, data, c, _k=k: stream._on_block(_k, ts, data, c))
             conf.error_cb.add_callback(stream._on_error)

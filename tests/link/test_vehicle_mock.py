@@ -194,3 +194,19 @@ def test_close_of_an_idle_link_ends_cflibs_receive_threads_at_once(vehicle):
     assert not udp_thread.is_alive() and not incoming.is_alive()
     assert took < 0.5, f"close took {took:.2f} s"
     assert vehicle.state == LinkState.CLOSED
+
+
+def test_link_lost_while_subscribing_is_a_link_error(vehicle, monkeypatch):
+    """Regression (seen once in a swarm preflight): when the link died between the connected
+    check and cflib's ``add_config``, cflib logged and returned, and the block's ``start()``
+    raised AttributeError. The link is closed (cflib's own close) exactly in that window."""
+    cf = vehicle.cf
+    real_add = cf.log.add_config
+
+    def add_after_the_link_died(conf):
+        cf.close_link()
+        real_add(conf)
+
+    monkeypatch.setattr(cf.log, "add_config", add_after_the_link_died)
+    with pytest.raises(LinkError, match="link lost while creating log block"):
+        vehicle.telemetry.subscribe(["stateEstimate.x"], rate_hz=10)

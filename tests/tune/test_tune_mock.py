@@ -211,7 +211,7 @@ def test_resume_without_state_is_refused(tmp_path):
         TuneRun(TuneOptions(uri="udp://127.0.0.1:9", out=tmp_path, resume=True))
 
 
-def test_thrust_steps_reach_the_motors(mocks_tmp):
+def test_thrust_steps_reach_the_motors(lockstep_pair, tmp_path):
     """Regression: the first level used to go out while the firmware's RPYT thrust lock was
     still on (thrust 0 for 0.3 s, a fall) when a sample arrived between the override and the
     unlock. Every logged command inside the levels must be one of the levels."""
@@ -219,7 +219,8 @@ def test_thrust_steps_reach_the_motors(mocks_tmp):
     from cfindi.mission.runner import MissionRunner
     from cfindi.mission.spec import mission_from_dict
 
-    m, out = mocks_tmp
+    m, clk = lockstep_pair(seed=2, vehicle="cf21")  # flown in lockstep: no verdict on load
+    out = tmp_path
     mis = mission_from_dict({"mission": {"name": "ts", "mode": "onboard", "log": "identification",
                                          "safety": SAFETY},
                              "steps": [{"type": "arm"},
@@ -227,7 +228,7 @@ def test_thrust_steps_reach_the_motors(mocks_tmp):
                                        {"type": "thrust_steps", "amplitude": 0.1, "hold": 0.4,
                                         "repeat": 1},
                                        {"type": "land", "duration": 1.5}]})
-    rep = MissionRunner(mis, uri=m.uri, out_dir=out).run()
+    rep = MissionRunner(mis, uri=m.uri, out_dir=out, clock=clk).run()
     assert rep.status == "completed", rep.reason
     log = read_log(rep.log)
     ev = next(e for e in log.events() if e["kind"] == "thrust_steps")
@@ -239,15 +240,6 @@ def test_thrust_steps_reach_the_motors(mocks_tmp):
     assert len(inside) > 50, (ev, stop)
     hover = ev["hover_cmd"]
     assert inside.min() > 0.85 * hover and inside.max() < 1.15 * hover, inside
-
-
-@pytest.fixture
-def mocks_tmp(tmp_path):
-    m = MockCrazyflie(port=0, speed="realtime", vehicle="cf21", seed=2)
-    try:
-        yield m, tmp_path
-    finally:
-        m.stop()
 
 
 def test_cli_refusal_exit_2_and_report(tmp_path, capsys):
