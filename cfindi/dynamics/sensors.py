@@ -196,6 +196,36 @@ def _keyed_uniform(key, stream, k):
     return float(h >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
+# fdlibm's minimax kernels (FreeBSD msun k_sin.c / k_cos.c, |x| <= pi/4, error < 1 ulp)
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
+@njit(cache=True, fastmath=False, nogil=True, inline="always")
+def _cos_sin_2pi(u):
+    """(cos, sin) of 2 pi u for u in [0, 1): exact reduction u = q/4 + r (|r| <= 1/8, no
+    rounding: u is a multiple of 2^-53), fdlibm kernels on x = 2 pi r, quadrant by selects.
+    Within ~1e-16 of the true values (libm sin/cos of the rounded 2 pi u differ from them by up
+    to ~7e-16), ~3x cheaper than the two libm calls (docs/core-plant-sim.md)."""
+    q = int(u * 4.0 + 0.5)
+    x = (u - 0.25 * q) * (2.0 * np.pi)
+    z = x * x
+    w = z * z
+    rs = _S2 + z * (_S3 + z * _S4) + z * w * (_S5 + z * _S6)
+    s = x + z * x * (_S1 + z * rs)
+    rc = z * (_C1 + z * (_C2 + z * _C3)) + w * w * (_C4 + z * (_C5 + z * _C6))
+    hz = 0.5 * z
+    w1 = 1.0 - hz
+    c = w1 + (((1.0 - w1) - hz) + z * rc)
+    odd = (q & 1) == 1
+    sg = 1.0 - 2.0 * ((q >> 1) & 1)
+    sn = c if odd else s
+    cs = -s if odd else c
+    return cs * sg, sn * sg
+
+
 @njit(cache=True, fastmath=False, nogil=True)
 def counter_uniform(seed, vid, stream, k):
     """Uniform draw in [0, 1) that is a pure function of (seed, vehicle id, stream, k) (ints >= 0)."""
@@ -221,9 +251,10 @@ def counter_normals_n(seed, vid, m, z, nz):
         u1 = 1.0 - _keyed_uniform(key, 1 + 2 * m, c)  # (0, 1]
         u2 = _keyed_uniform(key, 2 + 2 * m, c)
         r = np.sqrt(-2.0 * np.log(u1))
-        z[c] = r * np.cos(2.0 * np.pi * u2)
+        cs, sn = _cos_sin_2pi(u2)
+        z[c] = r * cs
         if c + 1 < z.shape[0]:
-            z[c + 1] = r * np.sin(2.0 * np.pi * u2)
+            z[c + 1] = r * sn
 
 
 @njit(cache=True, fastmath=False, nogil=True)

@@ -217,3 +217,32 @@ def test_prange_threads_wait_passively_unless_told_otherwise():
     out = subprocess.run([sys.executable, "-c", code], env={**env, "OMP_WAIT_POLICY": "ACTIVE"},
                          capture_output=True, text=True, timeout=120, check=True).stdout.split()
     assert out[-1] == "ACTIVE"
+
+
+def test_cos_sin_2pi_is_within_rounding_of_the_true_values():
+    # the Box-Muller angle of the counter noise: exact reduction of u + fdlibm kernels; checked
+    # against 80-bit long double cos/sin and against libm on the rounded 2 pi u (the formula it
+    # replaced), over random 53-bit u, a regular grid and the quadrant boundaries
+    from numba import njit
+
+    from cfindi.dynamics.sensors import _cos_sin_2pi
+
+    @njit
+    def both(u, c, s):
+        for i in range(u.shape[0]):
+            c[i], s[i] = _cos_sin_2pi(u[i])
+
+    rng = np.random.default_rng(3)
+    u = np.concatenate([rng.integers(0, 2 ** 53, 200_000) * 2.0 ** -53,
+                        np.arange(2 ** 14) * 2.0 ** -14, [1 - 2.0 ** -53, 2.0 ** -53]])
+    c, s = np.empty_like(u), np.empty_like(u)
+    both(u, c, s)
+    two_pi = np.longdouble("6.28318530717958647692528676655900577")
+    if np.finfo(np.longdouble).eps < 1e-18:  # x86 80-bit long double: a more precise reference
+        ul = u.astype(np.longdouble) * two_pi
+        assert np.max(np.abs(c - np.cos(ul))) < 2.5e-16
+        assert np.max(np.abs(s - np.sin(ul))) < 2.5e-16
+    assert np.max(np.abs(c - np.cos(2 * np.pi * u))) < 1e-15
+    assert np.max(np.abs(s - np.sin(2 * np.pi * u))) < 1e-15
+    assert np.max(np.abs(c * c + s * s - 1.0)) < 5e-16
+    assert c[200_000] == 1.0 and s[200_000] == 0.0  # u = 0 (first grid point)

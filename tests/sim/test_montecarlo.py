@@ -111,3 +111,19 @@ def test_dask_local_cluster_survives_a_killed_worker(tmp_path, capsys):
         _equal(cli, direct)
     assert progress[-1] == len(parts)
     _equal(mc._merge(out["parts"], spec.n), ref)
+
+
+def test_results_match_the_libm_box_muller_monte_carlo_to_rounding():
+    # The counter noise's cos/sin(2 pi u2) is computed by an exact reduction + fdlibm kernels
+    # (sensors._cos_sin_2pi) instead of libm sin/cos of the rounded 2 pi u2. Reference: the same
+    # spec run by the tree before that change (commit a84f3da, libm calls), saved in tests/sim/data.
+    from pathlib import Path
+
+    ref = np.load(Path(__file__).parent / "data" / "montecarlo_before_fast_sincos.npz")
+    spec = mc.MonteCarloSpec(load_vehicle("thesis"), n=24, seed=11, duration=3.0)
+    now, _ = mc.run(spec, chunk=24)
+    for k in ("mass_factor", "inertia_factor", "thrust_factor", "status", "status_time"):
+        assert np.array_equal(now[k], ref[k], equal_nan=True), k  # draws and outcomes: same bits
+    for k in ("final_position_error_m", "max_position_error_m", "rms_tracking_error_m"):
+        assert np.allclose(now[k], ref[k], rtol=1e-10, atol=0.0), k  # measured: <= 5e-13 rel.
+    assert np.all(now["final_position_error_m"] > 0.1)  # 3 s: still settling from the 1 m step
