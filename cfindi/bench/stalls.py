@@ -22,8 +22,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 _PROBE = (
-    "import json,os,sys,time\n"
-    "cpu=int(sys.argv[3])\n"
+    "import json,os,signal,sys,time\n"
+    "cpu=int(sys.argv[3]); stop=[]\n"
+    "signal.signal(signal.SIGTERM,lambda *a: stop.append(1))\n"
     "if cpu>=0: os.sched_setaffinity(0,{cpu})\n"
     "try: os.sched_setscheduler(0,os.SCHED_FIFO,os.sched_param(99)); rt=True\n"
     "except (AttributeError,OSError): rt=False\n"
@@ -31,7 +32,7 @@ _PROBE = (
     "rd=lambda: [int(x)/1e9 for x in os.pread(fd,128,0).split()[:2]]\n"
     "end=time.monotonic()+float(sys.argv[1]); lim=float(sys.argv[2]); g=[]; q=0.0\n"
     "last=time.monotonic(); e0,r0=rd()\n"
-    "while last<end:\n"
+    "while last<end and not stop:\n"
     "    time.sleep(0.001); t=time.monotonic(); e,r=rd(); late=t-last-0.001\n"
     "    if late>lim:\n"
     "        if rt or late-(r-r0)-(e-e0)>lim: g.append((last,t))\n"
@@ -137,6 +138,15 @@ def read_report(probes: list[subprocess.Popen], timeout: float = 10.0) -> StallR
             p.kill()
     rep.stalls.sort()
     return rep
+
+
+def stop_probes(probes: list[subprocess.Popen], timeout: float = 10.0) -> StallReport:
+    """End the probes now (SIGTERM: each stops its loop and reports what it saw so far) and
+    merge their reports; for runs whose length is not known in advance."""
+    for p in probes:
+        if p.poll() is None:
+            p.terminate()
+    return read_report(probes, timeout=timeout)
 
 
 def overlaps(t0: np.ndarray, t1: np.ndarray, stalls: list[tuple[float, float]]) -> np.ndarray:
