@@ -151,6 +151,7 @@ def _execute(name: str, spec, *, chunk: int, workers: int, address: str | None, 
         client.run(mc.warm_up)  # every worker loads the numba cache before the clock starts
         start_s = time.monotonic() - c0
         kw = {"dask": address if address else True, "workers": workers}
+    probes: list = []
     try:
         probes = stalls.start_probe(24 * 3600.0)  # ended when the execution ends
         cpu0 = _cpu_s(client)
@@ -164,11 +165,14 @@ def _execute(name: str, spec, *, chunk: int, workers: int, address: str | None, 
         if slack < 1.0:  # smoke: the probes' 1 ms loop must have started before they stop
             time.sleep(slack)
         rep = stalls.stop_probes(probes, timeout=30.0)
+        probes = []
         info["peak_rss_mb"] = _peak_rss_mb()
         if client is not None:
             info["cluster_start_and_warm_up_s"] = start_s
             info["worker_peak_rss_mb"] = sorted(client.run(_peak_rss_mb).values())
     finally:
+        if probes:  # the execution failed or was interrupted: no probe may outlive it
+            stalls.stop_probes(probes, timeout=5.0)
         if client is not None:
             client.close()
         if cluster is not None:

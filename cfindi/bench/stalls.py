@@ -32,7 +32,8 @@ _PROBE = (
     "rd=lambda: [int(x)/1e9 for x in os.pread(fd,128,0).split()[:2]]\n"
     "end=time.monotonic()+float(sys.argv[1]); lim=float(sys.argv[2]); g=[]; q=0.0\n"
     "last=time.monotonic(); e0,r0=rd()\n"
-    "while last<end and not stop:\n"
+    "pp=os.getppid()\n"
+    "while last<end and not stop and os.getppid()==pp:\n"
     "    time.sleep(0.001); t=time.monotonic(); e,r=rd(); late=t-last-0.001\n"
     "    if late>lim:\n"
     "        if rt or late-(r-r0)-(e-e0)>lim: g.append((last,t))\n"
@@ -115,6 +116,7 @@ def start_probe(seconds: float, min_gap_s: float = 0.001,
     ``SCHED_FIFO`` at priority 99 instead: it preempts everything at once (~10 us per ms of CPU),
     so nothing of this machine can delay it and every lateness counts (a host pause often
     starts at the very timer interrupt that woke the probe, i.e. inside its run-queue wait).
+    A probe also ends when the process that started it exits (no orphan probes).
     """
     return [subprocess.Popen([sys.executable, "-c", _PROBE, str(seconds), str(min_gap_s), str(c)],
                              stdout=subprocess.PIPE, text=True) for c in (cpu_list or _cpus())]

@@ -66,3 +66,59 @@ def test_bench_montecarlo_refuses_unknown_executions(tmp_path):
         assert main(["bench", "montecarlo", "--mc-smoke", *bad, "--out",
                      str(tmp_path / "x.json")]) == 2
         assert not (tmp_path / "x.json").exists()
+
+
+def _wait_gone(pid: int, deadline_s: float) -> bool:
+    """True once process ``pid`` no longer exists (or is a reaped/zombie child), by a deadline."""
+    import os
+    import time
+
+    end = time.monotonic() + deadline_s
+    while time.monotonic() < end:
+        try:
+            with open(f"/proc/{pid}/stat") as fh:
+                if fh.read().split(")")[-1].split()[0] == "Z":
+                    return True
+        except FileNotFoundError:
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_an_interrupted_execution_leaves_no_stall_probe_running(monkeypatch):
+    # regression: the probes of an execution run up to 24 h and are ended when it ends; an
+    # execution that raised (or was interrupted) used to leave them running
+    import pytest
+
+    from cfindi.bench import sim_dask, stalls
+    from cfindi.params import load_vehicle
+    from cfindi.sim import montecarlo as mc
+
+    started = []
+    real_start = stalls.start_probe
+    monkeypatch.setattr(stalls, "start_probe", lambda s: started.extend(real_start(s)) or started)
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(mc, "run", boom)
+    spec = mc.MonteCarloSpec(load_vehicle("thesis"), n=4, duration=0.1)
+    with pytest.raises(KeyboardInterrupt):
+        sim_dask._execute("in_process_1_thread", spec, chunk=2, workers=1, address=None,
+                          threads=1, slack=0.5, json_dir=None)
+    assert started
+    for p in started:
+        p.wait(timeout=10)  # ended (not left for 24 h)
+
+
+def test_a_stall_probe_ends_when_its_parent_exits(tmp_path):
+    # a parent killed outright (SIGKILL, no cleanup) must not leave its probes behind
+    import subprocess
+    import sys
+
+    code = ("import sys; from cfindi.bench import stalls; p = stalls.start_probe(600.0); "
+            "print(p[0].pid, flush=True); import time; time.sleep(0.5); import os; os._exit(0)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout
+    pid = int(out.split()[0])
+    assert _wait_gone(pid, 20.0), "the probe outlived its parent"
