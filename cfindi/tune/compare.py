@@ -28,30 +28,40 @@ def tracking_figures(log_path: str) -> dict[str, float]:
     take-off to the landing. What G1, G2 and T set: with them right, Ω̇_f follows ν (within the
     actuator and filter lag); the position criteria see it only through the outer loop. Empty
     when the log lacks the variables (a log from an older mission file)."""
-    from cfindi.fw import ident_names as FN
     from cfindi.logs import read_log
 
-    log = read_log(log_path)
-    ev = [e for e in log.events() if e.get("kind") == "step"]
-    t0 = next((e["t"] for e in ev if "takeoff" not in e["title"] and "arm" not in e["title"]),
-              None)
-    t1 = next((e["t"] for e in ev if "land" in e["title"]), None)
     out: dict[str, float] = {}
+    for axis, t, a, b, sel in _axes(read_log(log_path), finite_only=False) or ():
+        out[f"{TRACK} {axis}"] = float(np.sqrt(np.mean((a[sel] - b[sel]) ** 2)))
+    return out
+
+
+def _axes(log, finite_only: bool):
+    """Per axis ("p", "q", "r"): (axis, t, ν, Ω̇_f, in-window mask) of a validation log, from the
+    first step after the take-off to the landing; None when the window or a variable is missing
+    or a window has fewer than 20 samples (``finite_only``: NaN samples dropped first)."""
+    from cfindi.fw import ident_names as FN
+
+    t0, t1 = _window(log)
     if t0 is None or t1 is None:
-        return out
+        return None
+    rows = []
     for axis, nu, wd in zip("pqr", FN.NU, FN.RATE_D):
         try:
             t, a = log.series(nu)
             tb, b = log.series(wd)
         except (KeyError, ValueError):
-            return {}
+            return None
         k = min(len(t), len(tb))
-        sel = (t[:k] >= t0) & (t[:k] < t1)
+        t, a, b = t[:k], a[:k], b[:k]
+        if finite_only:
+            ok = np.isfinite(a) & np.isfinite(b)
+            t, a, b = t[ok], a[ok], b[ok]
+        sel = (t >= t0) & (t < t1)
         if sel.sum() < 20:
-            return {}
-        err = a[:k][sel] - b[:k][sel]
-        out[f"{TRACK} {axis}"] = float(np.sqrt(np.mean(err ** 2)))
-    return out
+            return None
+        rows.append((axis, t, a, b, sel))
+    return rows
 
 
 def _window(log):
@@ -87,27 +97,10 @@ def model_following_figures(log_path: str, alpha: dict[str, float],
     plant's true G1, G2 and T; ν − Ω̇_f is not (it drops with a too small g2, g1 or α: the
     loop gets faster than its model; docs/tune.md "What the firmware's g2 is"). Empty when the
     log lacks the variables."""
-    from cfindi.fw import ident_names as FN
     from cfindi.logs import read_log
 
-    log = read_log(log_path)
-    t0, t1 = _window(log)
     out: dict[str, float] = {}
-    if t0 is None or t1 is None:
-        return out
-    for axis, nu, wd in zip("pqr", FN.NU, FN.RATE_D):
-        try:
-            t, a = log.series(nu)
-            tb, b = log.series(wd)
-        except (KeyError, ValueError):
-            return {}
-        k = min(len(t), len(tb))
-        t, a, b = t[:k], a[:k], b[:k]
-        ok = np.isfinite(a) & np.isfinite(b)
-        t, a, b = t[ok], a[ok], b[ok]
-        sel = (t >= t0) & (t < t1)
-        if sel.sum() < 20:
-            return {}
+    for axis, t, a, b, sel in _axes(read_log(log_path), finite_only=True) or ():
         ref = model_reference(t, a, alpha[axis], cutoff_hz[axis])
         out[f"{FOLLOW} {axis}"] = float(np.sqrt(np.mean((b[sel] - ref[sel]) ** 2)))
     return out
