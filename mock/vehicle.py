@@ -152,8 +152,7 @@ class Vehicle:
         self.sup_mode = "off"
         self.rpyt_locked = True
         self.extpos: tuple | None = None
-        self.gust_until = -1.0
-        self.gust_t0 = 0.0
+        self.io.reset_gust()
         self._sense(self.sf)
         for adapter in self._adapters.values():  # power-on: every controller's state zero
             adapter.reset()
@@ -324,7 +323,7 @@ class Vehicle:
                                                         max(self.battery.v_term, 0.5))
             if self.vp.motor_scale != (1.0, 1.0, 1.0, 1.0):  # a weak motor: thrust x scale
                 self.u[0, :] *= np.sqrt(self.vp.motor_scale)
-        self._disturbance(now / 1e3)
+        self.io.disturbance_into(self.d[0], now / 1e3)
         sf = self.stepper.advance(self.x, self.u, self.d)
         if self.world is not None:
             self.nearest = self.world.update(self.world_index, self.x[0, 0:3], now / 1e3)
@@ -364,22 +363,9 @@ class Vehicle:
         sp.attitude_rate[2] = math.degrees(float(ev[3, 1]))
         self.commander.set(sp, PRIORITY_HIGHLEVEL, now)
 
-    def _disturbance(self, t: float) -> None:
-        io = self.io
-        d = self.d[0]
-        d[0:3] = io.force_ned
-        d[6] = io.added_mass
-        d[7:10] = io.wind_ned
-        if t < self.gust_until:
-            ph = 2.0 * math.pi * (t - self.gust_t0) / max(1e-3, self.gust_until - self.gust_t0)
-            d[7:10] += 0.5 * io.gust_ned * (1.0 - math.cos(ph))
-        elif self.gust_until > 0:
-            self.gust_until = -1.0
-            io.gust_finished()
-
     def start_gust(self, duration: float) -> None:
-        t = self.now_ms() / 1e3
-        self.gust_t0, self.gust_until = t, t + max(1e-3, duration)
+        """Start a 1-cos gust of ``duration`` [s] now (``sim.gustGo``)."""
+        self.io.start_gust(self.now_ms() / 1e3, duration)
 
     def _sense(self, sf: np.ndarray) -> None:
         """IMU + estimate from the true state (and the specific force of the last step)."""

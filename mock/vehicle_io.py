@@ -47,7 +47,29 @@ class VehicleIO:
         self.wind_ned = np.zeros(3)
         self.force_ned = np.zeros(3)
         self.gust_ned = np.zeros(3)
+        self.gust_t0, self.gust_until = 0.0, -1.0  #: [s] sim time; until < 0: no gust
         self.store = None
+
+    # -- disturbance vector -------------------------------------------------------------------
+    def reset_gust(self) -> None:
+        self.gust_t0, self.gust_until = 0.0, -1.0
+
+    def start_gust(self, t: float, duration: float) -> None:
+        """A 1-cos gust of amplitude ``gust_ned`` [m/s] from ``t`` for ``duration`` [s]."""
+        self.gust_t0, self.gust_until = t, t + max(1e-3, duration)
+
+    def disturbance_into(self, d: np.ndarray, t: float) -> None:
+        """Write the plant's disturbance row ``d`` (force NED [N], added mass [kg], wind NED
+        [m/s] plus the running gust) at sim time ``t`` [s]; a gust that ended clears sim.gustGo."""
+        d[0:3] = self.force_ned
+        d[6] = self.added_mass
+        d[7:10] = self.wind_ned
+        if t < self.gust_until:
+            ph = 2.0 * math.pi * (t - self.gust_t0) / max(1e-3, self.gust_until - self.gust_t0)
+            d[7:10] += 0.5 * self.gust_ned * (1.0 - math.cos(ph))
+        elif self.gust_until > 0:
+            self.gust_until = -1.0
+            self.gust_finished()
 
     # -- cached firmware view ---------------------------------------------------------------
     def _fw(self) -> dict[str, float]:
