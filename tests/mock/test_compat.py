@@ -9,7 +9,7 @@ import pytest
 from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.mem import MemoryElement, Poly4D
 
-from tests.mock.conftest import DEADLINE_S, set_and_wait, wait_until
+from tests.mock.conftest import DEADLINE_S, on_board, set_and_wait, wait_until
 from tests.mock.test_setpoints import _stream, _truth
 
 
@@ -105,7 +105,7 @@ def test_wind_and_gust_push_the_vehicle(mock_factory, cflib_connect):
     assert t["vy"] > 0.05  # pushed toward +y (firmware world) by the gust (seed 42: 0.107)
     t = _stream(m, send, 4.0)
     assert abs(t["y"]) < 0.05  # and back
-    assert m.server.call(lambda: m.core.params.get("sim.gustGo")) == 0
+    assert on_board(m, "sim.gustGo") == 0
     assert wait_until(lambda: cf.param.get_value("sim.gustGo") == "0")  # pushed to the client
 
 

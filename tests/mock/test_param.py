@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from cfindi.mock import MockCrazyflie
-from tests.mock.conftest import DEADLINE_S, close, connect, set_and_wait, wait_until
+from tests.mock.conftest import DEADLINE_S, close, connect, on_board, set_and_wait, wait_until
 
 
 def _cb_result():
@@ -29,7 +29,7 @@ def test_write_read_back_and_effect(mock_factory, cflib_connect):
     cf.param.set_value("ctrlINDI.g1_p", 0.0072)
     assert ev.wait(DEADLINE_S)
     assert float(out[0][1]) == pytest.approx(0.0072, rel=1e-6)  # the write echo
-    assert m.server.call(lambda: m.core.params.get("ctrlINDI.g1_p")) == pytest.approx(0.0072)
+    assert on_board(m, "ctrlINDI.g1_p") == pytest.approx(0.0072)
     # a sim.* disturbance parameter acts on the plant
     cf.param.set_value("sim.addMass", 0.005)
     assert wait_until(lambda: m.read(lambda v: v.io.added_mass) == pytest.approx(0.005))
@@ -44,7 +44,7 @@ def test_read_only_and_type_errors(mock_factory, cflib_connect):
         cf.param.set_value("deck.bcFlow2", 0)  # cflib refuses RO params
     # set-by-name: cflib sends it without waiting; the value must change on board
     cf.param.set_value_raw("flightmode.althold", 0x08, 1)
-    assert wait_until(lambda: m.server.call(lambda: m.core.params.get("flightmode.althold")) == 1)
+    assert wait_until(lambda: on_board(m, "flightmode.althold") == 1)
 
 
 def test_default_value(mock_factory, cflib_connect):
@@ -92,7 +92,7 @@ def test_persistent_store_survives_restart(tmp_path):
         m.stop()
     m = MockCrazyflie(port=0, persist=str(store))
     try:
-        assert m.server.call(lambda: m.core.params.get("ring.effect")) == 6
+        assert on_board(m, "ring.effect") == 6
     finally:
         m.stop()
 
